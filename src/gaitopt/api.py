@@ -1,0 +1,60 @@
+"""``gaitopt.solve(config) -> Solution``: the one entry point; the CLI is a thin layer."""
+from __future__ import annotations
+
+from typing import Callable
+
+from . import config as _config
+from .config import Config
+from .errors import ConfigError
+from .problem.gait import GaitProblem
+from .results.solution import Solution, build_solution
+from .solvers.ipopt import solve_nlp
+
+Progress = Callable[[int, float, float], None]
+
+
+def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
+                      guess: dict | None = None) -> Solution:
+    """Hermite–Simpson collocation + IPOPT (exact Hessian)."""
+    from .transcription.collocation import build
+
+    tr = build(problem, guess)
+    s = problem.config.solver
+    lay, cons = tr.layout, tr.cons
+    res = solve_nlp(tr.nlp(), lay.guess, lay.lb, lay.ub, cons.lb, cons.ub, max_iter=s.max_iter,
+                    tol=s.tol, linear_solver=s.linear_solver, progress=progress)
+    worst = cons.worst(res.g)
+    msg = f"IPOPT: {res.ipopt_status}"
+    if not res.success:
+        msg += f"; worst violated constraint: {worst[0]} ({worst[1]:.3g})"
+    return build_solution(problem, tr.unpack(res.x), status=res.status, success=res.success,
+                          solver="collocation", iterations=res.iterations, solve_time=res.solve_time,
+                          objective=res.f, worst_constraint=worst, message=msg)
+
+
+SOLVERS: dict[str, Callable[..., Solution]] = {"collocation": solve_collocation}
+
+
+def register_solver(name: str, fn: Callable[..., Solution]) -> None:
+    SOLVERS[name] = fn
+
+
+def solve(config: Config | str | None = None, *, progress: Progress | None = None) -> Solution:
+    """Solve the minimum-energy periodic running gait described by ``config``
+    (a Config, a path to a TOML file, or None for the defaults)."""
+    cfg = config if isinstance(config, Config) else _config.load(config)
+    _config.validate(cfg)
+    name = cfg.solver.name
+    if name not in SOLVERS:
+        _load_optional_solvers()
+    if name not in SOLVERS:
+        raise ConfigError("solver.name", f"{name!r} is not available; choose one of: {', '.join(SOLVERS)}")
+    problem = GaitProblem(cfg)
+    return SOLVERS[name](problem, progress=progress)
+
+
+def _load_optional_solvers() -> None:
+    try:
+        from .transcription import adjoint  # noqa: F401  (registers "adjoint-cg")
+    except ImportError:
+        pass

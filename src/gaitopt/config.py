@@ -1,0 +1,333 @@
+"""Typed, strict configuration (TOML in, JSON-able dict out).
+
+Every table maps onto a frozen dataclass.  Unknown keys, wrong types, NaN and
+non-physical values raise :class:`~gaitopt.errors.ConfigError` naming the field
+(``robot.thigh.mass``) and what is allowed.  SI units throughout.
+
+Defaults are the paper's numerical study: Table I robot (uniform rods,
+COM at mid-length, I = mL²/12), Table II gait (S = 0.5 m, T = 0.5 s).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import typing
+from dataclasses import dataclass, field, fields, is_dataclass, replace
+from pathlib import Path
+from typing import Any, Literal
+
+from .errors import ConfigError
+
+COSTS = ("net-work", "positive-work", "electrical", "torque-squared")
+SOLVERS = ("collocation", "adjoint-cg")
+PRESETS = ("default", "paper")
+
+
+@dataclass(frozen=True)
+class Link:
+    """One rigid link. ``com`` is the distance of the centre of mass from the
+    link's proximal joint along the link (m); ``inertia`` is the moment of
+    inertia about the pitch (y) axis through the COM (kg m²).  ``None`` means
+    the uniform-rod values L/2 and mL²/12."""
+
+    length: float
+    mass: float
+    com: float | None = None
+    inertia: float | None = None
+
+    @property
+    def com_offset(self) -> float:
+        return self.length / 2 if self.com is None else self.com
+
+    @property
+    def pitch_inertia(self) -> float:
+        return self.mass * self.length**2 / 12 if self.inertia is None else self.inertia
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """Limits and motor constants of one joint type (applied to both legs).
+
+    Angles in rad, torque in N m, speed in rad/s. ``resistance`` (ohm),
+    ``torque_constant`` (N m/A, motor side) and ``gear_ratio`` feed the
+    ``electrical`` cost: Joule loss = τ² R / (k_t G)²."""
+
+    lower: float
+    upper: float
+    torque_limit: float
+    speed_limit: float
+    resistance: float = 0.5
+    torque_constant: float = 0.1
+    gear_ratio: float = 50.0
+
+    @property
+    def joule_coefficient(self) -> float:
+        """W per (N m)²: R / (k_t G)²."""
+        return self.resistance / (self.torque_constant * self.gear_ratio) ** 2
+
+
+@dataclass(frozen=True)
+class Robot:
+    """The built-in planar five-link biped (torso, two thighs, two shins).
+
+    The hips sit at the bottom of the torso, point feet at the shin tips.
+    Joint angles are rotations about +y (REP-103: x forward, z up), so a
+    positive hip angle swings the leg backward and a positive knee angle
+    flexes the knee (the shin folds backward); knee ≥ 0 forbids hyperextension."""
+
+    torso: Link = Link(0.6, 20.0)
+    thigh: Link = Link(0.3, 10.0)
+    shin: Link = Link(0.3, 10.0)
+    hip: Actuator = Actuator(lower=-2.0, upper=2.0, torque_limit=150.0, speed_limit=25.0)
+    knee: Actuator = Actuator(lower=0.0, upper=2.6, torque_limit=250.0, speed_limit=25.0)
+    hip_width: float = 0.2
+    gravity: float = 9.81
+
+    @property
+    def leg_length(self) -> float:
+        return self.thigh.length + self.shin.length
+
+    @property
+    def total_mass(self) -> float:
+        return self.torso.mass + 2 * (self.thigh.mass + self.shin.mass)
+
+
+@dataclass(frozen=True)
+class Gait:
+    """Table II: step length S (m) and step period T (s); bounds on the
+    support ratio α (stance duration αT)."""
+
+    step_length: float = 0.5
+    step_period: float = 0.5
+    alpha_min: float = 0.2
+    alpha_max: float = 0.9
+
+    @property
+    def speed(self) -> float:
+        return self.step_length / self.step_period
+
+
+@dataclass(frozen=True)
+class Cost:
+    """What is minimised.  ``regeneration`` applies to ``electrical``
+    (false: negative electrical power is wasted).  ``regularization`` (W per
+    (N m)²) adds Σ w τ² to any cost to keep the problem from being singular;
+    reported costs never include it."""
+
+    name: Literal["net-work", "positive-work", "electrical", "torque-squared"] = "positive-work"
+    regeneration: bool = False
+    regularization: float = 1e-4
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """Physical feasibility the paper omits, each switchable."""
+
+    unilateral: bool = True     # normal force ≥ 0 in stance, landing impulse ≥ 0
+    friction: bool = True       # |F_x| ≤ μ F_z, also for the landing impulse
+    mu: float = 0.8
+    clearance: bool = True      # feet above ground except the stance/landing contact
+    joint_limits: bool = True
+    torque_limits: bool = True
+    speed_limits: bool = True
+
+
+@dataclass(frozen=True)
+class Solver:
+    """Transcription and NLP settings.  ``intervals_*``: Hermite–Simpson
+    intervals per phase."""
+
+    name: Literal["collocation", "adjoint-cg"] = "collocation"
+    intervals_stance: int = 48
+    intervals_flight: int = 12
+    max_iter: int = 3000
+    tol: float = 1e-8
+    linear_solver: Literal["mumps", "spral"] = "mumps"
+    verify_state_tol: float = 1e-3     # m / rad: per-interval re-integration defect (20x for rad/s)
+    verify_open_loop_tol: float = 0.05  # m / rad: whole-phase open-loop re-integration (20x for rad/s)
+    verify_power_tol: float = 0.5      # W: energy-balance residual
+
+
+@dataclass(frozen=True)
+class Config:
+    preset: Literal["default", "paper"] = "default"
+    robot: Robot = Robot()
+    gait: Gait = Gait()
+    cost: Cost = Cost()
+    constraints: Constraints = Constraints()
+    solver: Solver = Solver()
+
+
+# --------------------------------------------------------------------------- presets
+
+def preset(name: str) -> Config:
+    """``default``: physically feasible problem.  ``paper``: the paper's
+    formulation (net work with regeneration, no contact/limit constraints
+    except the knee stop and wide torque/speed bounds that keep it bounded)."""
+    if name == "default":
+        return Config()
+    if name == "paper":
+        return Config(
+            preset="paper",
+            cost=Cost(name="net-work", regeneration=True),
+            constraints=Constraints(unilateral=False, friction=False, clearance=False,
+                                    joint_limits=False, torque_limits=True, speed_limits=True),
+        )
+    raise ConfigError("preset", f"unknown preset {name!r}; allowed: {', '.join(PRESETS)}")
+
+
+# --------------------------------------------------------------------------- loading
+
+def _type_name(tp: Any) -> str:
+    return getattr(tp, "__name__", str(tp))
+
+
+def _coerce(path: str, value: Any, tp: Any) -> Any:
+    origin = typing.get_origin(tp)
+    if origin is Literal:
+        allowed = typing.get_args(tp)
+        if value not in allowed:
+            raise ConfigError(path, f"got {value!r}; allowed: {', '.join(map(str, allowed))}")
+        return value
+    if origin in (typing.Union, getattr(__import__('types'), 'UnionType', None)):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None:
+            return None
+        return _coerce(path, value, args[0])
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(path, f"got {value!r}; expected true or false")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(path, f"got {value!r}; expected an integer")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(path, f"got {value!r}; expected a number")
+        if not math.isfinite(value):
+            raise ConfigError(path, f"got {value!r}; expected a finite number")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(path, f"got {value!r}; expected a string")
+        return value
+    if is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(path, f"expected a table [{path}], got {value!r}")
+        return _build(tp, value, path, tp())
+    raise TypeError(tp)  # pragma: no cover - programming error
+
+
+def _build(cls: Any, data: dict, prefix: str, base: Any) -> Any:
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in fields(cls)]
+    for key in data:
+        if key not in names:
+            where = f"{prefix}.{key}" if prefix else key
+            raise ConfigError(where, f"unknown key; allowed here: {', '.join(names)}")
+    kwargs = {}
+    for f in fields(cls):
+        if f.name not in data:
+            continue
+        where = f"{prefix}.{f.name}" if prefix else f.name
+        sub_base = getattr(base, f.name)
+        if is_dataclass(hints[f.name]):
+            if not isinstance(data[f.name], dict):
+                raise ConfigError(where, f"expected a table [{where}], got {data[f.name]!r}")
+            kwargs[f.name] = _build(hints[f.name], data[f.name], where, sub_base)
+        else:
+            kwargs[f.name] = _coerce(where, data[f.name], hints[f.name])
+    return replace(base, **kwargs)
+
+
+def from_dict(data: dict) -> Config:
+    """Build a validated Config from a plain dict (a parsed TOML file).  The
+    ``preset`` key picks the base that the other keys override."""
+    if not isinstance(data, dict):
+        raise ConfigError("config", "expected a table of settings")
+    name = data.get("preset", "default")
+    if name not in PRESETS:
+        raise ConfigError("preset", f"unknown preset {name!r}; allowed: {', '.join(PRESETS)}")
+    cfg = _build(Config, data, "", preset(name))
+    validate(cfg)
+    return cfg
+
+
+def load(path: str | Path | None) -> Config:
+    """Read a TOML file (None: the defaults)."""
+    if path is None:
+        cfg = Config()
+        validate(cfg)
+        return cfg
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError("config", f"file {str(p)!r} not found")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("config", f"{p} is not valid TOML ({exc})") from None
+    return from_dict(data)
+
+
+def to_dict(cfg: Config) -> dict:
+    return dataclasses.asdict(cfg)
+
+
+# --------------------------------------------------------------------------- validation
+
+def _positive(path: str, value: float) -> None:
+    if not value > 0:
+        raise ConfigError(path, f"got {value!r}; must be > 0")
+
+
+def validate(cfg: Config) -> None:
+    """Physical sanity; raises ConfigError on the first problem."""
+    r = cfg.robot
+    for name in ("torso", "thigh", "shin"):
+        link: Link = getattr(r, name)
+        _positive(f"robot.{name}.length", link.length)
+        _positive(f"robot.{name}.mass", link.mass)
+        if link.inertia is not None:
+            _positive(f"robot.{name}.inertia", link.inertia)
+        if link.com is not None and not (0.0 <= link.com <= link.length):
+            raise ConfigError(f"robot.{name}.com", f"got {link.com!r}; must lie on the link, "
+                              f"between 0 and its length {link.length}")
+    for name in ("hip", "knee"):
+        a: Actuator = getattr(r, name)
+        if not a.lower < a.upper:
+            raise ConfigError(f"robot.{name}.lower", f"lower ({a.lower}) must be below upper ({a.upper})")
+        for key in ("torque_limit", "speed_limit", "resistance", "torque_constant", "gear_ratio"):
+            _positive(f"robot.{name}.{key}", getattr(a, key))
+    if r.knee.lower < 0 and cfg.constraints.joint_limits:
+        raise ConfigError("robot.knee.lower", f"got {r.knee.lower}; must be >= 0 (a knee cannot hyperextend)")
+    if r.hip_width < 0:
+        raise ConfigError("robot.hip_width", f"got {r.hip_width}; must be >= 0")
+    _positive("robot.gravity", r.gravity)
+    g = cfg.gait
+    _positive("gait.step_period", g.step_period)
+    _positive("gait.step_length", g.step_length)
+    if not (0.0 < g.alpha_min <= g.alpha_max < 1.0):
+        raise ConfigError("gait.alpha_min", f"need 0 < alpha_min <= alpha_max < 1, got "
+                          f"{g.alpha_min}, {g.alpha_max}")
+    reach = 2 * r.leg_length * 0.95
+    if g.alpha_min * g.step_length > reach:
+        raise ConfigError("gait.step_length", f"{g.step_length} m cannot be reached: in the shortest "
+                          f"stance the hip travels about alpha_min*S = {g.alpha_min * g.step_length:.2f} m "
+                          f"but the leg spans at most {reach:.2f} m; use step_length < "
+                          f"{reach / g.alpha_min:.2f} or a smaller gait.alpha_min")
+    if g.step_length > 4 * r.leg_length + 0.5 * r.gravity * g.step_period**2 * 4:
+        raise ConfigError("gait.step_length", f"{g.step_length} m in {g.step_period} s is beyond any "
+                          "jump these legs can make; shorten the step or lengthen the period")
+    c = cfg.constraints
+    _positive("constraints.mu", c.mu)
+    if cfg.cost.regularization < 0:
+        raise ConfigError("cost.regularization", f"got {cfg.cost.regularization}; must be >= 0")
+    s = cfg.solver
+    if s.intervals_stance < 4 or s.intervals_flight < 4:
+        raise ConfigError("solver.intervals_stance", "need at least 4 intervals per phase")
+    if s.max_iter < 1:
+        raise ConfigError("solver.max_iter", "must be >= 1")
+    for key in ("tol", "verify_state_tol", "verify_open_loop_tol", "verify_power_tol"):
+        _positive(f"solver.{key}", getattr(s, key))

@@ -1,0 +1,1 @@
+"""Robot descriptions and their dynamics (no phases, no gait)."""

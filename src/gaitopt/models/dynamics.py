@@ -1,0 +1,147 @@
+"""Sagittal-plane rigid-body dynamics on casadi, computed by ADAM.
+
+This is the only module that imports ADAM.  It exposes the paper's eq. (1),
+``M(q) v̇ + h(q, v) = B τ + Jᵀ f``, for a floating-base robot projected onto
+the sagittal plane: generalised coordinates ``q = [x, z, pitch, θ]`` (base
+link origin in world x, z and its rotation about +y, then the actuated joint
+angles in URDF order) and velocities ``v = q̇``.
+
+ADAM's floating base uses the mixed representation (base linear velocity in
+world, angular velocity in world), so planar velocities map to its 6-D base
+twist by a constant selection ``P`` (x→vx, z→vz, pitch→ωy) and the projection
+``Pᵀ M P``, ``Pᵀ h`` is exact for motion restricted to the plane.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import casadi as cs
+import numpy as np
+
+BASE_DOFS = ("x", "z", "pitch")
+_PLANE = (0, 2, 4)  # indices of vx, vz, ωy in ADAM's 6-D base twist
+
+
+def base_transform(q):
+    """4×4 homogeneous transform of the base link for q = [x, z, pitch, ...]."""
+    c, s = cs.cos(q[2]), cs.sin(q[2])
+    return cs.vertcat(
+        cs.horzcat(c, 0, s, q[0]),
+        cs.horzcat(0, 1, 0, 0),
+        cs.horzcat(-s, 0, c, q[1]),
+        cs.horzcat(0, 0, 0, 1),
+    )
+
+
+def _twist(v):
+    z = cs.SX(0)
+    return cs.vertcat(v[0], z, v[1], z, v[2], z)
+
+
+@dataclass
+class PlanarDynamics:
+    """M, h, B, contact-point kinematics (position, Jacobian, J̇v) as casadi
+    Functions of planar ``q`` and ``v`` for the named point frames.
+
+    >>> dyn = PlanarDynamics(urdf, joints=["left_hip", ...], points=["left_foot", "right_foot"])
+    >>> dyn.M(q), dyn.h(q, v), dyn.point_pos["left_foot"](q)
+    """
+
+    urdf: str
+    joints: tuple[str, ...]
+    points: tuple[str, ...]
+    gravity: float = 9.81
+
+    def __post_init__(self):
+        from adam.casadi import KinDynComputations  # local: keep ADAM behind this module
+
+        self.joints = tuple(self.joints)
+        self.points = tuple(self.points)
+        self._kd = KinDynComputations(
+            self.urdf, list(self.joints), gravity=np.array([0, 0, -self.gravity, 0, 0, 0]),
+            f_opts=dict(cse=True))
+        self.n_joints = len(self.joints)
+        self.nq = 3 + self.n_joints
+        self._build()
+
+    # ------------------------------------------------------------------ build
+    def _build(self) -> None:
+        kd = self._kd
+        n = self.n_joints
+        q = cs.SX.sym("q", self.nq)
+        v = cs.SX.sym("v", self.nq)
+        H = base_transform(q)
+        s, sd = q[3:], v[3:]
+        sel = list(_PLANE) + [6 + i for i in range(n)]
+        M_full = kd.mass_matrix(H, s)
+        h_full = kd.bias_force(H, s, _twist(v), sd)
+        M = M_full[sel, sel]
+        h = h_full[sel]
+        opts = dict(cse=True)
+        self.M = cs.Function("M", [q], [M], ["q"], ["M"], opts).expand()
+        self.h = cs.Function("h", [q, v], [h], ["q", "v"], ["h"], opts).expand()
+        self.B = np.vstack([np.zeros((3, n)), np.eye(n)])
+        self.point_pos, self.point_jac, self.point_jdotv = {}, {}, {}
+        for name in self.points:
+            T = kd.forward_kinematics(name, H, s)
+            pos = cs.vertcat(T[0, 3], T[2, 3])
+            J = kd.jacobian(name, H, s)[[0, 2], sel]
+            Jd = kd.jacobian_dot(name, H, s, _twist(v), sd)[[0, 2], sel]
+            self.point_pos[name] = cs.Function(f"pos_{name}", [q], [pos], opts).expand()
+            self.point_jac[name] = cs.Function(f"J_{name}", [q], [J], opts).expand()
+            self.point_jdotv[name] = cs.Function(f"Jdv_{name}", [q, v], [cs.mtimes(Jd, v)], opts).expand()
+        com = kd.CoM_position(H, s)
+        self.com = cs.Function("com", [q], [cs.vertcat(com[0], com[2])], opts).expand()
+        self.total_mass = float(kd.get_total_mass())
+        ke = 0.5 * cs.mtimes([v.T, M, v])
+        pe = self.total_mass * self.gravity * com[2]
+        self.kinetic = cs.Function("kinetic", [q, v], [ke], opts).expand()
+        self.potential = cs.Function("potential", [q], [pe], opts).expand()
+        # joint-space frames of every link (for drawing) are in ``link_points``
+        self._q_sym, self._v_sym = q, v
+
+    @cached_property
+    def link_points(self) -> dict[str, cs.Function]:
+        """World (x, z) of every link frame origin, for drawing stick figures."""
+        H = base_transform(self._q_sym)
+        s = self._q_sym[3:]
+        out = {}
+        for link in self._kd.rbdalgos.model.links:
+            name = link if isinstance(link, str) else getattr(link, "name", str(link))
+            try:
+                T = self._kd.forward_kinematics(name, H, s)
+            except Exception:  # noqa: BLE001 - frames ADAM cannot place are skipped
+                continue
+            out[name] = cs.Function(f"p_{name}", [self._q_sym], [cs.vertcat(T[0, 3], T[2, 3])]).expand()
+        return out
+
+    # ------------------------------------------------------------ numerics
+    def forward(self, q, v, tau, contact: str | None = None):
+        """Accelerations (and contact force) of eq. (6)/(8) in numpy.
+
+        With ``contact`` the point is pinned: solves
+        ``[M −Jᵀ; J 0][a; f] = [Bτ − h; −J̇v]``.  Returns (a, f) with f = 0
+        in flight."""
+        M = np.array(self.M(q))
+        rhs = self.B @ np.asarray(tau, float) - np.array(self.h(q, v)).ravel()
+        if contact is None:
+            return np.linalg.solve(M, rhs), np.zeros(2)
+        J = np.array(self.point_jac[contact](q))
+        jdv = np.array(self.point_jdotv[contact](q, v)).ravel()
+        K = np.block([[M, -J.T], [J, np.zeros((2, 2))]])
+        sol = np.linalg.solve(K, np.concatenate([rhs, -jdv]))
+        return sol[: self.nq], sol[self.nq:]
+
+    def impact(self, q, v_minus, contact: str):
+        """Perfectly inelastic impact at ``contact`` (Appendix, eqs. 48–50).
+
+        Returns (v_plus, impulse) with J v⁺ = 0 and M (v⁺ − v⁻) = Jᵀ Λ."""
+        M = np.array(self.M(q))
+        J = np.array(self.point_jac[contact](q))
+        K = np.block([[M, -J.T], [J, np.zeros((2, 2))]])
+        sol = np.linalg.solve(K, np.concatenate([M @ np.asarray(v_minus, float), np.zeros(2)]))
+        return sol[: self.nq], sol[self.nq:]
+
+    def energy(self, q, v) -> float:
+        return float(self.kinetic(q, v)) + float(self.potential(q))

@@ -1,0 +1,129 @@
+"""The periodic running-gait problem (paper Sections II–III), independent of
+how it is transcribed.
+
+One step is an ordered list of phases with explicit transitions::
+
+    stance (left foot pinned, αT)  →  lift-off  →  flight ((1−α)T)
+        →  impact of the right foot at (S, 0) (eq. 50)  →  leg swap K (eq. 13)
+        and shift by −S (eqs. 10–12)  →  start of the next step
+
+The problem owns the dynamics, the phases, the transition maps, the limits,
+the constraints to enforce and the cost; transcriptions (collocation, the
+paper's adjoint method) only read it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from ..config import Config
+from ..models.biped import BASE_LINK, FEET, JOINTS, biped_urdf
+from ..models.dynamics import BASE_DOFS, PlanarDynamics
+from .costs import EnergyCost, all_costs
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A phase of the step: ``contact`` is the pinned point frame (None in flight)."""
+
+    name: str
+    contact: str | None
+    intervals: int
+
+
+@dataclass
+class GaitProblem:
+    config: Config
+    urdf: str = field(init=False)
+    dyn: PlanarDynamics = field(init=False)
+
+    def __post_init__(self):
+        r = self.config.robot
+        self.urdf = biped_urdf(r)
+        self.joints = JOINTS
+        self.base_link = BASE_LINK
+        self.stance_foot = FEET["left"]
+        self.swing_foot = FEET["right"]
+        self.dyn = PlanarDynamics(self.urdf, JOINTS, (self.stance_foot, self.swing_foot), r.gravity)
+        s = self.config.solver
+        self.phases = (Phase("stance", self.stance_foot, s.intervals_stance),
+                       Phase("flight", None, s.intervals_flight))
+
+    # ----------------------------------------------------------- geometry
+    @property
+    def nq(self) -> int:
+        return self.dyn.nq
+
+    @property
+    def n_joints(self) -> int:
+        return self.dyn.n_joints
+
+    @property
+    def coordinate_names(self) -> list[str]:
+        return [f"base_{b}" for b in BASE_DOFS] + list(self.joints)
+
+    @cached_property
+    def mirror(self) -> dict[str, str]:
+        """Leg-swap map of eq. (13): joint → joint."""
+        return {j: (j.replace("left", "right") if "left" in j else j.replace("right", "left"))
+                for j in self.joints}
+
+    @cached_property
+    def K(self) -> np.ndarray:
+        """Leg-swap matrix on planar q (and v): base unchanged, legs swapped."""
+        K = np.zeros((self.nq, self.nq))
+        K[:3, :3] = np.eye(3)
+        for i, j in enumerate(self.joints):
+            K[3 + i, 3 + self.joints.index(self.mirror[j])] = 1.0
+        return K
+
+    @property
+    def step_vector(self) -> np.ndarray:
+        """Shift of q over one step (eq. 12): S along x."""
+        e = np.zeros(self.nq)
+        e[0] = self.config.gait.step_length
+        return e
+
+    @property
+    def landing_point(self) -> np.ndarray:
+        return np.array([self.config.gait.step_length, 0.0])
+
+    def next_step_start(self, q_end, v_plus):
+        """Eqs. (10)–(12) with (24)–(25): the state after landing, expressed as
+        the start of the next step (legs swapped, shifted back by S)."""
+        return self.K @ q_end - self.step_vector, self.K @ v_plus
+
+    # ------------------------------------------------------------- limits
+    @cached_property
+    def joint_actuators(self):
+        r = self.config.robot
+        return [r.hip if j.endswith("hip") else r.knee for j in self.joints]
+
+    @property
+    def q_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        on = self.config.constraints.joint_limits
+        lo = np.array([a.lower if on else -np.pi for a in self.joint_actuators])
+        hi = np.array([a.upper if on else np.pi for a in self.joint_actuators])
+        return lo, hi
+
+    @property
+    def tau_limit(self) -> np.ndarray:
+        on = self.config.constraints.torque_limits
+        return np.array([a.torque_limit if on else np.inf for a in self.joint_actuators])
+
+    @property
+    def speed_limit(self) -> np.ndarray:
+        on = self.config.constraints.speed_limits
+        return np.array([a.speed_limit if on else np.inf for a in self.joint_actuators])
+
+    # --------------------------------------------------------------- cost
+    @cached_property
+    def costs(self) -> dict[str, EnergyCost]:
+        joule = tuple(a.joule_coefficient for a in self.joint_actuators)
+        return all_costs(joule, self.config.cost.regeneration)
+
+    @property
+    def cost(self) -> EnergyCost:
+        return self.costs[self.config.cost.name]

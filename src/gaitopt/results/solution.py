@@ -1,0 +1,147 @@
+"""The frozen result of a solve: plain arrays + metadata + verification.
+
+Built from solver-agnostic *raw* arrays: per phase the values on 2N+1
+Hermite–Simpson points (knots and midpoints) of q, v, a, τ, f, plus α and the
+landing impulse.  Views, tables and files are functions of a Solution.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from ..config import Config, to_dict
+from ..problem.gait import GaitProblem
+from .actuators import by_type, joint_requirements
+from .sampling import sample_phase
+from .verify import failed_checks, verify
+
+MIN_ROWS = 240
+QUADRATURE_SAMPLES = 24  # per interval, for costs and peaks (the CSV is coarser)
+
+
+@dataclass(frozen=True)
+class Solution:
+    config: Config
+    status: str                 # optimal | acceptable | infeasible | max-iterations | ...
+    success: bool               # the solver converged (status == optimal)
+    solver: str
+    iterations: int
+    solve_time_s: float
+    alpha: float
+    cost_name: str
+    objective: float            # value the solver minimised (incl. regularisation)
+    costs: dict                 # every cost as mean over the step (W; torque-squared (N m)²)
+    mirror: dict
+    verification: dict
+    failed_checks: tuple
+    actuators: dict             # per joint, Table III figures over one step
+    actuator_types: dict        # hip / knee over a stride (the paper's Table III)
+    total_mean_power_W: float   # Σ joints' mean net power (paper's "total consumption power")
+    cost_of_transport: float    # mean positive mechanical power / (m g v)
+    worst_constraint: tuple     # (name, violation) of the NLP constraints
+    urdf: str
+    joints: tuple
+    stance_foot: str
+    samples: dict = field(repr=False)   # t, phase, q, v, a, tau, f (columns = samples)
+    raw: dict = field(repr=False)
+    message: str = ""
+
+    @property
+    def verified(self) -> bool:
+        return not self.failed_checks
+
+    @property
+    def ok(self) -> bool:
+        return self.success and self.verified
+
+
+def _freeze(arrays: dict) -> MappingProxyType:
+    out = {}
+    for k, v in arrays.items():
+        if isinstance(v, np.ndarray):
+            v = v.copy()
+            v.setflags(write=False)
+        elif isinstance(v, dict):
+            v = _freeze(v)
+        out[k] = v
+    return MappingProxyType(out)
+
+
+def dense_samples(problem: GaitProblem, raw: dict, per: int | None = None) -> dict:
+    """Samples over the step: ``per`` per interval (default: enough for
+    MIN_ROWS rows) plus both ends of each phase."""
+    T = problem.config.gait.step_period
+    a = raw["alpha"]
+    total_intervals = sum(ph.intervals for ph in problem.phases)
+    per = per or max(2, math.ceil(MIN_ROWS / total_intervals))
+    parts, labels = [], []
+    t0 = 0.0
+    for ph in problem.phases:
+        dur = a * T if ph.name == "stance" else (1 - a) * T
+        s = sample_phase(raw[ph.name], t0, dur, per)
+        parts.append(s)
+        labels += [ph.name] * len(s["t"])
+        t0 += dur
+    out = {k: (np.concatenate([p[k] for p in parts]) if k == "t" else np.hstack([p[k] for p in parts]))
+           for k in parts[0]}
+    out["phase"] = np.array(labels)
+    return out
+
+
+def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: bool, solver: str,
+                   iterations: int, solve_time: float, objective: float,
+                   worst_constraint: tuple = ("none", 0.0), message: str = "") -> Solution:
+    cfg = problem.config
+    T = cfg.gait.step_period
+    smp = dense_samples(problem, raw)
+    fine = dense_samples(problem, raw, per=QUADRATURE_SAMPLES)   # for integrals and peaks
+    omega, tau, t = fine["v"][3:], fine["tau"], fine["t"]
+    costs = {name: float(np.trapezoid(c.integrand(tau, omega), t) / T) for name, c in problem.costs.items()}
+    per_joint = {j: joint_requirements(t, omega[i], tau[i], T) for i, j in enumerate(problem.joints)}
+    types = by_type(per_joint, problem.mirror)
+    fig = verify(problem, raw)
+    bad = tuple(failed_checks(problem, fig))
+    mgv = problem.dyn.total_mass * cfg.robot.gravity * cfg.gait.speed
+    return Solution(
+        config=cfg, status=status, success=success, solver=solver, iterations=iterations,
+        solve_time_s=solve_time, alpha=float(raw["alpha"]), cost_name=cfg.cost.name,
+        objective=float(objective), costs=costs, mirror=dict(problem.mirror), verification=fig,
+        failed_checks=bad, actuators=per_joint, actuator_types=types,
+        total_mean_power_W=float(sum(v["mean_power_W"] for v in per_joint.values())),
+        cost_of_transport=costs["positive-work"] / mgv,
+        worst_constraint=tuple(worst_constraint), urdf=problem.urdf, joints=tuple(problem.joints),
+        stance_foot=problem.stance_foot, samples=_freeze(smp), raw=_freeze(raw), message=message)
+
+
+def solution_dict(sol: Solution) -> dict:
+    """Everything in solution.json (no arrays)."""
+    from .actuators import PAPER_TABLE_III
+    from ..problem.costs import UNITS
+    return {
+        "config": to_dict(sol.config),
+        "status": sol.status,
+        "success": sol.success,
+        "verified": sol.verified,
+        "failed_checks": list(sol.failed_checks),
+        "message": sol.message,
+        "solver": sol.solver,
+        "iterations": sol.iterations,
+        "solve_time_s": sol.solve_time_s,
+        "alpha": sol.alpha,
+        "cost": {"name": sol.cost_name, "objective": sol.objective,
+                 "regularization": sol.config.cost.regularization},
+        "costs": {k: {"value": v, "unit": UNITS[k]} for k, v in sol.costs.items()},
+        "mirror": sol.mirror,
+        "verification": sol.verification,
+        "worst_constraint": {"name": sol.worst_constraint[0], "violation": sol.worst_constraint[1]},
+        "actuators": sol.actuators,
+        "actuator_types": sol.actuator_types,
+        "total_mean_power_W": sol.total_mean_power_W,
+        "cost_of_transport": sol.cost_of_transport,
+        "joints": list(sol.joints),
+        "stance_foot": sol.stance_foot,
+        "paper_table_iii": PAPER_TABLE_III,
+    }

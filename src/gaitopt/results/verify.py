@@ -1,0 +1,165 @@
+"""Independent checks of a solution, from its own numbers only.
+
+- re-integration: each phase from the solution's start state under its
+  (interpolated) torques with an adaptive 8th-order integrator (DOP853),
+  stance with the foot pinned (eq. 6), flight free (eq. 8); largest defect;
+- energy balance: actuator work − impact loss − change of mechanical energy
+  over the step (zero for an exact solution), in W;
+- periodicity through the numerically recomputed impact map (eq. 50) and K;
+- worst constraint values: least normal force, largest friction ratio, least
+  foot clearance, largest torque/speed relative to its limit.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ..problem.gait import GaitProblem
+from .sampling import controls, sample_phase
+
+DENSE = 24  # samples per interval for quadratures and defects
+
+
+def _reintegrate(problem: GaitProblem, ph: dict, contact, t0, duration, times):
+    dyn = problem.dyn
+    nq = problem.nq
+    tau = controls(ph, t0, duration)
+
+    def rhs(t, x):
+        a, _ = dyn.forward(x[:nq], x[nq:], tau(t), contact)
+        return np.concatenate([x[nq:], a])
+
+    x0 = np.concatenate([ph["q"][:, 0], ph["v"][:, 0]])
+    sol = solve_ivp(rhs, (t0, t0 + duration), x0, method="DOP853", rtol=1e-10, atol=1e-10,
+                    t_eval=np.clip(times, t0, t0 + duration))
+    if not sol.success:  # pragma: no cover - integrator failure is reported as a huge defect
+        return np.full((2 * nq, len(times)), np.inf), False
+    return sol.y, True
+
+
+def _interval_defect(problem: GaitProblem, ph: dict, contact, t0, duration):
+    """Largest state error at each knot when re-integrating every interval
+    from its own knot (local accuracy, free of open-loop amplification)."""
+    dyn, nq = problem.dyn, problem.nq
+    tau = controls(ph, t0, duration)
+    N = (ph["q"].shape[1] - 1) // 2
+    h = duration / N
+    worst_q = worst_v = 0.0
+
+    def rhs(t, x):
+        a, _ = dyn.forward(x[:nq], x[nq:], tau(t), contact)
+        return np.concatenate([x[nq:], a])
+
+    for k in range(N):
+        x0 = np.concatenate([ph["q"][:, 2 * k], ph["v"][:, 2 * k]])
+        ta = t0 + k * h
+        sol = solve_ivp(rhs, (ta, ta + h), x0, method="DOP853", rtol=1e-11, atol=1e-11)
+        y = sol.y[:, -1]
+        worst_q = max(worst_q, float(np.max(np.abs(y[:nq] - ph["q"][:, 2 * k + 2]))))
+        worst_v = max(worst_v, float(np.max(np.abs(y[nq:] - ph["v"][:, 2 * k + 2]))))
+    return worst_q, worst_v
+
+
+def verify(problem: GaitProblem, raw: dict) -> dict:
+    """Verification figures (a flat dict of floats) for unpacked collocation
+    arrays ``raw`` (see Transcription.unpack)."""
+    cfg = problem.config
+    dyn = problem.dyn
+    T = cfg.gait.step_period
+    alpha = raw["alpha"]
+    durations = {"stance": alpha * T, "flight": (1 - alpha) * T}
+    starts = {"stance": 0.0, "flight": alpha * T}
+    out: dict[str, float] = {}
+    dq_max, dv_max, iq_max, iv_max = 0.0, 0.0, 0.0, 0.0
+    work = 0.0
+    samples = {}
+    for ph in problem.phases:
+        d = raw[ph.name]
+        smp = sample_phase(d, starts[ph.name], durations[ph.name], DENSE)
+        samples[ph.name] = smp
+        y, ok = _reintegrate(problem, d, ph.contact, starts[ph.name], durations[ph.name], smp["t"])
+        dq_max = max(dq_max, float(np.max(np.abs(y[: problem.nq] - smp["q"]))))
+        dv_max = max(dv_max, float(np.max(np.abs(y[problem.nq:] - smp["v"]))))
+        iq, iv = _interval_defect(problem, d, ph.contact, starts[ph.name], durations[ph.name])
+        iq_max, iv_max = max(iq_max, iq), max(iv_max, iv)
+        power = np.sum(smp["tau"] * smp["v"][3:], axis=0)
+        work += float(np.trapezoid(power, smp["t"]))
+    out["reintegration_position_defect"] = dq_max
+    out["reintegration_velocity_defect"] = dv_max
+    out["interval_position_defect"] = iq_max
+    out["interval_velocity_defect"] = iv_max
+
+    q0, v0 = raw["stance"]["q"][:, 0], raw["stance"]["v"][:, 0]
+    qT, vT = raw["flight"]["q"][:, -1], raw["flight"]["v"][:, -1]
+    v_plus, impulse = dyn.impact(qT, vT, problem.swing_foot)
+    loss = float(dyn.kinetic(qT, vT)) - float(dyn.kinetic(qT, v_plus))
+    q_next, v_next = problem.next_step_start(qT, v_plus)
+    e0 = dyn.energy(q0, v0)
+    e_end = dyn.energy(q_next, v_next)
+    out["actuator_work_W"] = work / T
+    out["impact_loss_W"] = loss / T
+    out["energy_change_W"] = (e_end - e0) / T
+    out["energy_balance_residual_W"] = (work - loss - (e_end - e0)) / T
+    out["periodicity_q"] = float(np.max(np.abs(q_next - q0)))
+    out["periodicity_v"] = float(np.max(np.abs(v_next - v0)))
+
+    st, fl = samples["stance"], samples["flight"]
+    pos = problem.dyn.point_pos
+    foot = np.hstack([np.array(pos[problem.stance_foot](st["q"][:, j])) for j in range(st["q"].shape[1])])
+    out["stance_foot_drift"] = float(np.max(np.abs(foot)))
+    fx, fz = st["f"]
+    out["min_normal_force_N"] = float(fz.min())
+    out["max_friction_ratio"] = float(np.max(np.abs(fx) / np.maximum(fz, 1e-9)))
+    out["landing_impulse_normal_Ns"] = float(impulse[1])
+    out["landing_friction_ratio"] = float(abs(impulse[0]) / max(impulse[1], 1e-9))
+    z_sw_st = [float(pos[problem.swing_foot](st["q"][:, j])[1]) for j in range(st["q"].shape[1])]
+    n_fl = fl["q"].shape[1]
+    z_lift = [float(pos[problem.stance_foot](fl["q"][:, j])[1]) for j in range(DENSE, n_fl)]
+    z_land = [float(pos[problem.swing_foot](fl["q"][:, j])[1]) for j in range(n_fl - DENSE)]
+    out["min_foot_clearance_m"] = float(min(z_sw_st + z_lift + z_land))
+    tau_all = np.hstack([st["tau"], fl["tau"]])
+    om_all = np.hstack([st["v"][3:], fl["v"][3:]])
+    q_all = np.hstack([st["q"][3:], fl["q"][3:]])
+    lim_t = np.array([a.torque_limit for a in problem.joint_actuators])
+    lim_w = np.array([a.speed_limit for a in problem.joint_actuators])
+    out["max_torque_ratio"] = float(np.max(np.abs(tau_all) / lim_t[:, None]))
+    out["max_speed_ratio"] = float(np.max(np.abs(om_all) / lim_w[:, None]))
+    lo = np.array([a.lower for a in problem.joint_actuators])
+    hi = np.array([a.upper for a in problem.joint_actuators])
+    out["max_joint_limit_violation_rad"] = float(np.max(np.maximum(lo[:, None] - q_all, 0)
+                                                        + np.maximum(q_all - hi[:, None], 0)))
+    return out
+
+
+def failed_checks(problem: GaitProblem, fig: dict) -> list[str]:
+    """Names of the verification figures outside their tolerances."""
+    s, c = problem.config.solver, problem.config.constraints
+    bad = []
+    tol_q = s.verify_state_tol
+    tol_ol = s.verify_open_loop_tol
+    checks = [
+        ("interval_position_defect", fig["interval_position_defect"] <= tol_q),
+        ("interval_velocity_defect", fig["interval_velocity_defect"] <= 20 * tol_q),
+        ("reintegration_position_defect", fig["reintegration_position_defect"] <= tol_ol),
+        ("reintegration_velocity_defect", fig["reintegration_velocity_defect"] <= 20 * tol_ol),
+        ("energy_balance_residual_W", abs(fig["energy_balance_residual_W"]) <= s.verify_power_tol),
+        ("periodicity_q", fig["periodicity_q"] <= 1e-6),
+        ("periodicity_v", fig["periodicity_v"] <= 1e-5),
+        ("stance_foot_drift", fig["stance_foot_drift"] <= tol_q),
+    ]
+    eps = 1e-6
+    if c.unilateral:
+        checks += [("min_normal_force_N", fig["min_normal_force_N"] >= -1e-3),
+                   ("landing_impulse_normal_Ns", fig["landing_impulse_normal_Ns"] >= -1e-6)]
+    if c.friction:
+        checks += [("max_friction_ratio", fig["max_friction_ratio"] <= c.mu + 1e-3),
+                   ("landing_friction_ratio", fig["landing_friction_ratio"] <= c.mu + 1e-6)]
+    if c.clearance:
+        checks.append(("min_foot_clearance_m", fig["min_foot_clearance_m"] >= -1e-3))
+    if c.torque_limits:
+        checks.append(("max_torque_ratio", fig["max_torque_ratio"] <= 1 + eps))
+    if c.speed_limits:
+        checks.append(("max_speed_ratio", fig["max_speed_ratio"] <= 1 + 1e-3))
+    if c.joint_limits:
+        checks.append(("max_joint_limit_violation_rad", fig["max_joint_limit_violation_rad"] <= 1e-3))
+    return [name for name, ok in checks if not ok]

@@ -1,0 +1,121 @@
+"""IPOPT through casadi: options, faithful status mapping, progress.
+
+IPOPT's ``return_status`` maps onto gaitopt's statuses; only ``optimal`` is
+success.  ``acceptable`` (converged to IPOPT's looser acceptable tolerances)
+is reported as such and is *not* success.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import casadi as cs
+import numpy as np
+
+STATUS = {
+    "Solve_Succeeded": "optimal",
+    "Solved_To_Acceptable_Level": "acceptable",
+    "Infeasible_Problem_Detected": "infeasible",
+    "Maximum_Iterations_Exceeded": "max-iterations",
+    "Maximum_CpuTime_Exceeded": "time-limit",
+    "Maximum_WallTime_Exceeded": "time-limit",
+    "Restoration_Failed": "restoration-failed",
+    "Search_Direction_Becomes_Too_Small": "search-direction-too-small",
+    "Diverging_Iterates": "diverging",
+    "User_Requested_Stop": "interrupted",
+    "Invalid_Number_Detected": "invalid-number",
+    "Error_In_Step_Computation": "step-error",
+    "Not_Enough_Degrees_Of_Freedom": "too-few-degrees-of-freedom",
+    "Infeasible_Problem_Detected ": "infeasible",
+}
+
+Progress = Callable[[int, float, float], None]   # (iteration, objective, constraint violation)
+
+
+@dataclass(frozen=True)
+class NlpResult:
+    x: np.ndarray
+    g: np.ndarray
+    f: float
+    status: str
+    success: bool
+    iterations: int
+    solve_time: float
+    ipopt_status: str
+    lam_g: np.ndarray
+
+
+class _IterationCallback(cs.Callback):
+    """Forwards IPOPT iterations to a progress function."""
+
+    def __init__(self, nx, ng, progress: Progress, lbg, ubg):
+        cs.Callback.__init__(self)
+        self.nx, self.ng, self.progress = nx, ng, progress
+        self.lbg, self.ubg = lbg, ubg
+        self.it = 0
+        self.construct("gaitopt_progress", {})
+
+    def get_n_in(self):
+        return cs.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return cs.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        n = cs.nlpsol_out(i)
+        if n in ("f",):
+            return cs.Sparsity.scalar()
+        if n in ("x", "lam_x"):
+            return cs.Sparsity.dense(self.nx)
+        if n in ("g", "lam_g"):
+            return cs.Sparsity.dense(self.ng)
+        return cs.Sparsity(0, 0)
+
+    def eval(self, arg):
+        g = np.array(arg[1]).ravel()
+        viol = float(np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0.0))
+        self.progress(self.it, float(arg[0]), viol)
+        self.it += 1
+        return [0]
+
+
+def solve_nlp(nlp: dict, x0, lbx, ubx, lbg, ubg, *, max_iter=3000, tol=1e-8,
+              linear_solver="mumps", progress: Progress | None = None,
+              print_level: int = 0) -> NlpResult:
+    opts = {
+        "expand": True,
+        "print_time": False,
+        "ipopt": {
+            "max_iter": max_iter,
+            "tol": tol,
+            "linear_solver": linear_solver,
+            "print_level": print_level,
+            "sb": "yes",
+            "mu_strategy": "adaptive",
+            "nlp_scaling_method": "gradient-based",
+            "bound_relax_factor": 1e-10,
+        },
+    }
+    cb = None
+    if progress is not None:
+        cb = _IterationCallback(nlp["x"].shape[0], nlp["g"].shape[0], progress, lbg, ubg)
+        opts["iteration_callback"] = cb
+    solver = cs.nlpsol("gaitopt", "ipopt", nlp, opts)
+    t0 = time.perf_counter()
+    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    elapsed = time.perf_counter() - t0
+    st = solver.stats()
+    raw = st.get("return_status", "unknown")
+    status = STATUS.get(raw, "error")
+    return NlpResult(
+        x=np.array(sol["x"]).ravel(), g=np.array(sol["g"]).ravel(), f=float(sol["f"]),
+        status=status, success=(status == "optimal") and bool(st.get("success", False)),
+        iterations=int(st.get("iter_count", -1)), solve_time=elapsed, ipopt_status=raw,
+        lam_g=np.array(sol["lam_g"]).ravel())
