@@ -139,7 +139,7 @@ class Solver:
     intervals per phase."""
 
     name: Literal["collocation", "adjoint-cg"] = "collocation"
-    intervals_stance: int = 48
+    intervals_stance: int = 60
     intervals_flight: int = 12
     max_iter: int = 3000
     tol: float = 1e-8
@@ -317,9 +317,6 @@ def validate(cfg: Config) -> None:
                           f"stance the hip travels about alpha_min*S = {g.alpha_min * g.step_length:.2f} m "
                           f"but the leg spans at most {reach:.2f} m; use step_length < "
                           f"{reach / g.alpha_min:.2f} or a smaller gait.alpha_min")
-    if g.step_length > 4 * r.leg_length + 0.5 * r.gravity * g.step_period**2 * 4:
-        raise ConfigError("gait.step_length", f"{g.step_length} m in {g.step_period} s is beyond any "
-                          "jump these legs can make; shorten the step or lengthen the period")
     c = cfg.constraints
     _positive("constraints.mu", c.mu)
     if cfg.cost.regularization < 0:

@@ -1,0 +1,182 @@
+"""gaitopt's planar dynamics (ADAM + casadi) against Pinocchio, the independent oracle.
+
+On ≥ 20 random states (seeded, large pitch and joint angles, fast velocities)
+plus a few hand-picked extreme ones, and on the default robot as well as a
+robot whose every link parameter (length, mass, COM, inertia) and gravity
+differ from the defaults, checks within 1e-9:
+
+    M (crba, symmetrised), h (nle), foot position, foot Jacobian
+    (LOCAL_WORLD_ALIGNED, linear x/z rows), J̇v (classical foot acceleration
+    at zero q̈), COM, kinetic and potential energy, total mass.
+
+The last tests check that the comparison has teeth: a 1 % mass change in one
+thigh only, or a 1 mm longer shin on one side, is caught.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gaitopt.config import Link, Robot
+from gaitopt.models.biped import FEET, JOINTS, biped_urdf
+from gaitopt.models.dynamics import PlanarDynamics
+
+from pin_oracle import Oracle, perturbed_urdf
+
+TOL = 1e-9
+N_RANDOM = 24
+
+CUSTOM = Robot(
+    torso=Link(0.55, 14.0, com=0.21, inertia=0.61),
+    thigh=Link(0.37, 6.5, com=0.12, inertia=0.093),
+    shin=Link(0.29, 3.1, com=0.19, inertia=0.021),
+    hip_width=0.27,
+    gravity=7.3,
+)
+ROBOTS = {"default": Robot(), "custom": CUSTOM}
+
+
+def random_states(n: int = N_RANDOM, seed: int = 20240611):
+    """(q, v) pairs: n random ones (pitch and joints anywhere in ±π) plus extremes."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        q = np.concatenate([rng.uniform(-2, 2, 2), rng.uniform(-np.pi, np.pi, 5)])
+        v = rng.uniform(-10, 10, 7)
+        out.append((q, v))
+    out.append((np.zeros(7), np.zeros(7)))                                   # standing still
+    out.append((np.array([0.3, 0.9, np.pi / 2, 0, 0, 0, 0]), np.ones(7)))   # torso horizontal
+    out.append((np.array([0, 0, np.pi, np.pi, np.pi, -np.pi, 2.6]), -3 * np.ones(7)))  # upside down
+    out.append((np.array([1, -1, -2.5, 2.0, 2.6, -2.0, 0.0]), np.array([5, -5, 12, -15, 20, 15, -20.0])))
+    return out
+
+
+STATES = random_states()
+
+
+@pytest.fixture(scope="module", params=list(ROBOTS))
+def pair(request):
+    robot = ROBOTS[request.param]
+    urdf = biped_urdf(robot)
+    dyn = PlanarDynamics(urdf, JOINTS, tuple(FEET.values()), robot.gravity)
+    return request.param, robot, dyn, Oracle(urdf, robot.gravity)
+
+
+def _np(x):
+    return np.array(x, dtype=float)
+
+
+def _close(actual, expected, what, k, tol=TOL):
+    err = float(np.max(np.abs(np.asarray(actual) - np.asarray(expected))))
+    assert err <= tol, f"{what}: state #{k} differs from Pinocchio by {err:.3g} (> {tol:g})"
+    return err
+
+
+def test_oracle_is_the_planar_model():
+    """The Pinocchio model is built in gaitopt's coordinates: same joint order,
+    base translation in world, pitch about +y (a +pitch tilts the torso
+    forward, so the torso's top moves to +x)."""
+    o = Oracle.from_robot(Robot())
+    assert list(o.perm) == list(range(7))
+    q = np.array([0.1, 0.2, 0.3, 0, 0, 0, 0])
+    import pinocchio as pin
+    pin.framesForwardKinematics(o.model, o.data, o.to_pin(q))
+    torso = o.data.oMf[o.model.getFrameId("torso")]
+    np.testing.assert_allclose(torso.translation[[0, 2]], [0.1, 0.2], atol=1e-15)
+    c, s = np.cos(0.3), np.sin(0.3)
+    np.testing.assert_allclose(torso.rotation, [[c, 0, s], [0, 1, 0], [-s, 0, c]], atol=1e-15)
+    # foot straight below the hip at zero joint angles, a leg length down
+    np.testing.assert_allclose(o.foot_pos(np.zeros(7), "left_foot"), [0, -0.6], atol=1e-15)
+
+
+def test_mass_matrix(pair):
+    name, robot, dyn, o = pair
+    for k, (q, _) in enumerate(STATES):
+        M = _np(dyn.M(q))
+        _close(M, o.M(q), f"{name} M", k)
+        np.testing.assert_allclose(M, M.T, atol=1e-12)
+    assert dyn.total_mass == pytest.approx(o.mass, abs=1e-12)
+    assert dyn.total_mass == pytest.approx(robot.total_mass, abs=1e-12)
+
+
+def test_bias_forces(pair):
+    name, _, dyn, o = pair
+    for k, (q, v) in enumerate(STATES):
+        _close(_np(dyn.h(q, v)).ravel(), o.h(q, v), f"{name} h", k)
+        # gravity part alone (v = 0) — separates a gravity error from a Coriolis one
+        _close(_np(dyn.h(q, 0 * v)).ravel(), o.h(q, 0 * v), f"{name} g(q)", k)
+
+
+@pytest.mark.parametrize("foot", list(FEET.values()))
+def test_foot_kinematics(pair, foot):
+    name, _, dyn, o = pair
+    for k, (q, v) in enumerate(STATES):
+        _close(_np(dyn.point_pos[foot](q)).ravel(), o.foot_pos(q, foot), f"{name} {foot} position", k)
+        _close(_np(dyn.point_jac[foot](q)), o.foot_jac(q, foot), f"{name} {foot} Jacobian", k)
+        _close(_np(dyn.point_jdotv[foot](q, v)).ravel(), o.foot_jdotv(q, v, foot),
+               f"{name} {foot} Jdot v", k)
+
+
+def test_com_and_energy(pair):
+    name, _, dyn, o = pair
+    for k, (q, v) in enumerate(STATES):
+        _close(_np(dyn.com(q)).ravel(), o.com(q), f"{name} COM", k)
+        _close(float(dyn.kinetic(q, v)), o.kinetic(q, v), f"{name} kinetic energy", k)
+        _close(float(dyn.potential(q)), o.potential(q), f"{name} potential energy", k)
+
+
+def test_forward_dynamics_free(pair):
+    """dyn.forward in flight is Pinocchio's ABA."""
+    import pinocchio as pin
+    name, _, dyn, o = pair
+    rng = np.random.default_rng(7)
+    for k, (q, v) in enumerate(STATES[:8]):
+        tau = rng.uniform(-100, 100, 4)
+        a, f = dyn.forward(q, v, tau, None)
+        a_pin = o.from_pin(pin.aba(o.model, o.data, o.to_pin(q), o.to_pin(v), o.to_pin(np.r_[0, 0, 0, tau])))
+        _close(a, a_pin, f"{name} forward (flight)", k, tol=1e-8 * max(1.0, np.abs(a_pin).max()))
+        assert np.all(f == 0)
+
+
+@pytest.mark.parametrize("foot", list(FEET.values()))
+def test_forward_dynamics_pinned(pair, foot):
+    """dyn.forward with a contact: Pinocchio's inverse dynamics of (q, v, a)
+    equals Bτ + Jᵀf and the foot's acceleration is zero."""
+    name, _, dyn, o = pair
+    rng = np.random.default_rng(11)
+    for k, (q, v) in enumerate(STATES[:8]):
+        tau = rng.uniform(-100, 100, 4)
+        a, f = dyn.forward(q, v, tau, foot)
+        J = o.foot_jac(q, foot)
+        scale = max(1.0, np.abs(o.M(q) @ a).max(), np.abs(f).max())
+        _close(o.rnea(q, v, a) - J.T @ f, np.r_[0, 0, 0, tau], f"{name} pinned dynamics", k, tol=1e-10 * scale)
+        _close(J @ a + o.foot_jdotv(q, v, foot), 0.0, f"{name} pinned foot acceleration", k,
+               tol=1e-10 * max(1.0, np.abs(a).max()))
+
+
+# ------------------------------------------------------------- the checks can fail
+@pytest.mark.parametrize("link,factor", [("left_thigh", 1.01), ("right_shin", 0.99)])
+def test_oracle_detects_one_sided_mass_change(link, factor):
+    """If one leg's link were 1 % heavier in gaitopt than in the URDF, the
+    comparisons above would fail (by orders of magnitude over TOL)."""
+    robot = Robot()
+    urdf = biped_urdf(robot)
+    dyn = PlanarDynamics(urdf, JOINTS, tuple(FEET.values()), robot.gravity)
+    bad = Oracle(perturbed_urdf(urdf, link, factor), robot.gravity)
+    q, v = STATES[0]
+    assert np.max(np.abs(_np(dyn.M(q)) - bad.M(q))) > 1e3 * TOL
+    assert np.max(np.abs(_np(dyn.h(q, v)).ravel() - bad.h(q, v))) > 1e3 * TOL
+
+
+def test_oracle_detects_one_sided_length_change():
+    robot = Robot()
+    urdf = biped_urdf(robot)
+    dyn = PlanarDynamics(urdf, JOINTS, tuple(FEET.values()), robot.gravity)
+    tip = f'<joint name="right_ankle_fixed" type="fixed"><parent link="right_shin"/><child link="right_foot"/>' \
+          f'<origin xyz="0 0 -0.3"'
+    assert tip in urdf
+    bad = Oracle(urdf.replace(tip, tip.replace("-0.3", "-0.301")), robot.gravity)
+    q, v = STATES[1]
+    assert np.max(np.abs(_np(dyn.point_pos["right_foot"](q)).ravel() - bad.foot_pos(q, "right_foot"))) > 1e-4
+    assert np.max(np.abs(_np(dyn.point_jdotv["right_foot"](q, v)).ravel()
+                         - bad.foot_jdotv(q, v, "right_foot"))) > 1e-4
