@@ -17,6 +17,14 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/gaitopt solve --out out/demo
 
+# figures for the docs: solve the default case, small PNGs + GIF into docs/figures (commit-sized)
+figures: $(STAMP)
+	$(BIN)/gaitopt solve --quiet --out out/figures
+	$(BIN)/gaitopt plot out/figures --out docs/figures --formats png --dpi 100 --steps 2
+	$(BIN)/gaitopt snapshots out/figures --out docs/figures --formats png --dpi 100
+	$(BIN)/gaitopt animate out/figures --out docs/figures --dpi 80 --no-mp4
+	$(BIN)/gaitopt report out/figures
+
 test: $(STAMP)
 	$(BIN)/python -m pytest
 

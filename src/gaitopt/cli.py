@@ -85,11 +85,11 @@ def _progress(quiet: bool):
     return prog, cb
 
 
-def print_summary(sol, out=sys.stdout) -> None:
+def print_summary(sol, out=None) -> None:
     from .results.actuators import format_table
 
     v = sol.verification
-    w = out.write
+    w = (out or sys.stdout).write
     w(f"status: {sol.status} ({'converged' if sol.success else 'NOT converged'}), solver {sol.solver}, "
       f"{sol.iterations} iterations, {sol.solve_time_s:.1f} s\n")
     if sol.message:

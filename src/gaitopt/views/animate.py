@@ -1,0 +1,126 @@
+"""Animated GIF (and MP4 where an ffmpeg is available) of several steps of running.
+
+Real time by default: frame k shows time k·speed/fps.  The MP4 needs an
+ffmpeg executable; one from the optional pip package ``imageio-ffmpeg`` is
+used if no ``ffmpeg`` is on PATH, otherwise the MP4 is skipped.
+"""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+from . import style
+from .data import Run, stance_foot_of_step, state_at
+from .kinematics import StickModel
+from .snapshots import draw_figure, draw_ground
+
+
+def frame_times(run: Run, count: int, fps: float, speed: float = 1.0) -> np.ndarray:
+    """Times shown by the frames: every speed/fps seconds over ``count`` steps."""
+    dt = speed / fps
+    n = int(np.floor(count * run.step_period / dt + 1e-9))
+    return np.arange(max(n, 1)) * dt
+
+
+def ffmpeg_path() -> str | None:
+    """An ffmpeg executable: on PATH, else from imageio-ffmpeg, else None."""
+    exe = shutil.which("ffmpeg")
+    if exe:
+        return exe
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        return None
+    try:
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError:
+        return None
+
+
+@style.styled
+def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.0, dpi: int = 100,
+                  model: StickModel | None = None) -> list[np.ndarray]:
+    """RGB frames (H×W×3 uint8) of ``count`` steps, one every speed/fps seconds."""
+    import matplotlib.pyplot as plt
+
+    model = model or StickModel(run.urdf, run.joints)
+    times = frame_times(run, count, fps, speed)
+    states = [state_at(run, float(t)) for t in times]
+    com = np.array([model.com(q) for q, _, _ in states])
+    x_lo = min(q[0] for q, _, _ in states) - 0.55
+    x_hi = max(q[0] for q, _, _ in states) + 0.55
+    z_hi = 1.35
+    width = 7.2
+    fig, (ax,) = style.figure(width, min(5.0, 0.9 + width * (z_hi + 0.08) / (x_hi - x_lo)))
+    fig.set_dpi(dpi)
+    ax.set_xlim(x_lo, x_hi)
+    ax.set_ylim(-0.08, z_hi)
+    ax.set_aspect("equal", adjustable="box")
+    ax.grid(False)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
+    draw_ground(ax, x_lo, x_hi)
+    (trail,) = ax.plot([], [], color="#1b7837", lw=1.0, ls=(0, (3, 1.5)), zorder=2)
+    caption = ax.text(0.01, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=10,
+                      family="monospace")
+    g = run.solution["config"]["gait"]
+    ax.set_title(f"Running gait, S = {g['step_length']:g} m, T = {g['step_period']:g} s"
+                 + (" (real time)" if speed == 1 else f" ({speed:g}× real time)"), loc="left")
+    from matplotlib.lines import Line2D
+
+    from .snapshots import FEET_MARKER
+    ax.legend(handles=[Line2D([], [], color="#888888", label="contact foot", **FEET_MARKER),
+                       Line2D([], [], color="#1b7837", lw=1.0, ls=(0, (3, 1.5)), label="centre of mass")],
+              loc="upper right", frameon=False, fontsize=8)
+    frames, drawn = [], []
+    for i, (q, k, phase) in enumerate(states):
+        for a in drawn:
+            a.remove()
+        foot = stance_foot_of_step(run, k) if phase == "stance" else None
+        drawn = draw_figure(ax, model, q, stance=foot, lw=3.0, zorder=4)
+        trail.set_data(com[: i + 1, 0], com[: i + 1, 1])
+        where = f"stance on {foot.replace('_', ' ')}" if foot else "flight"
+        caption.set_text(f"t = {times[i]:5.3f} s   step {k + 1}/{count}   {where}")
+        fig.canvas.draw()
+        if i == 0:
+            fig.set_layout_engine("none")  # freeze the layout: same axes in every frame
+        frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+    plt.close(fig)
+    return frames
+
+
+def save_gif(frames: list[np.ndarray], path: Path, fps: float) -> Path:
+    """Looping GIF, each frame shown 1/fps s (GIF stores multiples of 10 ms)."""
+    from PIL import Image
+
+    images = [Image.fromarray(f).quantize(colors=64, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+              for f in frames]
+    images[0].save(path, save_all=True, append_images=images[1:], duration=round(1000.0 / fps),
+                   loop=0, optimize=True, disposal=1)
+    return path
+
+
+def save_mp4(frames: list[np.ndarray], path: Path, fps: float, exe: str) -> Path:
+    """H.264 MP4 through an ffmpeg executable (frames piped as raw RGB)."""
+    import subprocess
+
+    h, w = frames[0].shape[:2]
+    cmd = [exe, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}",
+           "-r", f"{fps:g}", "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264",
+           "-pix_fmt", "yuv420p", str(path)]
+    subprocess.run(cmd, input=b"".join(f.tobytes() for f in frames), check=True)
+    return path
+
+
+def write_animation(run: Run, out_dir: str | Path, count: int = 4, fps: float = 25.0, speed: float = 1.0,
+                    dpi: int = 100, mp4: bool = True) -> list[Path]:
+    """Write OUT/animation.gif (and OUT/animation.mp4 if an ffmpeg exists and ``mp4``)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    frames = render_frames(run, count, fps, speed, dpi)
+    paths = [save_gif(frames, out / "animation.gif", fps)]
+    exe = ffmpeg_path() if mp4 else None
+    if exe:
+        paths.append(save_mp4(frames, out / "animation.mp4", fps, exe))
+    return paths

@@ -1,0 +1,27 @@
+"""Shared fixtures: one default solve per test session."""
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MPLBACKEND", "Agg")  # headless before anything imports pyplot
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def default_solution():
+    """The default configuration solved once per session (about 20 s)."""
+    import gaitopt
+
+    return gaitopt.solve()
+
+
+@pytest.fixture(scope="session")
+def solved_dir(tmp_path_factory, default_solution):
+    """Directory with robot.urdf, trajectory.csv, solution.json of the default
+    configuration.  Treat it as read-only: copy it before writing into it."""
+    import gaitopt
+
+    d = tmp_path_factory.mktemp("solved")
+    gaitopt.write_outputs(default_solution, d)
+    return d

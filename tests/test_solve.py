@@ -1,0 +1,137 @@
+"""End-to-end solves: the default problem, other robots and speeds, the paper
+preset, and honest failure."""
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+import gaitopt
+from gaitopt import config as C
+from gaitopt.cli import main
+
+
+def _cfg(**sections):
+    cfg = C.Config()
+    for name, changes in sections.items():
+        cfg = dataclasses.replace(cfg, **{name: dataclasses.replace(getattr(cfg, name), **changes)})
+    C.validate(cfg)
+    return cfg
+
+
+def test_default_solves_and_verifies(default_solution):
+    sol = default_solution
+    assert sol.status == "optimal" and sol.success
+    assert sol.verified, sol.failed_checks
+    g = sol.config.gait
+    assert g.alpha_min - 1e-9 <= sol.alpha <= g.alpha_max + 1e-9
+    v = sol.verification
+    # the work-energy theorem over a periodic step: net work = impact loss
+    assert abs(v["energy_balance_residual_W"]) < 0.1
+    assert sol.costs["net-work"] == pytest.approx(v["impact_loss_W"], abs=0.2)
+    # positive work bounds net work; electrical adds Joule losses
+    assert sol.costs["positive-work"] >= sol.costs["net-work"]
+    assert sol.costs["electrical"] > sol.costs["positive-work"]
+    # limits respected (torques at collocation points are bounded exactly)
+    assert v["max_torque_ratio"] <= 1 + 1e-6 and v["max_speed_ratio"] <= 1
+    assert v["min_normal_force_N"] >= 0 and v["max_friction_ratio"] <= sol.config.constraints.mu + 1e-6
+    # Table III figures are consistent with each other
+    for j, row in sol.actuators.items():
+        assert row["peak_positive_power_W"] >= row["mean_power_W"] >= row["peak_negative_power_W"]
+        assert row["peak_torque_Nm"] >= row["rms_torque_Nm"] > 0
+    assert sol.total_mean_power_W == pytest.approx(sum(r["mean_power_W"] for r in sol.actuators.values()))
+    assert sol.total_mean_power_W == pytest.approx(sol.costs["net-work"], rel=1e-9)
+
+
+def test_solution_is_frozen(default_solution):
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        default_solution.status = "optimal"
+    with pytest.raises(ValueError):
+        default_solution.samples["tau"][0, 0] = 1.0
+    with pytest.raises(TypeError):
+        default_solution.samples["tau"] = None
+
+
+def test_solution_json_contents(solved_dir, default_solution):
+    d = json.loads((solved_dir / "solution.json").read_text())
+    for key in ("config", "status", "success", "solver", "iterations", "solve_time_s", "alpha", "cost",
+                "costs", "mirror", "verification", "actuators", "actuator_types", "total_mean_power_W",
+                "cost_of_transport"):
+        assert key in d, key
+    assert d["mirror"] == {"left_hip": "right_hip", "left_knee": "right_knee",
+                           "right_hip": "left_hip", "right_knee": "left_knee"}
+    assert set(d["costs"]) == {"net-work", "positive-work", "electrical", "torque-squared"}
+    assert d["config"]["gait"]["step_length"] == 0.5
+    for joint in ("left_hip", "left_knee", "right_hip", "right_knee"):
+        assert set(d["actuators"][joint]) >= {"peak_speed_rad_s", "peak_torque_Nm", "peak_positive_power_W",
+                                              "peak_negative_power_W", "mean_power_W", "rms_torque_Nm"}
+    assert (solved_dir / "robot.urdf").read_text().startswith("<?xml")
+
+
+OTHERS = {
+    "2 m/s": _cfg(gait={"step_length": 0.8, "step_period": 0.4}),
+    "long legs, heavy torso": _cfg(robot={"thigh": C.Link(0.4, 8.0), "shin": C.Link(0.45, 4.0, com=0.15),
+                                          "torso": C.Link(0.5, 30.0)}),
+    "electrical, 1.5 m/s": _cfg(gait={"step_length": 0.6, "step_period": 0.4},
+                                cost={"name": "electrical"}),
+}
+
+
+@pytest.mark.parametrize("name", list(OTHERS))
+def test_other_robots_and_speeds(name):
+    sol = gaitopt.solve(OTHERS[name])
+    assert sol.status == "optimal", sol.message
+    assert sol.verified, sol.failed_checks
+    assert abs(sol.verification["energy_balance_residual_W"]) < sol.config.solver.verify_power_tol
+
+
+def test_paper_preset_drives_net_work_to_the_impact_loss():
+    """With regeneration the paper's cost equals the landing loss, which a soft
+    landing makes nearly zero: what remains is the regularisation."""
+    sol = gaitopt.solve(C.preset("paper"))
+    assert sol.status == "optimal" and sol.verified, sol.failed_checks
+    assert sol.verification["impact_loss_W"] < 0.05
+    assert abs(sol.costs["net-work"]) < 1.0
+    # with regeneration free, the gait still needs a lot of positive work
+    assert sol.costs["positive-work"] > 10 * abs(sol.costs["net-work"])
+
+
+def test_infeasible_is_reported_and_written(tmp_path, capsys):
+    args = ["solve", "--set", "robot.hip.torque_limit=2", "--set", "robot.knee.torque_limit=2",
+            "--out", str(tmp_path)]
+    assert main(args) == 1
+    out = capsys.readouterr().out
+    assert "infeasible" in out and "worst violated constraint" in out
+    d = json.loads((tmp_path / "solution.json").read_text())
+    assert d["status"] == "infeasible" and d["success"] is False
+    assert d["worst_constraint"]["violation"] > 1e-6 and d["worst_constraint"]["name"] != "none"
+    assert (tmp_path / "trajectory.csv").stat().st_size > 1000
+
+
+def test_iteration_limit_is_not_success():
+    sol = gaitopt.solve(_cfg(solver={"max_iter": 5}))
+    assert sol.status == "max-iterations" and not sol.success and not sol.ok
+
+
+def test_cli_prints_table_iii_and_verification(default_solution, tmp_path, capsys, monkeypatch):
+    """The CLI is a thin layer over gaitopt.solve (reuse the session's solution)."""
+    import gaitopt.api
+
+    monkeypatch.setattr(gaitopt.api, "solve", lambda cfg, progress=None: default_solution)
+    assert main(["solve", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    for text in ("hip (paper)", "knee (gaitopt)", "peak torque [N m]", "117.6", "45.1",
+                 "energy balance residual", "all checks within tolerance"):
+        assert text in out, text
+    assert {p.name for p in tmp_path.iterdir()} >= {"robot.urdf", "trajectory.csv", "solution.json"}
+
+
+def test_cli_exit_1_when_not_verified(default_solution, tmp_path, capsys, monkeypatch):
+    import gaitopt.api
+
+    bad = dataclasses.replace(default_solution, failed_checks=("energy_balance_residual_W",))
+    monkeypatch.setattr(gaitopt.api, "solve", lambda cfg, progress=None: bad)
+    assert main(["solve", "--out", str(tmp_path)]) == 1
+    assert "VERIFICATION FAILED: energy_balance_residual_W" in capsys.readouterr().out
