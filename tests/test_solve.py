@@ -74,8 +74,8 @@ OTHERS = {
     "2 m/s": _cfg(gait={"step_length": 0.8, "step_period": 0.4}),
     "long legs, heavy torso": _cfg(robot={"thigh": C.Link(0.4, 8.0), "shin": C.Link(0.45, 4.0, com=0.15),
                                           "torso": C.Link(0.5, 30.0)}),
-    "electrical, 1.5 m/s": _cfg(gait={"step_length": 0.6, "step_period": 0.4},
-                                cost={"name": "electrical"}),
+    "positive-work, 1.5 m/s": _cfg(gait={"step_length": 0.6, "step_period": 0.4},
+                                   cost={"name": "positive-work"}),
 }
 
 

@@ -207,6 +207,10 @@ def main(argv: list[str] | None = None) -> int:
     except GaitoptError as exc:
         print(f"gaitopt: error: {exc}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # output piped into e.g. `head`: not an error of ours
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         print("gaitopt: interrupted", file=sys.stderr)
         return 130

@@ -110,12 +110,14 @@ class Gait:
 
 @dataclass(frozen=True)
 class Cost:
-    """What is minimised.  ``regeneration`` applies to ``electrical``
-    (false: negative electrical power is wasted).  ``regularization`` (W per
+    """What is minimised.  Default: ``electrical`` without regeneration (motor
+    Joule losses, negative electrical power wasted), the most realistic of the
+    four; ``net-work`` is the paper's eq. (9).  ``regeneration`` applies to
+    ``electrical``.  ``regularization`` (W per
     (N m)²) adds Σ w τ² to any cost to keep the problem from being singular;
     reported costs never include it."""
 
-    name: Literal["net-work", "positive-work", "electrical", "torque-squared"] = "positive-work"
+    name: Literal["net-work", "positive-work", "electrical", "torque-squared"] = "electrical"
     regeneration: bool = False
     regularization: float = 1e-4
 

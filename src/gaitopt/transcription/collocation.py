@@ -157,6 +157,12 @@ def build(problem: GaitProblem, guess: dict | None = None) -> Transcription:
     Qf, Vf = phase_vars["flight"][:2]
     cons.add("liftoff.continuity_q", Qf[:, 0] - Qs[:, -1])
     cons.add("liftoff.continuity_v", Vf[:, 0] - Vs[:, -1])
+    if c.unilateral:
+        # rigid unilateral contact releases only when its force has gone to zero, and a
+        # motor's torque does not jump: take-off is smooth (complementarity at lift-off)
+        Us, Uf = phase_vars["stance"][3], phase_vars["flight"][3]
+        cons.add("liftoff.normal_force_zero", phase_vars["stance"][4][1, -1] / mg)
+        cons.add("liftoff.torque_continuity", (Uf[:, 0] - Us[:, -1]) / 50.0)
     # landing impact and periodicity
     Lam = lay.add("impulse", 2, 1, np.array([-np.inf, 0.0 if c.unilateral else -np.inf]), np.inf,
                   guess["impulse"], scale=dyn.total_mass)
