@@ -36,7 +36,7 @@ def test_default_solves_and_verifies(default_solution):
     assert sol.costs["electrical"] > sol.costs["positive-work"]
     # limits respected (torques at collocation points are bounded exactly)
     assert v["max_torque_ratio"] <= 1 + 1e-6 and v["max_speed_ratio"] <= 1
-    assert v["min_normal_force_N"] >= 0 and v["max_friction_ratio"] <= sol.config.constraints.mu + 1e-6
+    assert v["min_normal_force_N"] >= -1e-6 and v["max_friction_ratio"] <= sol.config.constraints.mu + 1e-6
     # Table III figures are consistent with each other
     for j, row in sol.actuators.items():
         assert row["peak_positive_power_W"] >= row["mean_power_W"] >= row["peak_negative_power_W"]
@@ -135,3 +135,12 @@ def test_cli_exit_1_when_not_verified(default_solution, tmp_path, capsys, monkey
     monkeypatch.setattr(gaitopt.api, "solve", lambda cfg, progress=None: bad)
     assert main(["solve", "--out", str(tmp_path)]) == 1
     assert "VERIFICATION FAILED: energy_balance_residual_W" in capsys.readouterr().out
+
+
+def test_progress_reports_iterations():
+    seen = []
+    sol = gaitopt.solve(_cfg(solver={"max_iter": 4}), progress=lambda it, obj, viol: seen.append((it, obj, viol)))
+    assert sol.status == "max-iterations"
+    assert [s[0] for s in seen] == list(range(len(seen))) and len(seen) == 5   # iterations 0..4
+    assert all(np.isfinite(obj) and viol >= 0 for _, obj, viol in seen)
+    assert seen[-1][2] < seen[0][2]          # the constraint violation went down

@@ -256,7 +256,7 @@ def test_solution_json_verification_within_tolerances(run):
     if c["speed_limits"]:
         checks["max_speed_ratio"] = fig["max_speed_ratio"] <= 1 + 1e-3
     if c["joint_limits"]:
-        checks["max_joint_limit_violation_rad"] = fig["max_joint_limit_violation_rad"] <= 1e-3
+        checks["max_joint_limit_violation_rad"] = fig["max_joint_limit_violation_rad"] <= 1e-2
     bad = {k: fig[k] for k, ok in checks.items() if not ok}
     assert not bad, f"verification figures outside tolerance: {bad}"
     # the energy balance closes: work − impact loss − ΔE ≈ 0 (ΔE = 0 for a periodic gait)

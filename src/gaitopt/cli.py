@@ -8,7 +8,6 @@ from __future__ import annotations
 import argparse
 import sys
 import tomllib
-from pathlib import Path
 
 from . import __version__
 from .errors import ConfigError, GaitoptError
@@ -45,15 +44,7 @@ def _merge(a: dict, b: dict) -> dict:
 def _load_config(args):
     from . import config as C
 
-    data: dict = {}
-    if args.config:
-        p = Path(args.config)
-        if not p.is_file():
-            raise ConfigError("config", f"file {str(p)!r} not found")
-        try:
-            data = tomllib.loads(p.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError("config", f"{p} is not valid TOML ({exc})") from None
+    data = C.read_toml(args.config) if args.config else {}
     over: dict = {}
     if args.preset:
         over["preset"] = args.preset
@@ -78,7 +69,7 @@ def _progress(quiet: bool):
 
     prog = Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
                     console=Console(stderr=True), transient=True)
-    task = prog.add_task("solving")
+    task = prog.add_task("building the problem (model, transcription)")
 
     def cb(it, obj, viol):
         prog.update(task, description=f"iter {it:4d}  objective {obj:12.6g}  constraint violation {viol:9.2e}")

@@ -257,20 +257,24 @@ def from_dict(data: dict) -> Config:
     return cfg
 
 
+def read_toml(path: str | Path) -> dict:
+    """The parsed TOML file, or a ConfigError naming what is wrong with it."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError("config", f"file {str(p)!r} not found")
+    try:
+        return tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("config", f"{p} is not valid TOML ({exc})") from None
+
+
 def load(path: str | Path | None) -> Config:
     """Read a TOML file (None: the defaults)."""
     if path is None:
         cfg = Config()
         validate(cfg)
         return cfg
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError("config", f"file {str(p)!r} not found")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("config", f"{p} is not valid TOML ({exc})") from None
-    return from_dict(data)
+    return from_dict(read_toml(path))
 
 
 def to_dict(cfg: Config) -> dict:

@@ -79,9 +79,11 @@ class _IterationCallback(cs.Callback):
         return cs.Sparsity(0, 0)
 
     def eval(self, arg):
-        g = np.array(arg[1]).ravel()
+        names = cs.nlpsol_out()
+        f = float(arg[names.index("f")])
+        g = np.array(arg[names.index("g")]).ravel()
         viol = float(np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0.0))
-        self.progress(self.it, float(arg[0]), viol)
+        self.progress(self.it, f, viol)
         self.it += 1
         return [0]
 
