@@ -172,8 +172,8 @@ def test_oracle_detects_one_sided_length_change():
     robot = Robot()
     urdf = biped_urdf(robot)
     dyn = PlanarDynamics(urdf, JOINTS, tuple(FEET.values()), robot.gravity)
-    tip = f'<joint name="right_ankle_fixed" type="fixed"><parent link="right_shin"/><child link="right_foot"/>' \
-          f'<origin xyz="0 0 -0.3"'
+    tip = '<joint name="right_ankle_fixed" type="fixed"><parent link="right_shin"/><child link="right_foot"/>' \
+          '<origin xyz="0 0 -0.3"'
     assert tip in urdf
     bad = Oracle(urdf.replace(tip, tip.replace("-0.3", "-0.301")), robot.gravity)
     q, v = STATES[1]

@@ -100,7 +100,7 @@ def _rounding_bound(o, q, v, a, tau, f, stance: bool):
 
 def _phases(run):
     """Per phase: (row indices, start time, duration, number of intervals)."""
-    js, cfg, ph, t = run["js"], run["cfg"], run["phase"], run["t"]
+    js, cfg, ph = run["js"], run["cfg"], run["phase"]
     T, alpha = cfg["gait"]["step_period"], js["alpha"]
     n = {"stance": cfg["solver"]["intervals_stance"], "flight": cfg["solver"]["intervals_flight"]}
     start = {"stance": 0.0, "flight": alpha * T}

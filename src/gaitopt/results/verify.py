@@ -134,7 +134,6 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
 def failed_checks(problem: GaitProblem, fig: dict) -> list[str]:
     """Names of the verification figures outside their tolerances."""
     s, c = problem.config.solver, problem.config.constraints
-    bad = []
     tol_q = s.verify_state_tol
     tol_ol = s.verify_open_loop_tol
     checks = [
