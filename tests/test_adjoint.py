@@ -186,3 +186,33 @@ def test_short_run_reports_max_iterations_not_success():
     assert np.isfinite(sol.verification["energy_balance_residual_W"])
     # the periodic landing holds by construction (eqs. 24–27)
     assert sol.verification["periodicity_q"] < 1e-9 and sol.verification["periodicity_v"] < 1e-9
+
+
+# ------------------------------------------------------------------ (5) restoration + reduced CG
+
+def test_feasibility_phase_closes_take_off_from_the_built_in_guess():
+    """From the built-in guess (max|c| ≈ 19) the Gauss–Newton restoration phase
+    reaches a continuous take-off (max|c| < 1e-9) on a coarse grid; the run is
+    then stopped by the iteration limit and honestly reports max-iterations."""
+    calls = []
+    cfg = _cfg(intervals_stance=8, intervals_flight=4, max_iter=25)
+    sol = gaitopt.solve(cfg, progress=lambda i, obj, res: calls.append((i, obj, res)))
+    assert calls[0][2] > 1.0
+    assert sol.worst_constraint[1] < 1e-4
+    assert sol.status == "max-iterations" and sol.success is False
+    assert sol.iterations == 25 and [c[0] for c in calls] == list(range(1, 26))
+    assert "Gauss–Newton" in sol.message
+
+
+def test_reduced_cg_decreases_the_cost_on_the_feasible_set():
+    """After restoration, every CG iterate stays feasible (max|c| < 1e-4) and
+    the cost does not increase (Armijo on the restored arc)."""
+    calls = []
+    cfg = _cfg(intervals_stance=8, intervals_flight=4, max_iter=40)
+    gaitopt.solve(cfg, progress=lambda i, obj, res: calls.append((i, obj, res)))
+    feas = [c for c in calls if c[2] < 1e-8]          # restoration tolerance 1e-9
+    first = next(k for k, c in enumerate(calls) if c[2] < 1e-8)
+    assert len(feas) == len(calls) - first and len(feas) >= 10
+    E = [c[1] for c in feas]
+    assert all(b <= a + 1e-9 for a, b in zip(E, E[1:]))
+    assert E[-1] < E[0] - 1.0
