@@ -164,9 +164,9 @@ class Config:
 # --------------------------------------------------------------------------- presets
 
 def preset(name: str) -> Config:
-    """``default``: physically feasible problem.  ``paper``: the paper's
-    formulation (net work with regeneration, no contact/limit constraints
-    except the knee stop and wide torque/speed bounds that keep it bounded)."""
+    """``default``: the physically feasible problem.  ``paper``: the paper's
+    formulation exactly (net work with regeneration, no contact, clearance or
+    limit constraints); only the small τ² regularisation keeps it bounded."""
     if name == "default":
         return Config()
     if name == "paper":
@@ -174,7 +174,7 @@ def preset(name: str) -> Config:
             preset="paper",
             cost=Cost(name="net-work", regeneration=True),
             constraints=Constraints(unilateral=False, friction=False, clearance=False,
-                                    joint_limits=False, torque_limits=True, speed_limits=True),
+                                    joint_limits=False, torque_limits=False, speed_limits=False),
         )
     raise ConfigError("preset", f"unknown preset {name!r}; allowed: {', '.join(PRESETS)}")
 
