@@ -120,3 +120,13 @@ def test_missing_config_file(tmp_path):
     with pytest.raises(ConfigError) as exc:
         gaitopt.load_config(tmp_path / "nope.toml")
     assert exc.value.field == "config"
+
+
+def test_examples_load():
+    from pathlib import Path
+
+    files = sorted((Path(__file__).parents[1] / "examples").glob("*.toml"))
+    assert len(files) >= 2
+    for f in files:
+        cfg = gaitopt.load_config(f)
+        assert isinstance(cfg, C.Config)

@@ -144,3 +144,11 @@ def test_progress_reports_iterations():
     assert [s[0] for s in seen] == list(range(len(seen))) and len(seen) == 5   # iterations 0..4
     assert all(np.isfinite(obj) and viol >= 0 for _, obj, viol in seen)
     assert seen[-1][2] < seen[0][2]          # the constraint violation went down
+
+
+def test_paper_columns_only_for_the_paper_case(default_solution):
+    from gaitopt.results.solution import solution_dict
+
+    assert solution_dict(default_solution)["paper_table_iii"]["knee"]["peak_torque_Nm"] == 117.6
+    other = dataclasses.replace(default_solution, config=OTHERS["2 m/s"])
+    assert solution_dict(other)["paper_table_iii"] == {}

@@ -77,7 +77,7 @@ def _progress(quiet: bool):
 
 
 def print_summary(sol, out=None) -> None:
-    from .results.actuators import format_table
+    from .results.actuators import format_table, is_paper_case
 
     v = sol.verification
     w = (out or sys.stdout).write
@@ -92,7 +92,7 @@ def print_summary(sol, out=None) -> None:
       f"{cfg.cost.regularization:g} W/(N m)^2)\n")
     w("every cost over the step: " + ", ".join(
         f"{k} {val:.4g} {'(N m)^2' if k == 'torque-squared' else 'W'}" for k, val in sol.costs.items()) + "\n\n")
-    w(format_table(sol.actuator_types, sol.total_mean_power_W) + "\n")
+    w(format_table(sol.actuator_types, sol.total_mean_power_W, paper=is_paper_case(cfg)) + "\n")
     w(f"cost of transport (positive mechanical work): {sol.cost_of_transport:.4g}\n\n")
     w("verification:\n")
     w(f"  re-integration defect per interval   {v['interval_position_defect']:.2e} m|rad, "

@@ -12,6 +12,16 @@ PAPER_TABLE_III = {
     "total_mean_power_W": 45.1,
 }
 
+def is_paper_case(cfg) -> bool:
+    """Table I robot and Table II gait: only then is Table III a comparison."""
+    from ..config import Gait, Robot
+
+    r, d = cfg.robot, Robot()
+    same_robot = all(getattr(r, k) == getattr(d, k) for k in ("torso", "thigh", "shin", "gravity"))
+    return same_robot and (cfg.gait.step_length, cfg.gait.step_period) == (Gait().step_length,
+                                                                           Gait().step_period)
+
+
 ROWS = (
     ("peak_speed_rad_s", "peak angular velocity [rad/s]"),
     ("peak_torque_Nm", "peak torque [N m]"),

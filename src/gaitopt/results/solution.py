@@ -118,7 +118,7 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
 
 def solution_dict(sol: Solution) -> dict:
     """Everything in solution.json (no arrays)."""
-    from .actuators import PAPER_TABLE_III
+    from .actuators import PAPER_TABLE_III, is_paper_case
     from ..problem.costs import UNITS
     return {
         "config": to_dict(sol.config),
@@ -143,5 +143,6 @@ def solution_dict(sol: Solution) -> dict:
         "cost_of_transport": sol.cost_of_transport,
         "joints": list(sol.joints),
         "stance_foot": sol.stance_foot,
-        "paper_table_iii": PAPER_TABLE_III,
+        # the paper's Table III, only where it is a comparison (Table I robot, Table II gait)
+        "paper_table_iii": PAPER_TABLE_III if is_paper_case(sol.config) else {},
     }
