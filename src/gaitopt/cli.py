@@ -76,6 +76,14 @@ def _progress(quiet: bool):
     return prog, cb
 
 
+def _bound_note(alpha: float, gait) -> str:
+    if alpha >= gait.alpha_max - 1e-6:
+        return " (at its bound gait.alpha_max)"
+    if alpha <= gait.alpha_min + 1e-6:
+        return " (at its bound gait.alpha_min)"
+    return ""
+
+
 def print_summary(sol, out=None) -> None:
     from .results.actuators import format_table, is_paper_case
 
@@ -87,7 +95,7 @@ def print_summary(sol, out=None) -> None:
         w(f"  {sol.message}\n")
     cfg = sol.config
     w(f"gait: S = {cfg.gait.step_length} m, T = {cfg.gait.step_period} s ({cfg.gait.speed:.3g} m/s), "
-      f"support ratio alpha = {sol.alpha:.4f}\n")
+      f"support ratio alpha = {sol.alpha:.4f}{_bound_note(sol.alpha, cfg.gait)}\n")
     w(f"cost minimised: {sol.cost_name} (objective {sol.objective:.6g}, incl. regularisation "
       f"{cfg.cost.regularization:g} W/(N m)^2)\n")
     w("every cost over the step: " + ", ".join(
