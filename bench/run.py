@@ -47,6 +47,20 @@ def main() -> None:
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.1f} | {r[5]:.1f} | {r[6]:.4g} | {r[7]:.3f} |")
+    lines += ["", "Mesh study (default problem; one run each): the cost the transcription reaches and its own "
+              "consistency figures as the mesh is refined.", "",
+              "| stance + flight intervals | status | electrical [W] | energy balance residual [W] | "
+              "per-interval defect [m] | wall time [s] |", "|---|---|---|---|---|---|"]
+    base = C.Config()
+    for ns, nf in ((30, 6), (45, 9), (60, 12), (90, 18)):
+        cfg = dataclasses.replace(base, solver=dataclasses.replace(base.solver, intervals_stance=ns,
+                                                                   intervals_flight=nf))
+        t0 = time.perf_counter()
+        sol = gaitopt.solve(cfg)
+        wall = time.perf_counter() - t0
+        v = sol.verification
+        lines.append(f"| {ns} + {nf} | {sol.status} | {sol.costs['electrical']:.2f} | "
+                     f"{v['energy_balance_residual_W']:+.3f} | {v['interval_position_defect']:.1e} | {wall:.1f} |")
     text = "\n".join(lines)
     print(text)
     Path(__file__).with_name("results.md").write_text(text + "\n")

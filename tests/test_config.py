@@ -35,6 +35,7 @@ BAD = [
     ({"robot": {"thigh": {"mass": "heavy"}}}, "robot.thigh.mass"),
     ({"constraints": {"friction": 1}}, "constraints.friction"),
     ({"preset": "olympic"}, "preset"),
+    ({"constraints": {"swing_height": -0.05}}, "constraints.swing_height"),
 ]
 
 

@@ -251,6 +251,7 @@ def test_solution_json_verification_within_tolerances(run):
         checks["landing_friction_ratio"] = fig["landing_friction_ratio"] <= c["mu"] + 1e-6
     if c["clearance"]:
         checks["min_foot_clearance_m"] = fig["min_foot_clearance_m"] >= -1e-3
+        checks["min_swing_height_margin_m"] = fig["min_swing_height_margin_m"] >= -1e-3
     if c["torque_limits"]:
         checks["max_torque_ratio"] = fig["max_torque_ratio"] <= 1 + 1e-6
     if c["speed_limits"]:

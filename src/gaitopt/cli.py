@@ -116,7 +116,8 @@ def print_summary(sol, out=None) -> None:
       f"{v['landing_impulse_normal_Ns']:.4g} N s\n")
     w(f"  largest friction ratio               {v['max_friction_ratio']:.3g} (stance), "
       f"{v['landing_friction_ratio']:.3g} (landing); mu = {cfg.constraints.mu}\n")
-    w(f"  least foot clearance                 {v['min_foot_clearance_m']:.2e} m\n")
+    w(f"  least foot clearance                 {v['min_foot_clearance_m']:.2e} m; swing foot above its "
+      f"required height (peak {cfg.constraints.swing_height:g} m) by >= {v['min_swing_height_margin_m']:.2e} m\n")
     w(f"  largest torque / speed vs limit      {v['max_torque_ratio']:.3f} / {v['max_speed_ratio']:.3f}\n")
     if sol.failed_checks:
         w(f"VERIFICATION FAILED: {', '.join(sol.failed_checks)}\n")

@@ -130,6 +130,7 @@ class Constraints:
     friction: bool = True       # |F_x| ≤ μ F_z, also for the landing impulse
     mu: float = 0.8
     clearance: bool = True      # feet above ground except the stance/landing contact
+    swing_height: float = 0.05  # m, least swing-foot height at mid-step (profile 4h·s(1−s), s = t/T)
     joint_limits: bool = True
     torque_limits: bool = True
     speed_limits: bool = True
@@ -325,6 +326,9 @@ def validate(cfg: Config) -> None:
                           f"{reach / g.alpha_min:.2f} or a smaller gait.alpha_min")
     c = cfg.constraints
     _positive("constraints.mu", c.mu)
+    if not 0 <= c.swing_height < r.leg_length:
+        raise ConfigError("constraints.swing_height", f"got {c.swing_height}; must be >= 0 and below "
+                          f"the leg length {r.leg_length}")
     if cfg.cost.regularization < 0:
         raise ConfigError("cost.regularization", f"got {cfg.cost.regularization}; must be >= 0")
     s = cfg.solver

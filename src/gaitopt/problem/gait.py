@@ -90,6 +90,14 @@ class GaitProblem:
     def landing_point(self) -> np.ndarray:
         return np.array([self.config.gait.step_length, 0.0])
 
+    def swing_height_profile(self, t):
+        """Least height of the swing foot at time t of the step:
+        h·4s(1−s) with s = t/T (zero at lift-off of the previous step's
+        landing and at touchdown, ``constraints.swing_height`` at mid-step).
+        Works for floats, arrays and casadi expressions."""
+        s = t / self.config.gait.step_period
+        return self.config.constraints.swing_height * 4 * s * (1 - s)
+
     def next_step_start(self, q_end, v_plus):
         """Eqs. (10)–(12) with (24)–(25): the state after landing, expressed as
         the start of the next step (legs swapped, shifted back by S)."""

@@ -117,6 +117,9 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     z_lift = [float(pos[problem.stance_foot](fl["q"][:, j])[1]) for j in range(DENSE, n_fl)]
     z_land = [float(pos[problem.swing_foot](fl["q"][:, j])[1]) for j in range(n_fl - DENSE)]
     out["min_foot_clearance_m"] = float(min(z_sw_st + z_lift + z_land))
+    t_sw = np.concatenate([st["t"], fl["t"][: n_fl - DENSE]])
+    z_sw = np.array(z_sw_st + z_land)
+    out["min_swing_height_margin_m"] = float(np.min(z_sw - problem.swing_height_profile(t_sw)))
     tau_all = np.hstack([st["tau"], fl["tau"]])
     om_all = np.hstack([st["v"][3:], fl["v"][3:]])
     q_all = np.hstack([st["q"][3:], fl["q"][3:]])
@@ -155,6 +158,7 @@ def failed_checks(problem: GaitProblem, fig: dict) -> list[str]:
                    ("landing_friction_ratio", fig["landing_friction_ratio"] <= c.mu + 1e-6)]
     if c.clearance:
         checks.append(("min_foot_clearance_m", fig["min_foot_clearance_m"] >= -1e-3))
+        checks.append(("min_swing_height_margin_m", fig["min_swing_height_margin_m"] >= -1e-3))
     if c.torque_limits:
         checks.append(("max_torque_ratio", fig["max_torque_ratio"] <= 1 + eps))
     if c.speed_limits:

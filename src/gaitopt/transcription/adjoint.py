@@ -85,6 +85,9 @@ from .adjoint_dynamics import (CONTINUITY_NAMES, I_ALPHA, NJ, NU, NXF, NXS, NZ, 
 SUPPORTED_COSTS = ("net-work", "torque-squared", "electrical (with cost.regeneration = true)")
 TORQUE_SCALE = 50.0     # N m: unit of the controls in the CG inner product
 STATE_SCALE = np.array([1.0] * NXS + [3.0] * NXF + [0.1])   # z'_0: rad, rad/s | m/s, α
+# default number of RK4 steps on τ ∈ [0, 1]: the grid lcm(2N_s, 2N_f) is refined by an
+# integer factor until it has at least this many steps (120: the paper grid 60 + 12 needs none)
+MIN_RK4_STEPS = 120
 
 
 @dataclass
@@ -98,6 +101,12 @@ class Options:
     shift: bool = True             # multiplier shift of the penalty (False: eq. 22 as printed)
     residual_tol: float = 1e-4     # max |take-off continuity residual|
     gtol: float = 1e-3             # final L² gradient norm (W per scaled unit)
+    # restoration method: ``optimal`` when the reduced L² gradient norm is
+    # <= max(gtol, gtol_rel × its value at the first feasible point), at max|c| < feas_tol
+    gtol_rel: float = 1e-3
+    # phase-2 search direction: "cg" (the paper's PR+, default) or "lbfgs" (reduced L-BFGS; experimental, not measured)
+    direction: str = "cg"
+    memory: int = 20               # L-BFGS pairs
     round_rtol: float = 1e-3       # a round ends when the gradient fell by this factor ...
     round_iter: int = 300          # ... or after this many CG iterations
     restart: int = 50              # CG restart period
@@ -108,6 +117,10 @@ class Options:
     method: str = "restoration"
     feas_tol: float = 1e-9         # max|c| the Gauss–Newton restoration drives to
     feas_iter: int = 60            # Gauss–Newton iterations of the first feasibility phase
+    # RK4 steps per cell of the lcm(2N_s, 2N_f) grid (every Hermite–Simpson point stays a
+    # node).  None: the smallest factor giving >= MIN_RK4_STEPS steps, so that coarse control
+    # grids do not let the optimiser harvest RK4 error in the unstable stance.
+    substeps: int | None = None
 
 
 # --------------------------------------------------------------------------- options check
@@ -160,13 +173,19 @@ class AdjointProblem:
     """The discretised Bolza problem (eq. 19) with its exact discrete gradient."""
 
     problem: GaitProblem
+    substeps: int | None = None     # RK4 steps per lcm(2N_s, 2N_f) cell; None: from MIN_RK4_STEPS
     model: AdjointModel = field(init=False)
 
     def __post_init__(self):
         pb = self.problem
         self.model = m = AdjointModel(pb)
         self.Ns, self.Nf = pb.phases[0].intervals, pb.phases[1].intervals
-        self.M = M = math.lcm(2 * self.Ns, 2 * self.Nf)
+        base = math.lcm(2 * self.Ns, 2 * self.Nf)
+        k = self.substeps if self.substeps is not None else max(1, math.ceil(MIN_RK4_STEPS / base))
+        if int(k) != k or k < 1:
+            raise ValueError(f"substeps must be a positive integer, got {k!r}")
+        self.substeps = int(k)
+        self.M = M = base * self.substeps
         self.h = 1.0 / M
         t0 = np.arange(M) / M
         self.P = {}
@@ -535,18 +554,50 @@ class _Feasible:
 
     def reduced(self, y):
         """Adjoint gradient of Ẽ (W = 0), its projection on the tangent space
-        of c = 0 and the least-squares multipliers m (∇E + J_cᵀm ⟂ range J_cᵀ)."""
+        of c = 0 and the least-squares multipliers m (∇E + J_cᵀm ⟂ range J_cᵀ).
+
+        A variable at a bound is *held* when the Lagrangian gradient ∇E + J_cᵀm
+        (not the bare ∇E) points out of the box; the held set and m are iterated
+        to agreement (a few passes).  Testing the bare ∇E let the search direction
+        push α or a torque through its bound, the clipped trial step then missed
+        the predicted decrease and the Armijo steps shrank to nothing."""
         ev = self.ev(y, grad=True)
         g = ev.grad * self.s
-        J = self.ap.residual_jacobian(ev) * self.s
-        held = ((y <= self.lo) & (g > 0)) | ((y >= self.hi) & (g < 0))
-        J[:, held] = 0.0
-        gf = np.where(held, 0.0, g)
-        m = -np.linalg.solve(J @ J.T + 1e-14 * np.eye(J.shape[0]), J @ gf)
+        J0 = self.ap.residual_jacobian(ev) * self.s
+        at_lo, at_hi = y <= self.lo, y >= self.hi
+        held = (at_lo & (g > 0)) | (at_hi & (g < 0))
+        seen = []
+        for _ in range(6):
+            J = J0.copy()
+            J[:, held] = 0.0
+            gf = np.where(held, 0.0, g)
+            m = -np.linalg.solve(J @ J.T + 1e-14 * np.eye(J.shape[0]), J @ gf)
+            lg = g + J0.T @ m
+            new = (at_lo & (lg > 0)) | (at_hi & (lg < 0))
+            if np.array_equal(new, held) or any(np.array_equal(new, h) for h in seen):
+                break
+            seen.append(held)
+            held = new
         return ev, gf + J.T @ m, J, ~held, m
 
     def tangent(self, J, d):
         return d - J.T @ np.linalg.solve(J @ J.T + 1e-14 * np.eye(J.shape[0]), J @ d)
+
+
+def _two_loop(g, mem):
+    """L-BFGS two-loop recursion: H g for the stored pairs (H0 = γI, γ = sᵀy/yᵀy)."""
+    q = g.copy()
+    alphas = []
+    for sk, yk in reversed(mem):
+        a = float(sk @ q) / float(yk @ sk)
+        alphas.append(a)
+        q -= a * yk
+    if mem:
+        sk, yk = mem[-1]
+        q *= float(sk @ yk) / float(yk @ yk)
+    for (sk, yk), a in zip(mem, reversed(alphas)):
+        q += (a - float(yk @ q) / float(yk @ sk)) * sk
+    return q
 
 
 def _solve_restoration(ap: AdjointProblem, y, opt: Options, max_iter: int, progress):
@@ -591,6 +642,8 @@ def _solve_restoration(ap: AdjointProblem, y, opt: Options, max_iter: int, progr
     # ---------------- phase 2: reduced CG on the feasible set
     ev, gr, J, free, m = F.reduced(y)
     g0n = float(np.linalg.norm(gr))
+    tol = max(opt.gtol, opt.gtol_rel * g0n)
+    mem: list = []
     d = -gr
     step = 1e-3 / max(float(np.linalg.norm(d)), 1e-300)
     since = 0
@@ -598,10 +651,12 @@ def _solve_restoration(ap: AdjointProblem, y, opt: Options, max_iter: int, progr
     status, message = "max-iterations", ""
     while True:
         gn = float(np.linalg.norm(gr))
-        if gn <= opt.gtol:
+        if gn <= tol and np.max(np.abs(ev.residual)) < opt.feas_tol:
             status = "optimal"
-            message = (f"reduced L2 gradient norm {gn:.2e} <= {opt.gtol:g} on the feasible set "
-                       f"after {feas_it} Gauss–Newton and {cg_it} CG iterations")
+            message = (f"reduced L2 gradient norm {gn:.2e} <= {tol:.2e} = max(gtol {opt.gtol:g}, "
+                       f"{opt.gtol_rel:g} x start {g0n:.3g}) at max|c| = "
+                       f"{np.max(np.abs(ev.residual)):.1e} after {feas_it} Gauss–Newton and {cg_it} CG "
+                       f"iterations")
             break
         if it >= max_iter:
             message = (f"iteration limit {max_iter} reached ({feas_it} Gauss–Newton + {cg_it} CG); "
@@ -618,11 +673,13 @@ def _solve_restoration(ap: AdjointProblem, y, opt: Options, max_iter: int, progr
             yt, et, ok = F.restore(yt, F.ev(yt), J)
             if ok and et.E <= ev.E + 1e-4 * t * dd:
                 acc = (t, yt, et)
-                if tries == 1:          # accepted at once: try a longer step
-                    t2 = 2.5 * t
-                    y2 = np.clip(y + t2 * d, F.lo, F.hi)
-                    y2, e2, ok2 = F.restore(y2, F.ev(y2), J)
-                    if ok2 and e2.E < et.E:
+                if tries == 1:          # accepted at once: grow the step while E keeps falling
+                    for _ in range(6):
+                        t2 = 2.5 * acc[0]
+                        y2 = np.clip(y + t2 * d, F.lo, F.hi)
+                        y2, e2, ok2 = F.restore(y2, F.ev(y2), J)
+                        if not (ok2 and e2.E < acc[2].E):
+                            break
                         acc = (t2, y2, e2)
                 break
             t *= 0.3
@@ -634,16 +691,32 @@ def _solve_restoration(ap: AdjointProblem, y, opt: Options, max_iter: int, progr
             message = (f"no decrease along the restored steepest-descent arc after {cg_it} CG "
                        f"iterations; reduced L2 gradient norm {gn:.2e}")
             break
+        y_old = y
         t, y, _ = acc
         ev_new, gr_new, J_new, free_new, m = F.reduced(y)
-        dp = F.tangent(J_new, np.where(free_new, d, 0.0))       # transport d to the new tangent space
-        beta = max(0.0, float(gr_new @ (gr_new - gr)) / max(float(gr @ gr), 1e-300))
         since += 1
-        if since >= opt.restart or not np.array_equal(free, free_new):
-            beta, since = 0.0, 0
-        d_new = -gr_new + beta * dp
-        dd_new = float(gr_new @ d_new)
-        step = t * min(10.0, dd / dd_new) if dd_new < 0 else t
+        if opt.direction == "lbfgs":
+            # reduced-space L-BFGS: pairs (Δy on the manifold, Δ reduced gradient)
+            sk, yk = y - y_old, gr_new - gr
+            if not np.array_equal(free, free_new):
+                mem.clear()
+            if float(sk @ yk) > 1e-10 * np.linalg.norm(sk) * np.linalg.norm(yk):
+                mem.append((sk, yk))
+                del mem[:-opt.memory]
+            d_new = -F.tangent(J_new, np.where(free_new, _two_loop(gr_new, mem), 0.0))
+            d_new = np.where(free_new, d_new, 0.0)
+            if float(gr_new @ d_new) >= -1e-8 * np.linalg.norm(gr_new) * np.linalg.norm(d_new):
+                d_new, since = -gr_new, 0
+                mem.clear()
+            step = 1.0 if mem else t
+        else:
+            dp = F.tangent(J_new, np.where(free_new, d, 0.0))   # transport d to the new tangent space
+            beta = max(0.0, float(gr_new @ (gr_new - gr)) / max(float(gr @ gr), 1e-300))
+            if since >= opt.restart or not np.array_equal(free, free_new):
+                beta, since = 0.0, 0
+            d_new = -gr_new + beta * dp
+            dd_new = float(gr_new @ d_new)
+            step = t * min(10.0, dd / dd_new) if dd_new < 0 else t
         ev, gr, J, free, d = ev_new, gr_new, J_new, free_new, d_new
         it += 1
         cg_it += 1
@@ -665,7 +738,7 @@ def solve_adjoint(problem: GaitProblem, progress: Callable | None = None, *,
     check_options(problem)
     opt = options or Options()
     t_start = time.perf_counter()
-    ap = AdjointProblem(problem)
+    ap = AdjointProblem(problem, substeps=opt.substeps)
     if x0 is None:
         from .guess import initial_guess
         x0 = ap.from_raw(initial_guess(problem))

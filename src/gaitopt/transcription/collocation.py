@@ -124,14 +124,17 @@ def build(problem: GaitProblem, guess: dict | None = None) -> Transcription:
             if c.friction:
                 cons.add(f"{ph.name}.friction", cs.vertcat(F[0, :] - c.mu * F[1, :],
                                                            -F[0, :] - c.mu * F[1, :]), -np.inf, 0.0)
-            if c.clearance:
-                zs = cs.horzcat(*[dyn.point_pos[problem.swing_foot](Q[:, j])[1] for j in range(P)])
-                cons.add(f"{ph.name}.swing_clearance", zs, 0.0, np.inf)
-        elif c.clearance:
-            zl = cs.horzcat(*[dyn.point_pos[problem.stance_foot](Q[:, j])[1] for j in range(1, P)])
-            zr = cs.horzcat(*[dyn.point_pos[problem.swing_foot](Q[:, j])[1] for j in range(P - 1)])
-            cons.add(f"{ph.name}.liftoff_clearance", zl, 0.0, np.inf)
+        if c.clearance:
+            # swing foot above the required swing-height profile (zero at both ends of the step)
+            t0 = 0 if ph.name == "stance" else alpha * T
+            times = [t0 + duration * j / (P - 1) for j in range(P)]
+            last = P if ph.contact else P - 1          # the landing point itself is on the ground
+            zr = cs.horzcat(*[dyn.point_pos[problem.swing_foot](Q[:, j])[1]
+                              - problem.swing_height_profile(times[j]) for j in range(last)])
             cons.add(f"{ph.name}.swing_clearance", zr, 0.0, np.inf)
+            if not ph.contact:
+                zl = cs.horzcat(*[dyn.point_pos[problem.stance_foot](Q[:, j])[1] for j in range(1, P)])
+                cons.add(f"{ph.name}.liftoff_clearance", zl, 0.0, np.inf)
         # cost by Simpson quadrature
         L = []
         for j in range(P):
