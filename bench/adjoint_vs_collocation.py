@@ -2,7 +2,7 @@
 the paper's case.
 
     .venv/bin/python bench/adjoint_vs_collocation.py --preset paper [--runs 3]
-        [--adjoint-runs 1] [--max-iter 3000] [--json out.json]
+        [--adjoint-runs 1] [--max-iter 3000] [--json out.json] [--progress 50]
 
 Prints one table: cost reached (the minimised objective, net work by
 quadrature, impact loss), take-off continuity residual, verification figures,
@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import re
 import statistics
 import time
@@ -75,6 +74,8 @@ def main(argv=None):
     ap.add_argument("--adjoint-runs", type=int, default=1, help="adjoint runs (median time)")
     ap.add_argument("--max-iter", type=int, default=3000, help="adjoint CG iteration limit")
     ap.add_argument("--json", help="write the figures here")
+    ap.add_argument("--progress", type=int, default=0, metavar="K",
+                    help="print the adjoint's E and max|c| every K iterations (0: never)")
     args = ap.parse_args(argv)
     cfg = gaitopt.preset(args.preset)
 
@@ -87,13 +88,21 @@ def main(argv=None):
     for _ in range(args.adjoint_runs):
         problem = GaitProblem(acfg)
         t0 = time.perf_counter()
-        sol = solve_adjoint(problem)
+        t_run = time.perf_counter()
+
+        def progress(i, E, res, t_run=t_run):
+            if args.progress and i % args.progress == 0:
+                print(f"  adjoint it {i:5d}  {time.perf_counter() - t_run:7.1f} s  E = {E:.6g} W  "
+                      f"max|c| = {res:.1e}", flush=True)
+        sol = solve_adjoint(problem, progress)
         adj.append((sol, time.perf_counter() - t0))
+        print(f"adjoint run: {sol.status}, {sol.iterations} it, E = {sol.objective:.5g} W, "
+              f"{adj[-1][1]:.1f} s; {sol.message}", flush=True)
     asol = adj[0][0]
     atime = statistics.median(a[1] for a in adj)
-    M = math.lcm(2 * cfg.solver.intervals_stance, 2 * cfg.solver.intervals_flight)  # RK4 steps
-    m = re.search(r"(\d+) forward and (\d+) adjoint sweeps", asol.message)
-    nf, nb = (int(m.group(1)), int(m.group(2))) if m else (0, 0)
+    m = re.search(r"(\d+) forward and (\d+) adjoint sweeps of (\d+) RK4 stages", asol.message)
+    nf, nb, stages = (int(m.group(1)), int(m.group(2)), int(m.group(3))) if m else (0, 0, 0)
+    M = stages // 4                     # RK4 steps (incl. sub-steps)
 
     rows = [
         ("status", csol.status, asol.status),
@@ -137,7 +146,9 @@ def main(argv=None):
                            "costs": asol.costs, "verification": asol.verification, "wall_s": atime,
                            "sweeps": [nf, nb], "M": M, "iterations": asol.iterations,
                            "actuators": asol.actuator_types, "total_mean_power_W": asol.total_mean_power_W,
-                           "alpha": asol.alpha, "takeoff_residual": takeoff_residual(asol)},
+                           "alpha": asol.alpha, "takeoff_residual": takeoff_residual(asol),
+                           "wall_all_s": [a[1] for a in adj], "status_all": [a[0].status for a in adj]},
+               "collocation_wall_all_s": [c[1] for c in col],
                "speed_ratio": ratio}
         with open(args.json, "w") as f:
             json.dump(out, f, indent=1, default=float)

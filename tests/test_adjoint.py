@@ -10,7 +10,16 @@ import gaitopt
 from gaitopt.errors import ConfigError
 from gaitopt.problem.gait import GaitProblem
 from gaitopt.transcription.adjoint import AdjointProblem, check_options
-from gaitopt.transcription.adjoint_dynamics import I_ALPHA, NJ, NU, NZ, S_XF, S_XFD, S_XS, S_XSD
+from gaitopt.transcription.adjoint_dynamics import (
+    I_ALPHA,
+    NJ,
+    NU,
+    NZ,
+    S_XF,
+    S_XFD,
+    S_XS,
+    S_XSD,
+)
 from gaitopt.transcription.guess import initial_guess
 
 
@@ -21,9 +30,26 @@ def _cfg(**solver):
 
 @pytest.fixture(scope="session")
 def coarse():
-    """Paper preset on a coarse grid (8 + 4 intervals → 16 RK4 steps)."""
+    """Paper preset on a coarse grid (8 + 4 intervals, 2 RK4 sub-steps → 32 RK4 steps:
+    the gradient checks cover the sub-stepped discrete adjoint)."""
     pb = GaitProblem(_cfg(intervals_stance=8, intervals_flight=4))
-    return AdjointProblem(pb)
+    return AdjointProblem(pb, substeps=2)
+
+
+def test_rk4_substeps_default_from_the_grid():
+    """RK4 sub-steps: >= 120 steps on [0, 1] and >= 8 per control interval; every
+    Hermite–Simpson point stays a node."""
+    ap = AdjointProblem(GaitProblem(_cfg(intervals_stance=8, intervals_flight=4)))
+    assert ap.substeps == 8 and ap.M == 128
+    # 24 + 6: >= 8 steps per stance control interval -> 192 (lcm 48 × 4)
+    assert AdjointProblem(GaitProblem(_cfg(intervals_stance=24, intervals_flight=6))).M == 192
+    # 60 + 12: 2 steps per interval let CG harvest RK4 error; the default refines to 480
+    assert AdjointProblem(GaitProblem(_cfg(intervals_stance=60, intervals_flight=12))).M == 480
+    assert AdjointProblem(GaitProblem(_cfg(intervals_stance=60, intervals_flight=12)), substeps=3).M == 3 * 120
+    # the method's own default control grid is 8 + 4
+    assert GaitProblem(_cfg()).phases[0].intervals == 8
+    with pytest.raises(ValueError):
+        AdjointProblem(GaitProblem(_cfg()), substeps=0)
 
 
 @pytest.fixture(scope="session")
@@ -118,8 +144,8 @@ def test_collocation_optimum_is_stationary_for_the_adjoint(collocation_paper):
     """Mapped onto z'_0 and v(τ), the collocation optimum has a small reduced
     adjoint gradient ∇Ẽ − J_cᵀμ (μ: least-squares multipliers of the take-off
     continuity, i.e. the gradient of Ẽ with the penalty shift fitted), compared
-    with the built-in initial guess."""
-    ap = AdjointProblem(GaitProblem(_cfg()))
+    with the built-in initial guess (on the collocation's own 60 + 12 grid)."""
+    ap = AdjointProblem(GaitProblem(_cfg(intervals_stance=60, intervals_flight=12)))
 
     def reduced(x):
         ev = ap.evaluate(x, 0.0, np.zeros(14))            # W = 0: ∇ of the energy term alone
@@ -162,6 +188,32 @@ def test_non_smooth_costs_are_refused(cost, regen):
     assert e.value.field == "cost.name" and "net-work" in e.value.message
 
 
+def test_swing_height_is_inert_without_clearance():
+    """constraints.swing_height only acts through constraints.clearance (collocation and
+    verification alike); clearance is refused, so any swing height is accepted with it off."""
+    cfg = _cfg()
+    assert cfg.constraints.clearance is False
+    check_options(GaitProblem(replace(cfg, constraints=replace(cfg.constraints, swing_height=0.2))))
+    on = replace(cfg, constraints=replace(cfg.constraints, clearance=True, swing_height=0.2))
+    with pytest.raises(ConfigError) as e:
+        check_options(GaitProblem(on))
+    assert e.value.field == "constraints.clearance"
+
+
+def test_raw_on_the_rk4_grid_round_trips(coarse):
+    """to_raw hands over every RK4 node (M + 1 per phase, the integrated states, the
+    piecewise-linear torques there); from_raw recovers the unknowns from it."""
+    ap = coarse
+    x = ap.from_raw(initial_guess(ap.problem))
+    ev = ap.evaluate(x, 0.0, np.zeros(14), grad=False)
+    raw = ap.to_raw(ev)
+    assert raw["stance"]["q"].shape == (7, ap.M + 1) and raw["flight"]["v"].shape == (7, ap.M + 1)
+    np.testing.assert_allclose(ap.from_raw(raw), x, atol=1e-12)
+    # the flight column j is the RK4 node M − j (reflected time), ending at landing
+    qq, _ = ap.model.flight_full(ev.Z[:, 0])
+    np.testing.assert_allclose(raw["flight"]["q"][:, -1], np.array(qq).ravel(), atol=1e-12)
+
+
 def test_paper_preset_and_smooth_costs_are_accepted():
     for cost, regen in (("net-work", True), ("torque-squared", False), ("electrical", True)):
         cfg = _cfg()
@@ -181,8 +233,10 @@ def test_short_run_reports_max_iterations_not_success():
     assert all(np.isfinite(c[1]) and c[2] >= 0 for c in calls)
     assert sol.worst_constraint[0].startswith("liftoff.continuity")
     assert sol.worst_constraint[1] == pytest.approx(calls[-1][2])
-    # the raw arrays are on the shared Hermite–Simpson points
-    assert sol.raw["stance"]["q"].shape == (7, 17) and sol.raw["flight"]["tau"].shape == (4, 9)
+    # the raw arrays are on the RK4 grid itself (M = 128 steps → 2·64 + 1 points per phase),
+    # so the shared sampling and verification see every integrated state
+    assert sol.raw["stance"]["q"].shape == (7, 129) and sol.raw["flight"]["tau"].shape == (4, 129)
+    assert sol.raw["stance"]["f"].shape == (2, 129) and not np.any(sol.raw["flight"]["f"])
     assert np.isfinite(sol.verification["energy_balance_residual_W"])
     # the periodic landing holds by construction (eqs. 24–27)
     assert sol.verification["periodicity_q"] < 1e-9 and sol.verification["periodicity_v"] < 1e-9

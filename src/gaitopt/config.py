@@ -22,6 +22,9 @@ from .errors import ConfigError
 COSTS = ("net-work", "positive-work", "electrical", "torque-squared")
 SOLVERS = ("collocation", "adjoint-cg")
 PRESETS = ("default", "paper")
+# (stance, flight) intervals per method: 60 + 12 keep collocation's integration error far below
+# its energy figures; the paper's shooting method converges in minutes only on a coarse control grid
+DEFAULT_INTERVALS = {"collocation": (60, 12), "adjoint-cg": (8, 4)}
 
 
 @dataclass(frozen=True)
@@ -138,12 +141,13 @@ class Constraints:
 
 @dataclass(frozen=True)
 class Solver:
-    """Transcription and NLP settings.  ``intervals_*``: Hermite–Simpson
-    intervals per phase."""
+    """Transcription and NLP settings.  ``intervals_*``: intervals per phase
+    (Hermite–Simpson intervals for collocation, control intervals for
+    adjoint-cg); unset: the method's default (DEFAULT_INTERVALS)."""
 
     name: Literal["collocation", "adjoint-cg"] = "collocation"
-    intervals_stance: int = 60
-    intervals_flight: int = 12
+    intervals_stance: int | None = None
+    intervals_flight: int | None = None
     max_iter: int = 3000
     tol: float = 1e-8
     linear_solver: Literal["mumps", "spral"] = "mumps"
@@ -278,6 +282,15 @@ def load(path: str | Path | None) -> Config:
     return from_dict(read_toml(path))
 
 
+def resolved(cfg: Config) -> Config:
+    """``cfg`` with every unset derived value filled in (the intervals of the
+    chosen method), as used for a solve and written into solution.json."""
+    s = cfg.solver
+    ns, nf = DEFAULT_INTERVALS[s.name]
+    return replace(cfg, solver=replace(s, intervals_stance=s.intervals_stance or ns,
+                                       intervals_flight=s.intervals_flight or nf))
+
+
 def to_dict(cfg: Config) -> dict:
     return dataclasses.asdict(cfg)
 
@@ -332,8 +345,10 @@ def validate(cfg: Config) -> None:
     if cfg.cost.regularization < 0:
         raise ConfigError("cost.regularization", f"got {cfg.cost.regularization}; must be >= 0")
     s = cfg.solver
-    if s.intervals_stance < 4 or s.intervals_flight < 4:
-        raise ConfigError("solver.intervals_stance", "need at least 4 intervals per phase")
+    for key in ("intervals_stance", "intervals_flight"):
+        n = getattr(s, key)
+        if n is not None and n < 4:
+            raise ConfigError(f"solver.{key}", f"got {n}; need at least 4 intervals per phase")
     if s.max_iter < 1:
         raise ConfigError("solver.max_iter", "must be >= 1")
     for key in ("tol", "verify_state_tol", "verify_open_loop_tol", "verify_power_tol"):

@@ -18,7 +18,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ..config import Config
+from ..config import Config, resolved
 from ..models.biped import BASE_LINK, FEET, JOINTS, biped_urdf
 from ..models.dynamics import BASE_DOFS, PlanarDynamics
 from .costs import EnergyCost, all_costs
@@ -40,6 +40,7 @@ class GaitProblem:
     dyn: PlanarDynamics = field(init=False)
 
     def __post_init__(self):
+        self.config = resolved(self.config)
         r = self.config.robot
         self.urdf = biped_urdf(r)
         self.joints = JOINTS

@@ -75,7 +75,7 @@ def dense_samples(problem: GaitProblem, raw: dict, per: int | None = None) -> di
     MIN_ROWS rows) plus both ends of each phase."""
     T = problem.config.gait.step_period
     a = raw["alpha"]
-    total_intervals = sum(ph.intervals for ph in problem.phases)
+    total_intervals = sum((raw[ph.name]["q"].shape[1] - 1) // 2 for ph in problem.phases)
     per = per or max(2, math.ceil(MIN_ROWS / total_intervals))
     parts, labels = [], []
     t0 = 0.0

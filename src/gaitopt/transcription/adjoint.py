@@ -20,9 +20,10 @@ The algorithm, steps 1–8 of Section III:
 8. back to 2 until the gradient is small.
 
 Discretisation.  z is integrated by classical RK4 on a uniform τ grid of
-M = lcm(2N_s, 2N_f) steps (N_s, N_f = ``solver.intervals_stance/_flight``), so
-every Hermite–Simpson point of both phases is a grid node and the result
-drops into the shared raw format without interpolation.  n_s and n_f are
+M = k·lcm(2N_s, 2N_f) steps (k RK4 sub-steps per cell) (N_s, N_f = ``solver.intervals_stance/_flight``), so
+every Hermite–Simpson point of both phases is a grid node; the result is
+handed to the shared raw format on the RK4 nodes themselves (M/2 intervals
+per phase, see ``to_raw``), so the verification sees the integrated states.  n_s and n_f are
 continuous piecewise-linear on N_s and N_f equal τ-intervals — the same
 control space as the collocation (linear torque on each interval).  Step 5 is
 the *discrete* adjoint of that RK4 scheme: the costate recursion of eq. 29
@@ -57,13 +58,17 @@ periodicity through eqs. 24–27, continuity by the penalty).  α is kept in
 in their box by projection (projected CG: bound-active variables are frozen
 and CG restarts when that set changes).  Unilateral contact, friction,
 clearance and joint limits cannot be enforced and are refused with a
-ConfigError; speed limits (on in the paper preset with wide 25 rad/s
-bounds) are not enforced but checked afterwards by the shared verification.
+ConfigError; speed limits (off in the paper preset) are not enforced but,
+when on, checked afterwards by the shared verification.
 
-Status.  ``optimal`` (success) only when max|c| < 1e-4 *and* the L² gradient
-norm of the final round is below the tolerance; the iteration limit gives
-``max-iterations``; a line search that cannot decrease the objective gives
-``line-search-failed``.  Never success otherwise.
+Status.  Default method (``Options.method = "restoration"``, see
+``_solve_restoration``): ``optimal`` (success) only when max|c| < ``feas_tol``
+(1e-9) and the reduced L² gradient norm is <= max(``gtol``, ``gtol_rel`` × its
+value at the first feasible point).  Penalty method: max|c| < 1e-4 *and* a
+CG-converged final round.  The iteration limit gives ``max-iterations``; a
+line search that cannot decrease the objective ``line-search-failed``; a
+feasibility phase that does not close the take-off ``infeasible``.  Never
+success otherwise.
 """
 from __future__ import annotations
 
@@ -72,22 +77,28 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
-import casadi as cs
 import numpy as np
 
 from ..api import register_solver
 from ..errors import ConfigError
 from ..problem.gait import GaitProblem
 from ..results.solution import Solution, build_solution
-from .adjoint_dynamics import (CONTINUITY_NAMES, I_ALPHA, NJ, NU, NXF, NXS, NZ, NZ0, S_XF, S_XS,
-                               AdjointModel)
+from .adjoint_dynamics import (
+    CONTINUITY_NAMES,
+    NJ,
+    NXF,
+    NXS,
+    NZ0,
+    AdjointModel,
+)
 
 SUPPORTED_COSTS = ("net-work", "torque-squared", "electrical (with cost.regeneration = true)")
 TORQUE_SCALE = 50.0     # N m: unit of the controls in the CG inner product
 STATE_SCALE = np.array([1.0] * NXS + [3.0] * NXF + [0.1])   # z'_0: rad, rad/s | m/s, α
 # default number of RK4 steps on τ ∈ [0, 1]: the grid lcm(2N_s, 2N_f) is refined by an
-# integer factor until it has at least this many steps (120: the paper grid 60 + 12 needs none)
+# integer factor until it has at least this many steps, and MIN_STEPS_PER_CONTROL per control interval
 MIN_RK4_STEPS = 120
+MIN_STEPS_PER_CONTROL = 8   # and at least this many RK4 steps per control interval of either phase
 
 
 @dataclass
@@ -104,9 +115,6 @@ class Options:
     # restoration method: ``optimal`` when the reduced L² gradient norm is
     # <= max(gtol, gtol_rel × its value at the first feasible point), at max|c| < feas_tol
     gtol_rel: float = 1e-3
-    # phase-2 search direction: "cg" (the paper's PR+, default) or "lbfgs" (reduced L-BFGS; experimental, not measured)
-    direction: str = "cg"
-    memory: int = 20               # L-BFGS pairs
     round_rtol: float = 1e-3       # a round ends when the gradient fell by this factor ...
     round_iter: int = 300          # ... or after this many CG iterations
     restart: int = 50              # CG restart period
@@ -181,7 +189,10 @@ class AdjointProblem:
         self.model = m = AdjointModel(pb)
         self.Ns, self.Nf = pb.phases[0].intervals, pb.phases[1].intervals
         base = math.lcm(2 * self.Ns, 2 * self.Nf)
-        k = self.substeps if self.substeps is not None else max(1, math.ceil(MIN_RK4_STEPS / base))
+        # enough RK4 steps overall and per control interval: with fewer, the unstable stance lets
+        # the optimiser harvest integration error (seen on 60 + 12 with 2 steps per interval)
+        need = max(MIN_RK4_STEPS, MIN_STEPS_PER_CONTROL * max(self.Ns, self.Nf))
+        k = self.substeps if self.substeps is not None else max(1, math.ceil(need / base))
         if int(k) != k or k < 1:
             raise ValueError(f"substeps must be a positive integer, got {k!r}")
         self.substeps = int(k)
@@ -279,37 +290,51 @@ class AdjointProblem:
 
     # ------------------------------------------------------------ mapping to/from the raw format
     def from_raw(self, raw: dict) -> np.ndarray:
-        """z'_0 and the controls from arrays on Hermite–Simpson points (a guess
-        or a collocation solution): θ, φ at the stance start, the flight-end
-        velocity (just before landing), α; torques at the knots, the flight
-        ones reversed (τ = 0 is landing)."""
+        """z'_0 and the controls from arrays on Hermite–Simpson points (a guess,
+        a collocation solution or an adjoint solution on its RK4 grid): θ, φ at
+        the stance start, the flight-end velocity (just before landing), α;
+        torques at the control knots τ = k/N, the flight ones reversed (τ = 0
+        is landing).  The raw grid must contain the control knots."""
         st, fl = raw["stance"], raw["flight"]
         qs0 = np.asarray(st["q"])[:, 0]
         vT = np.asarray(fl["v"])[:, -1]
         z0p = np.concatenate([qs0[3:], [qs0[2]], vT[3:], [vT[2]], vT[:2], [raw["alpha"]]])
-        Us = np.asarray(st["tau"])[:, ::2].T
-        Uf = np.asarray(fl["tau"])[:, ::2][:, ::-1].T
+
+        def knots(tau, n):
+            tau = np.asarray(tau)
+            P = tau.shape[1]
+            if (P - 1) % n:
+                raise ValueError(f"raw grid of {P} points does not contain the {n + 1} control knots")
+            return tau[:, :: (P - 1) // n]
+        Us = knots(st["tau"], self.Ns).T
+        Uf = knots(fl["tau"], self.Nf)[:, ::-1].T
         return self.project(self.join(z0p, Us, Uf))
 
     def to_raw(self, ev: Evaluation) -> dict:
-        """Values on the 2N+1 Hermite–Simpson points of each phase in full
-        planar coordinates; a and f from the full equations M a + h = Bτ + Jᵀf."""
+        """The trajectory on the RK4 grid itself, in the shared raw format: per
+        phase the M + 1 RK4 nodes are the 2N' + 1 points of N' = M/2 intervals
+        (even nodes knots, odd nodes midpoints), so every integrated state is
+        handed over and sampling/verification interpolate between RK4 nodes
+        only (not between the far coarser control knots).  q, v from the
+        integration (full planar coordinates); a and the stance contact force f
+        from the full equations M a + h = Bτ + Jᵀf at those nodes; τ the
+        piecewise-linear controls there (an interval of two RK4 steps lies in one
+        control interval, as M is a multiple of 2N, so the quadratic interpolant
+        of the sampling reproduces them exactly)."""
         pb, m, dyn = self.problem, self.model, self.problem.dyn
         z0p, Us, Uf = self.split(ev.x)
         alpha = float(z0p[-1])
         out = {"alpha": alpha}
+        M = self.M
+        j = np.arange(M + 1)
         for name, n, U in (("stance", self.Ns, Us), ("flight", self.Nf, Uf)):
-            P = 2 * n + 1
-            j = np.arange(P)
             if name == "stance":
-                idx = j * (self.M // (2 * n))
-                tau_pts = j / (2 * n)
-            else:   # t = αT + j(1−α)T/2n  ↔  τ = 1 − j/2n
-                idx = self.M - j * (self.M // (2 * n))
-                tau_pts = 1 - j / (2 * n)
+                idx, tau_pts = j, j / M
+            else:   # t = αT + j(1−α)T/M  ↔  τ = 1 − j/M
+                idx, tau_pts = M - j, 1 - j / M
             tau = (_hat_weights(tau_pts, n) @ U).T
-            q = np.zeros((pb.nq, P)); v = np.zeros((pb.nq, P))
-            a = np.zeros((pb.nq, P)); f = np.zeros((2, P))
+            q = np.zeros((pb.nq, M + 1)); v = np.zeros((pb.nq, M + 1))
+            a = np.zeros((pb.nq, M + 1)); f = np.zeros((2, M + 1))
             full = m.stance_full if name == "stance" else m.flight_full
             contact = pb.stance_foot if name == "stance" else None
             for c, i in enumerate(idx):
@@ -584,22 +609,6 @@ class _Feasible:
         return d - J.T @ np.linalg.solve(J @ J.T + 1e-14 * np.eye(J.shape[0]), J @ d)
 
 
-def _two_loop(g, mem):
-    """L-BFGS two-loop recursion: H g for the stored pairs (H0 = γI, γ = sᵀy/yᵀy)."""
-    q = g.copy()
-    alphas = []
-    for sk, yk in reversed(mem):
-        a = float(sk @ q) / float(yk @ sk)
-        alphas.append(a)
-        q -= a * yk
-    if mem:
-        sk, yk = mem[-1]
-        q *= float(sk @ yk) / float(yk @ yk)
-    for (sk, yk), a in zip(mem, reversed(alphas)):
-        q += (a - float(yk @ q) / float(yk @ sk)) * sk
-    return q
-
-
 def _solve_restoration(ap: AdjointProblem, y, opt: Options, max_iter: int, progress):
     """Phase 1: Levenberg–Marquardt on c(x) = 0 alone from the initial guess
     (a shooting problem for the 13 initial variables and the control
@@ -643,7 +652,6 @@ def _solve_restoration(ap: AdjointProblem, y, opt: Options, max_iter: int, progr
     ev, gr, J, free, m = F.reduced(y)
     g0n = float(np.linalg.norm(gr))
     tol = max(opt.gtol, opt.gtol_rel * g0n)
-    mem: list = []
     d = -gr
     step = 1e-3 / max(float(np.linalg.norm(d)), 1e-300)
     since = 0
@@ -691,32 +699,16 @@ def _solve_restoration(ap: AdjointProblem, y, opt: Options, max_iter: int, progr
             message = (f"no decrease along the restored steepest-descent arc after {cg_it} CG "
                        f"iterations; reduced L2 gradient norm {gn:.2e}")
             break
-        y_old = y
         t, y, _ = acc
         ev_new, gr_new, J_new, free_new, m = F.reduced(y)
         since += 1
-        if opt.direction == "lbfgs":
-            # reduced-space L-BFGS: pairs (Δy on the manifold, Δ reduced gradient)
-            sk, yk = y - y_old, gr_new - gr
-            if not np.array_equal(free, free_new):
-                mem.clear()
-            if float(sk @ yk) > 1e-10 * np.linalg.norm(sk) * np.linalg.norm(yk):
-                mem.append((sk, yk))
-                del mem[:-opt.memory]
-            d_new = -F.tangent(J_new, np.where(free_new, _two_loop(gr_new, mem), 0.0))
-            d_new = np.where(free_new, d_new, 0.0)
-            if float(gr_new @ d_new) >= -1e-8 * np.linalg.norm(gr_new) * np.linalg.norm(d_new):
-                d_new, since = -gr_new, 0
-                mem.clear()
-            step = 1.0 if mem else t
-        else:
-            dp = F.tangent(J_new, np.where(free_new, d, 0.0))   # transport d to the new tangent space
-            beta = max(0.0, float(gr_new @ (gr_new - gr)) / max(float(gr @ gr), 1e-300))
-            if since >= opt.restart or not np.array_equal(free, free_new):
-                beta, since = 0.0, 0
-            d_new = -gr_new + beta * dp
-            dd_new = float(gr_new @ d_new)
-            step = t * min(10.0, dd / dd_new) if dd_new < 0 else t
+        dp = F.tangent(J_new, np.where(free_new, d, 0.0))   # transport d to the new tangent space
+        beta = max(0.0, float(gr_new @ (gr_new - gr)) / max(float(gr @ gr), 1e-300))
+        if since >= opt.restart or not np.array_equal(free, free_new):
+            beta, since = 0.0, 0
+        d_new = -gr_new + beta * dp
+        dd_new = float(gr_new @ d_new)
+        step = t * min(10.0, dd / dd_new) if dd_new < 0 else t
         ev, gr, J, free, d = ev_new, gr_new, J_new, free_new, d_new
         it += 1
         cg_it += 1
