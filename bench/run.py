@@ -6,6 +6,7 @@ median of several runs, printed as a table (and written to bench/results.md).
 from __future__ import annotations
 
 import argparse
+import os
 import dataclasses
 import platform
 import statistics
@@ -14,6 +15,16 @@ from pathlib import Path
 
 import gaitopt
 from gaitopt import config as C
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
 
 
 def cases() -> dict[str, C.Config]:
@@ -40,7 +51,7 @@ def main() -> None:
             times.append(time.perf_counter() - t0)
         rows.append((name, sol.status, sol.verified, sol.iterations, statistics.median(times),
                      statistics.median([sol.solve_time_s]), sol.costs[sol.cost_name], sol.alpha))
-    machine = f"{platform.machine()}, {platform.processor() or 'unknown CPU'}, Python {platform.python_version()}"
+    machine = f"{platform.machine()}, {_cpu_model()}, {os.cpu_count()} cores, Python {platform.python_version()}"
     lines = [f"Machine: {machine}; median of {args.repeats} runs (wall time includes model build, "
              "transcription, IPOPT, verification).", "",
              "| problem | status | verified | IPOPT iterations | wall time [s] | IPOPT time [s] | cost | alpha |",
