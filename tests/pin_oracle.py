@@ -12,7 +12,18 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from gaitopt.config import Link, Robot
 from gaitopt.models.biped import FEET, JOINTS, biped_urdf
+
+# a robot with every parameter changed, so that nothing only works for the defaults
+CUSTOM = Robot(
+    torso=Link(0.55, 14.0, com=0.21, inertia=0.61),
+    thigh=Link(0.37, 6.5, com=0.12, inertia=0.093),
+    shin=Link(0.29, 3.1, com=0.19, inertia=0.021),
+    hip_width=0.27,
+    gravity=7.3,
+)
+ROBOTS = {"default": Robot(), "custom": CUSTOM}
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 ROWS_XZ = [0, 2]  # linear x, z rows of a 6-D LOCAL_WORLD_ALIGNED frame Jacobian

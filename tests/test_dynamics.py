@@ -17,23 +17,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaitopt.config import Link, Robot
 from gaitopt.models.biped import FEET, JOINTS, biped_urdf
 from gaitopt.models.dynamics import PlanarDynamics
 
-from pin_oracle import Oracle, perturbed_urdf
+from gaitopt.config import Robot
+
+from pin_oracle import ROBOTS, Oracle, perturbed_urdf
 
 TOL = 1e-9
 N_RANDOM = 24
 
-CUSTOM = Robot(
-    torso=Link(0.55, 14.0, com=0.21, inertia=0.61),
-    thigh=Link(0.37, 6.5, com=0.12, inertia=0.093),
-    shin=Link(0.29, 3.1, com=0.19, inertia=0.021),
-    hip_width=0.27,
-    gravity=7.3,
-)
-ROBOTS = {"default": Robot(), "custom": CUSTOM}
 
 
 def random_states(n: int = N_RANDOM, seed: int = 20240611):

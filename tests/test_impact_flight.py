@@ -22,20 +22,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from gaitopt.config import Link, Robot
 from gaitopt.models.biped import FEET, JOINTS, biped_urdf
 from gaitopt.models.dynamics import PlanarDynamics
 
-from pin_oracle import Oracle
+from pin_oracle import ROBOTS, Oracle
 
-CUSTOM = Robot(
-    torso=Link(0.55, 14.0, com=0.21, inertia=0.61),
-    thigh=Link(0.37, 6.5, com=0.12, inertia=0.093),
-    shin=Link(0.29, 3.1, com=0.19, inertia=0.021),
-    hip_width=0.27,
-    gravity=7.3,
-)
-ROBOTS = {"default": Robot(), "custom": CUSTOM}
 FOOT_NAMES = tuple(FEET.values())
 
 
