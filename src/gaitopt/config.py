@@ -220,10 +220,6 @@ def _coerce(path: str, value: Any, tp: Any) -> Any:
         if not isinstance(value, str):
             raise ConfigError(path, f"got {value!r}; expected a string")
         return value
-    if is_dataclass(tp):
-        if not isinstance(value, dict):
-            raise ConfigError(path, f"expected a table [{path}], got {value!r}")
-        return _build(tp, value, path, tp())
     raise TypeError(tp)  # pragma: no cover - programming error
 
 
