@@ -1,6 +1,7 @@
 """``gaitopt.solve(config) -> Solution``: the one entry point; the CLI is a thin layer."""
 from __future__ import annotations
 
+import os
 from typing import Callable
 
 from . import config as _config
@@ -9,6 +10,7 @@ from .errors import ConfigError
 from .problem.gait import GaitProblem
 from .results.solution import Solution, build_solution
 from .solvers.ipopt import solve_nlp
+from .solvers.stop import Stopper
 
 Progress = Callable[[int, float, float], None]
 
@@ -25,6 +27,10 @@ def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
                     tol=s.tol, linear_solver=s.linear_solver, progress=progress)
     worst = cons.worst(res.g)
     msg = f"IPOPT: {res.ipopt_status}"
+    if res.status == "interrupted":
+        msg = "IPOPT stopped by a signal (Ctrl-C or SIGTERM)"
+    elif res.status == "time-limit":
+        msg = f"IPOPT stopped at the wall-clock limit solver.max_time = {s.max_time} s"
     if not res.success:
         msg += f"; worst violated constraint: {worst[0]} ({worst[1]:.3g})"
     return build_solution(problem, tr.unpack(res.x), status=res.status, success=res.success,
@@ -39,18 +45,34 @@ def register_solver(name: str, fn: Callable[..., Solution]) -> None:
     SOLVERS[name] = fn
 
 
-def solve(config: Config | str | None = None, *, progress: Progress | None = None) -> Solution:
+def _config_of(config) -> Config:
+    if isinstance(config, Config):
+        return config
+    if isinstance(config, dict):
+        return _config.from_dict(config)
+    if config is None or isinstance(config, (str, os.PathLike)):
+        return _config.load(config)
+    raise ConfigError("config", f"expected a Config, a dict of settings, a TOML file path or None; got "
+                      f"{type(config).__name__}")
+
+
+def solve(config: Config | dict | str | None = None, *, progress: Progress | None = None) -> Solution:
     """Solve the minimum-energy periodic running gait described by ``config``
-    (a Config, a path to a TOML file, or None for the defaults)."""
-    cfg = config if isinstance(config, Config) else _config.load(config)
+    (a Config, a dict as in the TOML file, a path to a TOML file, or None for
+    the defaults).
+
+    Ctrl-C / SIGTERM during the solve stop it cleanly: the Solution comes back
+    with status ``interrupted`` (``time-limit`` after ``solver.max_time``)."""
+    cfg = _config_of(config)
     _config.validate(cfg)
     name = cfg.solver.name
     if name not in SOLVERS:
         _load_optional_solvers()
     if name not in SOLVERS:
         raise ConfigError("solver.name", f"{name!r} is not available; choose one of: {', '.join(SOLVERS)}")
-    problem = GaitProblem(cfg)
-    return SOLVERS[name](problem, progress=progress)
+    with Stopper(cfg.solver.max_time):
+        problem = GaitProblem(cfg)
+        return SOLVERS[name](problem, progress=progress)
 
 
 def _load_optional_solvers() -> None:

@@ -1,7 +1,8 @@
 """``gaitopt`` command line: a thin layer over :func:`gaitopt.solve` and the views.
 
 Exit codes: 0 solved and verified · 1 solver failed or verification outside
-tolerance (files are still written) · 2 bad input (one line names the field).
+tolerance (files are still written) · 2 bad input (one line names the field) ·
+130 / 143 stopped by Ctrl-C / SIGTERM (nothing written over a verified result).
 """
 from __future__ import annotations
 
@@ -10,26 +11,38 @@ import sys
 import tomllib
 
 from . import __version__
-from .errors import ConfigError, GaitoptError
+from .errors import ConfigError, GaitoptError, one_line, show
 
-EPILOG = "Exit codes: 0 solved and verified, 1 not converged or not verified (files still written), 2 bad input."
+EPILOG = ("Exit codes: 0 solved and verified, 1 not converged or not verified (files still written), "
+          "2 bad input, 130/143 interrupted by Ctrl-C/SIGTERM.")
 
 
 def _parse_set(items: list[str]) -> dict:
-    """``--set robot.thigh.mass=8`` → nested dict (values parsed as TOML)."""
+    """``--set robot.thigh.mass=8`` → nested dict (values parsed as TOML).
+
+    A key set twice takes the last value; a key used both as a value and as a
+    table (``robot=3`` and ``robot.thigh.mass=8``) is refused."""
     out: dict = {}
     for item in items:
         if "=" not in item:
-            raise ConfigError("--set", f"{item!r} is not KEY=VALUE (e.g. robot.thigh.mass=8)")
+            raise ConfigError("--set", f"{show(item)} is not KEY=VALUE (e.g. robot.thigh.mass=8)")
         key, value = item.split("=", 1)
+        parts = [p.strip() for p in key.split(".")]
+        if not all(parts):
+            raise ConfigError("--set", f"{show(key)} is not a dotted key such as robot.thigh.mass")
         try:
             parsed = tomllib.loads(f"v = {value}")["v"]
         except tomllib.TOMLDecodeError:
             parsed = value  # bare words are strings: cost.name=net-work
         node = out
-        parts = key.strip().split(".")
-        for p in parts[:-1]:
+        for i, p in enumerate(parts[:-1]):
             node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise ConfigError("--set", f"{'.'.join(parts[:i + 1])} is given a value and also used as a "
+                                  f"table ({'.'.join(parts)}); set one or the other")
+        if isinstance(node.get(parts[-1]), dict) and not isinstance(parsed, dict):
+            raise ConfigError("--set", f"{'.'.join(parts)} is used as a table and also given a value; set "
+                              "one or the other")
         node[parts[-1]] = parsed
     return out
 
@@ -125,27 +138,49 @@ def print_summary(sol, out=None) -> None:
         w("verification: all checks within tolerance\n")
 
 
+def _exit_code(sol) -> int:
+    from .solvers.stop import last_signal
+
+    if sol.status == "interrupted":
+        return 128 + (last_signal() or 2)     # 130 for Ctrl-C, 143 for SIGTERM
+    return 0 if sol.ok else 1
+
+
 def cmd_solve(args) -> int:
+    from pathlib import Path
+
     from .api import solve
+    from .config import warnings
     from .results.io import write_outputs
+    from .results.outdir import check_out_dir
 
     cfg = _load_config(args)
+    out = check_out_dir(args.out)          # before the solve: a bad --out must not cost the result
+    for w in warnings(cfg):
+        print(f"gaitopt: warning: {w}", file=sys.stderr)
     prog, cb = _progress(args.quiet)
     if prog:
         with prog:
             sol = solve(cfg, progress=cb)
     else:
         sol = solve(cfg)
-    paths = write_outputs(sol, args.out)
+    paths = write_outputs(sol, out, keep_failed=args.keep_failed)
+    where = paths["solution"].parent
     if not args.quiet:
         print_summary(sol)
         print(f"\nwrote {', '.join(str(p) for p in paths.values())}")
-    if getattr(args, "report", False):
+    elif not sol.ok:
+        print(f"gaitopt: {sol.status} ({'converged, not verified' if sol.success else 'not converged'}); "
+              f"wrote {where}", file=sys.stderr)
+    if where != Path(out):
+        print(f"gaitopt: {out} holds a verified result, left as it was; this {sol.status} result went to "
+              f"{where} (--keep-failed writes it to {out})", file=sys.stderr)
+    if getattr(args, "report", False) and sol.status != "interrupted":
         from .views import report
-        path = report.write_report(args.out)
+        path = report.write_report(where)
         if not args.quiet:
             print(f"wrote {path}")
-    return 0 if sol.ok else 1
+    return _exit_code(sol)
 
 
 def cmd_config(args) -> int:
@@ -174,9 +209,12 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Solve the periodic minimum-energy running gait (default: the paper's "
                        "Table I robot and Table II gait) and write robot.urdf, trajectory.csv and "
                        "solution.json to --out.", epilog=EPILOG)
-    s.add_argument("config", nargs="?", help="TOML configuration file (default: built-in defaults; "
-                   "`gaitopt config` prints them)")
-    s.add_argument("--out", "-o", default="out", help="output directory (default: out)")
+    s.add_argument("config", nargs="?", help="TOML configuration file, - for standard input (default: "
+                   "built-in defaults; `gaitopt config` prints them)")
+    s.add_argument("--out", "-o", default="out", help="output directory (default: out); replaced whole "
+                   "when the new result is complete. It must be new, empty or a gaitopt result")
+    s.add_argument("--keep-failed", action="store_true", help="write a result that did not converge or "
+                   "verify into --out even over a verified one (default: it goes to OUT.failed then)")
     s.add_argument("--preset", choices=["default", "paper"], help="base configuration: 'paper' mirrors "
                    "the paper's formulation (net work with regeneration, no contact constraints)")
     s.add_argument("--cost", choices=["net-work", "positive-work", "electrical", "torque-squared"],
@@ -205,7 +243,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"gaitopt: error: {exc}", file=sys.stderr)
         return 2
     except GaitoptError as exc:
-        print(f"gaitopt: error: {exc}", file=sys.stderr)
+        print(f"gaitopt: error: {one_line(exc)}", file=sys.stderr)
         return 1
     except BrokenPipeError:  # output piped into e.g. `head`: not an error of ours
         import os
@@ -217,8 +255,8 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # noqa: BLE001 - one line for users, traceback on --debug
         if args.debug:
             raise
-        print(f"gaitopt: internal error: {type(exc).__name__}: {exc} (rerun with --debug for details)",
-              file=sys.stderr)
+        print(f"gaitopt: internal error: {type(exc).__name__}: {one_line(exc)} (rerun with --debug for "
+              "details)", file=sys.stderr)
         return 1
 
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
-from .errors import ConfigError
+from .errors import ConfigError, show
 
 COSTS = ("net-work", "positive-work", "electrical", "torque-squared")
 SOLVERS = ("collocation", "adjoint-cg")
@@ -143,12 +143,15 @@ class Constraints:
 class Solver:
     """Transcription and NLP settings.  ``intervals_*``: intervals per phase
     (Hermite–Simpson intervals for collocation, control intervals for
-    adjoint-cg); unset: the method's default (DEFAULT_INTERVALS)."""
+    adjoint-cg); unset: the method's default (DEFAULT_INTERVALS).  ``max_time``:
+    wall-clock limit in s for the solve (building the NLP included); a solve
+    that reaches it stops with status ``time-limit``."""
 
     name: Literal["collocation", "adjoint-cg"] = "collocation"
     intervals_stance: int | None = None
     intervals_flight: int | None = None
     max_iter: int = 3000
+    max_time: float | None = None      # s of wall clock for the whole solve; unset: no limit ("time-limit")
     tol: float = 1e-8
     linear_solver: Literal["mumps", "spral"] = "mumps"
     verify_state_tol: float = 1e-3     # m / rad: per-interval re-integration defect (20x for rad/s)
@@ -164,6 +167,10 @@ class Config:
     cost: Cost = Cost()
     constraints: Constraints = Constraints()
     solver: Solver = Solver()
+
+    def __post_init__(self):
+        # a Config built directly (Config(robot=...)) is checked like one read from TOML
+        validate(self)
 
 
 # --------------------------------------------------------------------------- presets
@@ -181,7 +188,7 @@ def preset(name: str) -> Config:
             constraints=Constraints(unilateral=False, friction=False, clearance=False,
                                     joint_limits=False, torque_limits=False, speed_limits=False),
         )
-    raise ConfigError("preset", f"unknown preset {name!r}; allowed: {', '.join(PRESETS)}")
+    raise ConfigError("preset", f"unknown preset {show(name)}; allowed: {', '.join(PRESETS)}")
 
 
 # --------------------------------------------------------------------------- loading
@@ -195,7 +202,7 @@ def _coerce(path: str, value: Any, tp: Any) -> Any:
     if origin is Literal:
         allowed = typing.get_args(tp)
         if value not in allowed:
-            raise ConfigError(path, f"got {value!r}; allowed: {', '.join(map(str, allowed))}")
+            raise ConfigError(path, f"got {show(value)}; allowed: {', '.join(map(str, allowed))}")
         return value
     if origin in (typing.Union, getattr(__import__('types'), 'UnionType', None)):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
@@ -204,21 +211,21 @@ def _coerce(path: str, value: Any, tp: Any) -> Any:
         return _coerce(path, value, args[0])
     if tp is bool:
         if not isinstance(value, bool):
-            raise ConfigError(path, f"got {value!r}; expected true or false")
+            raise ConfigError(path, f"got {show(value)}; expected true or false")
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(path, f"got {value!r}; expected an integer")
+            raise ConfigError(path, f"got {show(value)}; expected an integer")
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(path, f"got {value!r}; expected a number")
+            raise ConfigError(path, f"got {show(value)}; expected a number")
         if not math.isfinite(value):
-            raise ConfigError(path, f"got {value!r}; expected a finite number")
+            raise ConfigError(path, f"got {show(value)}; expected a finite number")
         return float(value)
     if tp is str:
         if not isinstance(value, str):
-            raise ConfigError(path, f"got {value!r}; expected a string")
+            raise ConfigError(path, f"got {show(value)}; expected a string")
         return value
     raise TypeError(tp)  # pragma: no cover - programming error
 
@@ -238,7 +245,7 @@ def _build(cls: Any, data: dict, prefix: str, base: Any) -> Any:
         sub_base = getattr(base, f.name)
         if is_dataclass(hints[f.name]):
             if not isinstance(data[f.name], dict):
-                raise ConfigError(where, f"expected a table [{where}], got {data[f.name]!r}")
+                raise ConfigError(where, f"expected a table [{where}], got {show(data[f.name])}")
             kwargs[f.name] = _build(hints[f.name], data[f.name], where, sub_base)
         else:
             kwargs[f.name] = _coerce(where, data[f.name], hints[f.name])
@@ -252,21 +259,56 @@ def from_dict(data: dict) -> Config:
         raise ConfigError("config", "expected a table of settings")
     name = data.get("preset", "default")
     if name not in PRESETS:
-        raise ConfigError("preset", f"unknown preset {name!r}; allowed: {', '.join(PRESETS)}")
+        raise ConfigError("preset", f"unknown preset {show(name)}; allowed: {', '.join(PRESETS)}")
     cfg = _build(Config, data, "", preset(name))
     validate(cfg)
     return cfg
 
 
+MAX_CONFIG_BYTES = 1_000_000  # a gaitopt configuration is a few kB
+
+
 def read_toml(path: str | Path) -> dict:
-    """The parsed TOML file, or a ConfigError naming what is wrong with it."""
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError("config", f"file {str(p)!r} not found")
+    """The parsed TOML file, or a ConfigError naming what is wrong with it.
+
+    ``-`` reads standard input; pipes and process substitutions
+    (``gaitopt solve <(gaitopt config)``) are read like files.  TOML is UTF-8
+    whatever the locale."""
+    import os
+    import stat
+    import sys
+
+    name = "standard input" if str(path) == "-" else repr(str(path))
     try:
-        return tomllib.loads(p.read_text())
+        if str(path) == "-":
+            data = sys.stdin.buffer.read(MAX_CONFIG_BYTES + 1)
+        else:
+            p = Path(path)
+            st = os.stat(p)
+            if stat.S_ISDIR(st.st_mode):
+                raise ConfigError("config", f"{name} is a directory, not a TOML file")
+            if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode):
+                raise ConfigError("config", f"{name} is a device, not a TOML file")
+            with open(p, "rb") as fh:
+                data = fh.read(MAX_CONFIG_BYTES + 1)
+    except FileNotFoundError:
+        raise ConfigError("config", f"file {name} not found") from None
+    except PermissionError:
+        raise ConfigError("config", f"file {name} cannot be read (permission denied)") from None
+    except OSError as exc:
+        raise ConfigError("config", f"file {name} cannot be read ({exc.strerror or exc})") from None
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ConfigError("config", f"{name} is larger than {MAX_CONFIG_BYTES // 1000} kB: not a gaitopt "
+                          "configuration")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError("config", f"{name} is not UTF-8 text (byte {data[exc.start]:#04x} at offset "
+                          f"{exc.start}); TOML files are UTF-8") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("config", f"{p} is not valid TOML ({exc})") from None
+        raise ConfigError("config", f"{name} is not valid TOML ({exc})") from None
 
 
 def load(path: str | Path | None) -> Config:
@@ -293,40 +335,103 @@ def to_dict(cfg: Config) -> dict:
 
 # --------------------------------------------------------------------------- validation
 
+# What is physically or computationally absurd (the limit is named in the message).  Everything
+# inside these ranges is accepted; the solver says honestly when a problem cannot be solved.
+LIMITS = {
+    "length": (1e-3, 10.0, "m"),
+    "mass": (1e-3, 1e4, "kg"),
+    "inertia": (0.0, 1e4, "kg m^2"),
+    "torque_limit": (0.0, 1e5, "N m"),
+    "speed_limit": (0.0, 1e3, "rad/s"),
+    "resistance": (0.0, 1e3, "ohm"),
+    "torque_constant": (0.0, 1e2, "N m/A"),
+    "gear_ratio": (0.0, 1e4, ""),
+    "hip_width": (0.0, 10.0, "m"),         # 0 allowed
+    "gravity": (0.0, 100.0, "m/s^2"),
+    "step_length": (0.0, 20.0, "m"),
+    "step_period": (0.02, 10.0, "s"),
+    "mu": (0.0, 10.0, ""),
+    "regularization": (0.0, 1e3, "W/(N m)^2"),  # 0 allowed
+    "max_time": (0.0, 7 * 24 * 3600.0, "s"),
+    "tol": (0.0, 1.0, ""),
+}
+MAX_INTERVALS = 1000        # per phase: 60 are the default, 240 are already slow
+MAX_ITER = 100_000
+JOINT_RANGE = 2 * math.pi   # rad, |lower| and |upper|
+
+
 def _positive(path: str, value: float) -> None:
     if not value > 0:
-        raise ConfigError(path, f"got {value!r}; must be > 0")
+        raise ConfigError(path, f"got {show(value)}; must be > 0")
+
+
+def _bounded(path: str, value: float) -> None:
+    """``lo < value <= hi`` with (lo, hi) the LIMITS of the field's last name."""
+    lo, hi, unit = LIMITS[path.rsplit(".", 1)[-1]]
+    unit = f" {unit}" if unit else ""
+    if not value > lo:
+        raise ConfigError(path, f"got {show(value)}; must be > {lo:g}{unit}")
+    if value > hi:
+        raise ConfigError(path, f"got {show(value)}; at most {hi:g}{unit} is accepted "
+                          "(larger values are not physical or would run for hours)")
+
+
+def _check_types(obj: Any, prefix: str) -> None:
+    """Every field of a dataclass tree has its declared type (a Config built in Python, not from TOML)."""
+    hints = typing.get_type_hints(type(obj))
+    for f in fields(obj):
+        where = f"{prefix}.{f.name}" if prefix else f.name
+        value = getattr(obj, f.name)
+        if is_dataclass(hints[f.name]):
+            if not isinstance(value, hints[f.name]):
+                raise ConfigError(where, f"expected a {_type_name(hints[f.name])} table, got {show(value)}")
+            _check_types(value, where)
+        else:
+            _coerce(where, value, hints[f.name])
 
 
 def validate(cfg: Config) -> None:
-    """Physical sanity; raises ConfigError on the first problem."""
+    """Types, physical sanity and computational bounds; raises ConfigError on the first problem."""
+    if not isinstance(cfg, Config):
+        raise ConfigError("config", f"expected a gaitopt Config, got {show(cfg)}")
+    _check_types(cfg, "")
     r = cfg.robot
     for name in ("torso", "thigh", "shin"):
         link: Link = getattr(r, name)
-        _positive(f"robot.{name}.length", link.length)
-        _positive(f"robot.{name}.mass", link.mass)
+        _bounded(f"robot.{name}.length", link.length)
+        _bounded(f"robot.{name}.mass", link.mass)
         if link.inertia is not None:
-            _positive(f"robot.{name}.inertia", link.inertia)
+            _bounded(f"robot.{name}.inertia", link.inertia)
         if link.com is not None and not (0.0 <= link.com <= link.length):
             raise ConfigError(f"robot.{name}.com", f"got {link.com!r}; must lie on the link, "
                               f"between 0 and its length {link.length}")
     for name in ("hip", "knee"):
         a: Actuator = getattr(r, name)
+        for key in ("lower", "upper"):
+            if abs(getattr(a, key)) > JOINT_RANGE:
+                raise ConfigError(f"robot.{name}.{key}", f"got {getattr(a, key)!r}; must lie within "
+                                  f"+-{JOINT_RANGE:.4f} rad (one turn)")
         if not a.lower < a.upper:
             raise ConfigError(f"robot.{name}.lower", f"lower ({a.lower}) must be below upper ({a.upper})")
         for key in ("torque_limit", "speed_limit", "resistance", "torque_constant", "gear_ratio"):
-            _positive(f"robot.{name}.{key}", getattr(a, key))
+            _bounded(f"robot.{name}.{key}", getattr(a, key))
     if r.knee.lower < 0 and cfg.constraints.joint_limits:
         raise ConfigError("robot.knee.lower", f"got {r.knee.lower}; must be >= 0 (a knee cannot hyperextend)")
-    if r.hip_width < 0:
-        raise ConfigError("robot.hip_width", f"got {r.hip_width}; must be >= 0")
-    _positive("robot.gravity", r.gravity)
+    if not 0 <= r.hip_width <= LIMITS["hip_width"][1]:
+        raise ConfigError("robot.hip_width", f"got {r.hip_width}; must be between 0 and "
+                          f"{LIMITS['hip_width'][1]:g} m")
+    _bounded("robot.gravity", r.gravity)
     g = cfg.gait
-    _positive("gait.step_period", g.step_period)
-    _positive("gait.step_length", g.step_length)
-    if not (0.0 < g.alpha_min <= g.alpha_max < 1.0):
-        raise ConfigError("gait.alpha_min", f"need 0 < alpha_min <= alpha_max < 1, got "
-                          f"{g.alpha_min}, {g.alpha_max}")
+    _bounded("gait.step_period", g.step_period)
+    _bounded("gait.step_length", g.step_length)
+    if not 0.0 < g.alpha_min < 1.0:
+        raise ConfigError("gait.alpha_min", f"got {g.alpha_min}; need 0 < alpha_min < 1")
+    if not 0.0 < g.alpha_max < 1.0:
+        raise ConfigError("gait.alpha_max", f"got {g.alpha_max}; need 0 < alpha_max < 1 (1 would leave "
+                          "no flight phase)")
+    if g.alpha_min > g.alpha_max:
+        raise ConfigError("gait.alpha_min", f"alpha_min ({g.alpha_min}) must not exceed alpha_max "
+                          f"({g.alpha_max})")
     reach = 2 * r.leg_length * 0.95
     if g.alpha_min * g.step_length > reach:
         raise ConfigError("gait.step_length", f"{g.step_length} m cannot be reached: in the shortest "
@@ -334,18 +439,34 @@ def validate(cfg: Config) -> None:
                           f"but the leg spans at most {reach:.2f} m; use step_length < "
                           f"{reach / g.alpha_min:.2f} or a smaller gait.alpha_min")
     c = cfg.constraints
-    _positive("constraints.mu", c.mu)
+    _bounded("constraints.mu", c.mu)
     if not 0 <= c.swing_height < r.leg_length:
         raise ConfigError("constraints.swing_height", f"got {c.swing_height}; must be >= 0 and below "
                           f"the leg length {r.leg_length}")
-    if cfg.cost.regularization < 0:
-        raise ConfigError("cost.regularization", f"got {cfg.cost.regularization}; must be >= 0")
+    if not 0 <= cfg.cost.regularization <= LIMITS["regularization"][1]:
+        raise ConfigError("cost.regularization", f"got {cfg.cost.regularization}; must be between 0 and "
+                          f"{LIMITS['regularization'][1]:g} W/(N m)^2")
     s = cfg.solver
     for key in ("intervals_stance", "intervals_flight"):
         n = getattr(s, key)
         if n is not None and n < 4:
             raise ConfigError(f"solver.{key}", f"got {n}; need at least 4 intervals per phase")
-    if s.max_iter < 1:
-        raise ConfigError("solver.max_iter", "must be >= 1")
-    for key in ("tol", "verify_state_tol", "verify_open_loop_tol", "verify_power_tol"):
+        if n is not None and n > MAX_INTERVALS:
+            raise ConfigError(f"solver.{key}", f"got {n}; at most {MAX_INTERVALS} intervals per phase are "
+                              "accepted (the default is 60 + 12)")
+    if not 1 <= s.max_iter <= MAX_ITER:
+        raise ConfigError("solver.max_iter", f"got {s.max_iter}; must be between 1 and {MAX_ITER}")
+    if s.max_time is not None:
+        _bounded("solver.max_time", s.max_time)
+    _bounded("solver.tol", s.tol)
+    for key in ("verify_state_tol", "verify_open_loop_tol", "verify_power_tol"):
         _positive(f"solver.{key}", getattr(s, key))
+
+
+def warnings(cfg: Config) -> list[str]:
+    """Settings that are valid but mean nothing here (printed as warnings, never fatal)."""
+    out = []
+    if cfg.cost.regeneration and cfg.cost.name in ("positive-work", "torque-squared"):
+        out.append(f"cost.regeneration = true has no effect on cost {cfg.cost.name!r} (it applies to "
+                   "'electrical'; 'net-work' always regenerates, 'positive-work' never does)")
+    return out

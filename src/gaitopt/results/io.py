@@ -10,10 +10,13 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
+from .schema import check_solution
+from .outdir import RESULT_FILES, check_out_dir, replace_dir, target_dir
 from .solution import Solution, solution_dict
 
 BASE = ("x", "z", "pitch")
@@ -43,6 +46,8 @@ def trajectory_rows(sol: Solution):
 
 
 def _json_default(o):
+    if isinstance(o, Mapping):
+        return dict(o)
     if isinstance(o, (np.floating, np.integer)):
         return o.item()
     if isinstance(o, np.ndarray):
@@ -56,37 +61,86 @@ def _finite(o):
     """JSON has no NaN/inf: write them as strings so the file stays valid JSON."""
     if isinstance(o, float) and not np.isfinite(o):
         return str(o)
-    if isinstance(o, dict):
+    if isinstance(o, Mapping):
         return {k: _finite(v) for k, v in o.items()}
     if isinstance(o, (list, tuple)):
         return [_finite(v) for v in o]
     return o
 
 
-def write_outputs(sol: Solution, out_dir: str | Path) -> dict[str, Path]:
-    d = Path(out_dir)
-    d.mkdir(parents=True, exist_ok=True)
-    paths = {"urdf": d / "robot.urdf", "trajectory": d / "trajectory.csv", "solution": d / "solution.json"}
-    paths["urdf"].write_text(sol.urdf)
-    with open(paths["trajectory"], "w", newline="") as fh:
+def _write_files(sol: Solution, d: Path) -> list[str]:
+    (d / "robot.urdf").write_text(sol.urdf, encoding="utf-8")
+    with open(d / "trajectory.csv", "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(csv_header(sol.joints))
         w.writerows(trajectory_rows(sol))
-    paths["solution"].write_text(json.dumps(_finite(solution_dict(sol)), indent=2, default=_json_default))
-    return paths
+    (d / "solution.json").write_text(json.dumps(_finite(solution_dict(sol)), indent=2, default=_json_default),
+                                     encoding="utf-8")
+    return list(RESULT_FILES)
+
+
+def write_outputs(sol: Solution, out_dir: str | Path, *, keep_failed: bool = False) -> dict[str, Path]:
+    """Write robot.urdf, trajectory.csv, solution.json (and manifest.json) as one unit.
+
+    The directory is replaced whole (see results/outdir.py): a reader sees the
+    old result or the new one, never a mixture.  A solution that is not ``ok``
+    goes to ``OUT.failed`` when ``OUT`` holds a verified result (unless
+    ``keep_failed``).  Returns the paths written; their directory says where."""
+    d = check_out_dir(out_dir)
+    d = replace_dir(target_dir(d, sol.ok, keep_failed), lambda stage: _write_files(sol, stage))
+    return {"urdf": d / "robot.urdf", "trajectory": d / "trajectory.csv", "solution": d / "solution.json"}
+
+
+MAX_READ_BYTES = 200_000_000   # a trajectory.csv of the finest mesh is a few MB
+TEXT_COLUMNS = ("phase", "stance_foot")
+
+
+def _read_text(path: Path) -> str:
+    try:
+        size = path.stat().st_size
+        if size > MAX_READ_BYTES:
+            raise ValueError(f"larger than {MAX_READ_BYTES // 1_000_000} MB")
+        return path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"not UTF-8 text (offset {exc.start})") from None
 
 
 def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
-    """trajectory.csv as a dict of columns (numbers as float arrays)."""
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
+    """trajectory.csv as a dict of columns (numbers as float arrays).
+
+    Raises ValueError naming the row or column for a file that is not a
+    complete table of numbers (a truncated last row, a stray word)."""
+    rows = list(csv.reader(_read_text(Path(path)).splitlines()))
+    if not rows or not rows[0]:
+        raise ValueError("empty file")
     header, body = rows[0], rows[1:]
+    if len(set(header)) != len(header) or any(not h for h in header):
+        raise ValueError("the header repeats a column or has an empty name")
+    for i, r in enumerate(body):
+        if len(r) != len(header):
+            raise ValueError(f"row {i + 2} has {len(r)} fields, the header {len(header)} (file cut short?)")
     out = {}
     for i, name in enumerate(header):
         col = [r[i] for r in body]
-        out[name] = np.array(col) if name in ("phase", "stance_foot") else np.array(col, dtype=float)
+        if name in TEXT_COLUMNS:
+            out[name] = np.array(col, dtype=str)
+            continue
+        try:
+            out[name] = np.array(col, dtype=float)
+        except ValueError:
+            bad = next(k for k, x in enumerate(col) if not _is_float(x))
+            raise ValueError(f"column {name!r}, row {bad + 2}: {col[bad][:40]!r} is not a number") from None
     return out
 
 
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def read_solution(path: str | Path) -> dict:
-    return json.loads(Path(path).read_text())
+    """solution.json, checked against the schema (results/schema.py); ValueError / ConfigError if not."""
+    return check_solution(json.loads(_read_text(Path(path))), str(path))

@@ -7,6 +7,7 @@ landing impulse.  Views, tables and files are functions of a Solution.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
@@ -33,12 +34,13 @@ class Solution:
     alpha: float
     cost_name: str
     objective: float            # value the solver minimised (incl. regularisation)
-    costs: dict                 # every cost as mean over the step (W; torque-squared (N m)²)
-    mirror: dict
-    verification: dict
+    # every mapping and array below is read-only (deeply): a Solution cannot be edited after the fact
+    costs: Mapping              # every cost as mean over the step (W; torque-squared (N m)²)
+    mirror: Mapping
+    verification: Mapping
     failed_checks: tuple
-    actuators: dict             # per joint, Table III figures over one step
-    actuator_types: dict        # hip / knee over a stride (the paper's Table III)
+    actuators: Mapping          # per joint, Table III figures over one step
+    actuator_types: Mapping     # hip / knee over a stride (the paper's Table III)
     total_mean_power_W: float   # Σ joints' mean net power (paper's "total consumption power")
     cost_of_transport: float    # mean positive mechanical power / (m g v)
     worst_constraint: tuple     # (name, violation) of the NLP constraints
@@ -58,16 +60,25 @@ class Solution:
         return self.success and self.verified
 
 
-def _freeze(arrays: dict) -> MappingProxyType:
-    out = {}
-    for k, v in arrays.items():
-        if isinstance(v, np.ndarray):
-            v = v.copy()
-            v.setflags(write=False)
-        elif isinstance(v, dict):
-            v = _freeze(v)
-        out[k] = v
-    return MappingProxyType(out)
+def _frozen_array(a: np.ndarray) -> np.ndarray:
+    """A read-only copy whose memory is an immutable bytes object: ``setflags(write=True)`` fails."""
+    a = np.ascontiguousarray(a)
+    if a.dtype.hasobject:
+        a = a.astype(str)
+    out = np.frombuffer(a.tobytes(), dtype=a.dtype).reshape(a.shape)
+    assert not out.flags.writeable
+    return out
+
+
+def _freeze(value):
+    """Deep read-only view: dicts → MappingProxyType, lists → tuples, arrays → read-only arrays."""
+    if isinstance(value, np.ndarray):
+        return _frozen_array(value)
+    if isinstance(value, (dict, MappingProxyType)):
+        return MappingProxyType({k: _freeze(v) for k, v in value.items()})
+    if isinstance(value, (list, tuple)):
+        return tuple(_freeze(v) for v in value)
+    return value
 
 
 def dense_samples(problem: GaitProblem, raw: dict, per: int | None = None) -> dict:
@@ -108,8 +119,9 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
     return Solution(
         config=cfg, status=status, success=success, solver=solver, iterations=iterations,
         solve_time_s=solve_time, alpha=float(raw["alpha"]), cost_name=cfg.cost.name,
-        objective=float(objective), costs=costs, mirror=dict(problem.mirror), verification=fig,
-        failed_checks=bad, actuators=per_joint, actuator_types=types,
+        objective=float(objective), costs=_freeze(costs), mirror=_freeze(dict(problem.mirror)),
+        verification=_freeze(fig), failed_checks=bad, actuators=_freeze(per_joint),
+        actuator_types=_freeze(types),
         total_mean_power_W=float(sum(v["mean_power_W"] for v in per_joint.values())),
         cost_of_transport=costs["positive-work"] / mgv,
         worst_constraint=tuple(worst_constraint), urdf=problem.urdf, joints=tuple(problem.joints),
@@ -118,9 +130,13 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
 
 def solution_dict(sol: Solution) -> dict:
     """Everything in solution.json (no arrays)."""
+    from .. import __version__
     from .actuators import PAPER_TABLE_III, is_paper_case
+    from .schema import SCHEMA_VERSION
     from ..problem.costs import UNITS
     return {
+        "schema_version": SCHEMA_VERSION,
+        "gaitopt_version": __version__,
         "config": to_dict(sol.config),
         "status": sol.status,
         "success": sol.success,

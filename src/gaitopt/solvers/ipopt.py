@@ -13,6 +13,8 @@ from typing import Callable
 import casadi as cs
 import numpy as np
 
+from . import stop
+
 STATUS = {
     "Solve_Succeeded": "optimal",
     "Solved_To_Acceptable_Level": "acceptable",
@@ -47,9 +49,10 @@ class NlpResult:
 
 
 class _IterationCallback(cs.Callback):
-    """Forwards IPOPT iterations to a progress function."""
+    """Called by IPOPT every iteration: forwards it to ``progress`` (if any) and
+    asks IPOPT to stop (returns 1) when a stop was requested (solvers/stop.py)."""
 
-    def __init__(self, nx, ng, progress: Progress, lbg, ubg):
+    def __init__(self, nx, ng, progress: Progress | None, lbg, ubg):
         cs.Callback.__init__(self)
         self.nx, self.ng, self.progress = nx, ng, progress
         self.lbg, self.ubg = lbg, ubg
@@ -79,13 +82,14 @@ class _IterationCallback(cs.Callback):
         return cs.Sparsity(0, 0)
 
     def eval(self, arg):
-        names = cs.nlpsol_out()
-        f = float(arg[names.index("f")])
-        g = np.array(arg[names.index("g")]).ravel()
-        viol = float(np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0.0))
-        self.progress(self.it, f, viol)
+        if self.progress is not None:
+            names = cs.nlpsol_out()
+            f = float(arg[names.index("f")])
+            g = np.array(arg[names.index("g")]).ravel()
+            viol = float(np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0.0))
+            self.progress(self.it, f, viol)
         self.it += 1
-        return [0]
+        return [1 if stop.reason() else 0]
 
 
 def solve_nlp(nlp: dict, x0, lbx, ubx, lbg, ubg, *, max_iter=3000, tol=1e-8,
@@ -105,17 +109,23 @@ def solve_nlp(nlp: dict, x0, lbx, ubx, lbg, ubg, *, max_iter=3000, tol=1e-8,
             "bound_relax_factor": 1e-10,
         },
     }
-    cb = None
-    if progress is not None:
-        cb = _IterationCallback(nlp["x"].shape[0], nlp["g"].shape[0], progress, lbg, ubg)
-        opts["iteration_callback"] = cb
+    cb = _IterationCallback(nlp["x"].shape[0], nlp["g"].shape[0], progress, lbg, ubg)
+    opts["iteration_callback"] = cb
+    stopper = stop.current()
+    remaining = stopper.remaining() if stopper is not None else None
+    if remaining is not None:   # the callback also checks the deadline every iteration
+        opts["ipopt"]["max_wall_time"] = max(remaining, 1e-3)
     solver = cs.nlpsol("gaitopt", "ipopt", nlp, opts)
     t0 = time.perf_counter()
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     elapsed = time.perf_counter() - t0
+    if stopper is not None and stopper.hard:
+        stopper.leave()       # the second signal's exception was swallowed inside IPOPT
     st = solver.stats()
     raw = st.get("return_status", "unknown")
     status = STATUS.get(raw, "error")
+    if status != "optimal" and stop.reason():
+        status = stop.reason()      # stopped on request: say so, not "error" or "user stop"
     return NlpResult(
         x=np.array(sol["x"]).ravel(), g=np.array(sol["g"]).ravel(), f=float(sol["f"]),
         status=status, success=(status == "optimal") and bool(st.get("success", False)),

@@ -83,6 +83,7 @@ from ..api import register_solver
 from ..errors import ConfigError
 from ..problem.gait import GaitProblem
 from ..results.solution import Solution, build_solution
+from ..solvers import stop
 from .adjoint_dynamics import (
     CONTINUITY_NAMES,
     NJ,
@@ -489,8 +490,8 @@ def conjugate_gradient(fun: _Scaled, y0, gtol, max_iter, restart, on_iter=None,
         gnorm = float(np.linalg.norm(gf))
         if gnorm <= gtol:
             return CGResult(ev, it, gnorm, "converged")
-        if it >= max_iter:
-            return CGResult(ev, it, gnorm, "max-iterations")
+        if it >= max_iter or stop.reason():
+            return CGResult(ev, it, gnorm, stop.reason() or "max-iterations")
         dnorm = float(np.linalg.norm(d))
         s_init = min(1.0, 0.05 / max(dnorm, 1e-300)) if s_last is None else s_last
         out, _ = _line_search(fun, y, ev, g, d, lo, hi, s_init)
@@ -627,6 +628,8 @@ def _solve_restoration(ap: AdjointProblem, y, opt: Options, max_iter: int, progr
     mu = 1e-4
     feas_it = 0
     while np.max(np.abs(ev.residual)) >= opt.feas_tol:
+        if stop.reason():
+            return ev, it, stop.reason(), "stopped on request in the feasibility phase", {}
         if it >= max_iter:
             return ev, it, "max-iterations", "iteration limit reached in the feasibility phase", {}
         if feas_it >= opt.feas_iter:
@@ -665,6 +668,10 @@ def _solve_restoration(ap: AdjointProblem, y, opt: Options, max_iter: int, progr
                        f"{opt.gtol_rel:g} x start {g0n:.3g}) at max|c| = "
                        f"{np.max(np.abs(ev.residual)):.1e} after {feas_it} Gauss–Newton and {cg_it} CG "
                        f"iterations")
+            break
+        if stop.reason():
+            status = stop.reason()
+            message = f"stopped on request after {feas_it} Gauss–Newton and {cg_it} CG iterations"
             break
         if it >= max_iter:
             message = (f"iteration limit {max_iter} reached ({feas_it} Gauss–Newton + {cg_it} CG); "
@@ -768,6 +775,9 @@ def solve_adjoint(problem: GaitProblem, progress: Callable | None = None, *,
             status = "optimal"
             message = (f"converged in {rounds} penalty rounds (final W = {W:.3g}); take-off residual "
                        f"{res:.2e}, L2 gradient norm {r.gnorm:.2e}")
+            break
+        if stop.reason():
+            status, message = stop.reason(), f"stopped on request in penalty round {rounds}"
             break
         if total_it >= max_iter:
             status = "max-iterations"

@@ -10,6 +10,8 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+
+from ..fileio import atomic_file
 from . import style
 from .data import Run, stance_foot_of_step, state_at
 from .kinematics import StickModel
@@ -44,7 +46,7 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
     """RGB frames (H×W×3 uint8) of ``count`` steps, one every speed/fps seconds."""
     import matplotlib.pyplot as plt
 
-    model = model or StickModel(run.urdf, run.joints)
+    model = model or run.model
     times = frame_times(run, count, fps, speed)
     states = [state_at(run, float(t)) for t in times]
     com = np.array([model.com(q) for q, _, _ in states])
@@ -96,8 +98,9 @@ def save_gif(frames: list[np.ndarray], path: Path, fps: float) -> Path:
 
     images = [Image.fromarray(f).quantize(colors=64, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
               for f in frames]
-    images[0].save(path, save_all=True, append_images=images[1:], duration=round(1000.0 / fps),
-                   loop=0, optimize=True, disposal=1)
+    with atomic_file(path) as tmp:
+        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
+                       duration=round(1000.0 / fps), loop=0, optimize=True, disposal=1)
     return path
 
 
@@ -108,8 +111,9 @@ def save_mp4(frames: list[np.ndarray], path: Path, fps: float, exe: str) -> Path
     h, w = frames[0].shape[:2]
     cmd = [exe, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}",
            "-r", f"{fps:g}", "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264",
-           "-pix_fmt", "yuv420p", str(path)]
-    subprocess.run(cmd, input=b"".join(f.tobytes() for f in frames), check=True)
+           "-pix_fmt", "yuv420p", "-f", "mp4"]
+    with atomic_file(path) as tmp:
+        subprocess.run([*cmd, str(tmp)], input=b"".join(f.tobytes() for f in frames), check=True)
     return path
 
 

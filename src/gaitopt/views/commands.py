@@ -8,31 +8,34 @@ from __future__ import annotations
 
 import argparse
 
-from ..errors import ConfigError
+from ..errors import ConfigError, show
 
 DIR_HELP = "output directory of `gaitopt solve` (holds trajectory.csv, solution.json, robot.urdf)"
 
 
-def _positive_int(name):
+MAX_FRAMES = 5000   # an animation longer than this is minutes of GIF: refuse, say what to change
+
+
+def _positive_int(name, hi: int):
     def parse(text):
         try:
             v = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer (got {text!r})") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be at least 1 (got {v})")
+            raise argparse.ArgumentTypeError(f"{name} must be an integer (got {show(text)})") from None
+        if not 1 <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{name} must be between 1 and {hi} (got {v})")
         return v
     return parse
 
 
-def _positive_float(name):
+def _positive_float(name, lo: float, hi: float):
     def parse(text):
         try:
             v = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number (got {text!r})") from None
-        if not v > 0:
-            raise argparse.ArgumentTypeError(f"{name} must be positive (got {v})")
+            raise argparse.ArgumentTypeError(f"{name} must be a number (got {show(text)})") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{name} must be between {lo:g} and {hi:g} (got {v})")
         return v
     return parse
 
@@ -51,7 +54,7 @@ def _common(p, formats: bool = True) -> None:
     if formats:
         p.add_argument("--formats", type=_formats, default=("png", "svg"),
                        help="comma-separated image formats: png, svg, pdf (default: png,svg)")
-        p.add_argument("--dpi", type=_positive_int("--dpi"), default=150,
+        p.add_argument("--dpi", type=_positive_int("--dpi", 600), default=150,
                        help="PNG resolution in dots per inch (default: 150)")
 
 
@@ -59,32 +62,48 @@ def _print(paths) -> None:
     print("wrote " + ", ".join(str(p) for p in paths))
 
 
-def cmd_plot(args) -> int:
+def _load(args):
+    """The run in DIR, with --out checked before any rendering; warnings go to stderr."""
+    import sys
+
+    from ..fileio import check_writable_dir
     from .data import load_run
-    from .plots import write_plots
 
     run = load_run(args.dir)
+    check_writable_dir(args.out or args.dir)
+    for w in run.warnings:
+        print(f"gaitopt: warning: {w}", file=sys.stderr)
+    return run
+
+
+def cmd_plot(args) -> int:
+    from .plots import write_plots
+
+    run = _load(args)
     _print(write_plots(run, args.out or args.dir, args.steps, args.formats, args.dpi))
     return 0
 
 
 def cmd_snapshots(args) -> int:
-    from .data import load_run
     from .snapshots import write_snapshots
 
-    if args.spread < 0:
-        raise ConfigError("--spread", f"must be ≥ 0 m (got {args.spread})")
-    run = load_run(args.dir)
+    if not 0 <= args.spread <= 10:
+        raise ConfigError("--spread", f"must be between 0 and 10 m (got {args.spread})")
+    run = _load(args)
     _print(write_snapshots(run, args.out or args.dir, args.steps, args.frames, args.spread, args.formats,
                            args.dpi))
     return 0
 
 
 def cmd_animate(args) -> int:
-    from .animate import ffmpeg_path, write_animation
-    from .data import load_run
+    from .animate import ffmpeg_path, frame_times, write_animation
 
-    run = load_run(args.dir)
+    run = _load(args)
+    n = len(frame_times(run, args.steps, args.fps, args.speed))
+    if n > MAX_FRAMES:
+        raise ConfigError("--steps", f"{args.steps} steps at {args.fps:g} frames/s and speed {args.speed:g} "
+                          f"make {n} frames; at most {MAX_FRAMES}: fewer --steps, a lower --fps or a "
+                          "higher --speed")
     paths = write_animation(run, args.out or args.dir, args.steps, args.fps, args.speed, args.dpi,
                             mp4=not args.no_mp4)
     _print(paths)
@@ -98,8 +117,10 @@ def cmd_report(args) -> int:
 
     from .report import write_report
 
+    run = _load(args)
     dest = Path(args.out or args.dir) / "report.html"
-    _print([write_report(args.dir, dest, steps=args.steps, anim_steps=args.animation_steps, fps=args.fps)])
+    _print([write_report(args.dir, dest, steps=args.steps, anim_steps=args.animation_steps, fps=args.fps,
+                         run=run)])
     return 0
 
 
@@ -112,7 +133,7 @@ def register(sub) -> None:
         "(with the friction cone ±mu Fz) and base_motion (hip height, torso pitch). Stance is shaded, "
         "landing impacts are marked.")
     _common(p)
-    p.add_argument("--steps", type=_positive_int("--steps"), default=1,
+    p.add_argument("--steps", type=_positive_int("--steps", 100), default=1,
                    help="number of steps to show, continued by the left/right symmetry (default: 1)")
     p.set_defaults(func=cmd_plot)
 
@@ -121,8 +142,8 @@ def register(sub) -> None:
         description="Write OUT/snapshots.png (and .svg): stick figures at evenly spaced times, the ground, "
         "the stance foot (triangle) and the centre-of-mass path.")
     _common(p)
-    p.add_argument("--steps", type=_positive_int("--steps"), default=1, help="steps to cover (default: 1)")
-    p.add_argument("--frames", type=_positive_int("--frames"), default=9,
+    p.add_argument("--steps", type=_positive_int("--steps", 100), default=1, help="steps to cover (default: 1)")
+    p.add_argument("--frames", type=_positive_int("--frames", 200), default=9,
                    help="number of snapshots, first and last included (default: 9)")
     p.add_argument("--spread", type=float, default=0.2,
                    help="extra x offset in m added per snapshot so they do not overlap; 0 draws every "
@@ -135,12 +156,12 @@ def register(sub) -> None:
         "or comes with the pip package imageio-ffmpeg) with the ground, the contact foot and a "
         "time/step/phase caption. Real time by default.")
     _common(p, formats=False)
-    p.add_argument("--steps", type=_positive_int("--steps"), default=4, help="steps to animate (default: 4)")
-    p.add_argument("--fps", type=_positive_float("--fps"), default=25.0,
+    p.add_argument("--steps", type=_positive_int("--steps", 100), default=4, help="steps to animate (default: 4)")
+    p.add_argument("--fps", type=_positive_float("--fps", 1, 120), default=25.0,
                    help="frames per second of the file (default: 25)")
-    p.add_argument("--speed", type=_positive_float("--speed"), default=1.0,
+    p.add_argument("--speed", type=_positive_float("--speed", 0.01, 100), default=1.0,
                    help="playback speed relative to real time, 0.25 = slow motion (default: 1)")
-    p.add_argument("--dpi", type=_positive_int("--dpi"), default=100,
+    p.add_argument("--dpi", type=_positive_int("--dpi", 400), default=100,
                    help="resolution in dots per inch (default: 100, 720 px wide)")
     p.add_argument("--no-mp4", action="store_true", help="write only the GIF")
     p.set_defaults(func=cmd_animate)
@@ -152,9 +173,9 @@ def register(sub) -> None:
         "inlined; it needs no network and no other file.")
     p.add_argument("dir", metavar="DIR", help=DIR_HELP)
     p.add_argument("--out", "-o", metavar="OUT", help="directory for report.html (default: DIR)")
-    p.add_argument("--steps", type=_positive_int("--steps"), default=2,
+    p.add_argument("--steps", type=_positive_int("--steps", 20), default=2,
                    help="steps shown in the time plots (default: 2, one stride)")
-    p.add_argument("--animation-steps", type=_positive_int("--animation-steps"), default=4,
+    p.add_argument("--animation-steps", type=_positive_int("--animation-steps", 20), default=4,
                    help="steps in the animation (default: 4)")
-    p.add_argument("--fps", type=_positive_float("--fps"), default=25.0, help="animation frame rate (default: 25)")
+    p.add_argument("--fps", type=_positive_float("--fps", 1, 60), default=25.0, help="animation frame rate (default: 25)")
     p.set_defaults(func=cmd_report)

@@ -9,6 +9,7 @@ left_foot ↔ right_foot) and the base shifted forward by the step length.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,18 @@ class Run:
     traj: dict            # column name → array over one step (see results/io.py)
     solution: dict        # solution.json
     urdf: str             # robot.urdf text
+    warnings: tuple = ()  # what the views should tell the user (e.g. non-finite samples left out)
+
+    @cached_property
+    def model(self):
+        """The stick-figure model of robot.urdf (kinematics.StickModel); ConfigError if it cannot be built."""
+        from .kinematics import StickModel
+
+        try:
+            return StickModel(self.urdf, self.joints)
+        except Exception as exc:  # noqa: BLE001 - any failure of a foreign URDF is bad input
+            raise ConfigError("DIR", f"{str(self.directory / 'robot.urdf')!r} cannot be used as the robot "
+                              f"of this solution ({type(exc).__name__}: {str(exc)[:120]})") from None
 
     @property
     def joints(self) -> list[str]:
@@ -58,11 +71,60 @@ class Run:
         return str(self.solution["stance_foot"])
 
 
-def load_run(directory: str | Path) -> Run:
-    """Read DIR/{trajectory.csv, solution.json, robot.urdf}.
+def _bad(path: Path, problem: str) -> ConfigError:
+    return ConfigError("DIR", f"{str(path)!r} {problem}")
 
-    Raises ConfigError naming the first missing or unreadable file (the CLI
-    turns it into one line and exit code 2)."""
+
+def _check_urdf(path: Path, text: str, joints) -> None:
+    """robot.urdf parses and has the solution's joints (the model itself is built by ``Run.model``)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise _bad(path, f"is not a URDF (XML error: {exc})") from None
+    if root.tag != "robot":
+        raise _bad(path, f"is not a URDF (root element <{root.tag[:40]}>, expected <robot>)")
+    have = {j.get("name") for j in root.iter("joint")}
+    missing = [j for j in joints if j not in have]
+    if missing:
+        raise _bad(path, f"has no joint {missing[0]!r} of solution.json's joints")
+
+
+def _check_columns(path: Path, traj: dict, needed: list[str]) -> list[str]:
+    """Refuse what cannot be drawn; return warnings for what is drawn with gaps."""
+    missing = [c for c in needed if c not in traj]
+    if missing:
+        raise _bad(path, f"has no column {missing[0]!r}")
+    if len(traj["t"]) < 2:
+        raise _bad(path, "has fewer than two rows")
+    t = traj["t"]
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        raise _bad(path, "has a time column t that is not finite and non-decreasing")
+    warnings, gaps = [], []
+    for c in needed:
+        if c in ("t", "phase"):
+            continue
+        ok = np.isfinite(traj[c])
+        if not ok.any():
+            raise _bad(path, f"column {c!r} has no finite value (a failed solve?)")
+        if not ok.all():
+            gaps.append(f"{c} ({int((~ok).sum())})")
+    if gaps:
+        warnings.append(f"{path} has non-finite values, left out of the figures: " + ", ".join(gaps[:6])
+                        + (" ..." if len(gaps) > 6 else ""))
+    return warnings
+
+
+def load_run(directory: str | Path) -> Run:
+    """Read DIR/{trajectory.csv, solution.json, robot.urdf} and check them.
+
+    Raises ConfigError naming the first missing, incomplete or malformed file
+    or field (the CLI turns it into one line and exit code 2): the manifest
+    (sizes and hashes) written with the result, the solution.json schema, the
+    CSV's table of numbers, the URDF's joints."""
+    from ..results.outdir import check_manifest
+
     d = Path(directory)
     if not d.is_dir():
         raise ConfigError("DIR", f"{str(d)!r} is not a directory (expected the --out directory of "
@@ -70,25 +132,26 @@ def load_run(directory: str | Path) -> Run:
     for name in FILES:
         if not (d / name).is_file():
             raise ConfigError("DIR", f"{str(d / name)!r} is missing (run `gaitopt solve --out {d}` first)")
+    check_manifest(d)
     try:
         traj = read_trajectory(d / "trajectory.csv")
-    except (ValueError, IndexError) as exc:
-        raise ConfigError("DIR", f"{str(d / 'trajectory.csv')!r} is not a gaitopt trajectory ({exc})") from None
+    except (ValueError, OSError) as exc:
+        raise _bad(d / "trajectory.csv", f"is not a gaitopt trajectory ({exc})") from None
     try:
         sol = read_solution(d / "solution.json")
-    except ValueError as exc:
-        raise ConfigError("DIR", f"{str(d / 'solution.json')!r} is not valid JSON ({exc})") from None
-    for key in ("config", "joints", "mirror", "alpha", "stance_foot"):
-        if key not in sol:
-            raise ConfigError("DIR", f"{str(d / 'solution.json')!r} has no {key!r} field")
+    except (ValueError, OSError, RecursionError) as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise _bad(d / "solution.json", f"is not valid JSON ({exc})") from None
     needed = ["t", "phase", *BASE_COLUMNS] + [f"{p}_{j}" for j in sol["joints"]
                                               for p in ("q", "v", "tau", "power")]
-    missing = [c for c in needed if c not in traj]
-    if missing:
-        raise ConfigError("DIR", f"{str(d / 'trajectory.csv')!r} has no column {missing[0]!r}")
-    if len(traj["t"]) < 2:
-        raise ConfigError("DIR", f"{str(d / 'trajectory.csv')!r} has fewer than two rows")
-    return Run(directory=d, traj=traj, solution=sol, urdf=(d / "robot.urdf").read_text())
+    warnings = _check_columns(d / "trajectory.csv", traj, needed)
+    try:
+        urdf = (d / "robot.urdf").read_bytes().decode("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise _bad(d / "robot.urdf", f"cannot be read as UTF-8 text ({exc})") from None
+    _check_urdf(d / "robot.urdf", urdf, sol["joints"])
+    return Run(directory=d, traj=traj, solution=sol, urdf=urdf, warnings=tuple(warnings))
 
 
 def other_foot(foot: str) -> str:

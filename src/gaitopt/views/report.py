@@ -11,9 +11,9 @@ import base64
 import html
 from pathlib import Path
 
+from ..fileio import check_writable_dir, write_text
 from . import style
 from .data import Run, load_run
-from .kinematics import StickModel
 
 # verification key → (label, unit); keys not listed are shown as they are
 VERIFICATION = {
@@ -162,7 +162,7 @@ def summary(sol: dict) -> str:
         ("status", f'<span class="{status_cls}">{html.escape(str(sol.get("status")))}</span> '
                    f'(converged: {_fmt(sol.get("success", False))}, verified: {_fmt(sol.get("verified", False))}, '
                    f"failed checks: {html.escape(failed)})"),
-        ("solver", f"{html.escape(str(sol.get('solver', '?')))}, {sol.get('iterations', '?')} iterations, "
+        ("solver", f"{html.escape(str(sol.get('solver', '?')))}, {_fmt(sol.get('iterations', '?'))} iterations, "
                    f"{_fmt(sol.get('solve_time_s', float('nan')))} s"),
         ("message", html.escape(str(sol.get("message", "")))),
         ("gait", f"step length S = {_fmt(g['step_length'])} m, step period T = {_fmt(g['step_period'])} s, "
@@ -181,7 +181,7 @@ def render(run: Run, steps: int = 2, anim_steps: int = 4, fps: float = 25.0, gif
     from .animate import write_animation
 
     sol = run.solution
-    model = StickModel(run.urdf, run.joints)
+    model = run.model
     figs = []
     captions = {
         "joint_angles": "Joint angles (cf. the paper's Fig. 3)",
@@ -224,10 +224,12 @@ def render(run: Run, steps: int = 2, anim_steps: int = 4, fps: float = 25.0, gif
 
 
 def write_report(out_dir: str | Path, dest: str | Path | None = None, steps: int = 2, anim_steps: int = 4,
-                 fps: float = 25.0) -> Path:
-    """Read the solve in ``out_dir`` and write ``dest`` (default out_dir/report.html); returns its path."""
-    run = load_run(out_dir)
+                 fps: float = 25.0, run: Run | None = None) -> Path:
+    """Read the solve in ``out_dir`` (unless ``run`` is it, already read) and write ``dest``
+    (default out_dir/report.html) atomically; returns its path."""
+    run = run or load_run(out_dir)
     path = Path(dest) if dest else Path(out_dir) / "report.html"
+    check_writable_dir(path.parent)
+    text = render(run, steps, anim_steps, fps)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(render(run, steps, anim_steps, fps), encoding="utf-8")
-    return path
+    return write_text(path, text)

@@ -50,7 +50,7 @@ def draw_ground(ax, x0: float, x1: float) -> None:
 def snapshots_figure(run: Run, count: int = 1, frames: int = 9, spread: float = 0.2,
                      model: StickModel | None = None):
     """``frames`` snapshots evenly spaced in time over ``count`` steps (both ends included)."""
-    model = model or StickModel(run.urdf, run.joints)
+    model = model or run.model
     T = run.step_period
     times = np.linspace(0.0, count * T, frames)
     times[-1] -= 1e-9  # the last snapshot: just before landing

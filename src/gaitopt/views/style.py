@@ -95,13 +95,16 @@ def save(fig, stem, formats=("png", "svg"), dpi: int = 150) -> list:
     """Write ``stem.<fmt>`` for every format, close the figure, return the paths."""
     from pathlib import Path
 
+    from ..fileio import atomic_file
+
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = []
     with plt.rc_context(RC):
         for fmt in formats:
             p = stem.with_suffix("." + fmt)
-            fig.savefig(p, dpi=dpi, format=fmt, metadata={"Software": "gaitopt"} if fmt == "png" else None)
+            with atomic_file(p) as tmp:
+                fig.savefig(tmp, dpi=dpi, format=fmt, metadata={"Software": "gaitopt"} if fmt == "png" else None)
             paths.append(p)
     plt.close(fig)
     return paths

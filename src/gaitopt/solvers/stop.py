@@ -1,0 +1,94 @@
+"""Stopping a solve on request: Ctrl-C (SIGINT), SIGTERM, or a wall-clock limit.
+
+IPOPT runs in C++, where Python's default SIGINT handler (KeyboardInterrupt)
+cannot reach it: casadi swallows the exception and IPOPT carries on.  While a
+``Stopper`` is active, the first SIGINT or SIGTERM only records the request;
+the solver's iteration callback (and the adjoint method's loops) ask
+``reason()`` at every iteration and end the solve cleanly with status
+``interrupted`` (or ``time-limit`` when the deadline passed).  A second signal
+restores the default behaviour: Ctrl-C twice always gets you out.
+
+A second signal means "leave now": it raises KeyboardInterrupt (SystemExit(143)
+for SIGTERM) wherever Python runs (verification, say), and since casadi
+swallows exceptions raised inside IPOPT's callback, ``solve_nlp`` raises it
+again once IPOPT has returned (``hard``).
+``last_signal()`` tells the CLI which signal it was (exit code 128 + n).
+"""
+from __future__ import annotations
+
+import signal
+import threading
+import time
+
+_active: "Stopper | None" = None
+_last_signal: int | None = None
+
+
+class Stopper:
+    """Context manager: handles SIGINT/SIGTERM (in the main thread) and a deadline."""
+
+    def __init__(self, max_time: float | None = None):
+        self.deadline = None if max_time is None else time.monotonic() + max_time
+        self.signal_number: int | None = None
+        self.hard = False                 # a second signal came: leave without writing anything
+        self._old: dict[int, object] = {}
+
+    def reason(self) -> str | None:
+        """``"interrupted"``, ``"time-limit"`` or None (keep going)."""
+        if self.signal_number is not None:
+            return "interrupted"
+        if self.deadline is not None and time.monotonic() >= self.deadline:
+            return "time-limit"
+        return None
+
+    def remaining(self) -> float | None:
+        return None if self.deadline is None else max(0.0, self.deadline - time.monotonic())
+
+    def _handle(self, signum, frame):
+        global _last_signal
+        if self.signal_number is None:
+            self.signal_number = _last_signal = signum
+            return
+        self.hard = True
+        self.leave()
+
+    def leave(self) -> None:
+        """Raise what the second signal asks for (KeyboardInterrupt, or SystemExit for SIGTERM)."""
+        self._restore()
+        if self.signal_number == signal.SIGTERM:
+            raise SystemExit(128 + signal.SIGTERM)
+        raise KeyboardInterrupt
+
+    def _restore(self) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old.clear()
+
+    def __enter__(self) -> "Stopper":
+        global _active, _last_signal
+        _last_signal = None
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handle)
+        self._outer, _active = _active, self
+        return self
+
+    def __exit__(self, *exc) -> None:
+        global _active
+        self._restore()
+        _active = self._outer
+
+
+def current() -> Stopper | None:
+    """The Stopper of the solve in progress (None outside one)."""
+    return _active
+
+
+def reason() -> str | None:
+    """Why the solve in progress should stop now, or None."""
+    return _active.reason() if _active is not None else None
+
+
+def last_signal() -> int | None:
+    """The signal that stopped the latest solve (None if none did)."""
+    return _last_signal
