@@ -25,3 +25,12 @@ def solved_dir(tmp_path_factory, default_solution):
     d = tmp_path_factory.mktemp("solved")
     gaitopt.write_outputs(default_solution, d)
     return d
+
+
+# Hypothesis: "ci" (default) is derandomised and quick, so `make test` is repeatable;
+# HYPOTHESIS_PROFILE=explore runs many more random examples.
+from hypothesis import settings as _hsettings  # noqa: E402
+
+_hsettings.register_profile("ci", max_examples=60, derandomize=True, deadline=None)
+_hsettings.register_profile("explore", max_examples=2000, deadline=None)
+_hsettings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))

@@ -32,7 +32,7 @@ def _parse_set(items: list[str]) -> dict:
             raise ConfigError("--set", f"{show(key)} is not a dotted key such as robot.thigh.mass")
         try:
             parsed = tomllib.loads(f"v = {value}")["v"]
-        except tomllib.TOMLDecodeError:
+        except ValueError:  # TOMLDecodeError, or an integer of more than 4300 digits
             parsed = value  # bare words are strings: cost.name=net-work
         node = out
         for i, p in enumerate(parts[:-1]):

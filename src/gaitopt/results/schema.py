@@ -25,7 +25,7 @@ class SchemaError(ValueError):
 
 
 def _is_number(v) -> bool:
-    return (isinstance(v, (int, float)) and not isinstance(v, bool)) or v in NONFINITE
+    return (isinstance(v, (int, float)) and not isinstance(v, bool)) or (isinstance(v, str) and v in NONFINITE)
 
 
 def number(v, where):

@@ -177,5 +177,6 @@ def register(sub) -> None:
                    help="steps shown in the time plots (default: 2, one stride)")
     p.add_argument("--animation-steps", type=_positive_int("--animation-steps", 20), default=4,
                    help="steps in the animation (default: 4)")
-    p.add_argument("--fps", type=_positive_float("--fps", 1, 60), default=25.0, help="animation frame rate (default: 25)")
+    p.add_argument("--fps", type=_positive_float("--fps", 1, 60), default=25.0,
+                   help="animation frame rate (default: 25)")
     p.set_defaults(func=cmd_report)
