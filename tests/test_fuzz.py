@@ -84,9 +84,12 @@ def test_any_set_option_parses_or_is_one_line(items):
 
 
 @pytest.fixture(scope="module")
-def solution_for_cli(solved_dir):
+def small_solution():
+    """A verified solve on a small mesh (about 2 s): what the fuzzers damage and the CLI "returns"."""
     import gaitopt
-    return gaitopt.solve({"solver": {"max_iter": 1, "intervals_stance": 8, "intervals_flight": 4}})
+    sol = gaitopt.solve({"solver": {"intervals_stance": 20, "intervals_flight": 5}})
+    assert sol.ok
+    return sol
 
 
 @settings(max_examples=40 * SCALE, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
@@ -97,14 +100,14 @@ def solution_for_cli(solved_dir):
                                st.sampled_from(["8", "-1", "nan", "1e400", "[1, 2]", "{a = 1}", "\"s\"",
                                                 "true", "net-work", "", "0"])), max_size=3),
        out=st.sampled_from(["o", "", ".", "f", "f/x", "o/deep/er"]))
-def test_cli_solve_never_crashes(tmp_path_factory, monkeypatch, capsys, solution_for_cli, sets, out):
+def test_cli_solve_never_crashes(tmp_path_factory, monkeypatch, capsys, small_solution, sets, out):
     """`gaitopt solve --set ... --out ...` (the solve itself replaced by a ready result)."""
     import gaitopt.api
 
     tmp = tmp_path_factory.mktemp("cli")
     (tmp / "f").write_text("a file")
     monkeypatch.chdir(tmp)
-    monkeypatch.setattr(gaitopt.api, "solve", lambda cfg, progress=None: solution_for_cli)
+    monkeypatch.setattr(gaitopt.api, "solve", lambda cfg, progress=None: small_solution)
     args = ["solve", "-q", "--out", out]
     for k, v in sets:
         args += ["--set", f"{k}={v}"]
@@ -164,9 +167,11 @@ def _apply(d: Path, which, how, rnd, keep_manifest, draw_json):
 
 
 @pytest.fixture(scope="module")
-def pristine(solved_dir, tmp_path_factory):
+def pristine(small_solution, tmp_path_factory):
+    from gaitopt.results.io import write_outputs
+
     d = tmp_path_factory.mktemp("pristine") / "r"
-    shutil.copytree(solved_dir, d)
+    write_outputs(small_solution, d)
     return d
 
 

@@ -199,8 +199,16 @@ def _add_view_commands(sub) -> None:
     commands.register(sub)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with gaitopt's error format: one line, exit code 2 (no usage block)."""
+
+    def error(self, message):
+        sys.stderr.write(f"gaitopt: error: {one_line(message)} (see `{self.prog} --help`)\n")
+        sys.exit(2)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="gaitopt", description="Minimum-energy periodic running gaits for biped robots.",
+    p = _Parser(prog="gaitopt", description="Minimum-energy periodic running gaits for biped robots.",
                                 epilog=EPILOG)
     p.add_argument("--version", action="version", version=f"gaitopt {__version__}")
     p.add_argument("--debug", action="store_true", help="show tracebacks of unexpected errors")

@@ -1,0 +1,238 @@
+"""Hostile-user cases against the real CLI, tabulated for the README's reliability section.
+
+    .venv/bin/python bench/reliability.py [--out bench/reliability.md]
+
+Every case runs ``gaitopt`` in a subprocess, as a user would, and is judged on:
+the exit code expected for it; one line on stderr for an error (no traceback,
+no "internal error"); and, where a verified result already sat in the output
+directory, that it is byte-for-byte unchanged afterwards.  Solves use a small
+mesh (20 + 5 intervals) so that the whole table takes a few minutes.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+GAITOPT = [sys.executable, "-m", "gaitopt.cli"]
+SMALL = ["--set", "solver.intervals_stance=20", "--set", "solver.intervals_flight=5"]
+ROOT = os.geteuid() == 0
+
+
+def snapshot(d: Path) -> dict:
+    return {p.name: p.read_bytes() for p in sorted(d.iterdir())} if d.is_dir() else {}
+
+
+class Case:
+    def __init__(self, group, name, args, code, *, stdin=None, signal_after=None, keep=None, setup=None):
+        self.group, self.name, self.args, self.code = group, name, args, code
+        self.stdin, self.signal_after, self.keep, self.setup = stdin, signal_after, keep, setup
+
+
+def run_case(c: Case, work: Path) -> tuple[bool, str]:
+    if c.setup:
+        c.setup(work)
+    args = [a.replace("{W}", str(work)) for a in c.args]
+    before = snapshot(work / c.keep) if c.keep else None
+    t0 = time.monotonic()
+    p = subprocess.Popen([*GAITOPT, *args], cwd=work, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE)
+    if c.signal_after:
+        sig, after = c.signal_after
+        time.sleep(after)
+        p.send_signal(sig)
+    out, err = p.communicate(input=(c.stdin or b""), timeout=300)
+    err = err.decode("utf-8", "replace")
+    why = []
+    if p.returncode != c.code:
+        why.append(f"exit {p.returncode}, expected {c.code}")
+    if "Traceback" in err or "internal error" in err:
+        why.append("traceback / internal error")
+    if c.code == 2 and len([ln for ln in err.splitlines() if ln.startswith("gaitopt: error")]) != 1:
+        why.append("not one error line")
+    if c.keep and snapshot(work / c.keep) != before:
+        why.append(f"{c.keep} changed")
+    last = err.strip().splitlines()[-1][:90] if err.strip() else "no message"
+    return not why, f"{time.monotonic() - t0:.1f} s; " + ("; ".join(why) + f" ({last})" if why else last)
+
+
+def good_result(name="good"):
+    def setup(w: Path):
+        if not (w / name).is_dir():
+            subprocess.run([*GAITOPT, "solve", "-q", "--out", str(w / name), *SMALL], check=True, cwd=w)
+    return setup
+
+
+def cases() -> list[Case]:
+    cs: list[Case] = []
+    sets = {
+        "robot.thigh.mass=-1": 2, "robot.thigh.mass=nan": 2, "robot.thigh.mass=inf": 2,
+        "robot.thigh.mass=\"heavy\"": 2, "robot.thigh.mass=[1,2]": 2, "robot.thigh.mas=3": 2,
+        "gait.step_period=0": 2, "gait.step_period=-0.5": 2, "gait.step_length=10": 2, "gait.alpha_max=1.0": 2,
+        "gait.alpha_max=1.5": 2, "gait.alpha_min=0": 2, "cost.name=fastest": 2, "solver.name=newton": 2,
+        "solver.intervals_stance=2": 2, "solver.linear_solver=ma57": 2, "constraints.mu=0": 2,
+        "constraints.friction=1": 2, "constraints.swing_height=5": 2, "robot.knee.lower=-0.3": 2,
+        "robot.hip.lower=3": 2, "preset=olympic": 2, "gaits.x=1": 2, "robot=3": 2,
+        "solver.max_iter=0": 2, "solver.tol=-1": 2, "cost.regularization=-1": 2,
+    }
+    for s, code in sets.items():
+        cs.append(Case("bad values and keys (--set)", s, ["solve", "--out", "o", *SMALL, "--set", s], code))
+    absurd = ["solver.intervals_stance=1000000", "gait.step_period=1e6", "robot.torso.mass=1e30",
+              "robot.shin.length=1e30", "robot.hip.torque_limit=1e30", "solver.max_iter=1000000000",
+              "robot.thigh.mass=" + "9" * 100000, "solver.max_time=-1", "robot.knee.upper=1e9"]
+    for s in absurd:
+        cs.append(Case("absurd sizes (bounded)", s[:40], ["solve", "--out", "o", *SMALL, "--set", s], 2))
+    for sets_ in (["robot.thigh.mass=8", "robot.thigh.mass.x=1"], ["robot=3", "robot.thigh.mass=8"],
+                  ["robot..mass=1"], ["=1"], ["nonsense"]):
+        args = ["solve", "--out", "o", *SMALL]
+        for s in sets_:
+            args += ["--set", s]
+        cs.append(Case("conflicting --set", " ".join(sets_), args, 2))
+
+    def write(name, data: bytes, mode=None):
+        def setup(w):
+            (w / name).write_bytes(data)
+            if mode is not None:
+                (w / name).chmod(mode)
+        return setup
+    files = [
+        ("binary garbage", "g.toml", bytes(range(256)) * 8, 2, None),
+        ("invalid UTF-8", "u.toml", b"\xff\xfe[gait]\n", 2, None),
+        ("not TOML", "n.toml", b"[gait\nstep_length = ", 2, None),
+        ("unknown table", "k.toml", b"[gaits]\nx = 1\n", 2, None),
+        ("UTF-8 comment, valid", "ok.toml", "# μ, Größe\n[solver]\nmax_iter = 1\n".encode(), 1, None),
+    ]
+    for name, fname, content, code, mode in files:
+        cs.append(Case("config files", name, ["solve", fname, "--out", "o", *SMALL], code,
+                       setup=write(fname, content, mode)))
+    cs.append(Case("config files", "missing file", ["solve", "nope.toml", "--out", "o"], 2))
+    cs.append(Case("config files", "a directory", ["solve", ".", "--out", "o"], 2))
+    cs.append(Case("config files", "a device", ["solve", "/dev/zero", "--out", "o"], 2))
+    cs.append(Case("config files", "stdin (-), valid", ["solve", "-", "--out", "o", *SMALL], 1,
+                   stdin=b"[solver]\nmax_iter = 1\n"))
+    cs.append(Case("config files", "stdin (-), invalid", ["solve", "-", "--out", "o"], 2,
+                   stdin=b"[gait]\nstep_period = -1\n"))
+    if not ROOT:
+        cs.append(Case("config files", "unreadable", ["solve", "secret.toml", "--out", "o"], 2,
+                       setup=write("secret.toml", b"[gait]\n", 0)))
+
+    def mkfile(w):
+        (w / "afile").write_text("x")
+
+    def foreign(w):
+        (w / "mine").mkdir(exist_ok=True)
+        (w / "mine" / "thesis.tex").write_text("precious")
+    outs = [("--out is a file", "afile", mkfile, None), ("--out under a file", "afile/x", mkfile, None),
+            ("--out /dev/null", os.devnull, None, None), ("--out empty", "", None, None),
+            ("--out . (current dir)", ".", None, None),
+            ("--out holds other files", "mine", foreign, "mine")]
+    for name, out, setup, keep in outs:
+        cs.append(Case("output directory (checked before solving)", name, ["solve", "--out", out, *SMALL], 2,
+                       setup=setup, keep=keep))
+    g = good_result()
+    cs.append(Case("failed or stopped solve over a verified result", "max-iterations",
+                   ["solve", "-q", "--out", "good", *SMALL, "--set", "solver.max_iter=2"], 1, setup=g, keep="good"))
+    cs.append(Case("failed or stopped solve over a verified result", "time limit",
+                   ["solve", "-q", "--out", "good", *SMALL, "--set", "solver.max_time=0.2"], 1, setup=g, keep="good"))
+    cs.append(Case("failed or stopped solve over a verified result", "Ctrl-C (SIGINT) at 6 s",
+                   ["solve", "-q", "--out", "good"], 130, setup=g, keep="good", signal_after=(signal.SIGINT, 6)))
+    cs.append(Case("failed or stopped solve over a verified result", "SIGTERM at 6 s",
+                   ["solve", "-q", "--out", "good"], 143, setup=g, keep="good", signal_after=(signal.SIGTERM, 6)))
+    cs.append(Case("failed or stopped solve over a verified result", "Ctrl-C at 1 s (while importing)",
+                   ["solve", "-q", "--out", "good"], 130, setup=g, keep="good", signal_after=(signal.SIGINT, 1)))
+    cs.append(Case("failed or stopped solve over a verified result", "kill -9 at 5 s",
+                   ["solve", "-q", "--out", "good"], -9, setup=g, keep="good", signal_after=(signal.SIGKILL, 5)))
+
+    def damaged(edit):
+        def setup(w):
+            g(w)
+            d = w / "bad"
+            if d.exists():
+                shutil.rmtree(d)
+            shutil.copytree(w / "good", d)
+            (d / "manifest.json").unlink()
+            edit(d)
+        return setup
+
+    def js(fn):
+        import json
+
+        def edit(d):
+            p = d / "solution.json"
+            p.write_text(json.dumps(fn(json.loads(p.read_text()))))
+        return edit
+
+    def text(name, fn):
+        def edit(d):
+            p = d / name
+            p.write_text(fn(p.read_text()))
+        return edit
+    edits = {
+        "solution.json is 5": js(lambda s: 5), "joints: 5": js(lambda s: s | {"joints": 5}),
+        "no config.gait": js(lambda s: s | {"config": {"solver": {}}}),
+        "alpha: \"abc\"": js(lambda s: s | {"alpha": "abc"}),
+        "mirror: [1, 2]": js(lambda s: s | {"mirror": [1, 2]}),
+        "step_period 0": js(lambda s: s | {"config": s["config"] | {"gait": s["config"]["gait"]
+                                                                    | {"step_period": 0}}}),
+        "iterations: <script>": js(lambda s: s | {"iterations": "<script>alert(1)</script>"}),
+        "no schema_version": js(lambda s: {k: v for k, v in s.items() if k != "schema_version"}),
+        "empty robot.urdf": text("robot.urdf", lambda t: ""),
+        "garbage robot.urdf": text("robot.urdf", lambda t: "garbage"),
+        "truncated CSV": text("trajectory.csv", lambda t: t[: len(t) // 2]),
+        "empty CSV": text("trajectory.csv", lambda t: ""),
+        "all-NaN CSV": text("trajectory.csv", lambda t: "\n".join([t.splitlines()[0]] + [",".join(
+            "nan" if i > 2 else f for i, f in enumerate(ln.split(","))) for ln in t.splitlines()[1:]])),
+    }
+    for name, edit in edits.items():
+        for view in ("plot", "report"):
+            cs.append(Case("views on damaged files", f"{view}: {name}", [view, "bad"], 2, setup=damaged(edit)))
+    cs.append(Case("views on damaged files", "plot: CSV cut short, manifest kept",
+                   ["plot", "good.copy"], 2, setup=lambda w: (g(w), shutil.rmtree(w / "good.copy", True),
+                                                              shutil.copytree(w / "good", w / "good.copy"),
+                                                              (w / "good.copy" / "trajectory.csv").write_text("t\n"))))
+    for name, args in {"--dpi 100000": ["plot", "good", "--dpi", "100000"],
+                       "animate --steps 100000": ["animate", "good", "--steps", "100000"],
+                       "animate 100 steps at 120 fps, speed 0.01": ["animate", "good", "--steps", "100", "--fps", "120",
+                                                                    "--speed", "0.01"],
+                       "plot --out a file": ["plot", "good", "--out", "afile"],
+                       "snapshots --spread nan": ["snapshots", "good", "--spread", "nan"],
+                       "plot of a missing DIR": ["plot", "nowhere"]}.items():
+        cs.append(Case("view options", name, args, 2, setup=lambda w: (g(w), mkfile(w)), keep="good"))
+    return cs
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="bench/reliability.md")
+    ap.add_argument("--verbose", action="store_true")
+    a = ap.parse_args(argv)
+    groups: dict[str, list] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        for c in cases():
+            ok, note = run_case(c, work)
+            groups.setdefault(c.group, []).append((c.name, ok, note))
+            if a.verbose or not ok:
+                print(f"{'ok  ' if ok else 'FAIL'} {c.group}: {c.name}: {note}", flush=True)
+    lines = ["| group | cases | as expected | failures |", "|---|---|---|---|"]
+    for g, rows in groups.items():
+        bad = [n for n, ok, _ in rows if not ok]
+        lines.append(f"| {g} | {len(rows)} | {len(rows) - len(bad)} | {', '.join(bad) or '–'} |")
+    total = sum(len(r) for r in groups.values())
+    good = sum(ok for r in groups.values() for _, ok, _ in r)
+    lines.append(f"| **all** | **{total}** | **{good}** | |")
+    table = "\n".join(lines)
+    print(table)
+    Path(a.out).write_text(f"Machine: {os.uname().machine}, {os.cpu_count()} cores, user "
+                           f"{'root' if ROOT else 'non-root'}.\n\n{table}\n")
+    return 0 if good == total else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
