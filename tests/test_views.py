@@ -22,7 +22,7 @@ def run(solved_dir):
 
 @pytest.fixture(scope="module")
 def model(run):
-    return StickModel(run.urdf, run.joints)
+    return StickModel(run.urdf, run.joints, run.contacts)
 
 
 def check_png(path, size=None, min_std=5.0):
@@ -74,7 +74,7 @@ def test_next_step_by_symmetry(run):
         np.testing.assert_allclose(s1[f"tau_{j}"], s0[f"tau_{m}"])
     stance0 = set(s0["stance_foot"][s0["phase"] == "stance"])
     stance1 = set(s1["stance_foot"][s1["phase"] == "stance"])
-    assert stance0 == {run.stance_foot} and stance1 == {data.other_foot(run.stance_foot)}
+    assert stance0 == {run.stance_foot} and stance1 == {run.other_foot(run.stance_foot)}
     # periodic: the state after landing (start of step 1) continues the end of step 0
     two = data.steps(run, 2)
     n = len(s0["t"])
@@ -100,7 +100,7 @@ def test_stick_model_pins_the_stance_foot_and_lands_at_S(run, model):
     Q = np.array([tr[c] for c in cols])
     for k in np.flatnonzero(tr["phase"] == "stance")[::10]:
         np.testing.assert_allclose(model.points(Q[:, k])[run.stance_foot], [0.0, 0.0], atol=2e-3)
-    swing = data.other_foot(run.stance_foot)
+    swing = run.other_foot(run.stance_foot)
     np.testing.assert_allclose(model.points(Q[:, -1])[swing], [run.step_length, 0.0], atol=2e-3)
     p = model.points(Q[:, 0])
     torso = run.solution["config"]["robot"]["torso"]["length"]
@@ -121,7 +121,8 @@ def test_joint_styles_one_hue_per_leg():
     s = style.joint_styles(["left_hip", "left_knee", "right_hip", "right_knee"])
     assert s["left_hip"]["linestyle"] == s["right_hip"]["linestyle"] != s["left_knee"]["linestyle"]
     assert len({v["color"] for v in s.values()}) == 4
-    assert s["left_hip"]["color"] in style.LEG_COLOURS["left"] and s["right_knee"]["color"] in style.LEG_COLOURS["right"]
+    assert s["left_hip"]["color"] in style.LEG_COLOURS["left"]
+    assert s["right_knee"]["color"] in style.LEG_COLOURS["right"]
 
 
 def test_every_plot_is_a_valid_png_and_svg(run, tmp_path):
@@ -149,7 +150,7 @@ def test_plot_axes_units_legend_and_steps(run):
     assert np.nanmax(t) == pytest.approx(count * run.step_period)
     assert np.isnan(t).sum() == count - 1  # the lines break at every landing between steps
     legend = [tx.get_text() for tx in fig.legends[0].get_texts()]
-    assert "stance" in legend and "landing impact" in legend
+    assert "foot on the ground" in legend and "landing impact" in legend
     # stance shading: one span per step, from kT to (k+alpha)T
     spans = [p for p in ax.patches]
     assert len(spans) == count

@@ -45,6 +45,8 @@ def _load_config(args):
     from . import config as C
 
     data = C.read_toml(args.config) if args.config else {}
+    if args.config:
+        _relative_to(data, args.config)
     over: dict = {}
     if args.preset:
         over["preset"] = args.preset
@@ -56,8 +58,46 @@ def _load_config(args):
         over.setdefault("gait", {})["step_length"] = args.step_length
     if args.step_period is not None:
         over.setdefault("gait", {})["step_period"] = args.step_period
+    if getattr(args, "gait", None):
+        over.setdefault("gait", {})["kind"] = args.gait
+    robot = _robot_options(args)
+    if robot:
+        over["robot"] = robot
     data = _merge(_merge(data, over), _parse_set(args.set or []))
     return C.from_dict(data)
+
+
+def _relative_to(data: dict, config_path: str) -> None:
+    """A relative robot.urdf in a TOML file is relative to that file."""
+    from pathlib import Path
+
+    urdf = (data.get("robot") or {}).get("urdf") if isinstance(data.get("robot"), dict) else None
+    if isinstance(urdf, str) and ":" not in urdf and not Path(urdf).is_absolute():
+        cand = Path(config_path).parent / urdf
+        if cand.is_file() and not Path(urdf).is_file():
+            data["robot"]["urdf"] = str(cand)
+
+
+def _robot_options(args) -> dict:
+    """--urdf, --feet, --lock → the [robot] table."""
+    out: dict = {}
+    if getattr(args, "urdf", None):
+        out["urdf"] = args.urdf
+    if getattr(args, "feet", None):
+        feet = [f.strip() for f in args.feet.split(",")]
+        if len(feet) != 2 or not all(feet):
+            raise ConfigError("--feet", f"{args.feet!r} is not LEFT_FRAME,RIGHT_FRAME")
+        out["feet"] = feet
+    for item in getattr(args, "lock", None) or []:
+        name, sep, value = item.partition("=")
+        try:
+            angle = float(value)
+        except ValueError:
+            angle = None
+        if not sep or not name.strip() or angle is None:
+            raise ConfigError("--lock", f"{item!r} is not JOINT=ANGLE (rad), e.g. FL_HAA=0")
+        out.setdefault("lock", {})[name.strip()] = angle
+    return out
 
 
 def _progress(quiet: bool):
@@ -74,6 +114,15 @@ def _progress(quiet: bool):
     def cb(it, obj, viol):
         prog.update(task, description=f"iter {it:4d}  objective {obj:12.6g}  constraint violation {viol:9.2e}")
     return prog, cb
+
+
+def mirror_lines(sol) -> list[str]:
+    seen, out = set(), []
+    for a, b in list(sol.mirror.items()) + list(sol.contact_mirror.items()):
+        if a not in seen:
+            seen |= {a, b}
+            out.append(f"{a} <-> {b}" if a != b else f"{a} (central)")
+    return out
 
 
 def _bound_note(alpha: float, gait) -> str:
@@ -94,8 +143,16 @@ def print_summary(sol, out=None) -> None:
     if sol.message:
         w(f"  {sol.message}\n")
     cfg = sol.config
+    w(f"robot: {len(sol.joints)} joints ({', '.join(sol.joints)}), feet {', '.join(sol.contacts)}"
+      + (f"; locked: {', '.join(f'{j} = {a:g} rad' for j, a in sol.locked.items())}" if sol.locked else "")
+      + "\n")
+    w("mirror map: " + "; ".join(mirror_lines(sol)) + "\n")
+    w(f"gait: {sol.gait}, phases " + " -> ".join(
+        f"{p['name']} ({', '.join(p['contacts']) or 'no contact'}, {p['duration_s']:.4g} s)" for p in sol.phases)
+      + f" -> touchdown of {sol.landing_foot}\n")
+    note = _bound_note(sol.alpha, cfg.gait) if len(sol.phases) > 1 else " (fixed by the gait)"
     w(f"gait: S = {cfg.gait.step_length} m, T = {cfg.gait.step_period} s ({cfg.gait.speed:.3g} m/s), "
-      f"support ratio alpha = {sol.alpha:.4f}{_bound_note(sol.alpha, cfg.gait)}\n")
+      f"support ratio alpha = {sol.alpha:.4f}{note}\n")
     w(f"cost minimised: {sol.cost_name} (objective {sol.objective:.6g}, incl. regularisation "
       f"{cfg.cost.regularization:g} W/(N m)^2)\n")
     w("every cost over the step: " + ", ".join(
@@ -129,7 +186,11 @@ def cmd_solve(args) -> int:
     from .api import solve
     from .results.io import write_outputs
 
+    from .config import link_warnings
+
     cfg = _load_config(args)
+    for msg in link_warnings(cfg.robot):
+        print(f"gaitopt: warning: {msg}", file=sys.stderr)
     prog, cb = _progress(args.quiet)
     if prog:
         with prog:
@@ -152,7 +213,18 @@ def cmd_config(args) -> int:
     from .config import preset
     from .tomlio import dumps
 
-    sys.stdout.write(dumps(preset(args.preset or "default")))
+    from .config import LINK_MEANING
+
+    cfg = preset(args.preset or "default")
+    sys.stdout.write(dumps(cfg))
+    r = cfg.robot
+    sys.stdout.write("\n# What the built-in links' com and inertia mean (unset: uniform rod, L/2 and m L^2/12):\n")
+    for name, meaning in LINK_MEANING.items():
+        link = getattr(r, name)
+        sys.stdout.write(f"#   {name}: {meaning}; here com = {link.com_offset:.4g} m, inertia = "
+                         f"{link.pitch_inertia:.4g} kg m^2\n")
+    sys.stdout.write("# A robot of your own: robot.urdf = PATH, robot.feet, [robot.joint_types], "
+                     "[robot.actuators.TYPE] (see examples/)\n")
     return 0
 
 
@@ -162,6 +234,59 @@ def _add_view_commands(sub) -> None:
     except ImportError:
         return
     commands.register(sub)
+
+
+def _add_problem_options(s) -> None:
+    s.add_argument("--step-length", type=float, help="step length S in m (overrides gait.step_length)")
+    s.add_argument("--step-period", type=float, help="step period T in s (overrides gait.step_period)")
+    s.add_argument("--gait", metavar="{run,walk}", help="run: stance then flight (alpha free); walk: "
+                   "single support, inelastic touchdown, no flight (alpha = 1) (overrides gait.kind)")
+    s.add_argument("--urdf", metavar="PATH", help="your robot's URDF (or example-robot-data:NAME), planar "
+                   "mode: joints not about the pitch axis are locked (overrides robot.urdf)")
+    s.add_argument("--feet", metavar="LEFT,RIGHT", help="the two point-foot frames of --urdf (default: the "
+                   "links named *foot*)")
+    s.add_argument("--lock", action="append", metavar="JOINT=ANGLE",
+                   help="make JOINT fixed at ANGLE rad (repeatable; overrides robot.lock)")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override any setting, e.g. --set robot.thigh.mass=8 (repeatable)")
+
+
+def cmd_compare_gaits(args) -> int:
+    """Solve walk and run at the same S and T, under each cost, and say which is cheaper."""
+    from dataclasses import replace
+
+    from .api import solve
+    from .problem.costs import UNITS
+
+    cfg = _load_config(args)
+    costs = [c.strip() for c in args.costs.split(",")] if args.costs else list(UNITS)
+    for c in costs:
+        if c not in UNITS:
+            raise ConfigError("--costs", f"unknown cost {c!r}; allowed: {', '.join(UNITS)}")
+    g = cfg.gait
+    print(f"walk vs run at S = {g.step_length} m, T = {g.step_period} s ({g.speed:.3g} m/s)")
+    print(f"{'cost minimised':18s}{'walk':>14s}{'run':>14s}  cheaper")
+    ok = True
+    rows = []
+    for c in costs:
+        vals = {}
+        for kind in ("walk", "run"):
+            sol = solve(replace(cfg, gait=replace(g, kind=kind), cost=replace(cfg.cost, name=c)))
+            ok &= sol.ok
+            vals[kind] = (sol.costs[c], sol.ok)
+            if args.out:
+                from pathlib import Path
+
+                from .results.io import write_outputs
+                write_outputs(sol, Path(args.out) / f"{kind}-{c}")
+        mark = {k: "  " if v[1] else " *" for k, v in vals.items()}
+        best = min(vals, key=lambda k: vals[k][0])
+        rows.append((c, vals, best))
+        print(f"{c:18s}{vals['walk'][0]:12.4g}{mark['walk']:2s}{vals['run'][0]:12.4g}{mark['run']:2s}  "
+              f"{best} ({UNITS[c]})", flush=True)
+    if not ok:
+        print("* not converged or not verified: that figure is not a verified optimum")
+    return 0 if ok else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -182,13 +307,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--cost", choices=["net-work", "positive-work", "electrical", "torque-squared"],
                    help="cost to minimise (overrides cost.name)")
     s.add_argument("--solver", choices=["collocation", "adjoint-cg"], help="solution method (overrides solver.name)")
-    s.add_argument("--step-length", type=float, help="step length S in m (overrides gait.step_length)")
-    s.add_argument("--step-period", type=float, help="step period T in s (overrides gait.step_period)")
-    s.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override any setting, e.g. --set robot.thigh.mass=8 (repeatable)")
+    _add_problem_options(s)
     s.add_argument("--quiet", "-q", action="store_true", help="no progress and no summary")
     s.add_argument("--report", action="store_true", help="also write report.html to --out")
     s.set_defaults(func=cmd_solve)
+    cg = sub.add_parser("compare-gaits", help="solve walking and running at the same speed and print which "
+                        "is cheaper under each cost", epilog=EPILOG)
+    cg.add_argument("config", nargs="?", help="TOML configuration file (default: built-in defaults)")
+    cg.add_argument("--preset", choices=["default", "paper"], help="base configuration")
+    cg.add_argument("--costs", metavar="A,B", help="costs to compare (default: all four)")
+    cg.add_argument("--out", "-o", help="also write each solve to OUT/GAIT-COST")
+    cg.set_defaults(func=cmd_compare_gaits, cost=None, solver=None)
+    _add_problem_options(cg)
     c = sub.add_parser("config", help="print a configuration as TOML (a starting point for your robot)")
     c.add_argument("--preset", choices=["default", "paper"], help="which preset (default: default)")
     c.set_defaults(func=cmd_config)

@@ -13,7 +13,7 @@ import dataclasses
 import math
 import tomllib
 import typing
-from dataclasses import dataclass, fields, is_dataclass, replace
+from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -29,10 +29,15 @@ DEFAULT_INTERVALS = {"collocation": (60, 12), "adjoint-cg": (8, 4)}
 
 @dataclass(frozen=True)
 class Link:
-    """One rigid link. ``com`` is the distance of the centre of mass from the
-    link's proximal joint along the link (m); ``inertia`` is the moment of
-    inertia about the pitch (y) axis through the COM (kg m²).  ``None`` means
-    the uniform-rod values L/2 and mL²/12."""
+    """One rigid link of the built-in biped.
+
+    ``com`` (m): distance of the link's centre of mass from the joint it hangs
+    on, along the link — for the torso from the *hip* (its bottom end) upward,
+    for a thigh from the hip downward, for a shin from the knee downward.
+    (Kelly's five-link walker measures the torso COM from the shoulders: enter
+    length − that.)  ``inertia`` (kg m²): moment of inertia about the pitch
+    (y) axis through the COM (not about the joint).  ``None`` means the
+    uniform-rod values L/2 and mL²/12.  See :data:`LINK_MEANING`."""
 
     length: float
     mass: float
@@ -46,6 +51,28 @@ class Link:
     @property
     def pitch_inertia(self) -> float:
         return self.mass * self.length**2 / 12 if self.inertia is None else self.inertia
+
+
+LINK_MEANING = {
+    "torso": "com: metres from the hip up the torso; inertia: about the pitch axis through the COM",
+    "thigh": "com: metres from the hip down the thigh; inertia: about the pitch axis through the COM",
+    "shin": "com: metres from the knee down the shin; inertia: about the pitch axis through the COM",
+}
+
+
+def link_warnings(robot: "Robot") -> list[str]:
+    """Implausible but legal link values: a radius of gyration sqrt(I/m)
+    longer than the link (no rigid rod of that length has it)."""
+    out = []
+    if robot.urdf:
+        return out
+    for name in ("torso", "thigh", "shin"):
+        link = getattr(robot, name)
+        k = math.sqrt(link.pitch_inertia / link.mass)
+        if k > link.length:
+            out.append(f"robot.{name}: radius of gyration sqrt(I/m) = {k:.3g} m is longer than the link "
+                       f"({link.length:g} m); is inertia about the COM, in kg m^2?")
+    return out
 
 
 @dataclass(frozen=True)
@@ -86,6 +113,13 @@ class Robot:
     knee: Actuator = Actuator(lower=0.0, upper=2.6, torque_limit=250.0, speed_limit=25.0)
     hip_width: float = 0.2
     gravity: float = 9.81
+    # a robot of your own: its URDF replaces the built-in links and hip/knee above
+    urdf: str | None = None                 # path, or "example-robot-data:NAME" (e.g. bolt)
+    feet: list[str] | None = None           # [LEFT_FRAME, RIGHT_FRAME] (default: the two *foot* links)
+    lock: dict[str, float] = field(default_factory=dict)       # joint → angle (rad), made fixed
+    joint_types: dict[str, str] = field(default_factory=dict)  # joint → actuator type (URDF robots)
+    actuators: dict[str, Actuator] = field(default_factory=dict)  # type → limits, motor constants
+    mirror: dict[str, str] = field(default_factory=dict)       # explicit left→right joint pairs
 
     @property
     def leg_length(self) -> float:
@@ -101,6 +135,7 @@ class Gait:
     """Table II: step length S (m) and step period T (s); bounds on the
     support ratio α (stance duration αT)."""
 
+    kind: Literal["run", "walk"] = "run"   # run: stance + flight (alpha free); walk: single support, alpha = 1
     step_length: float = 0.5
     step_period: float = 0.5
     alpha_min: float = 0.2
@@ -202,6 +237,20 @@ def _coerce(path: str, value: Any, tp: Any) -> Any:
         if value is None:
             return None
         return _coerce(path, value, args[0])
+    if origin is dict:
+        key_tp, val_tp = typing.get_args(tp)
+        if not isinstance(value, dict):
+            raise ConfigError(path, f"got {value!r}; expected a table")
+        if is_dataclass(val_tp):
+            return {str(k): _build_new(val_tp, v, f"{path}.{k}") for k, v in value.items()}
+        return {str(k): _coerce(f"{path}.{k}", v, val_tp) for k, v in value.items()}
+    if origin is list:
+        (item_tp,) = typing.get_args(tp)
+        if isinstance(value, str):
+            value = [v.strip() for v in value.split(",")]
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(path, f"got {value!r}; expected a list")
+        return [_coerce(f"{path}[{i}]", v, item_tp) for i, v in enumerate(value)]
     if tp is bool:
         if not isinstance(value, bool):
             raise ConfigError(path, f"got {value!r}; expected true or false")
@@ -243,6 +292,21 @@ def _build(cls: Any, data: dict, prefix: str, base: Any) -> Any:
         else:
             kwargs[f.name] = _coerce(where, data[f.name], hints[f.name])
     return replace(base, **kwargs)
+
+
+def _build_new(cls: Any, data: Any, path: str) -> Any:
+    """A new ``cls`` from a table that must give every field without a default."""
+    if not isinstance(data, dict):
+        raise ConfigError(path, f"expected a table [{path}], got {data!r}")
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in fields(cls)]
+    for key in data:
+        if key not in names:
+            raise ConfigError(f"{path}.{key}", f"unknown key; allowed here: {', '.join(names)}")
+    for f in fields(cls):
+        if f.name not in data and f.default is dataclasses.MISSING:
+            raise ConfigError(f"{path}.{f.name}", "missing (required)")
+    return cls(**{k: _coerce(f"{path}.{k}", v, hints[k]) for k, v in data.items()})
 
 
 def from_dict(data: dict) -> Config:
@@ -310,13 +374,12 @@ def validate(cfg: Config) -> None:
         if link.com is not None and not (0.0 <= link.com <= link.length):
             raise ConfigError(f"robot.{name}.com", f"got {link.com!r}; must lie on the link, "
                               f"between 0 and its length {link.length}")
-    for name in ("hip", "knee"):
-        a: Actuator = getattr(r, name)
+    for name, a in [("hip", r.hip), ("knee", r.knee)] + [(f"actuators.{k}", v) for k, v in r.actuators.items()]:
         if not a.lower < a.upper:
             raise ConfigError(f"robot.{name}.lower", f"lower ({a.lower}) must be below upper ({a.upper})")
         for key in ("torque_limit", "speed_limit", "resistance", "torque_constant", "gear_ratio"):
             _positive(f"robot.{name}.{key}", getattr(a, key))
-    if r.knee.lower < 0 and cfg.constraints.joint_limits:
+    if not r.urdf and r.knee.lower < 0 and cfg.constraints.joint_limits:
         raise ConfigError("robot.knee.lower", f"got {r.knee.lower}; must be >= 0 (a knee cannot hyperextend)")
     if r.hip_width < 0:
         raise ConfigError("robot.hip_width", f"got {r.hip_width}; must be >= 0")
@@ -328,14 +391,14 @@ def validate(cfg: Config) -> None:
         raise ConfigError("gait.alpha_min", f"need 0 < alpha_min <= alpha_max < 1, got "
                           f"{g.alpha_min}, {g.alpha_max}")
     reach = 2 * r.leg_length * 0.95
-    if g.alpha_min * g.step_length > reach:
+    if not r.urdf and g.kind == "run" and g.alpha_min * g.step_length > reach:
         raise ConfigError("gait.step_length", f"{g.step_length} m cannot be reached: in the shortest "
                           f"stance the hip travels about alpha_min*S = {g.alpha_min * g.step_length:.2f} m "
                           f"but the leg spans at most {reach:.2f} m; use step_length < "
                           f"{reach / g.alpha_min:.2f} or a smaller gait.alpha_min")
     c = cfg.constraints
     _positive("constraints.mu", c.mu)
-    if not 0 <= c.swing_height < r.leg_length:
+    if not 0 <= c.swing_height < (r.leg_length if not r.urdf else math.inf):
         raise ConfigError("constraints.swing_height", f"got {c.swing_height}; must be >= 0 and below "
                           f"the leg length {r.leg_length}")
     if cfg.cost.regularization < 0:

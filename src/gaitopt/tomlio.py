@@ -12,14 +12,23 @@ def _value(v: Any) -> str:
         return repr(v)
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{_value(str(k))} = {_value(x)}" for k, x in v.items()) + "}"
     raise TypeError(type(v))
+
+
+def _is_table_map(v: Any) -> bool:
+    """A dict of dataclasses (e.g. robot.actuators): written as [prefix.name.KEY] tables."""
+    return isinstance(v, dict) and bool(v) and all(dataclasses.is_dataclass(x) for x in v.values())
 
 
 def _table(obj: Any, prefix: str, lines: list[str]) -> None:
     scalars, subs = [], []
     for f in dataclasses.fields(obj):
         v = getattr(obj, f.name)
-        (subs if dataclasses.is_dataclass(v) else scalars).append((f.name, v))
+        (subs if dataclasses.is_dataclass(v) or _is_table_map(v) else scalars).append((f.name, v))
     if prefix and scalars:
         lines.append(f"\n[{prefix}]")
     for name, v in scalars:
@@ -28,7 +37,12 @@ def _table(obj: Any, prefix: str, lines: list[str]) -> None:
         else:
             lines.append(f"{name} = {_value(v)}")
     for name, v in subs:
-        _table(v, f"{prefix}.{name}" if prefix else name, lines)
+        where = f"{prefix}.{name}" if prefix else name
+        if isinstance(v, dict):
+            for key, sub in v.items():
+                _table(sub, f"{where}.{key}", lines)
+        else:
+            _table(v, where, lines)
 
 
 def dumps(cfg: Any) -> str:

@@ -13,6 +13,8 @@ from ..config import Link, Robot
 LEGS = ("left", "right")
 JOINTS = ("left_hip", "left_knee", "right_hip", "right_knee")
 FEET = {"left": "left_foot", "right": "right_foot"}
+# the actuator table's type of each joint (robot.hip / robot.knee of the config)
+ACTUATOR_TYPES = {"left_hip": "hip", "left_knee": "knee", "right_hip": "hip", "right_knee": "knee"}
 BASE_LINK = "torso"
 RADIUS = 0.03  # visual/axial inertia radius of the rods (m)
 

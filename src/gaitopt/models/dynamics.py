@@ -19,7 +19,6 @@ from functools import cached_property
 import casadi as cs
 import numpy as np
 
-BASE_DOFS = ("x", "z", "pitch")
 _PLANE = (0, 2, 4)  # indices of vx, vz, ωy in ADAM's 6-D base twist
 
 

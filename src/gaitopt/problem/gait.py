@@ -15,42 +15,45 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from pathlib import Path
 
 import numpy as np
 
 from ..config import Config, resolved
-from ..models.biped import BASE_LINK, FEET, JOINTS, biped_urdf
-from ..models.dynamics import BASE_DOFS, PlanarDynamics
+from ..models.dynamics import PlanarDynamics
 from .costs import EnergyCost, all_costs
+from .robot import RobotDescriptor, describe
+from .schedule import Phase, schedule
 
-
-@dataclass(frozen=True)
-class Phase:
-    """A phase of the step: ``contact`` is the pinned point frame (None in flight)."""
-
-    name: str
-    contact: str | None
-    intervals: int
+__all__ = ["GaitProblem", "Phase"]
 
 
 @dataclass
 class GaitProblem:
+    """The problem descriptor: ``robot`` (joints, contacts, base, mirror,
+    actuators), ``schedule`` (phases and transitions), dynamics, limits, cost."""
+
     config: Config
+    base_dir: Path | None = None
     urdf: str = field(init=False)
     dyn: PlanarDynamics = field(init=False)
 
     def __post_init__(self):
         self.config = resolved(self.config)
-        r = self.config.robot
-        self.urdf = biped_urdf(r)
-        self.joints = JOINTS
-        self.base_link = BASE_LINK
-        self.stance_foot = FEET["left"]
-        self.swing_foot = FEET["right"]
-        self.dyn = PlanarDynamics(self.urdf, JOINTS, (self.stance_foot, self.swing_foot), r.gravity)
+        self.robot: RobotDescriptor = describe(self.config.robot, self.base_dir)
+        rb = self.robot
+        self.urdf = rb.urdf
+        self.joints = rb.joints
+        self.base = rb.base
+        self.base_link = rb.base_link
+        self.contacts = rb.contacts
+        self.stance_foot = rb.contacts[0]
+        self.swing_foot = rb.swing_contact
+        self.dyn = PlanarDynamics(self.urdf, rb.joints, rb.contacts, rb.gravity)
         s = self.config.solver
-        self.phases = (Phase("stance", self.stance_foot, s.intervals_stance),
-                       Phase("flight", None, s.intervals_flight))
+        self.schedule = schedule(self.config.gait.kind, (self.stance_foot, self.swing_foot),
+                                 (s.intervals_stance, s.intervals_flight))
+        self.phases = self.schedule.phases
 
     # ----------------------------------------------------------- geometry
     @property
@@ -63,28 +66,28 @@ class GaitProblem:
 
     @property
     def coordinate_names(self) -> list[str]:
-        return [f"base_{b}" for b in BASE_DOFS] + list(self.joints)
+        return self.robot.coordinate_names
+
+    @property
+    def nb(self) -> int:
+        """Number of base coordinates at the head of q."""
+        return self.base.n
 
     @cached_property
     def mirror(self) -> dict[str, str]:
         """Leg-swap map of eq. (13): joint → joint."""
-        return {j: (j.replace("left", "right") if "left" in j else j.replace("right", "left"))
-                for j in self.joints}
+        return dict(self.robot.joint_mirror)
 
     @cached_property
     def K(self) -> np.ndarray:
-        """Leg-swap matrix on planar q (and v): base unchanged, legs swapped."""
-        K = np.zeros((self.nq, self.nq))
-        K[:3, :3] = np.eye(3)
-        for i, j in enumerate(self.joints):
-            K[3 + i, 3 + self.joints.index(self.mirror[j])] = 1.0
-        return K
+        """Leg-swap matrix on planar q (and v): the robot's signed permutation."""
+        return self.robot.mirror_matrix
 
     @property
     def step_vector(self) -> np.ndarray:
         """Shift of q over one step (eq. 12): S along x."""
         e = np.zeros(self.nq)
-        e[0] = self.config.gait.step_length
+        e[self.base.forward] = self.config.gait.step_length
         return e
 
     @property
@@ -105,10 +108,16 @@ class GaitProblem:
         return self.K @ q_end - self.step_vector, self.K @ v_plus
 
     # ------------------------------------------------------------- limits
+    def phase_duration(self, ph: Phase, alpha):
+        return ph.fraction(alpha) * self.config.gait.step_period
+
+    def phase_start(self, ph: Phase, alpha):
+        return self.schedule.starts(alpha)[self.phases.index(ph)] * self.config.gait.step_period
+
     @cached_property
     def joint_actuators(self):
-        r = self.config.robot
-        return [r.hip if j.endswith("hip") else r.knee for j in self.joints]
+        """One actuator per joint, from the robot's explicit table."""
+        return self.robot.actuators
 
     @property
     def q_bounds(self) -> tuple[np.ndarray, np.ndarray]:

@@ -14,12 +14,14 @@ PAPER_TABLE_III = {
 
 def is_paper_case(cfg) -> bool:
     """Table I robot and Table II gait: only then is Table III a comparison."""
+    from dataclasses import replace
+
     from ..config import Gait, Robot
 
-    r, d = cfg.robot, Robot()
-    same_robot = all(getattr(r, k) == getattr(d, k) for k in ("torso", "thigh", "shin", "gravity"))
-    return same_robot and (cfg.gait.step_length, cfg.gait.step_period) == (Gait().step_length,
-                                                                           Gait().step_period)
+    r, d, g = cfg.robot, Robot(), Gait()
+    same_robot = replace(r, hip=d.hip, knee=d.knee, hip_width=d.hip_width) == d   # links, gravity, no URDF
+    return same_robot and (cfg.gait.kind, cfg.gait.step_length, cfg.gait.step_period) == (
+        g.kind, g.step_length, g.step_period)
 
 
 ROWS = (
@@ -46,17 +48,25 @@ def joint_requirements(t: np.ndarray, omega: np.ndarray, tau: np.ndarray, period
     }
 
 
-def by_type(per_joint: dict, mirror: dict) -> dict:
+def by_type(per_joint: dict, mirror: dict, types: dict) -> dict:
     """Combine a joint with its mirror image: by the left/right symmetry the
     pair over one step is one joint over a full stride (two steps), which is
-    how the paper's Table III reports 'hip' and 'knee'."""
+    how the paper's Table III reports 'hip' and 'knee'.  Each pair is labelled
+    by its actuator type (``types``: joint → type), or by the joint's name where
+    two pairs share a type."""
     out, seen = {}, set()
+    count: dict = {}
+    for j, m in mirror.items():
+        if j not in seen:
+            seen |= {j, m}
+            count[types[j]] = count.get(types[j], 0) + 1
+    seen = set()
     for j, m in mirror.items():
         if j in seen:
             continue
         seen |= {j, m}
         a, b = per_joint[j], per_joint[m]
-        kind = j.split("_", 1)[-1] if j != m else j
+        kind = types[j] if count[types[j]] == 1 else j
         out[kind] = {
             "peak_speed_rad_s": max(a["peak_speed_rad_s"], b["peak_speed_rad_s"]),
             "peak_torque_Nm": max(a["peak_torque_Nm"], b["peak_torque_Nm"]),

@@ -1,7 +1,8 @@
 """Output files: robot.urdf, trajectory.csv, solution.json (and reading them back).
 
-trajectory.csv columns: ``t, phase, stance_foot, base_x, base_z, base_pitch,
-v_base_*, a_base_*``, then per actuated joint NAME (URDF order) ``q_NAME,
+trajectory.csv columns: ``t, phase, stance_foot`` (the pinned frame, empty in
+flight), ``base_*`` for each base coordinate (planar: x, z, pitch),
+``v_base_*, a_base_*``, then per actuated joint NAME (URDF order) ``q_NAME,
 v_NAME, a_NAME, tau_NAME, power_NAME``, then ``grf_x, grf_z`` (ground force on
 the stance foot, world frame, zero in flight).  Both ends of each phase are
 rows; the last row is the state just before landing.
@@ -16,12 +17,9 @@ import numpy as np
 
 from .solution import Solution, solution_dict
 
-BASE = ("x", "z", "pitch")
-
-
-def csv_header(joints) -> list[str]:
+def csv_header(joints, base=("x", "z", "pitch")) -> list[str]:
     cols = ["t", "phase", "stance_foot"]
-    cols += [f"base_{b}" for b in BASE] + [f"v_base_{b}" for b in BASE] + [f"a_base_{b}" for b in BASE]
+    cols += [f"base_{b}" for b in base] + [f"v_base_{b}" for b in base] + [f"a_base_{b}" for b in base]
     for j in joints:
         cols += [f"q_{j}", f"v_{j}", f"a_{j}", f"tau_{j}", f"power_{j}"]
     return cols + ["grf_x", "grf_z"]
@@ -30,14 +28,16 @@ def csv_header(joints) -> list[str]:
 def trajectory_rows(sol: Solution):
     s = sol.samples
     n = len(s["t"])
+    nb = len(sol.base)
+    pinned = {p["name"]: ",".join(p["contacts"]) for p in sol.phases}
     for k in range(n):
         phase = str(s["phase"][k])
-        row = [f"{s['t'][k]:.10g}", phase, sol.stance_foot if phase == "stance" else ""]
-        row += [f"{s[key][i, k]:.10g}" for key in ("q", "v", "a") for i in range(3)]
+        row = [f"{s['t'][k]:.10g}", phase, pinned.get(phase, "")]
+        row += [f"{s[key][i, k]:.10g}" for key in ("q", "v", "a") for i in range(nb)]
         for i in range(len(sol.joints)):
-            q, v, a, u = (s["q"][3 + i, k], s["v"][3 + i, k], s["a"][3 + i, k], s["tau"][i, k])
+            q, v, a, u = (s["q"][nb + i, k], s["v"][nb + i, k], s["a"][nb + i, k], s["tau"][i, k])
             row += [f"{q:.10g}", f"{v:.10g}", f"{a:.10g}", f"{u:.10g}", f"{u * v:.10g}"]
-        f = s["f"][:, k] if phase == "stance" else np.zeros(2)
+        f = s["f"][:, k] if pinned.get(phase) else np.zeros(2)
         row += [f"{f[0]:.10g}", f"{f[1]:.10g}"]
         yield row
 
@@ -70,7 +70,7 @@ def write_outputs(sol: Solution, out_dir: str | Path) -> dict[str, Path]:
     paths["urdf"].write_text(sol.urdf)
     with open(paths["trajectory"], "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(csv_header(sol.joints))
+        w.writerow(csv_header(sol.joints, sol.base))
         w.writerows(trajectory_rows(sol))
     paths["solution"].write_text(json.dumps(_finite(solution_dict(sol)), indent=2, default=_json_default))
     return paths

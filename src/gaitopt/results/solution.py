@@ -48,6 +48,14 @@ class Solution:
     samples: dict = field(repr=False)   # t, phase, q, v, a, tau, f (columns = samples)
     raw: dict = field(repr=False)
     message: str = ""
+    base: tuple = ("x", "z", "pitch")   # base coordinates at the head of q
+    contacts: tuple = ()                # the robot's point feet
+    contact_mirror: dict = field(default_factory=dict)
+    landing_foot: str = ""
+    phases: tuple = ()                  # per phase: name, contacts, start_s, duration_s
+    gait: str = "run"
+    locked: dict = field(default_factory=dict)
+    joint_types: dict = field(default_factory=dict)
 
     @property
     def verified(self) -> bool:
@@ -73,14 +81,13 @@ def _freeze(arrays: dict) -> MappingProxyType:
 def dense_samples(problem: GaitProblem, raw: dict, per: int | None = None) -> dict:
     """Samples over the step: ``per`` per interval (default: enough for
     MIN_ROWS rows) plus both ends of each phase."""
-    T = problem.config.gait.step_period
     a = raw["alpha"]
     total_intervals = sum((raw[ph.name]["q"].shape[1] - 1) // 2 for ph in problem.phases)
     per = per or max(2, math.ceil(MIN_ROWS / total_intervals))
     parts, labels = [], []
     t0 = 0.0
     for ph in problem.phases:
-        dur = a * T if ph.name == "stance" else (1 - a) * T
+        dur = problem.phase_duration(ph, a)
         s = sample_phase(raw[ph.name], t0, dur, per)
         parts.append(s)
         labels += [ph.name] * len(s["t"])
@@ -98,13 +105,17 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
     T = cfg.gait.step_period
     smp = dense_samples(problem, raw)
     fine = dense_samples(problem, raw, per=QUADRATURE_SAMPLES)   # for integrals and peaks
-    omega, tau, t = fine["v"][3:], fine["tau"], fine["t"]
+    omega, tau, t = fine["v"][problem.nb:], fine["tau"], fine["t"]
     costs = {name: float(np.trapezoid(c.integrand(tau, omega), t) / T) for name, c in problem.costs.items()}
     per_joint = {j: joint_requirements(t, omega[i], tau[i], T) for i, j in enumerate(problem.joints)}
-    types = by_type(per_joint, problem.mirror)
+    types = by_type(per_joint, problem.mirror, dict(zip(problem.joints, problem.robot.actuator_types)))
     fig = verify(problem, raw)
     bad = tuple(failed_checks(problem, fig))
-    mgv = problem.dyn.total_mass * cfg.robot.gravity * cfg.gait.speed
+    mgv = problem.dyn.total_mass * problem.dyn.gravity * cfg.gait.speed
+    a = float(raw["alpha"])
+    phases = tuple({"name": ph.name, "contacts": list(ph.contacts),
+                    "start_s": float(problem.phase_start(ph, a)),
+                    "duration_s": float(problem.phase_duration(ph, a))} for ph in problem.phases)
     return Solution(
         config=cfg, status=status, success=success, solver=solver, iterations=iterations,
         solve_time_s=solve_time, alpha=float(raw["alpha"]), cost_name=cfg.cost.name,
@@ -113,7 +124,11 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
         total_mean_power_W=float(sum(v["mean_power_W"] for v in per_joint.values())),
         cost_of_transport=costs["positive-work"] / mgv,
         worst_constraint=tuple(worst_constraint), urdf=problem.urdf, joints=tuple(problem.joints),
-        stance_foot=problem.stance_foot, samples=_freeze(smp), raw=_freeze(raw), message=message)
+        stance_foot=problem.stance_foot, samples=_freeze(smp), raw=_freeze(raw), message=message,
+        base=tuple(problem.base.coordinates), contacts=tuple(problem.contacts),
+        contact_mirror=dict(problem.robot.contact_mirror), landing_foot=problem.schedule.landing,
+        phases=phases, gait=problem.schedule.kind, locked=dict(problem.robot.locked),
+        joint_types=dict(zip(problem.joints, problem.robot.actuator_types)))
 
 
 def solution_dict(sol: Solution) -> dict:
@@ -143,6 +158,14 @@ def solution_dict(sol: Solution) -> dict:
         "cost_of_transport": sol.cost_of_transport,
         "joints": list(sol.joints),
         "stance_foot": sol.stance_foot,
+        "gait": sol.gait,
+        "base": list(sol.base),
+        "contacts": list(sol.contacts),
+        "contact_mirror": sol.contact_mirror,
+        "landing_foot": sol.landing_foot,
+        "phases": [dict(p) for p in sol.phases],
+        "locked_joints": sol.locked,
+        "joint_types": sol.joint_types,
         # the paper's Table III, only where it is a comparison (Table I robot, Table II gait)
         "paper_table_iii": PAPER_TABLE_III if is_paper_case(sol.config) else {},
     }

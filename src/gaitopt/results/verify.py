@@ -65,33 +65,35 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     arrays ``raw`` (see Transcription.unpack)."""
     cfg = problem.config
     dyn = problem.dyn
+    nq, nb = problem.nq, problem.nb
+    sched = problem.schedule
     T = cfg.gait.step_period
     alpha = raw["alpha"]
-    durations = {"stance": alpha * T, "flight": (1 - alpha) * T}
-    starts = {"stance": 0.0, "flight": alpha * T}
     out: dict[str, float] = {}
     dq_max, dv_max, iq_max, iv_max = 0.0, 0.0, 0.0, 0.0
     work = 0.0
-    samples = {}
+    samples = []
     for ph in problem.phases:
         d = raw[ph.name]
-        smp = sample_phase(d, starts[ph.name], durations[ph.name], DENSE)
-        samples[ph.name] = smp
-        y, ok = _reintegrate(problem, d, ph.contact, starts[ph.name], durations[ph.name], smp["t"])
-        dq_max = max(dq_max, float(np.max(np.abs(y[: problem.nq] - smp["q"]))))
-        dv_max = max(dv_max, float(np.max(np.abs(y[problem.nq:] - smp["v"]))))
-        iq, iv = _interval_defect(problem, d, ph.contact, starts[ph.name], durations[ph.name])
+        t0, dur = problem.phase_start(ph, alpha), problem.phase_duration(ph, alpha)
+        smp = sample_phase(d, t0, dur, DENSE)
+        samples.append(smp)
+        y, ok = _reintegrate(problem, d, ph.contact, t0, dur, smp["t"])
+        dq_max = max(dq_max, float(np.max(np.abs(y[:nq] - smp["q"]))))
+        dv_max = max(dv_max, float(np.max(np.abs(y[nq:] - smp["v"]))))
+        iq, iv = _interval_defect(problem, d, ph.contact, t0, dur)
         iq_max, iv_max = max(iq_max, iq), max(iv_max, iv)
-        power = np.sum(smp["tau"] * smp["v"][3:], axis=0)
+        power = np.sum(smp["tau"] * smp["v"][nb:], axis=0)
         work += float(np.trapezoid(power, smp["t"]))
     out["reintegration_position_defect"] = dq_max
     out["reintegration_velocity_defect"] = dv_max
     out["interval_position_defect"] = iq_max
     out["interval_velocity_defect"] = iv_max
 
-    q0, v0 = raw["stance"]["q"][:, 0], raw["stance"]["v"][:, 0]
-    qT, vT = raw["flight"]["q"][:, -1], raw["flight"]["v"][:, -1]
-    v_plus, impulse = dyn.impact(qT, vT, problem.swing_foot)
+    first, final = problem.phases[0].name, problem.phases[-1].name
+    q0, v0 = raw[first]["q"][:, 0], raw[first]["v"][:, 0]
+    qT, vT = raw[final]["q"][:, -1], raw[final]["v"][:, -1]
+    v_plus, impulse = dyn.impact(qT, vT, sched.landing)
     loss = float(dyn.kinetic(qT, vT)) - float(dyn.kinetic(qT, v_plus))
     q_next, v_next = problem.next_step_start(qT, v_plus)
     e0 = dyn.energy(q0, v0)
@@ -103,26 +105,46 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     out["periodicity_q"] = float(np.max(np.abs(q_next - q0)))
     out["periodicity_v"] = float(np.max(np.abs(v_next - v0)))
 
-    st, fl = samples["stance"], samples["flight"]
-    pos = problem.dyn.point_pos
-    foot = np.hstack([np.array(pos[problem.stance_foot](st["q"][:, j])) for j in range(st["q"].shape[1])])
-    out["stance_foot_drift"] = float(np.max(np.abs(foot)))
-    fx, fz = st["f"]
-    out["min_normal_force_N"] = float(fz.min())
-    out["max_friction_ratio"] = float(np.max(np.abs(fx) / np.maximum(fz, 1e-9)))
+    pos = dyn.point_pos
+    drift, fz_min, fric = 0.0, np.inf, 0.0
+    z_free, z_margin, t_margin = [], [], []
+    last = len(problem.phases) - 1
+    for ip, (ph, smp) in enumerate(zip(problem.phases, samples)):
+        m = smp["q"].shape[1]
+        for foot in ph.contacts:
+            p = np.hstack([np.array(pos[foot](smp["q"][:, j])) for j in range(m)])
+            drift = max(drift, float(np.max(np.abs(p))))
+        if ph.contacts:
+            fx, fz = smp["f"]
+            fz_min = min(fz_min, float(fz.min()))
+            fric = max(fric, float(np.max(np.abs(fx) / np.maximum(fz, 1e-9))))
+        released = sched.released_before(ip)
+        for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
+            if foot == sched.landing:
+                cols = range(m - DENSE) if ip == last else range(m)   # not the landing interval
+                z = [float(pos[foot](smp["q"][:, j])[1]) for j in cols]
+                z_free += z
+                z_margin += z
+                t_margin.append(smp["t"][list(cols)])
+            else:
+                cols = range(DENSE if foot in released else 0, m)       # not the lift-off interval
+                z_free += [float(pos[foot](smp["q"][:, j])[1]) for j in cols]
+    out["stance_foot_drift"] = drift
+    out["min_normal_force_N"] = float(fz_min)
+    out["max_friction_ratio"] = float(fric)
     out["landing_impulse_normal_Ns"] = float(impulse[1])
     out["landing_friction_ratio"] = float(abs(impulse[0]) / max(impulse[1], 1e-9))
-    z_sw_st = [float(pos[problem.swing_foot](st["q"][:, j])[1]) for j in range(st["q"].shape[1])]
-    n_fl = fl["q"].shape[1]
-    z_lift = [float(pos[problem.stance_foot](fl["q"][:, j])[1]) for j in range(DENSE, n_fl)]
-    z_land = [float(pos[problem.swing_foot](fl["q"][:, j])[1]) for j in range(n_fl - DENSE)]
-    out["min_foot_clearance_m"] = float(min(z_sw_st + z_lift + z_land))
-    t_sw = np.concatenate([st["t"], fl["t"][: n_fl - DENSE]])
-    z_sw = np.array(z_sw_st + z_land)
-    out["min_swing_height_margin_m"] = float(np.min(z_sw - problem.swing_height_profile(t_sw)))
-    tau_all = np.hstack([st["tau"], fl["tau"]])
-    om_all = np.hstack([st["v"][3:], fl["v"][3:]])
-    q_all = np.hstack([st["q"][3:], fl["q"][3:]])
+    rel = sched.released_at_touchdown()
+    if rel:
+        out["min_release_speed_m_s"] = float(min(
+            float((np.array(dyn.point_jac[f](qT)) @ v_plus)[1]) for f in rel))
+    out["min_foot_clearance_m"] = float(min(z_free)) if z_free else 0.0
+    t_sw = np.concatenate(t_margin) if t_margin else np.zeros(0)
+    out["min_swing_height_margin_m"] = (float(np.min(np.array(z_margin) - problem.swing_height_profile(t_sw)))
+                                        if z_margin else 0.0)
+    tau_all = np.hstack([smp["tau"] for smp in samples])
+    om_all = np.hstack([smp["v"][nb:] for smp in samples])
+    q_all = np.hstack([smp["q"][nb:] for smp in samples])
     lim_t = np.array([a.torque_limit for a in problem.joint_actuators])
     lim_w = np.array([a.speed_limit for a in problem.joint_actuators])
     out["max_torque_ratio"] = float(np.max(np.abs(tau_all) / lim_t[:, None]))
@@ -153,6 +175,8 @@ def failed_checks(problem: GaitProblem, fig: dict) -> list[str]:
     if c.unilateral:
         checks += [("min_normal_force_N", fig["min_normal_force_N"] >= -1e-3),
                    ("landing_impulse_normal_Ns", fig["landing_impulse_normal_Ns"] >= -1e-6)]
+        if "min_release_speed_m_s" in fig:
+            checks.append(("min_release_speed_m_s", fig["min_release_speed_m_s"] >= -1e-6))
     if c.friction:
         checks += [("max_friction_ratio", fig["max_friction_ratio"] <= c.mu + 1e-3),
                    ("landing_friction_ratio", fig["landing_friction_ratio"] <= c.mu + 1e-6)]

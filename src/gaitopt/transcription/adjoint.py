@@ -138,6 +138,13 @@ def check_options(problem: GaitProblem) -> None:
     cfg = problem.config
     c = cfg.constraints
     alt = "use --preset paper (the paper's formulation) or --solver collocation"
+    ph = problem.phases
+    if (len(ph) != 2 or len(ph[0].contacts) != 1 or ph[1].contacts or problem.schedule.alpha_fixed is not None
+            or problem.n_joints != NJ or problem.nb != 3):
+        raise ConfigError("solver.name", "the adjoint-cg solver is written for the paper's case: a planar "
+                          f"robot with {NJ} joints and a gait of one stance and one flight phase "
+                          f"(here {problem.n_joints} joints, phases {', '.join(p.name for p in ph)}); "
+                          "use --solver collocation")
     cost = cfg.cost.name
     if cost == "positive-work" or (cost == "electrical" and not cfg.cost.regeneration):
         raise ConfigError("cost.name", f"{cost!r} is not smooth (max(power, 0)); the adjoint-cg "
@@ -206,8 +213,10 @@ class AdjointProblem:
         self.bwd = m.adj_step.mapaccum("bwd", M)
         self.n_x = NZ0 + (self.Ns + 1) * NJ + (self.Nf + 1) * NJ
         # lumped L² weights of the hat functions (τ ∈ [0, 1])
-        ws = np.full(self.Ns + 1, 1.0 / self.Ns); ws[[0, -1]] /= 2
-        wf = np.full(self.Nf + 1, 1.0 / self.Nf); wf[[0, -1]] /= 2
+        ws = np.full(self.Ns + 1, 1.0 / self.Ns)
+        ws[[0, -1]] /= 2
+        wf = np.full(self.Nf + 1, 1.0 / self.Nf)
+        wf[[0, -1]] /= 2
         self.scale = np.concatenate([STATE_SCALE, np.repeat(TORQUE_SCALE / np.sqrt(ws), NJ),
                                      np.repeat(TORQUE_SCALE / np.sqrt(wf), NJ)])
         g = pb.config.gait
@@ -295,7 +304,7 @@ class AdjointProblem:
         the stance start, the flight-end velocity (just before landing), α;
         torques at the control knots τ = k/N, the flight ones reversed (τ = 0
         is landing).  The raw grid must contain the control knots."""
-        st, fl = raw["stance"], raw["flight"]
+        st, fl = (raw[p.name] for p in self.problem.phases)
         qs0 = np.asarray(st["q"])[:, 0]
         vT = np.asarray(fl["v"])[:, -1]
         z0p = np.concatenate([qs0[3:], [qs0[2]], vT[3:], [vT[2]], vT[:2], [raw["alpha"]]])
@@ -327,23 +336,24 @@ class AdjointProblem:
         out = {"alpha": alpha}
         M = self.M
         j = np.arange(M + 1)
-        for name, n, U in (("stance", self.Ns, Us), ("flight", self.Nf, Uf)):
-            if name == "stance":
+        first, second = (p.name for p in pb.phases)
+        for name, n, U in ((first, self.Ns, Us), (second, self.Nf, Uf)):
+            if name == first:
                 idx, tau_pts = j, j / M
             else:   # t = αT + j(1−α)T/M  ↔  τ = 1 − j/M
                 idx, tau_pts = M - j, 1 - j / M
             tau = (_hat_weights(tau_pts, n) @ U).T
-            q = np.zeros((pb.nq, M + 1)); v = np.zeros((pb.nq, M + 1))
-            a = np.zeros((pb.nq, M + 1)); f = np.zeros((2, M + 1))
-            full = m.stance_full if name == "stance" else m.flight_full
-            contact = pb.stance_foot if name == "stance" else None
+            q, v, a = (np.zeros((pb.nq, M + 1)) for _ in range(3))
+            f = np.zeros((2, M + 1))
+            full = m.stance_full if name == first else m.flight_full
+            contact = pb.phases[0].contact if name == first else None
             for c, i in enumerate(idx):
                 qq, vv = full(ev.Z[:, i])
                 q[:, c], v[:, c] = np.array(qq).ravel(), np.array(vv).ravel()
                 a[:, c], f[:, c] = dyn.forward(q[:, c], v[:, c], tau[:, c], contact)
             out[name] = {"q": q, "v": v, "a": a, "tau": tau, "f": f}
-        _, out["impulse"] = dyn.impact(out["flight"]["q"][:, -1], out["flight"]["v"][:, -1],
-                                       pb.swing_foot)
+        _, out["impulse"] = dyn.impact(out[second]["q"][:, -1], out[second]["v"][:, -1],
+                                       pb.schedule.landing)
         return out
 
 

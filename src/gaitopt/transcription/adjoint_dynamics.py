@@ -85,7 +85,7 @@ class AdjointModel:
         self.S = cfg.gait.step_length
         if pb.n_joints != NJ:  # pragma: no cover - the built-in robot has four joints
             raise ValueError("the adjoint solver is written for the five-link biped")
-        stance = pb.stance_foot
+        stance = pb.phases[0].contact
         hpos, hjac, hjdv = dyn.point_pos[stance], dyn.point_jac[stance], dyn.point_jdotv[stance]
         self._hpos = hpos
 
@@ -167,7 +167,7 @@ class AdjointModel:
         # eq. 27 (Appendix eqs. 48–50) at the landing (swing) foot, then K
         v_minus = q_from_xf(xfd0)
         Mf = dyn.M(q_fT)
-        Jt = dyn.point_jac[pb.swing_foot](q_fT)
+        Jt = dyn.point_jac[pb.schedule.landing](q_fT)
         MiJt = cs.solve(Mf, Jt.T)
         v_plus = v_minus - cs.mtimes(MiJt, cs.solve(cs.mtimes(Jt, MiJt), cs.mtimes(Jt, v_minus)))
         v_s0 = cs.mtimes(pb.K, v_plus)

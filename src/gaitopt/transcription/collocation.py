@@ -44,8 +44,9 @@ class Transcription:
     def unpack(self, x_opt: np.ndarray) -> dict:
         """Physical arrays per phase plus α and the landing impulse."""
         lay = self.layout
-        out = {"alpha": float(lay.view(x_opt, "alpha")[0, 0]),
-               "impulse": lay.view(x_opt, "impulse")[:, 0]}
+        alpha = (float(lay.view(x_opt, "alpha")[0, 0]) if "alpha" in lay.blocks
+                 else self.problem.schedule.alpha_fixed)
+        out = {"alpha": alpha, "impulse": lay.view(x_opt, "impulse")[:, 0]}
         for ph in self.problem.phases:
             d = {k: lay.view(x_opt, f"{ph.name}.{k}") for k in ("q", "v", "a", "tau")}
             d["f"] = (lay.view(x_opt, f"{ph.name}.f") if ph.contact
@@ -67,26 +68,30 @@ def _positive_slacks(lay, cons, name, terms, n_points):
 def build(problem: GaitProblem, guess: dict | None = None) -> Transcription:
     cfg = problem.config
     dyn = problem.dyn
-    nq, n = problem.nq, problem.n_joints
+    nq, n, nb = problem.nq, problem.n_joints, problem.nb
+    sched = problem.schedule
     T = cfg.gait.step_period
     c = cfg.constraints
-    mg = dyn.total_mass * cfg.robot.gravity
+    mg = dyn.total_mass * dyn.gravity
     guess = guess or initial_guess(problem)
     lay, cons = Layout(), Constraints()
 
-    alpha = lay.add("alpha", 1, 1, lb=cfg.gait.alpha_min, ub=cfg.gait.alpha_max, guess=guess["alpha"])
+    if sched.alpha_fixed is None:
+        alpha = lay.add("alpha", 1, 1, lb=cfg.gait.alpha_min, ub=cfg.gait.alpha_max, guess=guess["alpha"])
+    else:
+        alpha = cs.SX(guess["alpha"])
     q_lo, q_hi = problem.q_bounds
-    base_lo = np.array([-np.inf, 0.05, -np.pi / 2])
-    base_hi = np.array([np.inf, 5.0, np.pi / 2])
-    qlb, qub = np.concatenate([base_lo, q_lo]), np.concatenate([base_hi, q_hi])
-    vlim = np.concatenate([np.full(3, np.inf), problem.speed_limit])
+    qlb = np.concatenate([problem.base.lower, q_lo])
+    qub = np.concatenate([problem.base.upper, q_hi])
+    vlim = np.concatenate([np.full(nb, np.inf), problem.speed_limit])
     tlim = problem.tau_limit
     cost_fn = problem.cost
     reg_w = cfg.cost.regularization
 
     total, reg_total = 0, 0
-    phase_vars = {}
-    for ph in problem.phases:
+    phase_vars = []
+    last = len(problem.phases) - 1
+    for ip, ph in enumerate(problem.phases):
         P = 2 * ph.intervals + 1
         gs = guess[ph.name]
         Q = lay.add(f"{ph.name}.q", nq, P, qlb, qub, gs["q"])
@@ -97,7 +102,8 @@ def build(problem: GaitProblem, guess: dict | None = None) -> Transcription:
         if ph.contact:
             f_lo = np.array([-np.inf, 0.0 if c.unilateral else -np.inf])
             F = lay.add(f"{ph.name}.f", 2, P, f_lo, np.inf, gs["f"], scale=mg)
-        duration = alpha * T if ph.name == "stance" else (1 - alpha) * T
+        duration = ph.fraction(alpha) * T
+        t0 = sched.starts(alpha)[ip] * T
         h = duration / ph.intervals
 
         # dynamics at every point (implicit form)
@@ -125,20 +131,24 @@ def build(problem: GaitProblem, guess: dict | None = None) -> Transcription:
                 cons.add(f"{ph.name}.friction", cs.vertcat(F[0, :] - c.mu * F[1, :],
                                                            -F[0, :] - c.mu * F[1, :]), -np.inf, 0.0)
         if c.clearance:
-            # swing foot above the required swing-height profile (zero at both ends of the step)
-            t0 = 0 if ph.name == "stance" else alpha * T
             times = [t0 + duration * j / (P - 1) for j in range(P)]
-            last = P if ph.contact else P - 1          # the landing point itself is on the ground
-            zr = cs.horzcat(*[dyn.point_pos[problem.swing_foot](Q[:, j])[1]
-                              - problem.swing_height_profile(times[j]) for j in range(last)])
-            cons.add(f"{ph.name}.swing_clearance", zr, 0.0, np.inf)
-            if not ph.contact:
-                zl = cs.horzcat(*[dyn.point_pos[problem.stance_foot](Q[:, j])[1] for j in range(1, P)])
-                cons.add(f"{ph.name}.liftoff_clearance", zl, 0.0, np.inf)
+            released = sched.released_before(ip)
+            for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
+                if foot == sched.landing:
+                    # the landing foot above the swing-height profile (zero at both ends of the
+                    # step); the landing point itself is on the ground
+                    end = P - 1 if ip == last else P
+                    zr = cs.horzcat(*[dyn.point_pos[foot](Q[:, j])[1]
+                                      - problem.swing_height_profile(times[j]) for j in range(end)])
+                    cons.add(f"{ph.name}.swing_clearance", zr, 0.0, np.inf)
+                else:
+                    first = 1 if foot in released else 0      # from lift-off on
+                    zl = cs.horzcat(*[dyn.point_pos[foot](Q[:, j])[1] for j in range(first, P)])
+                    cons.add(f"{ph.name}.liftoff_clearance", zl, 0.0, np.inf)
         # cost by Simpson quadrature
         L = []
         for j in range(P):
-            terms = cost_fn.terms([U[i, j] for i in range(n)], [V[3 + i, j] for i in range(n)])
+            terms = cost_fn.terms([U[i, j] for i in range(n)], [V[nb + i, j] for i in range(n)])
             L.append(terms)
         smooth = cs.horzcat(*[cs.SX(t.smooth) for t in L])
         n_pos = len(L[0].positive_parts)
@@ -153,35 +163,43 @@ def build(problem: GaitProblem, guess: dict | None = None) -> Transcription:
         w[2:-1:2] = 2.0
         total = total + h / 3 * cs.mtimes(integrand, w / 2)  # Simpson on the half-step grid
         reg_total = reg_total + h / 3 * cs.mtimes(reg, w / 2)
-        phase_vars[ph.name] = (Q, V, A, U, F)
+        phase_vars.append((Q, V, A, U, F))
 
-    # lift-off continuity
-    Qs, Vs = phase_vars["stance"][:2]
-    Qf, Vf = phase_vars["flight"][:2]
-    cons.add("liftoff.continuity_q", Qf[:, 0] - Qs[:, -1])
-    cons.add("liftoff.continuity_v", Vf[:, 0] - Vs[:, -1])
-    if c.unilateral:
-        # rigid unilateral contact releases only when its force has gone to zero, and a
-        # motor's torque does not jump: take-off is smooth (complementarity at lift-off)
-        Us, Uf = phase_vars["stance"][3], phase_vars["flight"][3]
-        cons.add("liftoff.normal_force_zero", phase_vars["stance"][4][1, -1] / mg)
-        cons.add("liftoff.torque_continuity", (Uf[:, 0] - Us[:, -1]) / 50.0)
-    # landing impact and periodicity
+    # lift-off between consecutive phases
+    for (prev, (Qa, Va, _, Ua, Fa)), (ph, (Qb, Vb, _, Ub, _)) in zip(
+            zip(problem.phases, phase_vars), list(zip(problem.phases, phase_vars))[1:]):
+        cons.add("liftoff.continuity_q", Qb[:, 0] - Qa[:, -1])
+        cons.add("liftoff.continuity_v", Vb[:, 0] - Va[:, -1])
+        if c.unilateral and prev.contact and prev.contact not in ph.contacts:
+            # rigid unilateral contact releases only when its force has gone to zero, and a
+            # motor's torque does not jump: take-off is smooth (complementarity at lift-off)
+            cons.add("liftoff.normal_force_zero", Fa[1, -1] / mg)
+            cons.add("liftoff.torque_continuity", (Ub[:, 0] - Ua[:, -1]) / 50.0)
+    # touchdown impact and periodicity
     Lam = lay.add("impulse", 2, 1, np.array([-np.inf, 0.0 if c.unilateral else -np.inf]), np.inf,
                   guess["impulse"], scale=dyn.total_mass)
     K = problem.K
-    qT, vT = Qf[:, -1], Vf[:, -1]
-    v_plus = cs.mtimes(K, Vs[:, 0])
-    Jsw = dyn.point_jac[problem.swing_foot](qT)
-    cons.add("landing.position", dyn.point_pos[problem.swing_foot](qT) - problem.landing_point)
+    Q0, V0 = phase_vars[0][:2]
+    QT, VT = phase_vars[-1][:2]
+    qT, vT = QT[:, -1], VT[:, -1]
+    v_plus = cs.mtimes(K, V0[:, 0])
+    land = sched.landing
+    Jsw = dyn.point_jac[land](qT)
+    cons.add("landing.position", dyn.point_pos[land](qT) - problem.landing_point)
     cons.add("landing.impact", (cs.mtimes(dyn.M(qT), v_plus - vT) - cs.mtimes(Jsw.T, Lam)) / dyn.total_mass)
     cons.add("landing.foot_at_rest", cs.mtimes(Jsw, v_plus))
     if c.friction:
         cons.add("landing.friction", cs.vertcat(Lam[0] - c.mu * Lam[1], -Lam[0] - c.mu * Lam[1]),
                  -np.inf, 0.0)
-    cons.add("periodicity.q", Qs[:, 0] - (cs.mtimes(K, qT) - problem.step_vector))
+    if c.unilateral:
+        for foot in sched.released_at_touchdown():
+            # the support passes to the landing foot: the old stance foot leaves the ground
+            cons.add("landing.release_velocity", cs.mtimes(dyn.point_jac[foot](qT), v_plus)[1],
+                     0.0, np.inf)
+    cons.add("periodicity.q", Q0[:, 0] - (cs.mtimes(K, qT) - problem.step_vector))
 
-    if cost_fn.terms([U[i, 0] for i in range(n)], [V[3 + i, 0] for i in range(n)]).net_power:
+    U0 = phase_vars[0][3]
+    if cost_fn.terms([U0[i, 0] for i in range(n)], [V0[nb + i, 0] for i in range(n)]).net_power:
         # ∫ Σ θ̇ᵢnᵢ dt over a periodic step = kinetic energy lost at landing
         # (work–energy theorem; the stance contact does no work).  Minimising
         # this form instead of the quadrature denies the optimiser the

@@ -15,64 +15,177 @@ import numpy as np
 from ..problem.gait import GaitProblem
 
 
-def leg_ik(rel: np.ndarray, l1: float, l2: float, pitch: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Hip and knee angles putting the foot at ``rel`` = (dx, dz) from the hip
-    (rows 0/1, any number of columns).  Positive knee = flexion."""
+def _smoothstep(s):
+    return s * s * (3 - 2 * s)
+
+
+def leg_ik(rel: np.ndarray, l1: float, l2: float, pitch: float = 0.0,
+           knee_sign: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Hip and knee angles (about +y) putting the foot at ``rel`` = (dx, dz)
+    from the hip (rows 0/1, any number of columns), for a leg hanging straight
+    down at zero angles.  ``knee_sign`` +1: the shin folds backward (knee > 0),
+    −1: forward."""
     dx, dz = rel
     r = np.clip(np.hypot(dx, dz), abs(l1 - l2) + 1e-6, 0.995 * (l1 + l2))
-    knee = np.arccos(np.clip((r**2 - l1**2 - l2**2) / (2 * l1 * l2), -1, 1))
+    knee = knee_sign * np.arccos(np.clip((r**2 - l1**2 - l2**2) / (2 * l1 * l2), -1, 1))
     beta = np.arctan2(-dx, -dz)
     gamma = np.arctan2(l2 * np.sin(knee), l1 + l2 * np.cos(knee))
     return beta - gamma - pitch, knee
 
 
-def _smoothstep(s):
-    return s * s * (3 - 2 * s)
+def _xyz(el) -> tuple[np.ndarray, np.ndarray]:
+    o = el.find("origin")
+    xyz = np.array([float(v) for v in (o.get("xyz") if o is not None and o.get("xyz") else "0 0 0").split()])
+    rpy = np.array([float(v) for v in (o.get("rpy") if o is not None and o.get("rpy") else "0 0 0").split()])
+    return xyz, rpy
+
+
+def two_link_legs(problem: GaitProblem) -> dict | None:
+    """Per foot (hip index, knee index, hip offset (x, z) from the base origin,
+    l1, l2, axis signs) where every leg is two pitch joints hanging straight
+    down at zero angles (no rotated frames); None otherwise."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(problem.urdf)
+    by_child = {j.find("child").get("link"): j for j in root.findall("joint")}
+    lo, hi = problem.q_bounds
+    out = {}
+    for foot in problem.contacts:
+        chain, link = [], foot
+        while link in by_child:
+            j = by_child[link]
+            chain.append(j)
+            link = j.find("parent").get("link")
+        chain.reverse()
+        act = [i for i, j in enumerate(chain) if j.get("name") in problem.joints]
+        if len(act) != 2:
+            return None
+        offsets, axes = [], []
+        for j in chain:
+            xyz, rpy = _xyz(j)
+            if np.any(np.abs(rpy) > 1e-12):
+                return None
+            offsets.append(xyz)
+        for i in act:
+            ax = chain[i].find("axis")
+            a = np.array([float(v) for v in (ax.get("xyz") if ax is not None else "1 0 0").split()])
+            if abs(abs(a[1]) - 1) > 1e-12 or abs(a[0]) > 1e-12 or abs(a[2]) > 1e-12:
+                return None
+            axes.append(float(np.sign(a[1])))
+        hip = sum(offsets[: act[0] + 1])
+        d1 = sum(offsets[act[0] + 1: act[1] + 1])
+        d2 = sum(offsets[act[1] + 1:])
+        if abs(d1[0]) > 1e-12 or abs(d2[0]) > 1e-12 or d1[2] >= 0 or d2[2] >= 0:
+            return None
+        ih, ik = (problem.joints.index(chain[i].get("name")) for i in act)
+        knee_sign = 1.0 if hi[ik] * axes[1] > 0 or lo[ik] * axes[1] >= 0 else -1.0
+        out[foot] = (ih, ik, np.array([hip[0], hip[2]]), -float(d1[2]), -float(d2[2]), axes, knee_sign)
+    return out
+
+
+class TwoLinkIK:
+    """Closed-form inverse kinematics of two-link legs (see two_link_legs)."""
+
+    def __init__(self, problem: GaitProblem, legs: dict):
+        self.n, self.legs = problem.n_joints, legs
+
+    def __call__(self, base: np.ndarray, targets: dict[str, np.ndarray]) -> np.ndarray:
+        th = np.zeros((self.n, base.shape[1]))
+        for foot, (ih, ik, hip, l1, l2, axes, ks) in self.legs.items():
+            rel = targets[foot] if not hip.any() else targets[foot] - hip[:, None]
+            h, k = leg_ik(rel, l1, l2, knee_sign=ks)
+            th[ih], th[ik] = axes[0] * h, axes[1] * k
+        return th
+
+
+class FeetIK:
+    """Joint angles putting the robot's feet at given offsets (x, z) from the
+    base origin, for a given base pose: damped Gauss–Newton on the model's own
+    foot kinematics, warm-started along the trajectory (no joint layout
+    assumed).  The first solve starts from the middle of the joint limits,
+    which picks the knee branch the limits allow.  A robot model may bring a
+    closed form instead (:class:`TwoLinkIK`)."""
+
+    def __init__(self, problem: GaitProblem):
+        self.p = problem
+        lo, hi = problem.q_bounds
+        self.seed = 0.5 * (np.maximum(lo, -np.pi) + np.minimum(hi, np.pi))
+        self.last = None
+
+    def _one(self, base: np.ndarray, targets: dict[str, np.ndarray]) -> np.ndarray:
+        dyn, nb = self.p.dyn, self.p.nb
+        th = (self.seed if self.last is None else self.last).copy()
+        origin = np.array([base[self.p.base.forward], base[1]])
+        for _ in range(100):
+            q = np.concatenate([base, th])
+            r = np.concatenate([np.array(dyn.point_pos[f](q)).ravel() - origin - targets[f] for f in targets])
+            if np.max(np.abs(r)) < 1e-13:
+                break
+            J = np.vstack([np.array(dyn.point_jac[f](q))[:, nb:] for f in targets])
+            th = th + np.linalg.solve(J.T @ J + 1e-10 * np.eye(len(th)), -J.T @ r)
+        self.last = th
+        return th
+
+    def __call__(self, base: np.ndarray, targets: dict[str, np.ndarray]) -> np.ndarray:
+        """base (nb, n), targets foot → (2, n) offsets from the base origin; returns (n_joints, n)."""
+        return np.column_stack([self._one(base[:, j], {f: v[:, j] for f, v in targets.items()})
+                                for j in range(base.shape[1])])
+
+
+def _reach(problem: GaitProblem) -> tuple[float, float]:
+    """Leg length (base to foot, straight legs) and the foot's x offset at zero joint angles."""
+    q = np.zeros(problem.nq)
+    p = np.array(problem.dyn.point_pos[problem.stance_foot](q)).ravel()
+    return float(-p[1]), float(p[0])
 
 
 def initial_guess(problem: GaitProblem, alpha: float | None = None) -> dict:
     """Guess for every phase on its collocation points (2N+1 per phase).
 
-    Returns ``{"alpha": α, "impulse": Λ, "stance": {...}, "flight": {...}}``
-    with per phase arrays ``t, q, v, a, tau, f`` (columns = points)."""
+    Returns ``{"alpha": α, "impulse": Λ, PHASE: {...}, ...}`` with per phase
+    arrays ``t, q, v, a, tau, f`` (columns = points)."""
     cfg = problem.config
-    r, g = cfg.robot, cfg.gait
+    g = cfg.gait
+    sched = problem.schedule
     S, T = g.step_length, g.step_period
-    if alpha is None:
+    if sched.alpha_fixed is not None:
+        alpha = sched.alpha_fixed
+    elif alpha is None:
         alpha = float(np.clip(0.5, g.alpha_min, g.alpha_max))
-    l1, l2 = r.thigh.length, r.shin.length
-    L = l1 + l2
+    L, _ = _reach(problem)
     speed = S / T
     half = 0.5 * alpha * S                      # hip–foot offset at touchdown
     height = np.sqrt(max(L**2 * 0.92**2 - half**2, (0.5 * L) ** 2))
     back = half + 0.5 * (1 - alpha) * S         # how far behind the hip the free foot ends
+    stance, swing = problem.stance_foot, problem.swing_foot
+    tc = alpha * T                              # end of the first stance
 
     def hip(t):
         return -half + speed * t
 
     out = {"alpha": alpha}
-    tc = alpha * T
-    for ph in problem.phases:
+    legs = two_link_legs(problem)
+    ik = TwoLinkIK(problem, legs) if legs else FeetIK(problem)
+    starts = sched.starts(alpha)
+    for ip, ph in enumerate(problem.phases):
         n = 2 * ph.intervals + 1
-        if ph.name == "stance":
-            t = np.linspace(0.0, tc, n)
-        else:
-            t = np.linspace(tc, T, n)
+        t0 = starts[ip] * T
+        t = np.linspace(t0, t0 + ph.fraction(alpha) * T, n)
         hx = hip(t)
-        # stance (left) foot: pinned at 0 in stance, drifts back and up in flight
-        if ph.name == "stance":
-            left = np.vstack([-hx, -height * np.ones(n)])
+        # first stance foot (offsets from the hip): pinned at 0 while in contact, then drifts back and up
+        if stance in ph.contacts:
+            first = np.vstack([-hx, -height * np.ones(n)])
         else:
             s = (t - tc) / (T - tc)
-            left = np.vstack([-half - (back - half) * _smoothstep(s), -height + 0.04 * np.sin(0.5 * np.pi * s)])
-        # swing (right) foot: from `back` behind the hip to `half` ahead, over a raised arc
+            first = np.vstack([-half - (back - half) * _smoothstep(s), -height + 0.04 * np.sin(0.5 * np.pi * s)])
+        # landing foot: from `back` behind the hip to `half` ahead, over a raised arc
         s = t / T
-        right = np.vstack([-back + (back + half) * _smoothstep(s),
-                           -height + 0.04 + 0.12 * np.sin(np.pi * s) - 0.04 * s])
-        lh, lk = leg_ik(left, l1, l2)
-        rh, rk = leg_ik(right, l1, l2)
-        q = np.vstack([hx, height * np.ones(n), np.zeros(n), lh, lk, rh, rk])
-        # the right foot lands exactly: fix its last point
+        second = np.vstack([-back + (back + half) * _smoothstep(s),
+                            -height + 0.04 + 0.12 * np.sin(np.pi * s) - 0.04 * s])
+        base = np.zeros((problem.nb, n))
+        base[problem.base.forward] = hx
+        base[1] = height * np.ones(n)
+        q = np.vstack([base, ik(base, {stance: first, swing: second})])
         dt = t[1] - t[0]
         v = np.gradient(q, dt, axis=1, edge_order=2)
         a = np.gradient(v, dt, axis=1, edge_order=2)

@@ -44,7 +44,7 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
     """RGB frames (H×W×3 uint8) of ``count`` steps, one every speed/fps seconds."""
     import matplotlib.pyplot as plt
 
-    model = model or StickModel(run.urdf, run.joints)
+    model = model or StickModel(run.urdf, run.joints, run.contacts)
     times = frame_times(run, count, fps, speed)
     states = [state_at(run, float(t)) for t in times]
     com = np.array([model.com(q) for q, _, _ in states])
@@ -65,7 +65,8 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
     caption = ax.text(0.01, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=10,
                       family="monospace")
     g = run.solution["config"]["gait"]
-    ax.set_title(f"Running gait, S = {g['step_length']:g} m, T = {g['step_period']:g} s"
+    gait = "Walking" if run.solution.get("gait") == "walk" else "Running"
+    ax.set_title(f"{gait} gait, S = {g['step_length']:g} m, T = {g['step_period']:g} s"
                  + (" (real time)" if speed == 1 else f" ({speed:g}× real time)"), loc="left")
     from matplotlib.lines import Line2D
 
@@ -77,10 +78,10 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
     for i, (q, k, phase) in enumerate(states):
         for a in drawn:
             a.remove()
-        foot = stance_foot_of_step(run, k) if phase == "stance" else None
+        foot = stance_foot_of_step(run, k) if run.is_pinned(phase) else None
         drawn = draw_figure(ax, model, q, stance=foot, lw=3.0, zorder=4)
         trail.set_data(com[: i + 1, 0], com[: i + 1, 1])
-        where = f"stance on {foot.replace('_', ' ')}" if foot else "flight"
+        where = f"stance on {foot.replace('_', ' ')}" if foot else phase
         caption.set_text(f"t = {times[i]:5.3f} s   step {k + 1}/{count}   {where}")
         fig.canvas.draw()
         if i == 0:

@@ -1,10 +1,11 @@
 """Read a solve's output directory and extend one step to several by symmetry.
 
 Views use only the files a solve writes (``trajectory.csv``, ``solution.json``,
-``robot.urdf``), so they work for any solver and any robot.  One step is
-stance (``phase == "stance"``, the ``stance_foot`` pinned) then flight; the
-next step is the same motion with the legs swapped (``mirror``: joint → joint,
-left_foot ↔ right_foot) and the base shifted forward by the step length.
+``robot.urdf``), so they work for any solver and any robot.  One step is the
+solution's ``phases`` in order (each with its pinned ``contacts``; rows carry
+the pinned frame in ``stance_foot``); the next step is the same motion with the
+legs swapped (``mirror``: joint → joint, ``contact_mirror``: foot → foot) and
+the base shifted forward by the step length.
 """
 from __future__ import annotations
 
@@ -17,7 +18,6 @@ from ..errors import ConfigError
 from ..results.io import read_solution, read_trajectory
 
 FILES = ("trajectory.csv", "solution.json", "robot.urdf")
-BASE_COLUMNS = ("base_x", "base_z", "base_pitch", "grf_x", "grf_z")
 
 
 @dataclass(frozen=True)
@@ -57,6 +57,21 @@ class Run:
     def stance_foot(self) -> str:
         return str(self.solution["stance_foot"])
 
+    @property
+    def contacts(self) -> tuple[str, ...]:
+        return tuple(self.solution.get("contacts") or (self.stance_foot, self.other_foot(self.stance_foot)))
+
+    @property
+    def phases(self) -> list[dict]:
+        """Per phase: name, contacts, start_s, duration_s."""
+        return list(self.solution["phases"])
+
+    def other_foot(self, foot: str) -> str:
+        return dict(self.solution.get("contact_mirror") or {}).get(foot, foot)
+
+    def is_pinned(self, phase: str) -> bool:
+        return any(p["name"] == phase and p["contacts"] for p in self.phases)
+
 
 def load_run(directory: str | Path) -> Run:
     """Read DIR/{trajectory.csv, solution.json, robot.urdf}.
@@ -78,10 +93,11 @@ def load_run(directory: str | Path) -> Run:
         sol = read_solution(d / "solution.json")
     except ValueError as exc:
         raise ConfigError("DIR", f"{str(d / 'solution.json')!r} is not valid JSON ({exc})") from None
-    for key in ("config", "joints", "mirror", "alpha", "stance_foot"):
+    for key in ("config", "joints", "mirror", "alpha", "stance_foot", "phases"):
         if key not in sol:
             raise ConfigError("DIR", f"{str(d / 'solution.json')!r} has no {key!r} field")
-    needed = ["t", "phase", *BASE_COLUMNS] + [f"{p}_{j}" for j in sol["joints"]
+    base = [f"base_{b}" for b in sol.get("base", ("x", "z", "pitch"))]
+    needed = ["t", "phase", *base, "grf_x", "grf_z"] + [f"{p}_{j}" for j in sol["joints"]
                                               for p in ("q", "v", "tau", "power")]
     missing = [c for c in needed if c not in traj]
     if missing:
@@ -89,15 +105,6 @@ def load_run(directory: str | Path) -> Run:
     if len(traj["t"]) < 2:
         raise ConfigError("DIR", f"{str(d / 'trajectory.csv')!r} has fewer than two rows")
     return Run(directory=d, traj=traj, solution=sol, urdf=(d / "robot.urdf").read_text())
-
-
-def other_foot(foot: str) -> str:
-    """left_foot ↔ right_foot (any name with left/right swapped)."""
-    if "left" in foot:
-        return foot.replace("left", "right")
-    if "right" in foot:
-        return foot.replace("right", "left")
-    return foot
 
 
 def step(run: Run, k: int) -> dict:
@@ -114,7 +121,7 @@ def step(run: Run, k: int) -> dict:
                 if f"{p}_{m}" in tr:
                     out[f"{p}_{j}"] = np.array(tr[f"{p}_{m}"], copy=True)
         if "stance_foot" in tr:
-            out["stance_foot"] = np.array([other_foot(f) if f else f for f in tr["stance_foot"]])
+            out["stance_foot"] = np.array([run.other_foot(f) if f else f for f in tr["stance_foot"]])
     out["step"] = np.full(len(tr["t"]), k)
     return out
 
@@ -129,7 +136,7 @@ def steps(run: Run, count: int = 1) -> dict:
 
 
 def stance_foot_of_step(run: Run, k: int) -> str:
-    return run.stance_foot if k % 2 == 0 else other_foot(run.stance_foot)
+    return run.stance_foot if k % 2 == 0 else run.other_foot(run.stance_foot)
 
 
 def state_at(run: Run, t: float) -> tuple[np.ndarray, int, str]:
@@ -141,9 +148,13 @@ def state_at(run: Run, t: float) -> tuple[np.ndarray, int, str]:
     tau = t - k * T
     s = step(run, k)
     tt = run.traj["t"]
-    cols = ["base_x", "base_z", "base_pitch"] + [f"q_{j}" for j in run.joints]
+    cols = [f"base_{b}" for b in run.solution.get("base", ("x", "z", "pitch"))] + [f"q_{j}" for j in run.joints]
     # drop the duplicated phase boundary row so np.interp sees increasing times
     keep = np.concatenate([[True], np.diff(tt) > 0])
     q = np.array([np.interp(tau, tt[keep], s[c][keep]) for c in cols])
-    phase = "stance" if tau <= run.alpha * T else "flight"
+    phase = run.phases[-1]["name"]
+    for p in run.phases:
+        if tau <= p["start_s"] + p["duration_s"] + 1e-12:
+            phase = p["name"]
+            break
     return q, k, phase

@@ -16,9 +16,6 @@ import numpy as np
 
 from ..models.dynamics import PlanarDynamics
 
-FEET = ("left_foot", "right_foot")
-
-
 def _floats(text: str | None, n: int = 3) -> list[float]:
     return [float(x) for x in (text or " ".join(["0"] * n)).split()]
 
@@ -61,11 +58,12 @@ class StickModel:
 
     urdf: str
     joints: tuple[str, ...]
-    feet: tuple[str, ...] = FEET
+    feet: tuple[str, ...] = ()
     dyn: PlanarDynamics = field(init=False, repr=False)
 
     def __post_init__(self):
         self.joints = tuple(self.joints)
+        self.feet = tuple(self.feet)
         self.dyn = PlanarDynamics(self.urdf, self.joints, points=self.feet)
         self.base, self.edges = _tree(self.urdf)
         self.top = torso_top_offset(self.urdf, self.base)

@@ -40,15 +40,18 @@ def _broken(cols: dict) -> dict:
 
 
 def _phases(ax, run: Run, count: int) -> list:
-    """Shade stance, mark the landing impacts; return legend handles."""
-    T, a = run.step_period, run.alpha
+    """Shade the phases with a pinned foot, mark the landing impacts; return legend handles."""
+    T = run.step_period
     for k in range(count):
-        ax.axvspan(k * T, (k + a) * T, color=style.STANCE_SHADE, lw=0, zorder=0)
+        for p in run.phases:
+            if p["contacts"]:
+                ax.axvspan(k * T + p["start_s"], k * T + p["start_s"] + p["duration_s"],
+                           color=style.STANCE_SHADE, lw=0, zorder=0)
     for k in range(1, count + 1):
         ax.axvline(k * T, color=style.IMPACT_COLOUR, lw=1.0, ls=style.IMPACT_STYLE, zorder=1)
     ax.set_xlim(-0.01 * count * T, count * T * 1.015)
     ax.set_xlabel("time [s]")
-    return [Patch(color=style.STANCE_SHADE, label="stance"),
+    return [Patch(color=style.STANCE_SHADE, label="foot on the ground"),
             Line2D([], [], color=style.IMPACT_COLOUR, lw=1.0, ls=style.IMPACT_STYLE, label="landing impact")]
 
 

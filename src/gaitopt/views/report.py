@@ -181,7 +181,7 @@ def render(run: Run, steps: int = 2, anim_steps: int = 4, fps: float = 25.0, gif
     from .animate import write_animation
 
     sol = run.solution
-    model = StickModel(run.urdf, run.joints)
+    model = StickModel(run.urdf, run.joints, run.contacts)
     figs = []
     captions = {
         "joint_angles": "Joint angles (cf. the paper's Fig. 3)",

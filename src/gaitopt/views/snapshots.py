@@ -50,13 +50,13 @@ def draw_ground(ax, x0: float, x1: float) -> None:
 def snapshots_figure(run: Run, count: int = 1, frames: int = 9, spread: float = 0.2,
                      model: StickModel | None = None):
     """``frames`` snapshots evenly spaced in time over ``count`` steps (both ends included)."""
-    model = model or StickModel(run.urdf, run.joints)
+    model = model or StickModel(run.urdf, run.joints, run.contacts)
     T = run.step_period
     times = np.linspace(0.0, count * T, frames)
     times[-1] -= 1e-9  # the last snapshot: just before landing
     states = [state_at(run, float(t)) for t in times]
     pts = [model.points(q) for q, _, _ in states]
-    xs = [p["torso"][0] + i * spread for i, p in enumerate(pts)]
+    xs = [p[model.base][0] + i * spread for i, p in enumerate(pts)]
     tops = [p["torso_top"] + np.array([i * spread, 0.0]) for i, p in enumerate(pts)]
     lo, hi = min(xs) - 0.45, max(xs) + 0.45
     ztop = max(t[1] for t in tops) + 0.12
@@ -64,7 +64,7 @@ def snapshots_figure(run: Run, count: int = 1, frames: int = 9, spread: float = 
     fig, (ax,) = style.figure(width, min(6.0, 1.3 + (width - 0.9) * (ztop + 0.06) / (hi - lo)))
     gap = np.min(np.diff([t[0] for t in tops])) if frames > 1 else 1.0
     for i, (t, (q, k, phase)) in enumerate(zip(times, states)):
-        stance = stance_foot_of_step(run, k) if phase == "stance" else None
+        stance = stance_foot_of_step(run, k) if run.is_pinned(phase) else None
         shade = 0.35 + 0.65 * (i + 1) / frames
         draw_figure(ax, model, q, stance=stance, dx=i * spread, alpha=shade, lw=2.0)
         if gap > 0.14 or i in (0, frames - 1):
@@ -85,9 +85,10 @@ def snapshots_figure(run: Run, count: int = 1, frames: int = 9, spread: float = 
     ax.set_xlabel("x [m]" + (f"  (snapshots spread by {spread:g} m each)" if spread else ""))
     ax.set_ylabel("z [m]")
     g = run.solution["config"]["gait"]
-    ax.set_title(f"Running snapshots every {times[1] - times[0] if frames > 1 else 0:.4g} s "
+    gait = {"walk": "Walking", "run": "Running"}.get(run.solution.get("gait", "run"), "Gait")
+    ax.set_title(f"{gait} snapshots every {times[1] - times[0] if frames > 1 else 0:.4g} s "
                  f"(S = {g['step_length']:g} m, T = {g['step_period']:g} s)", loc="left")
-    handles = [Line2D([], [], color=style.TORSO_COLOUR, lw=2.2, label="torso"),
+    handles = [Line2D([], [], color=style.TORSO_COLOUR, lw=2.2, label="body (base link)"),
                Line2D([], [], color=style.LEG_COLOURS["left"][0], lw=2.2, label="left leg"),
                Line2D([], [], color=style.LEG_COLOURS["right"][0], lw=2.2, label="right leg"),
                Line2D([], [], color="#888888", label="stance foot", **FEET_MARKER),
