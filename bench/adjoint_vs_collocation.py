@@ -30,6 +30,7 @@ import numpy as np
 import gaitopt
 from gaitopt.problem.gait import GaitProblem
 from gaitopt.results.solution import build_solution
+from gaitopt.solvers.ipopt import ipopt_options
 from gaitopt.transcription.adjoint import solve_adjoint
 from gaitopt.transcription.collocation import build
 
@@ -41,10 +42,7 @@ def run_collocation(cfg):
     t0 = time.perf_counter()
     tr = build(problem)
     s = cfg.solver
-    opts = {"expand": True, "print_time": False,
-            "ipopt": {"max_iter": s.max_iter, "tol": s.tol, "linear_solver": s.linear_solver,
-                      "print_level": 0, "sb": "yes", "mu_strategy": "adaptive",
-                      "nlp_scaling_method": "gradient-based", "bound_relax_factor": 1e-10}}
+    opts = ipopt_options(max_iter=s.max_iter, tol=s.tol, linear_solver=s.linear_solver)
     solver = cs.nlpsol("bench", "ipopt", tr.nlp(), opts)
     lay, cons = tr.layout, tr.cons
     res = solver(x0=lay.guess, lbx=lay.lb, ubx=lay.ub, lbg=cons.lb, ubg=cons.ub)
@@ -62,7 +60,7 @@ def run_collocation(cfg):
 
 
 def takeoff_residual(sol):
-    st, fl = sol.raw["stance"], sol.raw["flight"]
+    st, fl = (sol.raw[p["name"]] for p in sol.phases)
     return float(max(np.max(np.abs(st["q"][:, -1] - fl["q"][:, 0])),
                      np.max(np.abs(st["v"][:, -1] - fl["v"][:, 0]))))
 

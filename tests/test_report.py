@@ -57,7 +57,7 @@ def test_report_marks_failed_checks(solved_dir):
     sol = read_solution(solved_dir / "solution.json")
     sol["failed_checks"] = ["stance_foot_drift"]
     html = report.verification_table(sol)
-    row = next(r for r in html.split("<tr>") if "stance foot drift" in r)
+    row = next(r for r in html.split("<tr>") if "drift of the pinned foot" in r)
     assert "FAILED" in row and html.count("FAILED") == 1
 
 

@@ -41,7 +41,8 @@ def test_default_solves_and_verifies(default_solution):
     for j, row in sol.actuators.items():
         assert row["peak_positive_power_W"] >= row["mean_power_W"] >= row["peak_negative_power_W"]
         assert row["peak_torque_Nm"] >= row["rms_torque_Nm"] > 0
-    assert sol.total_mean_power_W == pytest.approx(sum(r["mean_power_W"] for r in sol.actuators.values()))
+    # Σ per-joint mean power (Table III's total) against verify's own quadrature of τ·ω
+    assert sol.total_mean_power_W == pytest.approx(sol.verification["actuator_work_W"], rel=1e-4)
     assert sol.total_mean_power_W == pytest.approx(sol.costs["net-work"], rel=1e-9)
 
 

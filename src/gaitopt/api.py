@@ -1,16 +1,15 @@
 """``gaitopt.solve(config) -> Solution``: the one entry point; the CLI is a thin layer."""
 from __future__ import annotations
 
-from typing import Callable
+from pathlib import Path
 
 from . import config as _config
 from .config import Config
 from .errors import ConfigError
+from .methods import METHODS
 from .problem.gait import GaitProblem
 from .results.solution import Solution, build_solution
-from .solvers.ipopt import solve_nlp
-
-Progress = Callable[[int, float, float], None]
+from .solvers.ipopt import Progress, solve_nlp
 
 
 def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
@@ -32,29 +31,14 @@ def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
                           objective=res.f, worst_constraint=worst, message=msg)
 
 
-SOLVERS: dict[str, Callable[..., Solution]] = {"collocation": solve_collocation}
-
-
-def register_solver(name: str, fn: Callable[..., Solution]) -> None:
-    SOLVERS[name] = fn
-
-
-def solve(config: Config | str | None = None, *, progress: Progress | None = None) -> Solution:
-    """Solve the minimum-energy periodic running gait described by ``config``
+def solve(config: Config | str | Path | None = None, *, progress: Progress | None = None) -> Solution:
+    """Solve the minimum-energy periodic gait described by ``config``
     (a Config, a path to a TOML file, or None for the defaults)."""
+    base_dir = Path(config).parent if isinstance(config, (str, Path)) else None
     cfg = config if isinstance(config, Config) else _config.load(config)
     _config.validate(cfg)
     name = cfg.solver.name
-    if name not in SOLVERS:
-        _load_optional_solvers()
-    if name not in SOLVERS:
-        raise ConfigError("solver.name", f"{name!r} is not available; choose one of: {', '.join(SOLVERS)}")
-    problem = GaitProblem(cfg)
-    return SOLVERS[name](problem, progress=progress)
-
-
-def _load_optional_solvers() -> None:
-    try:
-        from .transcription import adjoint  # noqa: F401  (registers "adjoint-cg")
-    except ImportError:
-        pass
+    if name not in METHODS:
+        raise ConfigError("solver.name", f"{name!r} is not available; choose one of: {', '.join(METHODS)}")
+    problem = GaitProblem(cfg, base_dir)
+    return METHODS[name].load()(problem, progress=progress)

@@ -134,9 +134,9 @@ def _bound_note(alpha: float, gait) -> str:
 
 
 def print_summary(sol, out=None) -> None:
+    from .problem.costs import UNITS
     from .results.actuators import format_table, is_paper_case
 
-    v = sol.verification
     w = (out or sys.stdout).write
     w(f"status: {sol.status} ({'converged' if sol.success else 'NOT converged'}), solver {sol.solver}, "
       f"{sol.iterations} iterations, {sol.solve_time_s:.1f} s\n")
@@ -156,26 +156,16 @@ def print_summary(sol, out=None) -> None:
     w(f"cost minimised: {sol.cost_name} (objective {sol.objective:.6g}, incl. regularisation "
       f"{cfg.cost.regularization:g} W/(N m)^2)\n")
     w("every cost over the step: " + ", ".join(
-        f"{k} {val:.4g} {'(N m)^2' if k == 'torque-squared' else 'W'}" for k, val in sol.costs.items()) + "\n\n")
+        f"{k} {val:.4g} {UNITS[k]}" for k, val in sol.costs.items()) + "\n\n")
     w(format_table(sol.actuator_types, sol.total_mean_power_W, paper=is_paper_case(cfg)) + "\n")
     w(f"cost of transport (positive mechanical work): {sol.cost_of_transport:.4g}\n\n")
+    from .results.checks import check_rows
+
     w("verification:\n")
-    w(f"  re-integration defect per interval   {v['interval_position_defect']:.2e} m|rad, "
-      f"{v['interval_velocity_defect']:.2e} m/s|rad/s\n")
-    w(f"  re-integration defect over a phase   {v['reintegration_position_defect']:.2e} m|rad, "
-      f"{v['reintegration_velocity_defect']:.2e} m/s|rad/s (open loop, amplified by instability)\n")
-    w(f"  energy balance residual              {v['energy_balance_residual_W']:+.3e} W  (actuator work "
-      f"{v['actuator_work_W']:.4g} W, impact loss {v['impact_loss_W']:.4g} W, energy change "
-      f"{v['energy_change_W']:.2e} W)\n")
-    w(f"  periodicity residual                 {v['periodicity_q']:.1e} (q), {v['periodicity_v']:.1e} (v)\n")
-    w(f"  stance foot drift                    {v['stance_foot_drift']:.2e} m\n")
-    w(f"  least normal force                   {v['min_normal_force_N']:.4g} N; landing impulse "
-      f"{v['landing_impulse_normal_Ns']:.4g} N s\n")
-    w(f"  largest friction ratio               {v['max_friction_ratio']:.3g} (stance), "
-      f"{v['landing_friction_ratio']:.3g} (landing); mu = {cfg.constraints.mu}\n")
-    w(f"  least foot clearance                 {v['min_foot_clearance_m']:.2e} m; swing foot above its "
-      f"required height (peak {cfg.constraints.swing_height:g} m) by >= {v['min_swing_height_margin_m']:.2e} m\n")
-    w(f"  largest torque / speed vs limit      {v['max_torque_ratio']:.3f} / {v['max_speed_ratio']:.3f}\n")
+    bad = set(sol.failed_checks)
+    for row in check_rows(cfg, sol.verification):
+        verdict = "FAILED" if row["figure"] in bad else ("ok" if row["ok"] else "")
+        w(f"  {row['label']:52s} {row['value']:+.3e} {row['unit']:12s} {row['tolerance']:>14s}  {verdict}\n")
     if sol.failed_checks:
         w(f"VERIFICATION FAILED: {', '.join(sol.failed_checks)}\n")
     else:
@@ -290,6 +280,9 @@ def cmd_compare_gaits(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .methods import METHOD_NAMES
+    from .problem.costs import COST_NAMES
+
     p = argparse.ArgumentParser(prog="gaitopt", description="Minimum-energy periodic running gaits for biped robots.",
                                 epilog=EPILOG)
     p.add_argument("--version", action="version", version=f"gaitopt {__version__}")
@@ -304,9 +297,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", "-o", default="out", help="output directory (default: out)")
     s.add_argument("--preset", choices=["default", "paper"], help="base configuration: 'paper' mirrors "
                    "the paper's formulation (net work with regeneration, no contact constraints)")
-    s.add_argument("--cost", choices=["net-work", "positive-work", "electrical", "torque-squared"],
+    s.add_argument("--cost", choices=list(COST_NAMES),
                    help="cost to minimise (overrides cost.name)")
-    s.add_argument("--solver", choices=["collocation", "adjoint-cg"], help="solution method (overrides solver.name)")
+    s.add_argument("--solver", choices=list(METHOD_NAMES), help="solution method (overrides solver.name)")
     _add_problem_options(s)
     s.add_argument("--quiet", "-q", action="store_true", help="no progress and no summary")
     s.add_argument("--report", action="store_true", help="also write report.html to --out")

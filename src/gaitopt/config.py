@@ -19,12 +19,10 @@ from typing import Any, Literal
 
 from .errors import ConfigError
 
-COSTS = ("net-work", "positive-work", "electrical", "torque-squared")
-SOLVERS = ("collocation", "adjoint-cg")
+from .methods import METHOD_NAMES, METHODS  # noqa: F401  (names used in the Literal annotations)
+from .problem.costs import COST_NAMES  # noqa: F401
+
 PRESETS = ("default", "paper")
-# (stance, flight) intervals per method: 60 + 12 keep collocation's integration error far below
-# its energy figures; the paper's shooting method converges in minutes only on a coarse control grid
-DEFAULT_INTERVALS = {"collocation": (60, 12), "adjoint-cg": (8, 4)}
 
 
 @dataclass(frozen=True)
@@ -155,7 +153,7 @@ class Cost:
     (N m)²) adds Σ w τ² to any cost to keep the problem from being singular;
     reported costs never include it."""
 
-    name: Literal["net-work", "positive-work", "electrical", "torque-squared"] = "electrical"
+    name: Literal[COST_NAMES] = "electrical"          # the names of problem/costs.py's REGISTRY
     regeneration: bool = False
     regularization: float = 1e-4
 
@@ -178,9 +176,9 @@ class Constraints:
 class Solver:
     """Transcription and NLP settings.  ``intervals_*``: intervals per phase
     (Hermite–Simpson intervals for collocation, control intervals for
-    adjoint-cg); unset: the method's default (DEFAULT_INTERVALS)."""
+    adjoint-cg); unset: the method's default (``methods.METHODS``)."""
 
-    name: Literal["collocation", "adjoint-cg"] = "collocation"
+    name: Literal[METHOD_NAMES] = "collocation"       # the names of methods.py's METHODS
     intervals_stance: int | None = None
     intervals_flight: int | None = None
     max_iter: int = 3000
@@ -346,7 +344,7 @@ def resolved(cfg: Config) -> Config:
     """``cfg`` with every unset derived value filled in (the intervals of the
     chosen method), as used for a solve and written into solution.json."""
     s = cfg.solver
-    ns, nf = DEFAULT_INTERVALS[s.name]
+    ns, nf = METHODS[s.name].default_intervals
     return replace(cfg, solver=replace(s, intervals_stance=s.intervals_stance or ns,
                                        intervals_flight=s.intervals_flight or nf))
 

@@ -14,11 +14,9 @@ the step (W), torque-squared as mean Σ τ² ((N m)²).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
-
-UNITS = {"net-work": "W", "positive-work": "W", "electrical": "W", "torque-squared": "N^2 m^2"}
-
 
 @dataclass(frozen=True)
 class CostTerms:
@@ -33,28 +31,73 @@ class CostTerms:
     net_power: bool = False
 
 
+def _net_work(tau, omega, power, joule, regeneration) -> CostTerms:
+    return CostTerms(0, [], net_power=True)
+
+
+def _positive_work(tau, omega, power, joule, regeneration) -> CostTerms:
+    return CostTerms(0, power)
+
+
+def _electrical(tau, omega, power, joule, regeneration) -> CostTerms:
+    n = len(power)
+    if regeneration:
+        return CostTerms(sum(joule[i] * tau[i] ** 2 for i in range(n)), [], net_power=True)
+    return CostTerms(0, [power[i] + joule[i] * tau[i] ** 2 for i in range(n)])
+
+
+def _torque_squared(tau, omega, power, joule, regeneration) -> CostTerms:
+    return CostTerms(sum(tau[i] ** 2 for i in range(len(power))), [])
+
+
+@dataclass(frozen=True)
+class CostSpec:
+    """One registered cost: its name, the unit of its mean over a step, whether
+    it is smooth (no max(·, 0); may depend on ``cost.regeneration``) and its
+    integrand ``terms(tau, omega, power, joule, regeneration) -> CostTerms``."""
+
+    name: str
+    unit: str
+    description: str
+    terms: Callable
+    smooth: Callable[[bool], bool]
+
+
+# the registry: read by config (allowed names), the CLI (choices, units), both solvers and the reports
+REGISTRY: dict[str, CostSpec] = {c.name: c for c in (
+    CostSpec("net-work", "W", "eq. (9): net actuator work, ideal regeneration (the paper's)", _net_work,
+             lambda regeneration: True),
+    CostSpec("positive-work", "W", "positive actuator work (no regeneration)", _positive_work,
+             lambda regeneration: False),
+    CostSpec("electrical", "W", "motor electrical power with Joule losses; negative power wasted unless "
+             "cost.regeneration", _electrical, lambda regeneration: bool(regeneration)),
+    CostSpec("torque-squared", "N^2 m^2", "mean sum of squared torques", _torque_squared,
+             lambda regeneration: True),
+)}
+COST_NAMES = tuple(REGISTRY)
+UNITS = {name: c.unit for name, c in REGISTRY.items()}
+
+
 @dataclass(frozen=True)
 class EnergyCost:
     name: str
     joule: tuple[float, ...]          # R/(k_t G)² per joint, W/(N m)²
     regeneration: bool = False
 
+    @property
+    def spec(self) -> CostSpec:
+        return REGISTRY[self.name]
+
+    @property
+    def smooth(self) -> bool:
+        return self.spec.smooth(self.regeneration)
+
     def terms(self, tau, omega) -> CostTerms:
         """Integrand pieces for joint torques ``tau`` and speeds ``omega``
         (sequences of scalars: casadi or float)."""
         n = len(self.joint_range(tau))
         power = [omega[i] * tau[i] for i in range(n)]
-        if self.name == "net-work":
-            return CostTerms(0, [], net_power=True)
-        if self.name == "positive-work":
-            return CostTerms(0, power)
-        if self.name == "electrical":
-            if self.regeneration:
-                return CostTerms(sum(self.joule[i] * tau[i] ** 2 for i in range(n)), [], net_power=True)
-            return CostTerms(0, [power[i] + self.joule[i] * tau[i] ** 2 for i in range(n)])
-        if self.name == "torque-squared":
-            return CostTerms(sum(tau[i] ** 2 for i in range(n)), [])
-        raise ValueError(f"unknown cost {self.name!r}")
+        return self.spec.terms(tau, omega, power, self.joule, self.regeneration)
 
     @staticmethod
     def joint_range(tau):
@@ -70,11 +113,6 @@ class EnergyCost:
 
 
 def all_costs(joule: tuple[float, ...], regeneration: bool) -> dict[str, EnergyCost]:
-    """One instance of every registered cost (the electrical one with the
-    configured regeneration flag)."""
-    return {
-        "net-work": EnergyCost("net-work", joule),
-        "positive-work": EnergyCost("positive-work", joule),
-        "electrical": EnergyCost("electrical", joule, regeneration),
-        "torque-squared": EnergyCost("torque-squared", joule),
-    }
+    """One instance of every registered cost (``regeneration`` applies to the electrical one)."""
+    return {name: EnergyCost(name, joule, regeneration if name == "electrical" else False)
+            for name in REGISTRY}

@@ -134,6 +134,7 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
 def solution_dict(sol: Solution) -> dict:
     """Everything in solution.json (no arrays)."""
     from .actuators import PAPER_TABLE_III, is_paper_case
+    from .checks import check_rows
     from ..problem.costs import UNITS
     return {
         "config": to_dict(sol.config),
@@ -151,6 +152,7 @@ def solution_dict(sol: Solution) -> dict:
         "costs": {k: {"value": v, "unit": UNITS[k]} for k, v in sol.costs.items()},
         "mirror": sol.mirror,
         "verification": sol.verification,
+        "checks": check_rows(sol.config, sol.verification),
         "worst_constraint": {"name": sol.worst_constraint[0], "violation": sol.worst_constraint[1]},
         "actuators": sol.actuators,
         "actuator_types": sol.actuator_types,

@@ -15,6 +15,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..problem.gait import GaitProblem
+from . import checks
 from .sampling import controls, sample_phase
 
 DENSE = 24  # samples per interval for quadratures and defects
@@ -157,37 +158,5 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
 
 
 def failed_checks(problem: GaitProblem, fig: dict) -> list[str]:
-    """Names of the verification figures outside their tolerances."""
-    s, c = problem.config.solver, problem.config.constraints
-    tol_q = s.verify_state_tol
-    tol_ol = s.verify_open_loop_tol
-    checks = [
-        ("interval_position_defect", fig["interval_position_defect"] <= tol_q),
-        ("interval_velocity_defect", fig["interval_velocity_defect"] <= 20 * tol_q),
-        ("reintegration_position_defect", fig["reintegration_position_defect"] <= tol_ol),
-        ("reintegration_velocity_defect", fig["reintegration_velocity_defect"] <= 20 * tol_ol),
-        ("energy_balance_residual_W", abs(fig["energy_balance_residual_W"]) <= s.verify_power_tol),
-        ("periodicity_q", fig["periodicity_q"] <= 1e-6),
-        ("periodicity_v", fig["periodicity_v"] <= 1e-5),
-        ("stance_foot_drift", fig["stance_foot_drift"] <= tol_q),
-    ]
-    eps = 1e-6
-    if c.unilateral:
-        checks += [("min_normal_force_N", fig["min_normal_force_N"] >= -1e-3),
-                   ("landing_impulse_normal_Ns", fig["landing_impulse_normal_Ns"] >= -1e-6)]
-        if "min_release_speed_m_s" in fig:
-            checks.append(("min_release_speed_m_s", fig["min_release_speed_m_s"] >= -1e-6))
-    if c.friction:
-        checks += [("max_friction_ratio", fig["max_friction_ratio"] <= c.mu + 1e-3),
-                   ("landing_friction_ratio", fig["landing_friction_ratio"] <= c.mu + 1e-6)]
-    if c.clearance:
-        checks.append(("min_foot_clearance_m", fig["min_foot_clearance_m"] >= -1e-3))
-        checks.append(("min_swing_height_margin_m", fig["min_swing_height_margin_m"] >= -1e-3))
-    if c.torque_limits:
-        checks.append(("max_torque_ratio", fig["max_torque_ratio"] <= 1 + eps))
-    if c.speed_limits:
-        checks.append(("max_speed_ratio", fig["max_speed_ratio"] <= 1 + 1e-3))
-    if c.joint_limits:
-        # limits hold exactly at collocation points; the cubic interpolant may overshoot between them
-        checks.append(("max_joint_limit_violation_rad", fig["max_joint_limit_violation_rad"] <= 1e-2))
-    return [name for name, ok in checks if not ok]
+    """Names of the verification figures outside their tolerances (the table in :mod:`.checks`)."""
+    return checks.failed_checks(problem.config, fig)

@@ -88,10 +88,9 @@ class _IterationCallback(cs.Callback):
         return [0]
 
 
-def solve_nlp(nlp: dict, x0, lbx, ubx, lbg, ubg, *, max_iter=3000, tol=1e-8,
-              linear_solver="mumps", progress: Progress | None = None,
-              print_level: int = 0) -> NlpResult:
-    opts = {
+def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level: int = 0) -> dict:
+    """casadi nlpsol options for IPOPT (the one place they are written)."""
+    return {
         "expand": True,
         "print_time": False,
         "ipopt": {
@@ -105,6 +104,12 @@ def solve_nlp(nlp: dict, x0, lbx, ubx, lbg, ubg, *, max_iter=3000, tol=1e-8,
             "bound_relax_factor": 1e-10,
         },
     }
+
+
+def solve_nlp(nlp: dict, x0, lbx, ubx, lbg, ubg, *, max_iter=3000, tol=1e-8,
+              linear_solver="mumps", progress: Progress | None = None,
+              print_level: int = 0) -> NlpResult:
+    opts = ipopt_options(max_iter=max_iter, tol=tol, linear_solver=linear_solver, print_level=print_level)
     cb = None
     if progress is not None:
         cb = _IterationCallback(nlp["x"].shape[0], nlp["g"].shape[0], progress, lbg, ubg)

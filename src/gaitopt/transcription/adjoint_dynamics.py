@@ -23,7 +23,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as cs
-import numpy as np
 
 from ..problem.gait import GaitProblem
 
@@ -126,17 +125,16 @@ class AdjointModel:
         self.Hs = cs.Function("Hs", [z], [Hs]).expand()
 
         # ---------------- eq. 20, divided by T (mean power); cost choice
-        self.cost_name = cost = cfg.cost.name
+        self.cost_name = cfg.cost.name
         th_s_dot, th_f_dot = xsd[:NJ], xfd[:NJ]
-        joule = cs.DM(np.array([a.joule_coefficient for a in pb.joint_actuators]))
-        if cost == "net-work" or (cost == "electrical" and cfg.cost.regeneration):
-            Ls, Lf = cs.dot(th_s_dot, ns), cs.dot(th_f_dot, nf)
-            if cost == "electrical":
-                Ls, Lf = Ls + cs.dot(joule, ns**2), Lf + cs.dot(joule, nf**2)
-        elif cost == "torque-squared":
-            Ls, Lf = cs.sumsqr(ns), cs.sumsqr(nf)
-        else:  # guarded by adjoint.check_options
-            raise ValueError(f"cost {cost!r} is not smooth; the adjoint solver cannot minimise it")
+        cost_fn = pb.cost   # the registry's integrand (problem/costs.py); smooth ones only
+        if not cost_fn.smooth:  # guarded by adjoint.check_options
+            raise ValueError(f"cost {cost_fn.name!r} is not smooth; the adjoint solver cannot minimise it")
+
+        def integrand(n, thd):
+            t = cost_fn.terms([n[i] for i in range(NJ)], [thd[i] for i in range(NJ)])
+            return (cs.dot(thd, n) if t.net_power else 0) + t.smooth
+        Ls, Lf = integrand(ns, th_s_dot), integrand(nf, th_f_dot)
         reg = cfg.cost.regularization
         Ls_reg, Lf_reg = Ls + reg * cs.sumsqr(ns), Lf + reg * cs.sumsqr(nf)
         f0 = alpha * Ls_reg + (1 - alpha) * Lf_reg      # eq. 20 / T

@@ -15,31 +15,6 @@ from . import style
 from .data import Run, load_run
 from .kinematics import StickModel
 
-# verification key → (label, unit); keys not listed are shown as they are
-VERIFICATION = {
-    "interval_position_defect": ("re-integration defect per interval, position", "m | rad"),
-    "interval_velocity_defect": ("re-integration defect per interval, velocity", "m/s | rad/s"),
-    "reintegration_position_defect": ("open-loop re-integration over a phase, position", "m | rad"),
-    "reintegration_velocity_defect": ("open-loop re-integration over a phase, velocity", "m/s | rad/s"),
-    "actuator_work_W": ("actuator net work per step / T", "W"),
-    "impact_loss_W": ("impact energy loss / T", "W"),
-    "energy_change_W": ("energy change over the step / T", "W"),
-    "energy_balance_residual_W": ("energy balance residual", "W"),
-    "periodicity_q": ("periodicity residual, q", "m | rad"),
-    "periodicity_v": ("periodicity residual, v", "m/s | rad/s"),
-    "stance_foot_drift": ("stance foot drift", "m"),
-    "min_normal_force_N": ("least normal force", "N"),
-    "max_friction_ratio": ("largest friction ratio |F_x|/F_z (stance)", "–"),
-    "landing_impulse_normal_Ns": ("landing impulse, normal", "N s"),
-    "landing_friction_ratio": ("landing friction ratio", "–"),
-    "min_foot_clearance_m": ("least foot clearance", "m"),
-    "min_swing_height_margin_m": ("swing foot above its required height by", "m"),
-    "max_torque_ratio": ("largest |torque| / limit", "–"),
-    "max_speed_ratio": ("largest |joint speed| / limit", "–"),
-    "max_joint_limit_violation_rad": ("largest joint-limit violation", "rad"),
-}
-# figures that are reported but not checked against a tolerance
-INFORMATIONAL = {"actuator_work_W", "impact_loss_W", "energy_change_W"}
 TABLE_ROWS = (
     ("peak_speed_rad_s", "peak angular velocity [rad/s]"),
     ("peak_torque_Nm", "peak torque [N m]"),
@@ -134,13 +109,16 @@ def joint_table(sol: dict) -> str:
 
 
 def verification_table(sol: dict) -> str:
+    """solution.json's ``checks`` (figure, label, unit, value, tolerance, ok: one table in results/checks.py)."""
     bad = set(sol.get("failed_checks", []))
-    rows = ["<tr><th>check</th><th>value</th><th>unit</th><th>within tolerance</th></tr>"]
-    for key, val in sol.get("verification", {}).items():
-        label, unit = VERIFICATION.get(key, (key, ""))
-        ok = ('<span class="bad">FAILED</span>' if key in bad else
-              "–" if key in INFORMATIONAL else '<span class="ok">ok</span>')
-        rows.append(f"<tr><td>{html.escape(label)}</td><td>{_fmt(val)}</td><td>{html.escape(unit)}</td>"
+    rows = ["<tr><th>check</th><th>value</th><th>unit</th><th>tolerance</th><th>within tolerance</th></tr>"]
+    checks = sol.get("checks") or [{"figure": k, "label": k, "unit": "", "value": v, "tolerance": "", "ok": None}
+                                    for k, v in sol.get("verification", {}).items()]
+    for c in checks:
+        ok = ('<span class="bad">FAILED</span>' if c["figure"] in bad else
+              "–" if c.get("ok") is None else '<span class="ok">ok</span>')
+        rows.append(f"<tr><td>{html.escape(c['label'])}</td><td>{_fmt(c['value'])}</td>"
+                    f"<td>{html.escape(c['unit'])}</td><td>{html.escape(c.get('tolerance', ''))}</td>"
                     f"<td>{ok}</td></tr>")
     return '<table id="verification">' + "".join(rows) + "</table>"
 

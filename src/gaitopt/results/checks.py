@@ -1,0 +1,113 @@
+"""The one table of verification figures and their checks.
+
+Each row: the figure's key in ``Solution.verification``, a label, a unit, and
+— for a check — its bound as a function of the config (``bound``, with
+``kind`` "max" (figure ≤ bound), "min" (figure ≥ bound) or "abs" (|figure| ≤
+bound)) and when it applies (``applies``).  Rows without a bound are reported
+only.  Read by :func:`failed_checks`, the CLI summary, solution.json (and so
+the report) and the tests.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+
+def _always(cfg) -> bool:
+    return True
+
+
+@dataclass(frozen=True)
+class Figure:
+    key: str
+    label: str
+    unit: str
+    kind: str | None = None                      # "max" | "min" | "abs" | None (reported only)
+    bound: Callable | None = None                # cfg → float
+    applies: Callable = _always                  # cfg → bool
+    why: str = ""
+
+    @property
+    def is_check(self) -> bool:
+        return self.kind is not None
+
+    def tolerance(self, cfg) -> str:
+        if not self.is_check:
+            return ""
+        op = {"max": "<=", "min": ">=", "abs": "|x| <="}[self.kind]
+        return f"{op} {self.bound(cfg):.3g}"
+
+    def ok(self, value: float, cfg) -> bool:
+        b = self.bound(cfg)
+        if self.kind == "max":
+            return value <= b
+        if self.kind == "min":
+            return value >= b
+        return abs(value) <= b
+
+
+def _s(cfg):
+    return cfg.solver
+
+
+def _c(cfg):
+    return cfg.constraints
+
+
+FIGURES: tuple[Figure, ...] = (
+    Figure("interval_position_defect", "re-integration defect per interval, position", "m | rad",
+           "max", lambda c: _s(c).verify_state_tol),
+    Figure("interval_velocity_defect", "re-integration defect per interval, velocity", "m/s | rad/s",
+           "max", lambda c: 20 * _s(c).verify_state_tol),
+    Figure("reintegration_position_defect", "open-loop re-integration over a phase, position", "m | rad",
+           "max", lambda c: _s(c).verify_open_loop_tol),
+    Figure("reintegration_velocity_defect", "open-loop re-integration over a phase, velocity", "m/s | rad/s",
+           "max", lambda c: 20 * _s(c).verify_open_loop_tol),
+    Figure("actuator_work_W", "actuator net work per step / T", "W"),
+    Figure("impact_loss_W", "impact energy loss / T", "W"),
+    Figure("energy_change_W", "energy change over the step / T", "W"),
+    Figure("energy_balance_residual_W", "energy balance residual", "W", "abs", lambda c: _s(c).verify_power_tol),
+    Figure("periodicity_q", "periodicity residual, q", "m | rad", "max", lambda c: 1e-6),
+    Figure("periodicity_v", "periodicity residual, v", "m/s | rad/s", "max", lambda c: 1e-5),
+    Figure("stance_foot_drift", "drift of the pinned foot", "m", "max", lambda c: _s(c).verify_state_tol),
+    Figure("min_normal_force_N", "least normal force", "N", "min", lambda c: -1e-3,
+           lambda c: _c(c).unilateral),
+    Figure("max_friction_ratio", "largest friction ratio |F_x|/F_z (pinned foot)", "–", "max",
+           lambda c: _c(c).mu + 1e-3, lambda c: _c(c).friction),
+    Figure("landing_impulse_normal_Ns", "landing impulse, normal", "N s", "min", lambda c: -1e-6,
+           lambda c: _c(c).unilateral),
+    Figure("landing_friction_ratio", "landing friction ratio", "–", "max", lambda c: _c(c).mu + 1e-6,
+           lambda c: _c(c).friction),
+    Figure("min_release_speed_m_s", "upward speed of the foot released at touchdown", "m/s", "min",
+           lambda c: -1e-6, lambda c: _c(c).unilateral),
+    Figure("min_foot_clearance_m", "least foot clearance", "m", "min", lambda c: -1e-3,
+           lambda c: _c(c).clearance),
+    Figure("min_swing_height_margin_m", "swing foot above its required height by", "m", "min", lambda c: -1e-3,
+           lambda c: _c(c).clearance),
+    Figure("max_torque_ratio", "largest |torque| / limit", "–", "max", lambda c: 1 + 1e-6,
+           lambda c: _c(c).torque_limits),
+    Figure("max_speed_ratio", "largest |joint speed| / limit", "–", "max", lambda c: 1 + 1e-3,
+           lambda c: _c(c).speed_limits),
+    # limits hold exactly at collocation points; the cubic interpolant may overshoot between them
+    Figure("max_joint_limit_violation_rad", "largest joint-limit violation", "rad", "max", lambda c: 1e-2,
+           lambda c: _c(c).joint_limits),
+)
+BY_KEY = {f.key: f for f in FIGURES}
+
+
+def failed_checks(cfg, fig: dict) -> list[str]:
+    """Keys of the verification figures outside their tolerances (checks that
+    apply to ``cfg`` and whose figure this solution has)."""
+    return [f.key for f in FIGURES if f.is_check and f.key in fig and f.applies(cfg) and not f.ok(fig[f.key], cfg)]
+
+
+def check_rows(cfg, fig: dict) -> list[dict]:
+    """Every figure of ``fig`` with label, unit, tolerance and verdict (None: reported only or not applicable)."""
+    rows = []
+    for key, value in fig.items():
+        f = BY_KEY.get(key, Figure(key, key, ""))
+        active = f.is_check and f.applies(cfg)
+        rows.append({"figure": key, "label": f.label, "unit": f.unit, "value": value,
+                     "tolerance": f.tolerance(cfg) if active else "",
+                     "ok": (f.ok(value, cfg) if active else None)})
+    return rows
