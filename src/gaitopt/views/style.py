@@ -47,11 +47,12 @@ RC = {
 
 
 def side(joint: str) -> str:
-    """'left', 'right' or 'other' from the joint (or link) name."""
+    """'left', 'right' or 'other' from the joint (or link) name (the side
+    patterns of problem/robot.py: left_/right_, L_/R_, FL_/FR_, _l/_r)."""
     n = joint.lower()
-    if n.startswith("left") or n.startswith("l_"):
+    if n.startswith(("left", "l_", "fl_")) or n.endswith("_l"):
         return "left"
-    if n.startswith("right") or n.startswith("r_"):
+    if n.startswith(("right", "r_", "fr_")) or n.endswith("_r"):
         return "right"
     return "other"
 
