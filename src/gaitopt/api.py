@@ -2,17 +2,16 @@
 from __future__ import annotations
 
 import os
-from typing import Callable
+from pathlib import Path
 
 from . import config as _config
 from .config import Config
 from .errors import ConfigError
+from .methods import METHODS
 from .problem.gait import GaitProblem
 from .results.solution import Solution, build_solution
-from .solvers.ipopt import solve_nlp
+from .solvers.ipopt import Progress, solve_nlp
 from .solvers.stop import Stopper
-
-Progress = Callable[[int, float, float], None]
 
 
 def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
@@ -38,13 +37,6 @@ def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
                           objective=res.f, worst_constraint=worst, message=msg)
 
 
-SOLVERS: dict[str, Callable[..., Solution]] = {"collocation": solve_collocation}
-
-
-def register_solver(name: str, fn: Callable[..., Solution]) -> None:
-    SOLVERS[name] = fn
-
-
 def _config_of(config) -> Config:
     if isinstance(config, Config):
         return config
@@ -56,27 +48,19 @@ def _config_of(config) -> Config:
                       f"{type(config).__name__}")
 
 
-def solve(config: Config | dict | str | None = None, *, progress: Progress | None = None) -> Solution:
-    """Solve the minimum-energy periodic running gait described by ``config``
-    (a Config, a dict as in the TOML file, a path to a TOML file, or None for
+def solve(config: Config | dict | str | Path | None = None, *, progress: Progress | None = None) -> Solution:
+    """Solve the minimum-energy periodic gait described by ``config`` (a
+    Config, a dict as in the TOML file, a path to a TOML file, or None for
     the defaults).
 
     Ctrl-C / SIGTERM during the solve stop it cleanly: the Solution comes back
     with status ``interrupted`` (``time-limit`` after ``solver.max_time``)."""
+    base_dir = Path(config).parent if isinstance(config, (str, os.PathLike)) else None
     cfg = _config_of(config)
     _config.validate(cfg)
     name = cfg.solver.name
-    if name not in SOLVERS:
-        _load_optional_solvers()
-    if name not in SOLVERS:
-        raise ConfigError("solver.name", f"{name!r} is not available; choose one of: {', '.join(SOLVERS)}")
+    if name not in METHODS:
+        raise ConfigError("solver.name", f"{name!r} is not available; choose one of: {', '.join(METHODS)}")
     with Stopper(cfg.solver.max_time):
-        problem = GaitProblem(cfg)
-        return SOLVERS[name](problem, progress=progress)
-
-
-def _load_optional_solvers() -> None:
-    try:
-        from .transcription import adjoint  # noqa: F401  (registers "adjoint-cg")
-    except ImportError:
-        pass
+        problem = GaitProblem(cfg, base_dir)
+        return METHODS[name].load()(problem, progress=progress)

@@ -109,6 +109,8 @@ SOLUTION = table(
     actuators=map_of(map_of(number)), actuator_types=map_of(map_of(number)),
     total_mean_power_W=number, cost_of_transport=number,
     joints=list_of(name), stance_foot=name, paper_table_iii=map_of(anything),
+    base=list_of(name), contacts=list_of(name), contact_mirror=map_of(name),
+    phases=list_of(table(name=name, contacts=list_of(name), start_s=number, duration_s=number)),
 )
 
 

@@ -1,10 +1,11 @@
 """Read a solve's output directory and extend one step to several by symmetry.
 
 Views use only the files a solve writes (``trajectory.csv``, ``solution.json``,
-``robot.urdf``), so they work for any solver and any robot.  One step is
-stance (``phase == "stance"``, the ``stance_foot`` pinned) then flight; the
-next step is the same motion with the legs swapped (``mirror``: joint → joint,
-left_foot ↔ right_foot) and the base shifted forward by the step length.
+``robot.urdf``), so they work for any solver and any robot.  One step is the
+solution's ``phases`` in order (each with its pinned ``contacts``; rows carry
+the pinned frame in ``stance_foot``); the next step is the same motion with the
+legs swapped (``mirror``: joint → joint, ``contact_mirror``: foot → foot) and
+the base shifted forward by the step length.
 """
 from __future__ import annotations
 
@@ -18,7 +19,6 @@ from ..errors import ConfigError
 from ..results.io import read_solution, read_trajectory
 
 FILES = ("trajectory.csv", "solution.json", "robot.urdf")
-BASE_COLUMNS = ("base_x", "base_z", "base_pitch", "grf_x", "grf_z")
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,7 @@ class Run:
         from .kinematics import StickModel
 
         try:
-            return StickModel(self.urdf, self.joints)
+            return StickModel(self.urdf, self.joints, self.contacts)
         except Exception as exc:  # noqa: BLE001 - any failure of a foreign URDF is bad input
             raise ConfigError("DIR", f"{str(self.directory / 'robot.urdf')!r} cannot be used as the robot "
                               f"of this solution ({type(exc).__name__}: {str(exc)[:120]})") from None
@@ -69,6 +69,21 @@ class Run:
     @property
     def stance_foot(self) -> str:
         return str(self.solution["stance_foot"])
+
+    @property
+    def contacts(self) -> tuple[str, ...]:
+        return tuple(self.solution.get("contacts") or (self.stance_foot, self.other_foot(self.stance_foot)))
+
+    @property
+    def phases(self) -> list[dict]:
+        """Per phase: name, contacts, start_s, duration_s."""
+        return list(self.solution["phases"])
+
+    def other_foot(self, foot: str) -> str:
+        return dict(self.solution.get("contact_mirror") or {}).get(foot, foot)
+
+    def is_pinned(self, phase: str) -> bool:
+        return any(p["name"] == phase and p["contacts"] for p in self.phases)
 
 
 def _bad(path: Path, problem: str) -> ConfigError:
@@ -143,7 +158,8 @@ def load_run(directory: str | Path) -> Run:
         if isinstance(exc, ConfigError):
             raise
         raise _bad(d / "solution.json", f"is not valid JSON ({exc})") from None
-    needed = ["t", "phase", *BASE_COLUMNS] + [f"{p}_{j}" for j in sol["joints"]
+    base = [f"base_{b}" for b in sol["base"]]
+    needed = ["t", "phase", *base, "grf_x", "grf_z"] + [f"{p}_{j}" for j in sol["joints"]
                                               for p in ("q", "v", "tau", "power")]
     warnings = _check_columns(d / "trajectory.csv", traj, needed)
     try:
@@ -152,15 +168,6 @@ def load_run(directory: str | Path) -> Run:
         raise _bad(d / "robot.urdf", f"cannot be read as UTF-8 text ({exc})") from None
     _check_urdf(d / "robot.urdf", urdf, sol["joints"])
     return Run(directory=d, traj=traj, solution=sol, urdf=urdf, warnings=tuple(warnings))
-
-
-def other_foot(foot: str) -> str:
-    """left_foot ↔ right_foot (any name with left/right swapped)."""
-    if "left" in foot:
-        return foot.replace("left", "right")
-    if "right" in foot:
-        return foot.replace("right", "left")
-    return foot
 
 
 def step(run: Run, k: int) -> dict:
@@ -177,7 +184,7 @@ def step(run: Run, k: int) -> dict:
                 if f"{p}_{m}" in tr:
                     out[f"{p}_{j}"] = np.array(tr[f"{p}_{m}"], copy=True)
         if "stance_foot" in tr:
-            out["stance_foot"] = np.array([other_foot(f) if f else f for f in tr["stance_foot"]])
+            out["stance_foot"] = np.array([run.other_foot(f) if f else f for f in tr["stance_foot"]])
     out["step"] = np.full(len(tr["t"]), k)
     return out
 
@@ -192,7 +199,7 @@ def steps(run: Run, count: int = 1) -> dict:
 
 
 def stance_foot_of_step(run: Run, k: int) -> str:
-    return run.stance_foot if k % 2 == 0 else other_foot(run.stance_foot)
+    return run.stance_foot if k % 2 == 0 else run.other_foot(run.stance_foot)
 
 
 def state_at(run: Run, t: float) -> tuple[np.ndarray, int, str]:
@@ -204,9 +211,13 @@ def state_at(run: Run, t: float) -> tuple[np.ndarray, int, str]:
     tau = t - k * T
     s = step(run, k)
     tt = run.traj["t"]
-    cols = ["base_x", "base_z", "base_pitch"] + [f"q_{j}" for j in run.joints]
+    cols = [f"base_{b}" for b in run.solution.get("base", ("x", "z", "pitch"))] + [f"q_{j}" for j in run.joints]
     # drop the duplicated phase boundary row so np.interp sees increasing times
     keep = np.concatenate([[True], np.diff(tt) > 0])
     q = np.array([np.interp(tau, tt[keep], s[c][keep]) for c in cols])
-    phase = "stance" if tau <= run.alpha * T else "flight"
+    phase = run.phases[-1]["name"]
+    for p in run.phases:
+        if tau <= p["start_s"] + p["duration_s"] + 1e-12:
+            phase = p["name"]
+            break
     return q, k, phase
