@@ -1,10 +1,13 @@
 """``gaitopt.solve(config) -> Solution``: the one entry point; the CLI is a thin layer."""
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
+from types import MappingProxyType
 
 from . import config as _config
+from . import timing
 from .config import Config
 from .errors import ConfigError
 from .methods import METHODS
@@ -12,6 +15,7 @@ from .problem.gait import GaitProblem
 from .results.solution import Solution, build_solution
 from .solvers.ipopt import Progress, solve_nlp
 from .solvers.stop import Stopper
+from .timing import stage
 
 
 def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
@@ -19,7 +23,8 @@ def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
     """Hermite–Simpson collocation + IPOPT (exact Hessian)."""
     from .transcription.collocation import build
 
-    tr = build(problem, guess)
+    with stage("transcription"):
+        tr = build(problem, guess)
     s = problem.config.solver
     lay, cons = tr.layout, tr.cons
     res = solve_nlp(tr.nlp(), lay.guess, lay.lb, lay.ub, cons.lb, cons.ub, max_iter=s.max_iter,
@@ -61,6 +66,8 @@ def solve(config: Config | dict | str | Path | None = None, *, progress: Progres
     name = cfg.solver.name
     if name not in METHODS:
         raise ConfigError("solver.name", f"{name!r} is not available; choose one of: {', '.join(METHODS)}")
-    with Stopper(cfg.solver.max_time):
-        problem = GaitProblem(cfg, base_dir)
-        return METHODS[name].load()(problem, progress=progress)
+    with Stopper(cfg.solver.max_time), timing.collect() as times:
+        with stage("model"):
+            problem = GaitProblem(cfg, base_dir)
+        sol = METHODS[name].load()(problem, progress=progress)
+    return dataclasses.replace(sol, timings=MappingProxyType(dict(times)))

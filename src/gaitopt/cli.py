@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 import tomllib
 
 from . import __version__
@@ -211,7 +212,9 @@ def cmd_solve(args) -> int:
             sol = solve(cfg, progress=cb)
     else:
         sol = solve(cfg)
+    t_write = time.perf_counter()
     paths = write_outputs(sol, out, keep_failed=args.keep_failed)
+    t_write = time.perf_counter() - t_write
     where = paths["solution"].parent
     if not args.quiet:
         print_summary(sol)
@@ -222,6 +225,9 @@ def cmd_solve(args) -> int:
     if where != Path(out):
         print(f"gaitopt: {out} holds a verified result, left as it was; this {sol.status} result went to "
               f"{where} (--keep-failed writes it to {out})", file=sys.stderr)
+    if args.timings:
+        from .timing import format_timings
+        print(format_timings({**sol.timings, "writing": t_write}), file=sys.stderr if args.quiet else sys.stdout)
     if getattr(args, "report", False) and sol.status != "interrupted":
         from .views import report
         path = report.write_report(where)
@@ -340,6 +346,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "built-in defaults; `gaitopt config` prints them)")
     s.add_argument("--out", "-o", default="out", help="output directory (default: out); replaced whole "
                    "when the new result is complete. It must be new, empty or a gaitopt result")
+    s.add_argument("--timings", action="store_true", help="print the wall time of each stage (model, "
+                   "transcription, nlp setup, solver, results, verification, writing)")
     s.add_argument("--keep-failed", action="store_true", help="write a result that did not converge or "
                    "verify into --out even over a verified one (default: it goes to OUT.failed then)")
     s.add_argument("--preset", choices=["default", "paper"], help="base configuration: 'paper' mirrors "

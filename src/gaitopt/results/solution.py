@@ -17,6 +17,7 @@ from ..config import Config, to_dict
 from ..problem.gait import GaitProblem
 from .actuators import by_type, joint_requirements
 from .sampling import sample_phase
+from ..timing import stage
 from .verify import failed_checks, verify
 
 MIN_ROWS = 240
@@ -58,6 +59,7 @@ class Solution:
     gait: str = "run"
     locked: Mapping = field(default_factory=lambda: MappingProxyType({}))
     joint_types: Mapping = field(default_factory=lambda: MappingProxyType({}))
+    timings: Mapping = field(default_factory=lambda: MappingProxyType({}))   # stage → s (timing.py)
 
     @property
     def verified(self) -> bool:
@@ -114,14 +116,16 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
                    worst_constraint: tuple = ("none", 0.0), message: str = "") -> Solution:
     cfg = problem.config
     T = cfg.gait.step_period
-    smp = dense_samples(problem, raw)
-    fine = dense_samples(problem, raw, per=QUADRATURE_SAMPLES)   # for integrals and peaks
-    omega, tau, t = fine["v"][problem.nb:], fine["tau"], fine["t"]
-    costs = {name: float(np.trapezoid(c.integrand(tau, omega), t) / T) for name, c in problem.costs.items()}
-    per_joint = {j: joint_requirements(t, omega[i], tau[i], T) for i, j in enumerate(problem.joints)}
-    types = by_type(per_joint, problem.mirror, dict(zip(problem.joints, problem.robot.actuator_types)))
-    fig = verify(problem, raw)
-    bad = tuple(failed_checks(problem, fig))
+    with stage("results"):
+        smp = dense_samples(problem, raw)
+        fine = dense_samples(problem, raw, per=QUADRATURE_SAMPLES)   # for integrals and peaks
+        omega, tau, t = fine["v"][problem.nb:], fine["tau"], fine["t"]
+        costs = {name: float(np.trapezoid(c.integrand(tau, omega), t) / T) for name, c in problem.costs.items()}
+        per_joint = {j: joint_requirements(t, omega[i], tau[i], T) for i, j in enumerate(problem.joints)}
+        types = by_type(per_joint, problem.mirror, dict(zip(problem.joints, problem.robot.actuator_types)))
+    with stage("verification"):
+        fig = verify(problem, raw)
+        bad = tuple(failed_checks(problem, fig))
     mgv = problem.dyn.total_mass * problem.dyn.gravity * cfg.gait.speed
     a = float(raw["alpha"])
     phases = tuple({"name": ph.name, "contacts": list(ph.contacts),
@@ -162,6 +166,7 @@ def solution_dict(sol: Solution) -> dict:
         "solver": sol.solver,
         "iterations": sol.iterations,
         "solve_time_s": sol.solve_time_s,
+        "timings_s": dict(sol.timings),
         "alpha": sol.alpha,
         "cost": {"name": sol.cost_name, "objective": sol.objective,
                  "regularization": sol.config.cost.regularization},

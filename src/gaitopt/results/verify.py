@@ -22,42 +22,93 @@ DENSE = 24  # samples per interval for quadratures and defects
 
 
 def _reintegrate(problem: GaitProblem, ph: dict, contact, t0, duration, times):
-    dyn = problem.dyn
+    """The phase integrated open loop from its first point under its torques, evaluated at
+    ``times``.  Integrated interval by interval (each continuing from where the previous one
+    ended), so the integrator never steps across a kink of the torque interpolant."""
     nq = problem.nq
-    tau = controls(ph, t0, duration)
+    N = (ph["q"].shape[1] - 1) // 2
+    h = duration / N
+    fwd = _batch_forward(problem.dyn, contact, 1)
+    times = np.clip(np.asarray(times, float), t0, t0 + duration)
+    out = np.full((2 * nq, len(times)), np.inf)
+    x = np.concatenate([ph["q"][:, 0], ph["v"][:, 0]])
+    for k in range(N):
+        u0, um, u1 = (ph["tau"][:, 2 * k + i][:, None] for i in range(3))
+        ta = t0 + k * h
 
-    def rhs(t, x):
-        a, _ = dyn.forward(x[:nq], x[nq:], tau(t), contact)
-        return np.concatenate([x[nq:], a])
+        def rhs(t, y):
+            s = (t - ta) / h
+            tau = u0 * (2 * s - 1) * (s - 1) + um * 4 * s * (1 - s) + u1 * s * (2 * s - 1)
+            return np.concatenate([y[nq:], fwd(y[:nq, None], y[nq:, None], tau)[:, 0]])
 
-    x0 = np.concatenate([ph["q"][:, 0], ph["v"][:, 0]])
-    sol = solve_ivp(rhs, (t0, t0 + duration), x0, method="DOP853", rtol=1e-10, atol=1e-10,
-                    t_eval=np.clip(times, t0, t0 + duration))
-    if not sol.success:  # pragma: no cover - integrator failure is reported as a huge defect
-        return np.full((2 * nq, len(times)), np.inf), False
-    return sol.y, True
+        last = k == N - 1
+        sel = np.flatnonzero((times >= ta) & ((times <= ta + h) if last else (times < ta + h)))
+        t_eval = times[sel]
+        if not (len(sel) and t_eval[-1] >= ta + h):
+            t_eval = np.append(t_eval, ta + h)          # the end state starts the next interval
+        sol = solve_ivp(rhs, (ta, ta + h), x, method="DOP853", rtol=1e-10, atol=1e-10, t_eval=t_eval)
+        if not sol.success:  # pragma: no cover - integrator failure is reported as a huge defect
+            return out, False
+        out[:, sel] = sol.y[:, : len(sel)]
+        x = sol.y[:, -1]
+    return out, True
+
+
+def _batch_forward(dyn, contact, n: int):
+    """Accelerations of eq. (6)/(8) for ``n`` states at once (columns): one call of a mapped
+    casadi function for M, h, J, J̇v and one batched linear solve, instead of n Python-level
+    calls of ``dyn.forward``.  In stance ``[M −Jᵀ; J 0][a; f] = [Bτ − h; −J̇v]``."""
+    import casadi as cs
+
+    nq = dyn.nq
+    q, v = cs.SX.sym("q", nq), cs.SX.sym("v", nq)
+    outs = [dyn.M(q), dyn.h(q, v)]
+    if contact:
+        outs += [dyn.point_jac[contact](q), dyn.point_jdotv[contact](q, v)]
+    parts = cs.Function("dynamics_parts", [q, v], outs).map(n)
+
+    def fwd(q, v, tau):
+        res = parts(q, v)
+        Mb = np.array(res[0]).reshape(nq, n, nq).transpose(1, 0, 2)
+        rhs = (dyn.B @ tau - np.array(res[1])).T                       # (n, nq)
+        if not contact:
+            return np.linalg.solve(Mb, rhs[..., None])[..., 0].T
+        Jb = np.array(res[2]).reshape(2, n, nq).transpose(1, 0, 2)
+        K = np.zeros((n, nq + 2, nq + 2))
+        K[:, :nq, :nq], K[:, :nq, nq:], K[:, nq:, :nq] = Mb, -Jb.transpose(0, 2, 1), Jb
+        b = np.concatenate([rhs, -np.array(res[3]).T], axis=1)
+        return np.linalg.solve(K, b[..., None])[:, :nq, 0].T
+    return fwd
 
 
 def _interval_defect(problem: GaitProblem, ph: dict, contact, t0, duration):
     """Largest state error at each knot when re-integrating every interval
-    from its own knot (local accuracy, free of open-loop amplification)."""
-    dyn, nq = problem.dyn, problem.nq
-    tau = controls(ph, t0, duration)
+    from its own knot (local accuracy, free of open-loop amplification).
+
+    All N intervals are integrated together, as one stacked ODE over the
+    common interval length h (same torque interpolant per interval as
+    ``controls``); the tolerance is tightened so that the stacked error norm
+    still bounds each interval's error."""
+    nq = problem.nq
     N = (ph["q"].shape[1] - 1) // 2
     h = duration / N
-    worst_q = worst_v = 0.0
+    fwd = _batch_forward(problem.dyn, contact, N)
+    u0, um, u1 = ph["tau"][:, 0:-1:2], ph["tau"][:, 1::2], ph["tau"][:, 2::2]
 
     def rhs(t, x):
-        a, _ = dyn.forward(x[:nq], x[nq:], tau(t), contact)
-        return np.concatenate([x[nq:], a])
+        X = x.reshape(2 * nq, N)
+        s = t / h
+        tau = u0 * (2 * s - 1) * (s - 1) + um * 4 * s * (1 - s) + u1 * s * (2 * s - 1)
+        return np.vstack([X[nq:], fwd(X[:nq], X[nq:], tau)]).ravel()
 
-    for k in range(N):
-        x0 = np.concatenate([ph["q"][:, 2 * k], ph["v"][:, 2 * k]])
-        ta = t0 + k * h
-        sol = solve_ivp(rhs, (ta, ta + h), x0, method="DOP853", rtol=1e-11, atol=1e-11)
-        y = sol.y[:, -1]
-        worst_q = max(worst_q, float(np.max(np.abs(y[:nq] - ph["q"][:, 2 * k + 2]))))
-        worst_v = max(worst_v, float(np.max(np.abs(y[nq:] - ph["v"][:, 2 * k + 2]))))
+    x0 = np.vstack([ph["q"][:, 0:-1:2], ph["v"][:, 0:-1:2]]).ravel()
+    tol = 1e-11 / np.sqrt(N)
+    sol = solve_ivp(rhs, (0.0, h), x0, method="DOP853", rtol=tol, atol=tol)
+    if not sol.success:  # pragma: no cover - reported as a huge defect
+        return np.inf, np.inf
+    y = sol.y[:, -1].reshape(2 * nq, N)
+    worst_q = float(np.max(np.abs(y[:nq] - ph["q"][:, 2::2])))
+    worst_v = float(np.max(np.abs(y[nq:] - ph["v"][:, 2::2])))
     return worst_q, worst_v
 
 

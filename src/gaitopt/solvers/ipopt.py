@@ -13,6 +13,7 @@ from typing import Callable
 import casadi as cs
 import numpy as np
 
+from ..timing import stage
 from . import stop
 
 STATUS = {
@@ -120,9 +121,11 @@ def solve_nlp(nlp: dict, x0, lbx, ubx, lbg, ubg, *, max_iter=3000, tol=1e-8,
     remaining = stopper.remaining() if stopper is not None else None
     if remaining is not None:   # the callback also checks the deadline every iteration
         opts["ipopt"]["max_wall_time"] = max(remaining, 1e-3)
-    solver = cs.nlpsol("gaitopt", "ipopt", nlp, opts)
+    with stage("nlp setup"):
+        solver = cs.nlpsol("gaitopt", "ipopt", nlp, opts)
     t0 = time.perf_counter()
-    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    with stage("solver"):
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     elapsed = time.perf_counter() - t0
     if stopper is not None and stopper.hard:
         stopper.leave()       # the second signal's exception was swallowed inside IPOPT

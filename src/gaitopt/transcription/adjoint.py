@@ -81,6 +81,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..problem.gait import GaitProblem
 from ..results.solution import Solution, build_solution
+from ..timing import stage
 from .adjoint_dynamics import CONTINUITY_NAMES, NJ
 from .adjoint_restoration import solve_restoration
 from .adjoint_shooting import AdjointProblem
@@ -154,7 +155,8 @@ def solve_adjoint(problem: GaitProblem, progress: Callable | None = None, *,
         x0 = ap.from_raw(initial_guess(problem))
     max_iter = opt.max_iter if opt.max_iter is not None else problem.config.solver.max_iter
     y = ap.project(np.asarray(x0, float)) / ap.scale
-    ev, total_it, status, message, _ = solve_restoration(ap, y, opt, max_iter, progress)
+    with stage("solver"):
+        ev, total_it, status, message, _ = solve_restoration(ap, y, opt, max_iter, progress)
     return _finish(problem, ap, ev, status, total_it, time.perf_counter() - t_start, message)
 
 
