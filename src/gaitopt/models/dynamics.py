@@ -90,6 +90,16 @@ class PlanarDynamics:
             self.point_pos[name] = cs.Function(f"pos_{name}", [q], [pos], opts).expand()
             self.point_jac[name] = cs.Function(f"J_{name}", [q], [J], opts).expand()
             self.point_jdotv[name] = cs.Function(f"Jdv_{name}", [q, v], [cs.mtimes(Jd, v)], opts).expand()
+        # the perfectly inelastic impact at each point (Appendix, eqs. 48–50), written once:
+        # M (v⁺ − v⁻) = Jᵀ Λ, J v⁺ = 0  ⇒  v⁺ = v⁻ − M⁻¹Jᵀ (J M⁻¹Jᵀ)⁻¹ J v⁻
+        self.impact_map = {}
+        for name in self.points:
+            J = self.point_jac[name](q)
+            MiJt = cs.solve(M, J.T)
+            lam = -cs.solve(cs.mtimes(J, MiJt), cs.mtimes(J, v))
+            v_plus = v + cs.mtimes(MiJt, lam)
+            self.impact_map[name] = cs.Function(f"impact_{name}", [q, v], [v_plus, lam], ["q", "v_minus"],
+                                                ["v_plus", "impulse"], opts).expand()
         com = kd.CoM_position(H, s)
         self.com = cs.Function("com", [q], [cs.vertcat(com[0], com[2])], opts).expand()
         self.total_mass = float(kd.get_total_mass())
@@ -133,14 +143,11 @@ class PlanarDynamics:
         return sol[: self.nq], sol[self.nq:]
 
     def impact(self, q, v_minus, contact: str):
-        """Perfectly inelastic impact at ``contact`` (Appendix, eqs. 48–50).
-
-        Returns (v_plus, impulse) with J v⁺ = 0 and M (v⁺ − v⁻) = Jᵀ Λ."""
-        M = np.array(self.M(q))
-        J = np.array(self.point_jac[contact](q))
-        K = np.block([[M, -J.T], [J, np.zeros((2, 2))]])
-        sol = np.linalg.solve(K, np.concatenate([M @ np.asarray(v_minus, float), np.zeros(2)]))
-        return sol[: self.nq], sol[self.nq:]
+        """Perfectly inelastic impact at ``contact`` (Appendix, eqs. 48–50):
+        ``impact_map`` evaluated.  Returns (v_plus, impulse) with J v⁺ = 0 and
+        M (v⁺ − v⁻) = Jᵀ Λ."""
+        v_plus, lam = self.impact_map[contact](q, v_minus)
+        return np.array(v_plus).ravel(), np.array(lam).ravel()
 
     def energy(self, q, v) -> float:
         return float(self.kinetic(q, v)) + float(self.potential(q))

@@ -164,10 +164,7 @@ class AdjointModel:
         xf0 = xf_from_q(q_fT)
         # eq. 27 (Appendix eqs. 48–50) at the landing (swing) foot, then K
         v_minus = q_from_xf(xfd0)
-        Mf = dyn.M(q_fT)
-        Jt = dyn.point_jac[pb.schedule.landing](q_fT)
-        MiJt = cs.solve(Mf, Jt.T)
-        v_plus = v_minus - cs.mtimes(MiJt, cs.solve(cs.mtimes(Jt, MiJt), cs.mtimes(Jt, v_minus)))
+        v_plus = dyn.impact_map[pb.schedule.landing](q_fT, v_minus)[0]    # the shared impact map
         v_s0 = cs.mtimes(pb.K, v_plus)
         xsd0 = cs.vertcat(v_s0[3:], v_s0[2])
         z0 = cs.vertcat(xs0, xsd0, xf0, xfd0, a0)
