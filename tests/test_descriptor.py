@@ -149,19 +149,25 @@ def test_numeric_ik_matches_the_closed_form():
 
 
 @needs_bolt
-def test_bolt_planar_dynamics_against_pinocchio():
-    """M, h, foot Jacobians and J̇v of Bolt (HAA locked at 0) on random states,
-    against Pinocchio on the same locked model built independently from the
-    original URDF (Pinocchio's own joint locking)."""
+@pytest.mark.parametrize("haa", [0.0, 0.3])
+def test_bolt_planar_dynamics_against_pinocchio(haa):
+    """M, h, foot Jacobians and J̇v of Bolt (HAA locked at 0, or at ±0.3 rad:
+    legs out of the plane) on random states, against Pinocchio on the same
+    locked model built independently from the original URDF (Pinocchio's own
+    joint locking)."""
     import pinocchio as pin
     from pin_oracle import LWA, ROWS_XZ, planar_root
 
     from gaitopt.problem.robot import resolve_urdf_path
 
-    pb = GaitProblem(from_dict(_toml(EXAMPLES / "bolt.toml")))
+    data = _toml(EXAMPLES / "bolt.toml")
+    data["robot"]["lock"] = {"FL_HAA": -haa, "FR_HAA": haa}
+    pb = GaitProblem(from_dict(data))
     full = pin.buildModelFromUrdf(str(resolve_urdf_path("example-robot-data:bolt")), planar_root())
     lock = [full.getJointId(j) for j in ("FL_HAA", "FR_HAA")]
-    model = pin.buildReducedModel(full, lock, pin.neutral(full))
+    q_ref = pin.neutral(full)
+    q_ref[full.idx_qs[lock[0]]], q_ref[full.idx_qs[lock[1]]] = -haa, haa
+    model = pin.buildReducedModel(full, lock, q_ref)
     model.gravity = pin.Motion(np.array([0.0, 0.0, -9.81]), np.zeros(3))
     data = model.createData()
     perm = [0, 1, 2] + [model.idx_qs[model.getJointId(j)] for j in pb.joints]

@@ -65,3 +65,36 @@ def test_compare_gaits_prints_the_cheaper_gait(capsys):
     walk, run = float(cols[1]), float(cols[2])
     assert cols[3] == ("walk" if walk < run else "run")
     assert code in (0, 1)
+
+
+def test_summary_prints_robot_mirror_map_and_phases(kelly_walk):
+    import io
+
+    from gaitopt.cli import print_summary
+
+    buf = io.StringIO()
+    print_summary(kelly_walk, buf)
+    out = buf.getvalue()
+    assert "mirror map: left_hip <-> right_hip; left_knee <-> right_knee; left_foot <-> right_foot" in out
+    assert "gait: walk, phases stance (left_foot, 0.7 s) -> touchdown of right_foot" in out
+    assert "(fixed by the gait)" in out and "upward speed of the foot released at touchdown" in out
+
+
+def test_config_documents_link_com_and_inertia(capsys):
+    from gaitopt.cli import main
+
+    assert main(["config"]) == 0
+    out = capsys.readouterr().out
+    assert "torso: com: metres from the hip up the torso" in out and "here com = 0.3 m" in out
+
+
+def test_implausible_inertia_warns(tmp_path, capsys, monkeypatch):
+    import gaitopt.api
+    from gaitopt.cli import main
+
+    def refuse(cfg, progress=None):      # only the warning matters here: stop before solving
+        raise gaitopt.errors.ConfigError("test", "stop")
+    monkeypatch.setattr(gaitopt.api, "solve", refuse)
+    assert main(["solve", str(EXAMPLES / "kelly_walker.toml"), "--out", str(tmp_path), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "robot.shin: radius of gyration" in err and "robot.thigh" not in err
