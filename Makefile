@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test install figures bench clean
+.PHONY: demo test install figures figures-robots bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -24,6 +24,20 @@ figures: $(STAMP)
 	$(BIN)/gaitopt snapshots out/figures --out docs/figures --formats png --dpi 100
 	$(BIN)/gaitopt animate out/figures --out docs/figures --dpi 80 --no-mp4
 	$(BIN)/gaitopt report out/figures
+
+# the README's other robots and gaits: Kelly's walker walking and running at 0.71 m/s, Bolt running
+figures-robots: $(STAMP)
+	$(BIN)/gaitopt solve examples/kelly_walker.toml --quiet --out out/kelly-walk
+	$(BIN)/gaitopt solve examples/kelly_walker.toml --gait run --quiet --out out/kelly-run
+	$(BIN)/gaitopt solve examples/bolt.toml --quiet --out out/bolt
+	$(BIN)/gaitopt snapshots out/kelly-walk --out out/kelly-walk --formats png --dpi 80 --steps 2
+	$(BIN)/gaitopt snapshots out/kelly-run --out out/kelly-run --formats png --dpi 80 --steps 2
+	$(BIN)/gaitopt snapshots out/bolt --out out/bolt --formats png --dpi 80 --steps 2 --spread 0.08
+	$(BIN)/gaitopt plot out/kelly-walk --out out/kelly-walk --formats png --dpi 80 --steps 2
+	cp out/kelly-walk/snapshots.png docs/figures/kelly_walk_snapshots.png
+	cp out/kelly-run/snapshots.png docs/figures/kelly_run_snapshots.png
+	cp out/bolt/snapshots.png docs/figures/bolt_snapshots.png
+	cp out/kelly-walk/joint_torques.png docs/figures/kelly_walk_joint_torques.png
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
