@@ -121,6 +121,11 @@ def test_actuator_comes_from_the_table_not_the_name(tmp_path):
     assert list(pb.tau_limit) == [7.0, 150.0, 7.0, 150.0]
     with pytest.raises(ConfigError, match="no actuator type"):
         GaitProblem(replace(Config(), robot=replace(r, joint_types={"left_hip": "slow"})))
+    # no table at all: each joint's URDF <limit> (effort, velocity, range), typed by its own name
+    bare = GaitProblem(replace(Config(), robot=replace(r, joint_types={}, actuators={})))
+    assert bare.robot.actuator_types == bare.joints
+    assert list(bare.tau_limit) == [150.0, 250.0, 150.0, 250.0]
+    assert [a.lower for a in bare.joint_actuators] == [-2.0, 0.0, -2.0, 0.0]
 
 
 # ----------------------------------------------------------------------------- URDF input

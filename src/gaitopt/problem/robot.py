@@ -253,12 +253,29 @@ def resolve_urdf_path(spec: str) -> Path:
     return Path(spec)
 
 
+def _urdf_actuator(joint, where: str) -> Actuator:
+    """An actuator from the joint's URDF ``<limit lower upper effort velocity>`` (default motor constants)."""
+    name, lim = joint.get("name"), joint.find("limit")
+    try:
+        vals = {k: float(lim.get(k)) for k in ("lower", "upper", "effort", "velocity")}
+    except (AttributeError, TypeError, ValueError):
+        raise ConfigError("robot.actuators", f"joint {name!r} of {where} has no complete <limit lower upper "
+                          "effort velocity>; give [robot.joint_types] and [robot.actuators.TYPE]") from None
+    if not (vals["lower"] < vals["upper"] and vals["effort"] > 0 and vals["velocity"] > 0):
+        raise ConfigError("robot.actuators", f"joint {name!r} of {where}: <limit> {vals} is not usable; "
+                          "give [robot.joint_types] and [robot.actuators.TYPE]")
+    return Actuator(lower=vals["lower"], upper=vals["upper"], torque_limit=vals["effort"],
+                    speed_limit=vals["velocity"])
+
+
 def from_urdf(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
     """Descriptor of a user's URDF (``robot.urdf``) in planar mode.
 
     Revolute/continuous joints about the pitch (y) axis are actuated; every
     other movable joint is locked at 0 (or at its ``robot.lock`` angle) and
-    listed in ``locked``.  Feet: ``robot.feet`` or the two links named ``*foot*``."""
+    listed in ``locked``.  Feet: ``robot.feet`` or the two links named ``*foot*``.
+    Actuators: ``robot.joint_types`` into the table ``robot.actuators``; with
+    neither given, each joint's URDF ``<limit>`` (its own type, named after it)."""
     spec = robot.urdf
     path = resolve_urdf_path(spec)
     if not path.is_absolute() and base_dir is not None and not path.is_file():
@@ -366,23 +383,31 @@ def from_urdf(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
         s = -float(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b))
         sign.append(1.0 if s > 0 else -1.0)
 
-    missing = [jn for jn in actuated if jn not in robot.joint_types]
+    joint_types, table = dict(robot.joint_types), dict(robot.actuators)
+    if not joint_types and not table:
+        # no table given: each joint's own URDF <limit> is its actuator (type = the joint's name)
+        for j in joints:
+            jn = j.get("name")
+            if jn in actuated:
+                table[jn] = _urdf_actuator(j, path.name)
+                joint_types[jn] = jn
+    missing = [jn for jn in actuated if jn not in joint_types]
     if missing:
         raise ConfigError("robot.joint_types", f"no actuator type for joint(s) {', '.join(missing)}; "
                           "give [robot.joint_types] JOINT = \"TYPE\" and [robot.actuators.TYPE]")
-    for jn, t in robot.joint_types.items():
+    for jn, t in joint_types.items():
         if jn not in actuated:
             raise ConfigError("robot.joint_types", f"{jn!r} is not an actuated joint; actuated: "
                               f"{', '.join(actuated)}")
-        if t not in robot.actuators:
+        if t not in table:
             raise ConfigError("robot.joint_types", f"joint {jn!r} has type {t!r}, which is not in "
-                              f"[robot.actuators] ({', '.join(robot.actuators) or 'empty'})")
+                              f"[robot.actuators] ({', '.join(table) or 'empty'})")
     return RobotDescriptor(
         name=root.get("name") or path.stem, urdf=ET.tostring(root, encoding="unicode"), base=PLANAR,
         base_link=base_link, joints=tuple(actuated), contacts=(feet[0], feet[1]), joint_mirror=jm,
         joint_mirror_sign=tuple(sign), contact_mirror=cm,
-        actuator_types=tuple(robot.joint_types[jn] for jn in actuated),
-        actuator_table=dict(robot.actuators), locked=locked, gravity=robot.gravity, source=str(path))
+        actuator_types=tuple(joint_types[jn] for jn in actuated),
+        actuator_table=table, locked=locked, gravity=robot.gravity, source=str(path))
 
 
 def describe(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:

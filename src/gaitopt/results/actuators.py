@@ -52,8 +52,8 @@ def by_type(per_joint: dict, mirror: dict, types: dict) -> dict:
     """Combine a joint with its mirror image: by the left/right symmetry the
     pair over one step is one joint over a full stride (two steps), which is
     how the paper's Table III reports 'hip' and 'knee'.  Each pair is labelled
-    by its actuator type (``types``: joint → type), or by the joint's name where
-    two pairs share a type."""
+    by its actuator type (``types``: joint → type), or by the joints' names where
+    two pairs share a type or a pair has two types."""
     out, seen = {}, set()
     count: dict = {}
     for j, m in mirror.items():
@@ -66,7 +66,7 @@ def by_type(per_joint: dict, mirror: dict, types: dict) -> dict:
             continue
         seen |= {j, m}
         a, b = per_joint[j], per_joint[m]
-        kind = types[j] if count[types[j]] == 1 else j
+        kind = types[j] if count[types[j]] == 1 and types[j] == types[m] else (j if j == m else f"{j}+{m}")
         out[kind] = {
             "peak_speed_rad_s": max(a["peak_speed_rad_s"], b["peak_speed_rad_s"]),
             "peak_torque_Nm": max(a["peak_torque_Nm"], b["peak_torque_Nm"]),
@@ -82,14 +82,15 @@ def by_type(per_joint: dict, mirror: dict, types: dict) -> dict:
 def format_table(types: dict, total: float, paper: bool = True) -> str:
     """Plain-text table of our figures beside the paper's Table III."""
     kinds = list(types)
+    wid = {k: max(16, len(k) + 12) for k in kinds}    # "<kind> (gaitopt)" and a margin
     head = f"{'actuator requirements':34s}" + "".join(
-        f"{k + ' (gaitopt)':>16s}" + (f"{k + ' (paper)':>14s}" if paper and k in PAPER_TABLE_III else "")
+        f"{k + ' (gaitopt)':>{wid[k]}s}" + (f"{k + ' (paper)':>14s}" if paper and k in PAPER_TABLE_III else "")
         for k in kinds)
     lines = [head, "-" * len(head)]
     for key, label in ROWS:
         row = f"{label:34s}"
         for k in kinds:
-            row += f"{types[k][key]:16.4g}"
+            row += f"{types[k][key]:{wid[k]}.4g}"
             if paper and k in PAPER_TABLE_III:
                 ref = PAPER_TABLE_III[k].get(key)
                 row += f"{ref:14.4g}" if ref is not None else f"{'-':>14s}"
