@@ -188,6 +188,15 @@ def test_non_smooth_costs_are_refused(cost, regen):
     assert e.value.field == "cost.name" and "net-work" in e.value.message
 
 
+def test_walking_is_refused_with_a_clear_error():
+    """The adjoint is written for the paper's case (stance then flight, four joints)."""
+    cfg = _cfg()
+    walk = replace(cfg, gait=replace(cfg.gait, kind="walk"))
+    with pytest.raises(ConfigError) as e:
+        check_options(GaitProblem(walk))
+    assert e.value.field == "solver.name" and "stance" in e.value.message and "collocation" in e.value.message
+
+
 def test_swing_height_is_inert_without_clearance():
     """constraints.swing_height only acts through constraints.clearance (collocation and
     verification alike); clearance is refused, so any swing height is accepted with it off."""
