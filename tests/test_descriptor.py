@@ -121,6 +121,11 @@ def test_actuator_comes_from_the_table_not_the_name(tmp_path):
     assert list(pb.tau_limit) == [7.0, 150.0, 7.0, 150.0]
     with pytest.raises(ConfigError, match="no actuator type"):
         GaitProblem(replace(Config(), robot=replace(r, joint_types={"left_hip": "slow"})))
+    # no table at all: each joint's URDF <limit> (effort, velocity, range), typed by its own name
+    bare = GaitProblem(replace(Config(), robot=replace(r, joint_types={}, actuators={})))
+    assert bare.robot.actuator_types == bare.joints
+    assert list(bare.tau_limit) == [150.0, 250.0, 150.0, 250.0]
+    assert [a.lower for a in bare.joint_actuators] == [-2.0, 0.0, -2.0, 0.0]
 
 
 # ----------------------------------------------------------------------------- URDF input
@@ -149,19 +154,25 @@ def test_numeric_ik_matches_the_closed_form():
 
 
 @needs_bolt
-def test_bolt_planar_dynamics_against_pinocchio():
-    """M, h, foot Jacobians and J̇v of Bolt (HAA locked at 0) on random states,
-    against Pinocchio on the same locked model built independently from the
-    original URDF (Pinocchio's own joint locking)."""
+@pytest.mark.parametrize("haa", [0.0, 0.3])
+def test_bolt_planar_dynamics_against_pinocchio(haa):
+    """M, h, foot Jacobians and J̇v of Bolt (HAA locked at 0, or at ±0.3 rad:
+    legs out of the plane) on random states, against Pinocchio on the same
+    locked model built independently from the original URDF (Pinocchio's own
+    joint locking)."""
     import pinocchio as pin
     from pin_oracle import LWA, ROWS_XZ, planar_root
 
     from gaitopt.problem.robot import resolve_urdf_path
 
-    pb = GaitProblem(from_dict(_toml(EXAMPLES / "bolt.toml")))
+    data = _toml(EXAMPLES / "bolt.toml")
+    data["robot"]["lock"] = {"FL_HAA": -haa, "FR_HAA": haa}
+    pb = GaitProblem(from_dict(data))
     full = pin.buildModelFromUrdf(str(resolve_urdf_path("example-robot-data:bolt")), planar_root())
     lock = [full.getJointId(j) for j in ("FL_HAA", "FR_HAA")]
-    model = pin.buildReducedModel(full, lock, pin.neutral(full))
+    q_ref = pin.neutral(full)
+    q_ref[full.idx_qs[lock[0]]], q_ref[full.idx_qs[lock[1]]] = -haa, haa
+    model = pin.buildReducedModel(full, lock, q_ref)
     model.gravity = pin.Motion(np.array([0.0, 0.0, -9.81]), np.zeros(3))
     data = model.createData()
     perm = [0, 1, 2] + [model.idx_qs[model.getJointId(j)] for j in pb.joints]
