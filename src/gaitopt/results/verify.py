@@ -16,7 +16,7 @@ from scipy.integrate import solve_ivp
 
 from ..problem.gait import GaitProblem
 from . import checks
-from .sampling import controls, sample_phase
+from .sampling import sample_phase
 
 DENSE = 24  # samples per interval for quadratures and defects
 
