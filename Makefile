@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test install figures figures-robots bench clean
+.PHONY: demo test test-slow test-all install figures figures-robots bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -41,6 +41,13 @@ figures-robots: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+# the slow tests only (multi-robot and full-mesh solves); test-all = test + test-slow
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -m slow
+
+test-all: $(STAMP)
+	$(BIN)/python -m pytest -m "slow or not slow"
 
 bench: $(STAMP)
 	$(BIN)/python bench/run.py

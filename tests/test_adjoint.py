@@ -253,6 +253,7 @@ def test_short_run_reports_max_iterations_not_success():
 
 # ------------------------------------------------------------------ (5) restoration + reduced CG
 
+@pytest.mark.slow
 def test_feasibility_phase_closes_take_off_from_the_built_in_guess():
     """From the built-in guess (max|c| ≈ 19) the Gauss–Newton restoration phase
     reaches a continuous take-off (max|c| < 1e-9) on a coarse grid; the run is
@@ -267,6 +268,7 @@ def test_feasibility_phase_closes_take_off_from_the_built_in_guess():
     assert "Gauss–Newton" in sol.message
 
 
+@pytest.mark.slow
 def test_reduced_cg_decreases_the_cost_on_the_feasible_set():
     """After restoration, every CG iterate stays feasible (max|c| < 1e-4) and
     the cost does not increase (Armijo on the restored arc)."""

@@ -13,6 +13,7 @@ from gaitopt import config
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
+@pytest.mark.slow
 def test_builtin_biped_as_urdf_file_gives_the_same_solution(default_solution, tmp_path):
     from gaitopt.cli import main
 
@@ -34,6 +35,7 @@ def kelly_walk():
     return gaitopt.solve(config.load(EXAMPLES / "kelly_walker.toml"))
 
 
+@pytest.mark.slow
 def test_kelly_walker_walks_with_torque_squared(kelly_walk, tmp_path):
     sol = kelly_walk
     assert sol.ok, (sol.status, sol.failed_checks)
@@ -47,6 +49,7 @@ def test_kelly_walker_walks_with_torque_squared(kelly_walk, tmp_path):
     assert k == 1 and run.is_pinned(phase)
 
 
+@pytest.mark.slow
 def test_walk_needs_no_flight_phase_in_files(kelly_walk, tmp_path):
     from gaitopt.results.io import read_trajectory
     gaitopt.write_outputs(kelly_walk, tmp_path)

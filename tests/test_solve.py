@@ -80,6 +80,7 @@ OTHERS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(OTHERS))
 def test_other_robots_and_speeds(name):
     sol = gaitopt.solve(OTHERS[name])
@@ -99,6 +100,7 @@ def test_paper_preset_drives_net_work_to_the_impact_loss():
     assert sol.costs["positive-work"] > 10 * abs(sol.costs["net-work"])
 
 
+@pytest.mark.slow
 def test_infeasible_is_reported_and_written(tmp_path, capsys):
     args = ["solve", "--set", "robot.hip.torque_limit=2", "--set", "robot.knee.torque_limit=2",
             "--out", str(tmp_path)]
@@ -112,7 +114,7 @@ def test_infeasible_is_reported_and_written(tmp_path, capsys):
 
 
 def test_iteration_limit_is_not_success():
-    sol = gaitopt.solve(_cfg(solver={"max_iter": 5}))
+    sol = gaitopt.solve(_cfg(solver={"max_iter": 5, "intervals_stance": 20, "intervals_flight": 5}))
     assert sol.status == "max-iterations" and not sol.success and not sol.ok
 
 
@@ -140,7 +142,8 @@ def test_cli_exit_1_when_not_verified(default_solution, tmp_path, capsys, monkey
 
 def test_progress_reports_iterations():
     seen = []
-    sol = gaitopt.solve(_cfg(solver={"max_iter": 4}), progress=lambda it, obj, viol: seen.append((it, obj, viol)))
+    sol = gaitopt.solve(_cfg(solver={"max_iter": 4, "intervals_stance": 20, "intervals_flight": 5}),
+                        progress=lambda it, obj, viol: seen.append((it, obj, viol)))
     assert sol.status == "max-iterations"
     assert [s[0] for s in seen] == list(range(len(seen))) and len(seen) == 5   # iterations 0..4
     assert all(np.isfinite(obj) and viol >= 0 for _, obj, viol in seen)

@@ -1,0 +1,64 @@
+"""IPOPT options measured over the benchmark problems: iterations and the cost reached.
+
+    .venv/bin/python bench/ipopt_options.py [VARIANT,...] [CASE,...]
+
+Each variant adds IPOPT options to gaitopt's own (solvers/ipopt.py:ipopt_options);
+one solve per variant and problem, printed as JSON lines.  Iterations and costs
+do not depend on the machine's load; times do (compare them only within a run).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+import time
+
+import gaitopt
+from gaitopt import config as C
+from gaitopt.solvers import ipopt as I
+
+VARIANTS = {
+    "current": {},
+    "mumps-noscale": {"mumps_scaling": 0, "mumps_permuting_scaling": 0},
+    "nlpscale-none": {"nlp_scaling_method": "none"},
+    "noscale+monotone": {"mumps_scaling": 0, "mumps_permuting_scaling": 0, "mu_strategy": "monotone",
+                         "mu_init": 1e-2},
+}
+
+
+def cases() -> dict[str, C.Config]:
+    base = C.Config()
+    gait = base.gait
+    return {
+        "default": base,
+        "positive-work": dataclasses.replace(base, cost=dataclasses.replace(base.cost, name="positive-work")),
+        "paper": C.preset("paper"),
+        "2 m/s": dataclasses.replace(base, gait=dataclasses.replace(gait, step_length=0.8, step_period=0.4)),
+        "0.5 m/s": dataclasses.replace(base, gait=dataclasses.replace(gait, step_length=0.3, step_period=0.6)),
+    }
+
+
+def main(argv: list[str]) -> None:
+    original = I.ipopt_options
+    all_cases = cases()
+    variants = argv[0].split(",") if argv else list(VARIANTS)
+    names = argv[1].split(",") if len(argv) > 1 else list(all_cases)
+    for v in variants:
+        def options(**kw):
+            o = original(**kw)
+            o["ipopt"].update(VARIANTS[v])
+            return o
+        I.ipopt_options = options
+        for name in names:
+            t = time.perf_counter()
+            sol = gaitopt.solve(all_cases[name])
+            print(json.dumps({"variant": v, "case": name, "status": sol.status, "verified": sol.verified,
+                              "iterations": sol.iterations, "ipopt_s": round(sol.solve_time_s, 2),
+                              "wall_s": round(time.perf_counter() - t, 1),
+                              "cost": round(sol.costs[sol.cost_name], 4), "alpha": round(sol.alpha, 4)}),
+                  flush=True)
+    I.ipopt_options = original
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
