@@ -1,0 +1,155 @@
+"""Feedforward plus joint PD tracking of a solved step, as a robot could run it.
+
+The reference is the solved step of ``trajectory.csv``, indexed by a **phase
+variable** rather than by time (the default, ``mode="phase"``)::
+
+    p = base_x − x of the current stance foot       (plan: p(t) = base_x(t), foot at 0)
+    t*(p) = the plan's time at which base_x = p     (base_x is monotonic in the plan)
+    τ = τ_ff(t*) + Kp (q_ref(t*) − q) + Kd (v_ref(t*)·ẋ/ẋ_ref(t*) − v)
+
+The legs swap at the actual touchdown (the simulator tells the controller);
+on odd steps every joint follows its mirror joint's reference.  The velocity
+reference is scaled by the actual over the planned forward speed, so a gait
+that runs a bit slower is not braked by the D term.  Beyond the plan's last
+phase (a late touchdown) the reference holds its final value.
+
+Negative controls use the same tables: ``mode="clock"`` indexes them by time
+(t mod T, legs swapped every T), ``mode="open-loop"`` applies τ_ff(t) only.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConfigError
+
+MODES = ("phase", "clock", "open-loop")
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Joint PD gains: N m/rad and N m s/rad, hips and knees."""
+
+    kp_hip: float
+    kp_knee: float
+    kd_hip: float
+    kd_knee: float
+
+    def label(self) -> str:
+        return f"Kp {self.kp_hip:g}/{self.kp_knee:g}, Kd {self.kd_hip:g}/{self.kd_knee:g}"
+
+    def arrays(self, joints) -> tuple[np.ndarray, np.ndarray]:
+        knee = np.array(["knee" in j for j in joints])
+        kp = np.where(knee, self.kp_knee, self.kp_hip).astype(float)
+        kd = np.where(knee, self.kd_knee, self.kd_hip).astype(float)
+        return kp, kd
+
+
+# the small set the replay chooses from (smallest closed-loop spectral radius);
+# the middle one is the study's recipe for the default gait
+GAIN_SET = (
+    Gains(600.0, 300.0, 24.0, 12.0),
+    Gains(1500.0, 600.0, 60.0, 25.0),
+    Gains(3000.0, 1500.0, 120.0, 60.0),
+)
+
+
+class Reference:
+    """The solved step as lookup tables in phase p and in time t.
+
+    Columns of a table row: q_ref (n), v_ref (n), τ_ff (n), ẋ_ref, grf_x, grf_z
+    (joints in the solution's order, for the solution's stance foot)."""
+
+    def __init__(self, traj: dict, joints, mirror: dict, step_length: float, step_period: float,
+                 samples: int = 4000):
+        self.joints = list(joints)
+        n = self.n = len(self.joints)
+        self.S, self.T = float(step_length), float(step_period)
+        t = np.asarray(traj["t"], float)
+        keep = np.concatenate([[True], np.diff(t) > 0])   # drop the duplicated phase-boundary rows
+        t = t[keep]
+        cols = ([traj[f"q_{j}"] for j in self.joints] + [traj[f"v_{j}"] for j in self.joints]
+                + [traj[f"tau_{j}"] for j in self.joints]
+                + [traj["v_base_x"], traj["grf_x"], traj["grf_z"]])
+        data = np.array([np.asarray(c, float)[keep] for c in cols]).T
+        x = np.asarray(traj["base_x"], float)[keep]
+        if np.any(np.diff(x) <= 0):
+            raise ConfigError("trajectory.csv", "base_x is not increasing over the step, so it cannot index "
+                              "the reference (phase-based tracking needs forward motion)")
+        self.t_plan, self.x_plan, self.data_plan = t, x, data
+        self.p0, self.p1 = float(x[0]), float(x[-1])
+        self.t1 = float(t[-1])
+        # uniform tables (linear interpolation of the samples)
+        self._pg = np.linspace(self.p0, self.p1, samples)
+        tp = np.interp(self._pg, x, t)
+        self.tab_p = np.array([np.interp(tp, t, data[:, c]) for c in range(data.shape[1])]).T.copy()
+        self._tg = np.linspace(0.0, self.t1, samples)
+        self.tab_t = np.array([np.interp(self._tg, t, data[:, c]) for c in range(data.shape[1])]).T.copy()
+        self._dp = (self.p1 - self.p0) / (samples - 1)
+        self._dt = self.t1 / (samples - 1)
+        self._nm1 = samples - 1
+        # mirror permutation: on odd steps joint i follows plan column perm[i]
+        idx = {j: i for i, j in enumerate(self.joints)}
+        self.perm_odd = np.array([idx[mirror.get(j, j)] for j in self.joints])
+        self.perm_even = np.arange(n)
+        self.p_mid = 0.5 * (self.p0 + self.p1)
+
+    @staticmethod
+    def _lookup(tab, u, nm1):
+        if u <= 0.0:
+            return tab[0]
+        if u >= nm1:
+            return tab[nm1]
+        i = int(u)
+        f = u - i
+        return tab[i] * (1.0 - f) + tab[i + 1] * f
+
+    def at_phase(self, p: float) -> np.ndarray:
+        return self._lookup(self.tab_p, (p - self.p0) / self._dp, self._nm1)
+
+    def at_time(self, t: float) -> np.ndarray:
+        return self._lookup(self.tab_t, t / self._dt, self._nm1)
+
+    def phase_of_time(self, t) -> np.ndarray:
+        return np.interp(t, self.t_plan, self.x_plan)
+
+    def time_of_phase(self, p) -> np.ndarray:
+        return np.interp(p, self.x_plan, self.t_plan)
+
+
+class Controller:
+    """τ for the current state.  ``q``, ``v`` in gaitopt's layout
+    ``[x, z, pitch, joints…]``; ``odd`` is True on steps whose stance foot is
+    the mirror of the solution's; ``p`` the phase (base x − stance-foot x),
+    ``t`` the time since the start of the step by the clock (for ``clock``
+    and ``open-loop`` modes)."""
+
+    def __init__(self, ref: Reference, gains: Gains, tau_limit, mode: str = "phase", torque_scale: float = 1.0):
+        if mode not in MODES:
+            raise ConfigError("--controller", f"got {mode!r}; allowed: {', '.join(MODES)}")
+        self.ref, self.gains, self.mode = ref, gains, mode
+        self.kp, self.kd = gains.arrays(ref.joints)
+        self.tau_limit = np.asarray(tau_limit, float)
+        self.torque_scale = float(torque_scale)
+        n = ref.n
+        self._sq, self._sv, self._st = slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)
+        self._ivx = 3 * n
+
+    def reference(self, p: float, t: float, odd: bool):
+        """(q_ref, v_ref (already speed-scaled in phase mode needs ẋ: see torque), τ_ff, ẋ_ref, row)."""
+        row = self.ref.at_phase(p) if self.mode == "phase" else self.ref.at_time(t)
+        perm = self.ref.perm_odd if odd else self.ref.perm_even
+        return row[self._sq][perm], row[self._sv][perm], row[self._st][perm], row[self._ivx]
+
+    def torque(self, q, v, p: float, t: float, odd: bool):
+        """(τ applied (clipped), τ before clipping, q_ref)."""
+        q_ref, v_ref, tau_ff, vx_ref = self.reference(p, t, odd)
+        if self.mode == "open-loop":
+            tau = tau_ff.copy()
+        else:
+            if self.mode == "phase":
+                v_ref = v_ref * (v[0] / vx_ref)
+            tau = tau_ff + self.kp * (q_ref - q[3:]) + self.kd * (v_ref - v[3:])
+        tau = tau * self.torque_scale
+        return np.clip(tau, -self.tau_limit, self.tau_limit), tau, q_ref

@@ -1,0 +1,343 @@
+"""Replay a solved gait in MuJoCo, step after step, and measure what happened.
+
+The model is written from the solution's ``robot.urdf`` (:mod:`.mjcf`), the
+initial state is the solution's first row (just after a landing, stance foot
+at the origin), and :class:`.controller.Controller` drives it.  A touchdown
+of the swing foot (its sphere reaches the floor, past mid-step) ends a step:
+the legs swap and the phase restarts from the new stance foot.
+
+What is measured (``ReplayResult.metrics``), over the **settled** steps (the
+second half of the steps completed) unless said otherwise:
+
+- steps completed before a fall (a non-foot segment end below ``fall_height``,
+  i.e. torso or knee on the ground, or the base below half its planned
+  lowest height);
+- settled speed = base distance / time between the touchdowns that bound the
+  settled steps, and the mean step time;
+- joint RMS tracking error q − q_ref(p) over all joints and samples;
+- torque clipping: time with any joint at its limit (whole run);
+- energy per metre: ∫ Σ integrand dt / base distance, for positive work,
+  electrical (the solution's motor constants and regeneration flag) and net
+  work, against the plan's mean cost × T / S;
+- ground force against the plan's ``grf_x``/``grf_z`` at the same phase
+  (RMS outside the 3 ms after each touchdown), the landing impulse in excess
+  of the planned stance force over those 3 ms, the largest friction ratio;
+- foot slip: the largest tangential displacement of the stance foot's
+  contact point over a stance, with rolling of the sphere (radius r) removed.
+"""
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..config import from_dict
+from ..errors import ConfigError
+from ..problem.costs import all_costs
+from .controller import GAIN_SET, Controller, Gains, Reference
+from .mjcf import Contact, build_model, coordinate_map
+
+IMPACT_WINDOW = 3e-3      # s after a touchdown counted as the landing
+FALL_HEIGHT = 0.02        # m: a torso or knee point this low is on the ground
+
+
+def other_foot(foot: str) -> str:
+    if "left" in foot:
+        return foot.replace("left", "right")
+    return foot.replace("right", "left")
+
+
+@dataclass
+class Plan:
+    """What the replay needs from a solution directory (a views.data.Run)."""
+
+    urdf: str
+    traj: dict
+    joints: list
+    mirror: dict
+    stance_foot: str
+    S: float
+    T: float
+    alpha: float
+    mu: float
+    gravity: float
+    tau_limit: np.ndarray
+    joule: tuple
+    regeneration: bool
+    costs: dict            # cost name → mean over the step (W), from solution.json
+    landing_impulse: float
+
+    @classmethod
+    def from_run(cls, run) -> "Plan":
+        try:
+            cfg = from_dict(run.solution["config"])
+        except ConfigError as exc:
+            raise ConfigError("DIR", f"solution.json config is not valid ({exc})") from None
+        r = cfg.robot
+        acts = [r.knee if "knee" in j else r.hip for j in run.joints]
+        on = cfg.constraints.torque_limits
+        tau_limit = np.array([a.torque_limit if on else np.inf for a in acts])
+        costs = {k: float(v["value"] if isinstance(v, dict) else v) for k, v in run.solution.get("costs", {}).items()}
+        ver = run.solution.get("verification", {})
+        return cls(run.urdf, run.traj, run.joints, run.mirror, run.stance_foot, run.step_length, run.step_period,
+                   run.alpha, cfg.constraints.mu, r.gravity, tau_limit, tuple(a.joule_coefficient for a in acts),
+                   cfg.cost.regeneration, costs, float(ver.get("landing_impulse_normal_Ns", float("nan"))))
+
+    def reference(self) -> Reference:
+        return Reference(self.traj, self.joints, self.mirror, self.S, self.T)
+
+    def initial_state(self):
+        tr = self.traj
+        q = np.array([tr["base_x"][0], tr["base_z"][0], tr["base_pitch"][0]] + [tr[f"q_{j}"][0] for j in self.joints])
+        v = np.array([tr["v_base_x"][0], tr["v_base_z"][0], tr["v_base_pitch"][0]]
+                     + [tr[f"v_{j}"][0] for j in self.joints])
+        return q, v
+
+    def energy_per_metre_plan(self) -> dict:
+        """Plan's J/m: mean power over the step × T / S."""
+        return {k: self.costs[k] * self.T / self.S for k in ("positive-work", "electrical", "net-work")
+                if k in self.costs}
+
+
+@dataclass
+class ReplayResult:
+    metrics: dict
+    log: dict = field(repr=False)
+    touchdowns: list = field(repr=False)
+
+
+class _Video:
+    def __init__(self, model, path, fps: float, width: int = 480, height: int = 320):
+        import mujoco
+
+        self.path, self.fps = path, fps
+        self.renderer = mujoco.Renderer(model, height=height, width=width)
+        self.cam = mujoco.MjvCamera()
+        self.cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        self.cam.distance, self.cam.azimuth, self.cam.elevation = 2.6, 90.0, -8.0
+        self.frames = []
+        self.next_t = 0.0
+
+    def maybe(self, data, t):
+        if t + 1e-12 < self.next_t:
+            return
+        self.next_t += 1.0 / self.fps
+        self.cam.lookat[:] = [data.qpos[0], 0.0, 0.55]
+        self.renderer.update_scene(data, camera=self.cam)
+        self.frames.append(self.renderer.render().copy())
+
+    def write(self):
+        import imageio.v2 as imageio
+
+        if str(self.path).lower().endswith(".gif"):
+            imageio.mimsave(self.path, self.frames, duration=1.0 / self.fps, loop=0)
+        else:
+            imageio.mimsave(self.path, self.frames, fps=self.fps, macro_block_size=1)
+        self.renderer.close()
+
+
+def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Contact | None = None,
+           mode: str = "phase", torque_scale: float = 1.0, model_urdf: str | None = None,
+           push: tuple | None = None, video: str | None = None, fps: float = 30.0,
+           max_time: float | None = None) -> ReplayResult:
+    """Run ``steps`` steps (or until a fall) and measure them.
+
+    ``model_urdf`` replaces the robot the simulator uses (a model error; the
+    controller keeps the plan).  ``push = (t0, duration, force_x)`` applies a
+    horizontal force on the torso."""
+    import mujoco
+
+    contact = contact or Contact(mu=plan.mu)
+    feet = (plan.stance_foot, other_foot(plan.stance_foot))
+    model = build_model(model_urdf or plan.urdf, feet, contact, plan.gravity,
+                        torque_limits=dict(zip(plan.joints, plan.tau_limit)))
+    cmap = coordinate_map(model, plan.joints)
+    data = mujoco.MjData(model)
+    ref = plan.reference()
+    ctrl = Controller(ref, gains, plan.tau_limit, mode, torque_scale)
+    q0, v0 = plan.initial_state()
+    data.qpos[cmap.qpos] = q0
+    data.qvel[cmap.qvel] = v0
+    mujoco.mj_forward(model, data)
+
+    site = {f: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f) for f in feet}
+    foot_geom = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f): i for i, f in enumerate(feet)}
+    foot_body = [model.site_bodyid[site[f]] for f in feet]
+    seg_sites = np.array([s for s in range(model.nsite)
+                          if mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, s) not in feet
+                          and not _at_foot(model, s, foot_body)], dtype=int)
+    torso_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, model.body(1).name)
+    base_low = 0.5 * float(np.min(plan.traj["base_z"]))
+
+    dt = model.opt.timestep
+    t_end = max_time if max_time is not None else steps * plan.T * 2.0 + 1.0
+    nmax = int(t_end / dt) + 2
+    n = len(plan.joints)
+    L = {"t": np.empty(nmax), "q": np.empty((nmax, 3 + n)), "v": np.empty((nmax, 3 + n)),
+         "tau": np.empty((nmax, n)), "clip": np.empty(nmax, bool), "p": np.empty(nmax), "q_ref": np.empty((nmax, n)),
+         "step": np.empty(nmax, int), "f": np.zeros((nmax, 2, 2)), "foot": np.empty((nmax, 2, 3))}
+    qa, va, aa = cmap.qpos, cmap.qvel, cmap.actuator
+    odd = False
+    stance_x = float(data.site_xpos[site[feet[0]], 0])
+    swing = feet[1]
+    k = 0
+    t_step0 = 0.0
+    touchdowns = [(0.0, float(q0[0]), 0)]
+    fell, why = False, ""
+    vid = _Video(model, video, fps) if video else None
+    f6 = np.zeros(6)
+    i = 0
+    wall0 = _time.perf_counter()
+    while i < nmax - 1:
+        t = data.time
+        q = data.qpos[qa]
+        v = data.qvel[va]
+        p = q[0] - stance_x
+        tc = t - t_step0 if mode == "phase" else t - k * plan.T
+        tau, raw, q_ref = ctrl.torque(q, v, p, tc, odd)
+        data.ctrl[aa] = tau
+        if push is not None and push[0] <= t < push[0] + push[1]:
+            data.xfrc_applied[torso_id, 0] = push[2]
+        else:
+            data.xfrc_applied[torso_id, 0] = 0.0
+        L["t"][i], L["q"][i], L["v"][i], L["tau"][i] = t, q, v, tau
+        L["clip"][i] = bool(np.any(raw != tau))
+        L["p"][i], L["q_ref"][i], L["step"][i] = p, q_ref, k
+        for c in range(data.ncon):
+            con = data.contact[c]
+            fi = foot_geom.get(con.geom1, foot_geom.get(con.geom2))
+            if fi is None:
+                continue
+            mujoco.mj_contactForce(model, data, c, f6)
+            fw = con.frame.reshape(3, 3).T @ f6[:3]   # contact frame → world (force on geom2)
+            sign = 1.0 if con.geom2 in foot_geom else -1.0
+            L["f"][i, fi, 0] += sign * fw[0]
+            L["f"][i, fi, 1] += sign * fw[2]
+        for fi, f in enumerate(feet):
+            xm = data.site_xmat[site[f]]
+            L["foot"][i, fi] = (data.site_xpos[site[f], 0], data.site_xpos[site[f], 2], np.arctan2(xm[2], xm[0]))
+        if vid:
+            vid.maybe(data, t)
+        mujoco.mj_step(model, data)
+        i += 1
+        # touchdown of the swing foot past mid-step: swap legs
+        if data.site_xpos[site[swing], 2] <= 0.0 and (data.qpos[qa[0]] - stance_x) > ref.p_mid:
+            k += 1
+            odd = not odd
+            stance_x = float(data.site_xpos[site[swing], 0])
+            swing = other_foot(swing)
+            t_step0 = data.time
+            touchdowns.append((float(data.time), float(data.qpos[qa[0]]), i))
+            if k >= steps:
+                break
+        zmin = data.site_xpos[seg_sites, 2].min() if len(seg_sites) else np.inf
+        if zmin < FALL_HEIGHT or data.qpos[qa[1]] < base_low or not np.isfinite(data.qpos[qa[1]]):
+            fell = True
+            why = ("base below half its planned lowest height" if data.qpos[qa[1]] < base_low else
+                   "torso or knee on the ground")
+            break
+    wall = _time.perf_counter() - wall0
+    if vid:
+        vid.write()
+    log = {key: val[:i] for key, val in L.items()}
+    feet_idx = {f: fi for fi, f in enumerate(feet)}
+    m = _metrics(plan, ref, log, touchdowns, dt, contact, feet_idx, odd_first=False)
+    m.update(steps_requested=steps, steps_completed=len(touchdowns) - 1, fell=fell, fall_reason=why,
+             physics_steps=i, wall_time_s=wall, simulated_time_s=float(data.time), controller=mode,
+             gains=gains.__dict__, torque_scale=torque_scale, model_changed=model_urdf is not None,
+             contact=dict(contact.__dict__, solimp=list(contact.solimp)), video=str(video) if video else None)
+    return ReplayResult(m, log, touchdowns)
+
+
+def _at_foot(model, s, foot_body) -> bool:
+    """Is site s at a foot frame (the shin's lower segment end)?"""
+    b = model.site_bodyid[s]
+    for fb in foot_body:
+        if model.body_parentid[fb] == b and np.allclose(model.site_pos[s], model.body_pos[fb], atol=1e-6):
+            return True
+    return False
+
+
+def _metrics(plan: Plan, ref: Reference, log: dict, touchdowns: list, dt: float, contact: Contact, feet_idx,
+             odd_first=False) -> dict:
+    nan = float("nan")
+    done = len(touchdowns) - 1
+    out = {"settled_steps": 0}
+    # torque clipping over the whole run
+    out["torque_clipping_time_s"] = float(np.sum(log["clip"]) * dt)
+    out["torque_clipping_fraction"] = float(np.mean(log["clip"])) if len(log["clip"]) else nan
+    if done < 2:
+        keys = ("settled_speed_m_s", "settled_step_time_s", "joint_rms_error_rad", "max_friction_ratio",
+                "max_foot_slip_m", "grf_rms_error_x_N", "grf_rms_error_z_N", "landing_impulse_excess_Ns")
+        out.update({k: nan for k in keys})
+        out["energy_per_metre"] = {}
+        return out
+    a = done // 2
+    ta, xa, ia = touchdowns[a]
+    tb, xb, ib = touchdowns[done]
+    sl = slice(ia, ib)
+    out["settled_steps"] = done - a
+    out["settled_from_step"] = a
+    dist = xb - xa
+    out["settled_speed_m_s"] = dist / (tb - ta)
+    out["settled_step_time_s"] = (tb - ta) / (done - a)
+    out["settled_step_length_m"] = dist / (done - a)
+    step_times = np.diff([td[0] for td in touchdowns])
+    out["step_times_s"] = [float(s) for s in step_times]
+    err = log["q"][sl, 3:] - log["q_ref"][sl]
+    out["joint_rms_error_rad"] = float(np.sqrt(np.mean(err**2)))
+    out["joint_rms_error_per_joint_rad"] = {j: float(np.sqrt(np.mean(err[:, c] ** 2))) for c, j in enumerate(plan.joints)}
+    # energy per metre over the settled steps
+    tau, om = log["tau"][sl].T, log["v"][sl, 3:].T
+    costs = all_costs(plan.joule, plan.regeneration)
+    planned = plan.energy_per_metre_plan()
+    e = {}
+    for name in ("positive-work", "electrical", "net-work"):
+        sim = float(np.sum(costs[name].integrand(tau, om)) * dt / dist)
+        pl = planned.get(name, nan)
+        e[name] = {"sim_J_per_m": sim, "plan_J_per_m": pl, "ratio": sim / pl if pl else nan}
+    out["energy_per_metre"] = e
+    # ground force: total on both feet vs the plan at the same phase
+    ftot = log["f"][sl].sum(axis=1)          # (N, 2): fx, fz
+    t = log["t"][sl]
+    tds = np.array([td[0] for td in touchdowns[a:done + 1]])
+    since = t - tds[np.clip(np.searchsorted(tds, t, side="right") - 1, 0, len(tds) - 1)]
+    rows = np.array([ref.at_phase(p) for p in log["p"][sl]])
+    pfx, pfz = rows[:, -2], rows[:, -1]
+    flight_plan = log["p"][sl] > ref.phase_of_time(plan.alpha * plan.T)
+    pfx = np.where(flight_plan, 0.0, pfx)
+    pfz = np.where(flight_plan, 0.0, pfz)
+    away = since > IMPACT_WINDOW
+    out["grf_rms_error_x_N"] = float(np.sqrt(np.mean((ftot[away, 0] - pfx[away]) ** 2)))
+    out["grf_rms_error_z_N"] = float(np.sqrt(np.mean((ftot[away, 1] - pfz[away]) ** 2)))
+    out["grf_peak_z_N"] = {"sim": float(ftot[away, 1].max()), "plan": float(pfz.max())}
+    imp = []
+    for k in range(a + 1, done + 1):
+        i0 = touchdowns[k][2]
+        w = slice(max(i0 - 1, 0), i0 + int(IMPACT_WINDOW / dt))
+        rr = np.array([ref.at_phase(p) for p in log["p"][w]])
+        imp.append(float(np.sum(log["f"][w].sum(axis=1)[:, 1] - rr[:, -1]) * dt))
+    out["landing_impulse_excess_Ns"] = float(np.mean(imp)) if imp else nan
+    out["landing_impulse_plan_Ns"] = plan.landing_impulse
+    # friction ratio and slip per foot, in contact
+    fr, slip = 0.0, 0.0
+    r = contact.foot_radius
+    for fi in feet_idx.values():
+        f = log["f"][sl, fi]
+        inc = f[:, 1] > 1.0
+        if np.any(inc):
+            fr = max(fr, float(np.max(np.abs(f[inc, 0]) / f[inc, 1])))
+        # contiguous stance intervals of this foot
+        c = log["f"][sl, fi, 1] > 0
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], c.astype(int), [0]])))
+        for s0, s1 in zip(edges[::2], edges[1::2]):
+            if s1 - s0 < 10:
+                continue
+            fx = log["foot"][sl][s0:s1, fi]
+            d = (fx[:, 0] - fx[0, 0]) - r * (fx[:, 2] - fx[0, 2])
+            slip = max(slip, float(np.max(np.abs(d))))
+    out["max_friction_ratio"] = fr
+    out["mu"] = plan.mu
+    out["max_foot_slip_m"] = slip
+    return out
