@@ -193,6 +193,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--preset", choices=["default", "paper"], help="which preset (default: default)")
     c.set_defaults(func=cmd_config)
     _add_view_commands(sub)
+    from .replay.command import register as register_replay  # gaitopt replay (MuJoCo)
+    register_replay(sub)
     return p
 
 

@@ -1,0 +1,247 @@
+"""``gaitopt replay DIR``: replay a solved gait in MuJoCo and say whether it is stable.
+
+Library entry point: :func:`replay_dir` (returns the dict written to
+DIR/replay.json).  Exit codes of the command: 0 the gait is stabilised (the
+chosen gains' Floquet multipliers inside the unit circle) and ran every step;
+1 not stabilised by phase-based PD, or it fell; 2 bad input (no solution in
+DIR, an unconverged or unverified one without ``--force``, a robot that
+cannot be exported to MuJoCo).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+
+REPLAY_FILE = "replay.json"
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer, np.bool_)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))
+
+
+def _finite(o):
+    if isinstance(o, float) and not np.isfinite(o):
+        return str(o)
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    return o
+
+
+def write_json_atomic(path: Path, data: dict) -> Path:
+    """Write JSON to a temporary file in the same directory, then os.replace."""
+    path = Path(path)
+    text = json.dumps(_finite(data), indent=2, default=_json_default)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return path
+
+
+def _trace(plan, ref, result, steps_shown: int = 2, every: int = 20) -> dict:
+    """Planned against simulated joint angles and ground force over the last
+    ``steps_shown`` steps (downsampled), for the report."""
+    log, td = result.log, result.touchdowns
+    done = len(td) - 1
+    if done < 1:
+        return {}
+    a = max(0, done - steps_shown)
+    sl = slice(td[a][2], td[done][2], every)
+    t = log["t"][sl]
+    p = log["p"][sl]
+    rows = np.array([ref.at_phase(x) for x in p])
+    flight = p > ref.phase_of_time(plan.alpha * plan.T)
+    fsum = log["f"][sl].sum(axis=1)
+    return {"t": t - t[0], "joints": plan.joints, "q_sim": log["q"][sl, 3:], "q_plan": log["q_ref"][sl],
+            "grf_sim": fsum, "grf_plan": np.where(flight[:, None], 0.0, rows[:, -2:]),
+            "touchdowns": [td[k][0] - td[a][0] for k in range(a, done + 1)]}
+
+
+def parse_gains(text: str):
+    from .controller import Gains
+
+    try:
+        vals = [float(x) for x in text.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) != 4 or not all(np.isfinite(v) and v >= 0 for v in vals):
+        raise ConfigError("--gains", f"got {text!r}; expected 'auto' or KP_HIP,KP_KNEE,KD_HIP,KD_KNEE (≥ 0)")
+    return Gains(*vals)
+
+
+def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool = False, gains="auto",
+               contact=None, floquet_h: float = 1e-3, write: bool = True, log=print) -> dict:
+    """Replay DIR's solution; returns (and writes to DIR/replay.json) the report."""
+    from ..views.data import load_run
+    from .controller import GAIN_SET, Gains
+    from .floquet import floquet
+    from .mjcf import Contact, build_model
+    from .simulate import Plan, other_foot, replay
+
+    run = load_run(directory)
+    sol = run.solution
+    good = bool(sol.get("success")) and bool(sol.get("verified"))
+    if not good and not force:
+        why = "did not converge" if not sol.get("success") else \
+            f"is not verified (failed: {', '.join(sol.get('failed_checks', [])) or '?'})"
+        raise ConfigError("DIR", f"the solution in {str(run.directory)!r} {why}; replay it anyway with --force")
+    if not good:
+        log(f"warning: replaying a solution that {'did not converge' if not sol.get('success') else 'is not verified'}"
+            " (--force)")
+    plan = Plan.from_run(run)
+    contact = contact or Contact(mu=plan.mu)
+    # fail fast (exit 2) if the robot cannot be exported
+    build_model(plan.urdf, (plan.stance_foot, other_foot(plan.stance_foot)), contact, plan.gravity)
+    gain_set = GAIN_SET if gains == "auto" else (gains if isinstance(gains, Gains) else parse_gains(gains),)
+    fl = floquet(plan, gain_set, h=floquet_h)
+    chosen = gain_set[fl["chosen"]]
+    res = replay(plan, steps, chosen, contact, video=video)
+    m = res.metrics
+    out = {
+        "format": "gaitopt-replay/1",
+        "directory": str(run.directory),
+        "forced": bool(force and not good),
+        "plan": {"step_length_m": plan.S, "step_period_s": plan.T, "speed_m_s": plan.S / plan.T,
+                 "alpha": plan.alpha, "mu": plan.mu, "energy_per_metre_J_m": plan.energy_per_metre_plan()},
+        "gains_mode": "auto" if gains == "auto" else "given",
+        "gains": chosen.__dict__,
+        "stabilised": fl["stabilised"],
+        "verdict": ("stabilised by phase-based PD" if fl["stabilised"] else "not stabilised by phase-based PD"),
+        "ran_all_steps": (not m["fell"]) and m["steps_completed"] >= steps,
+        "metrics": m,
+        "floquet": fl,
+        "trace": _trace(plan, plan.reference(), res),
+    }
+    if write:
+        write_json_atomic(run.directory / REPLAY_FILE, out)
+    return out
+
+
+def summary_lines(rep: dict) -> list[str]:
+    m, fl = rep["metrics"], rep["floquet"]
+    e = m.get("energy_per_metre", {})
+    lines = [f"replay: {m['steps_completed']} of {m['steps_requested']} steps"
+             + (f", FELL ({m['fall_reason']})" if m["fell"] else "")
+             + f"; {m['physics_steps']} physics steps in {m['wall_time_s']:.1f} s",
+             f"gains: {rep['gains_mode']} -> Kp {rep['gains']['kp_hip']:g}/{rep['gains']['kp_knee']:g}, "
+             f"Kd {rep['gains']['kd_hip']:g}/{rep['gains']['kd_knee']:g} (hip/knee)"]
+    for r in fl["closed_loop"]:
+        lines.append(f"  Floquet spectral radius {r['spectral_radius']:.4g}  {r['label']}"
+                     + ("  <- chosen" if r["gains"] == rep["gains"] else ""))
+    if "open_loop" in fl:
+        lines.append(f"  Floquet spectral radius {fl['open_loop']['spectral_radius']:.4g}  open loop")
+    if m.get("settled_steps", 0):
+        lines.append(f"settled (steps {m['settled_from_step']}-{m['steps_completed']}): speed "
+                     f"{m['settled_speed_m_s']:.4g} m/s (plan {rep['plan']['speed_m_s']:.4g}), step time "
+                     f"{m['settled_step_time_s']:.4g} s (plan {rep['plan']['step_period_s']:.4g})")
+        lines.append(f"joint RMS tracking error {m['joint_rms_error_rad'] * 1e3:.3g} mrad; torque clipped "
+                     f"{m['torque_clipping_time_s']:.3g} s ({100 * m['torque_clipping_fraction']:.2g} % of the time)")
+        for k, v in e.items():
+            lines.append(f"  {k:14s} {v['sim_J_per_m']:8.4g} J/m  (plan {v['plan_J_per_m']:.4g}, "
+                         f"{100 * (v['ratio'] - 1):+.2f} %)")
+        lines.append(f"ground force RMS error vs plan {m['grf_rms_error_x_N']:.3g} N (x), {m['grf_rms_error_z_N']:.3g} N"
+                     f" (z); landing impulse {m['landing_impulse_excess_Ns']:.4g} N s (plan "
+                     f"{m['landing_impulse_plan_Ns']:.4g})")
+        lines.append(f"largest friction ratio {m['max_friction_ratio']:.3g} (mu {m['mu']:g}); largest foot slip "
+                     f"{m['max_foot_slip_m'] * 1e3:.3g} mm")
+    lines.append(f"verdict: {rep['verdict']}" + ("" if rep["ran_all_steps"] else "; did not run every step"))
+    return lines
+
+
+def cmd_replay(args) -> int:
+    from .mjcf import Contact
+
+    if args.video:
+        if not str(args.video).lower().endswith((".mp4", ".gif")):
+            raise ConfigError("--video", f"got {args.video!r}; must end in .mp4 or .gif")
+        os.environ.setdefault("MUJOCO_GL", "egl")
+    gains = args.gains if args.gains == "auto" else parse_gains(args.gains)
+    from ..views.data import load_run
+    mu = args.mu
+    if mu is None:
+        try:
+            mu = float(load_run(args.dir).solution["config"]["constraints"]["mu"])
+        except (KeyError, TypeError, ValueError):
+            mu = 0.8
+    contact = Contact(timestep=args.timestep, timeconst=args.solref[0], dampratio=args.solref[1],
+                      solimp=tuple(args.solimp), impratio=args.impratio, cone=args.cone,
+                      foot_radius=args.foot_radius, mu=mu)
+    contact.validate()
+    rep = replay_dir(args.dir, steps=args.steps, video=args.video, force=args.force, gains=gains, contact=contact)
+    for line in summary_lines(rep):
+        print(line)
+    print(f"wrote {Path(args.dir) / REPLAY_FILE}" + (f", {args.video}" if args.video else ""))
+    return 0 if (rep["stabilised"] and rep["ran_all_steps"]) else 1
+
+
+def _positive_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer (got {text!r})") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1 (got {v})")
+    return v
+
+
+def register(sub) -> None:
+    """Add ``replay`` to the ``gaitopt`` subparsers."""
+    p = sub.add_parser(
+        "replay", help="replay a solved gait in MuJoCo with a phase-based tracking controller; Floquet stability",
+        description="Build a MuJoCo model from DIR/robot.urdf (stiff, overdamped point-foot contact), start "
+        "from the solution's initial state and drive it with feedforward torques plus joint PD on a reference "
+        "indexed by the phase (base x minus stance-foot x; legs swap at the actual touchdown). Before that, "
+        "linearise the closed-loop step-to-step map of gaitopt's rigid model and report its Floquet "
+        "multipliers; with --gains auto the gains with the smallest spectral radius are used. Writes "
+        "DIR/replay.json (gaitopt report includes it).",
+        epilog="Exit codes: 0 stabilised and ran every step, 1 not stabilised by phase-based PD or fell, "
+        "2 bad input.")
+    p.add_argument("dir", metavar="DIR", help="output directory of `gaitopt solve`")
+    p.add_argument("--steps", type=_positive_int, default=20, help="steps to run (default: 20)")
+    p.add_argument("--video", metavar="FILE", help="also render FILE.mp4 or FILE.gif offscreen (MUJOCO_GL=egl "
+                   "unless set), camera following the robot")
+    p.add_argument("--force", action="store_true", help="replay an unconverged or unverified solution")
+    p.add_argument("--gains", default="auto", help="'auto' (default: the smallest Floquet spectral radius among "
+                   "Kp 600/300, 1500/600, 3000/1500 N m/rad with Kd 24/12, 60/25, 120/60 N m s/rad, hip/knee) or "
+                   "KP_HIP,KP_KNEE,KD_HIP,KD_KNEE")
+    p.add_argument("--timestep", type=float, default=1e-4, help="physics time step in s (default: 1e-4)")
+    p.add_argument("--solref", type=float, nargs=2, default=(2e-4, 4.0), metavar=("TIMECONST", "DAMPRATIO"),
+                   help="contact stiffness as a time constant in s and damping ratio (default: 2e-4 4; a "
+                   "damping ratio of 1 makes the foot bounce)")
+    p.add_argument("--solimp", type=float, nargs=3, default=(0.99, 0.999, 1e-4), metavar=("D0", "DWIDTH", "WIDTH"),
+                   help="contact impedance (default: 0.99 0.999 1e-4)")
+    p.add_argument("--impratio", type=float, default=10.0, help="frictional to normal impedance ratio (default: 10)")
+    p.add_argument("--cone", choices=["elliptic", "pyramidal"], default="elliptic", help="friction cone (default: "
+                   "elliptic)")
+    p.add_argument("--foot-radius", type=float, default=0.002, help="radius of the foot spheres in m (default: 0.002)")
+    p.add_argument("--mu", type=float, default=None, help="friction coefficient (default: the solution's mu)")
+    p.set_defaults(func=cmd_replay)
+
+
+def main(argv=None) -> int:  # pragma: no cover - convenience
+    from ..cli import build_parser, main as cli_main
+    build_parser()
+    return cli_main(["replay", *(argv or sys.argv[1:])])

@@ -1,0 +1,285 @@
+"""Stability of the closed-loop gait: Floquet multipliers of the step-to-step
+(Poincaré) map of gaitopt's own rigid model under the replay's controller.
+
+The rigid model is :class:`gaitopt.models.dynamics.PlanarDynamics` built from
+the solution's URDF: stance with the stance foot pinned (eq. 8), lift-off
+when the normal force the pinned foot needs becomes negative (checked from
+half the planned stance on), flight, touchdown when the swing foot reaches
+z = 0 going down, the perfectly inelastic impact map (eq. 50), then the leg
+swap K and the shift that puts the new stance foot back at the origin.
+Torques come from the same :class:`.controller.Controller` as in MuJoCo
+(with the same torque clipping).  Integration: RK4 with a fixed step ``h``;
+events are located inside a step by secant iterations on the step fraction,
+so that the map is smooth in its argument.
+
+**Section coordinates.**  The map acts on the state just after a touchdown,
+expressed in the new stance foot's frame.  Of the 2·7 planar coordinates,
+four are removed:
+
+- base x and z: fixed by the stance foot at the origin; this removes the
+  x-translation invariance (x) and the section condition (z: the landing
+  foot is on the ground, the time-like direction of the flow);
+- base ẋ and ż: fixed by the pinned stance foot after the impact, J v⁺ = 0.
+
+What remains, ``(pitch, joint angles, pitch rate, joint rates)``, ten
+numbers for the five-link biped, is the argument of the map.  Its Jacobian
+at the fixed point (found by Newton from the plan's initial state) comes from
+central finite differences, and its eigenvalues are the Floquet multipliers.
+The gait is stable (locally, for this controller) when all lie inside the
+unit circle.
+
+The open-loop map applies τ_ff(t) by the clock restarted at each touchdown;
+its multipliers show how unstable the bare optimal gait is.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as cs
+import numpy as np
+
+from ..errors import GaitoptError
+from ..models.dynamics import PlanarDynamics
+from .controller import GAIN_SET, Controller, Gains
+from .simulate import Plan, other_foot
+
+
+class StepFailed(GaitoptError):
+    """The rigid model did not complete a step (no lift-off or no touchdown)."""
+
+
+@dataclass
+class FloquetResult:
+    gains: Gains | None          # None: open loop
+    multipliers: np.ndarray      # complex, sorted by decreasing magnitude
+    spectral_radius: float
+    fixed_point_residual: float  # |P(z*) − z*| at the point linearised about
+    newton_iterations: int
+    step_time_s: float           # of the fixed-point step
+
+    def as_dict(self) -> dict:
+        return {"gains": None if self.gains is None else self.gains.__dict__,
+                "label": "open loop" if self.gains is None else self.gains.label(),
+                "multipliers": [[float(z.real), float(z.imag)] for z in self.multipliers],
+                "multiplier_magnitudes": [float(abs(z)) for z in self.multipliers],
+                "spectral_radius": float(self.spectral_radius), "stable": bool(self.spectral_radius < 1),
+                "fixed_point_residual": float(self.fixed_point_residual),
+                "newton_iterations": self.newton_iterations, "step_time_s": self.step_time_s}
+
+
+class RigidStepMap:
+    """The closed-loop (or open-loop) step map of the rigid model."""
+
+    def __init__(self, plan: Plan, h: float = 1e-3):
+        self.plan, self.h = plan, float(h)
+        self.stance, self.swing = plan.stance_foot, other_foot(plan.stance_foot)
+        self.dyn = PlanarDynamics(plan.urdf, tuple(plan.joints), (self.stance, self.swing), plan.gravity)
+        self.ref = plan.reference()
+        nq = self.nq = self.dyn.nq
+        n = len(plan.joints)
+        idx = {j: i for i, j in enumerate(plan.joints)}
+        K = np.zeros((nq, nq))
+        K[:3, :3] = np.eye(3)
+        for i, j in enumerate(plan.joints):
+            K[3 + i, 3 + idx[plan.mirror.get(j, j)]] = 1.0
+        self.K = K
+        self._build_casadi(n)
+        self.t_lo = plan.alpha * plan.T
+
+    # ---------------------------------------------------------- coordinates
+    def full_state(self, z):
+        """Section coordinates → (q, v) with the stance foot at the origin, at rest."""
+        z = np.asarray(z, float)
+        m = self.nq - 2
+        q = np.concatenate([[0.0, 0.0], z[:m]])
+        q[:2] = -np.array(self.dyn.point_pos[self.stance](q)).ravel()
+        J = np.array(self.dyn.point_jac[self.stance](q))
+        v = np.concatenate([[0.0, 0.0], z[m:]])
+        v[:2] = -J[:, 2:] @ v[2:]
+        return q, v
+
+    def section(self, q, v):
+        return np.concatenate([q[2:], v[2:]])
+
+    def plan_point(self):
+        q, v = self.plan.initial_state()
+        return self.section(q, v)
+
+    # ---------------------------------------------------------- integration
+    def _build_casadi(self, n: int) -> None:
+        """RK4 steps of the closed loop (stance, flight) as casadi Functions:
+        (y, t, h, params) → (y⁺, guard(y⁺)).  params = [Kp (n), Kd (n),
+        phase flag, PD flag, torque scale]; the controller is
+        :class:`.controller.Controller` written in casadi (same tables)."""
+        nq, ref = self.nq, self.ref
+        tp = cs.interpolant("ref_p", "linear", [ref._pg], ref.tab_p.ravel())
+        tt = cs.interpolant("ref_t", "linear", [ref._tg], ref.tab_t.ravel())
+        y, t, h = cs.SX.sym("y", 2 * nq), cs.SX.sym("t"), cs.SX.sym("h")
+        par = cs.SX.sym("par", 2 * n + 3)
+        kp, kd, phase, pd, scale = par[:n], par[n:2 * n], par[2 * n], par[2 * n + 1], par[2 * n + 2]
+        lim = np.where(np.isfinite(self.plan.tau_limit), self.plan.tau_limit, 1e12)
+
+        def torque(yy, tc):
+            q, v = yy[:nq], yy[nq:]
+            rp = tp(cs.fmin(cs.fmax(q[0], ref.p0), ref.p1))
+            rt = tt(cs.fmin(cs.fmax(tc, 0.0), ref.t1))
+            row = phase * rp + (1 - phase) * rt
+            q_ref, v_ref, ff, vx = row[:n], row[n:2 * n], row[2 * n:3 * n], row[3 * n]
+            v_ref = v_ref * (phase * v[0] / vx + (1 - phase))
+            u = (ff + pd * (kp * (q_ref - q[3:]) + kd * (v_ref - v[3:]))) * scale
+            return cs.fmin(cs.fmax(u, -lim), lim)
+
+        def acc(yy, tc, stance):
+            q, v = yy[:nq], yy[nq:]
+            rhs = cs.mtimes(self.dyn.B, torque(yy, tc)) - self.dyn.h(q, v)
+            M = self.dyn.M(q)
+            if stance:
+                J, jdv = self.dyn.point_jac[self.stance](q), self.dyn.point_jdotv[self.stance](q, v)
+                KKT = cs.vertcat(cs.horzcat(M, -J.T), cs.horzcat(J, cs.SX.zeros(2, 2)))
+                sol = cs.solve(KKT, cs.vertcat(rhs, -jdv))
+                return cs.vertcat(v, sol[:nq]), sol[nq + 1]
+            return cs.vertcat(v, cs.solve(M, rhs)), 0
+
+        self._torque = cs.Function("torque", [y, t, par], [torque(y, t)])
+        for stance in (True, False):
+            k1 = acc(y, t, stance)[0]
+            k2 = acc(y + h / 2 * k1, t + h / 2, stance)[0]
+            k3 = acc(y + h / 2 * k2, t + h / 2, stance)[0]
+            k4 = acc(y + h * k3, t + h, stance)[0]
+            y1 = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            if stance:
+                g = acc(y1, t + h, True)[1]
+            else:
+                g = self.dyn.point_pos[self.swing](y1[:nq])[1]
+            f = cs.Function("rk4_stance" if stance else "rk4_flight", [y, t, h, par], [y1, g])
+            if stance:
+                self._rk_s = f
+            else:
+                self._rk_f = f
+
+    @staticmethod
+    def params(ctrl: Controller) -> np.ndarray:
+        phase = 1.0 if ctrl.mode == "phase" else 0.0
+        pd = 0.0 if ctrl.mode == "open-loop" else 1.0
+        return np.concatenate([ctrl.kp, ctrl.kd, [phase, pd, ctrl.torque_scale]])
+
+    def torque(self, q, v, t, ctrl):
+        """The casadi controller's torque (for checking it against Controller)."""
+        return np.array(self._torque(np.concatenate([q, v]), t, self.params(ctrl))).ravel()
+
+    def _rk4(self, y, t, h, par, stance):
+        y1, g = (self._rk_s if stance else self._rk_f)(y, t, h, par)
+        return np.array(y1).ravel(), float(g)
+
+    def _locate(self, y, t, g0, g1, par, stance):
+        """State at the fraction θ of a step where the guard is zero (secant/regula falsi)."""
+        a, ga, b, gb = 0.0, g0, 1.0, g1
+        th = a - ga * (b - a) / (gb - ga)
+        for _ in range(40):
+            yt, gt = self._rk4(y, t, th * self.h, par, stance)
+            if abs(gt) < 1e-13:
+                break
+            if np.sign(gt) == np.sign(ga):
+                a, ga = th, gt
+            else:
+                b, gb = th, gt
+            new = a - ga * (b - a) / (gb - ga)
+            if abs(new - th) < 1e-15:
+                break
+            th = new
+        yt, _ = self._rk4(y, t, th * self.h, par, stance)
+        return yt, t + th * self.h
+
+    def step(self, z, ctrl: Controller):
+        """One step from section point z: (z', step time)."""
+        par = self.params(ctrl)
+        q, v = self.full_state(z)
+        y, t = np.concatenate([q, v]), 0.0
+        nq = self.nq
+        g0 = float(self._rk_s(y, t, 0.0, par)[1])
+        tmax = 3 * self.plan.T
+        while True:   # stance: lift-off when the pinned foot would need to pull
+            y1, g1 = self._rk4(y, t, self.h, par, True)
+            if t + self.h > 0.5 * self.t_lo and g1 < 0 <= g0:
+                y, t = self._locate(y, t, g0, g1, par, True)
+                break
+            y, t, g0 = y1, t + self.h, g1
+            if t > tmax or not np.all(np.isfinite(y)):
+                raise StepFailed("no lift-off in the rigid model")
+        g0 = float(self.dyn.point_pos[self.swing](y[:nq])[1])
+        while True:   # flight: touchdown of the swing foot
+            y1, g1 = self._rk4(y, t, self.h, par, False)
+            if g1 <= 0 < g0:
+                y, t = self._locate(y, t, g0, g1, par, False)
+                break
+            y, t, g0 = y1, t + self.h, g1
+            if t > tmax or not np.all(np.isfinite(y)):
+                raise StepFailed("no touchdown in the rigid model")
+        q, v = y[:nq], y[nq:]
+        v_plus, _ = self.dyn.impact(q, v, self.swing)
+        foot = np.array(self.dyn.point_pos[self.swing](q)).ravel()
+        q2 = self.K @ q
+        q2[:2] -= foot
+        return self.section(q2, self.K @ v_plus), t
+
+    def jacobian(self, z, ctrl, eps: float = 1e-6):
+        cols = []
+        for i in range(len(z)):
+            e = np.zeros(len(z))
+            e[i] = eps
+            cols.append((self.step(z + e, ctrl)[0] - self.step(z - e, ctrl)[0]) / (2 * eps))
+        return np.array(cols).T
+
+    def analyse(self, ctrl: Controller, newton: int = 10, tol: float = 1e-10) -> FloquetResult:
+        """Fixed point by chord-Newton from the plan's state (the Jacobian
+        at the plan's state), then the multipliers at the fixed point."""
+        z = self.plan_point()
+        P, T = self.step(z, ctrl)
+        A0 = self.jacobian(z, ctrl)
+        Ainv = np.linalg.pinv(A0 - np.eye(len(z)))
+        it = 0
+        for it in range(1, newton + 1):
+            r = P - z
+            if np.linalg.norm(r) < tol:
+                break
+            zn = z - Ainv @ r
+            try:
+                Pn, Tn = self.step(zn, ctrl)
+            except StepFailed:
+                break
+            if np.linalg.norm(Pn - zn) >= np.linalg.norm(r):
+                break
+            z, P, T = zn, Pn, Tn
+        A = self.jacobian(z, ctrl) if it > 1 else A0
+        mult = np.linalg.eigvals(A)
+        mult = mult[np.argsort(-np.abs(mult))]
+        return FloquetResult(None if ctrl.mode == "open-loop" else ctrl.gains, mult, float(np.max(np.abs(mult))),
+                             float(np.linalg.norm(P - z)), it, float(T))
+
+
+def floquet(plan: Plan, gain_set=GAIN_SET, h: float = 1e-3, open_loop: bool = True) -> dict:
+    """Multipliers for each gain set and open loop; the chosen gains (the
+    smallest spectral radius), and whether any of them stabilises the gait."""
+    sm = RigidStepMap(plan, h)
+    results = []
+    for g in gain_set:
+        ctrl = Controller(sm.ref, g, plan.tau_limit, "phase")
+        try:
+            results.append(sm.analyse(ctrl).as_dict())
+        except StepFailed as exc:
+            results.append({"gains": g.__dict__, "label": g.label(), "spectral_radius": float("inf"),
+                            "stable": False, "error": str(exc)})
+    best = int(np.argmin([r["spectral_radius"] for r in results]))
+    out = {"closed_loop": results, "chosen": best, "chosen_gains": results[best]["gains"],
+           "stabilised": bool(results[best]["stable"]), "h_s": h,
+           "section": "post-touchdown state in the stance-foot frame: (pitch, joints, pitch rate, joint rates); "
+                      "removed: base x (translation), base z (section: landing foot on the ground), "
+                      "base x and z rates (pinned stance foot after the impact)"}
+    if open_loop:
+        ctrl = Controller(sm.ref, gain_set[0], plan.tau_limit, "open-loop")
+        try:
+            out["open_loop"] = sm.analyse(ctrl).as_dict()
+        except StepFailed as exc:
+            out["open_loop"] = {"label": "open loop", "spectral_radius": float("inf"), "stable": False,
+                                "error": str(exc)}
+    return out
