@@ -130,7 +130,7 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
         "gains": chosen.__dict__,
         "stabilised": fl["stabilised"],
         "verdict": ("stabilised by phase-based PD" if fl["stabilised"] else "not stabilised by phase-based PD"),
-        "ran_all_steps": (not m["fell"]) and m["steps_completed"] >= steps,
+        "ran_all_steps": (not m["fell"]) and (not m["stalled"]) and m["steps_completed"] >= steps,
         "metrics": m,
         "floquet": fl,
         "trace": _trace(plan, plan.reference(), res),
@@ -145,6 +145,7 @@ def summary_lines(rep: dict) -> list[str]:
     e = m.get("energy_per_metre", {})
     lines = [f"replay: {m['steps_completed']} of {m['steps_requested']} steps"
              + (f", FELL ({m['fall_reason']})" if m["fell"] else "")
+             + (", STALLED (no touchdown for 3 step periods)" if m.get("stalled") else "")
              + f"; {m['physics_steps']} physics steps in {m['wall_time_s']:.1f} s",
              f"gains: {rep['gains_mode']} -> Kp {rep['gains']['kp_hip']:g}/{rep['gains']['kp_knee']:g}, "
              f"Kd {rep['gains']['kd_hip']:g}/{rep['gains']['kd_knee']:g} (hip/knee)"]

@@ -113,7 +113,7 @@ def _quat(rpy) -> str:
     else:  # 180° rotations: use scipy's robust conversion
         from scipy.spatial.transform import Rotation
         x, y, z, w = Rotation.from_matrix(R).as_quat()
-    return " ".join(f"{c:.17g}" for c in (w, x, y, z))
+    return " ".join(_n(c) for c in (w, x, y, z))
 
 
 def _body_inertia(L) -> tuple:
@@ -127,8 +127,13 @@ def _body_inertia(L) -> tuple:
     return (I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2])
 
 
+def _n(x) -> str:
+    """Shortest text that reads back as the same double."""
+    return repr(float(x))
+
+
 def _vec(v) -> str:
-    return " ".join(f"{float(c):.17g}" for c in v)
+    return " ".join(_n(c) for c in v)
 
 
 def parse_urdf(urdf: str):
@@ -195,18 +200,18 @@ def mjcf(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, n
     for j in joints:
         by_parent.setdefault(j.parent, []).append(j)
     r = contact.foot_radius
-    sol = f'solref="{contact.timeconst:.17g} {contact.dampratio:.17g}" solimp="{_vec(contact.solimp)}"'
-    fric = f'friction="{contact.mu:.17g} 0.005 0.0001"'
+    sol = f'solref="{_n(contact.timeconst)} {_n(contact.dampratio)}" solimp="{_vec(contact.solimp)}"'
+    fric = f'friction="{_n(contact.mu)} 0.005 0.0001"'
     out = [f'<mujoco model="{name}">',
            '<compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
-           f'<option timestep="{contact.timestep:.17g}" gravity="0 0 {-gravity:.17g}" cone="{contact.cone}" '
-           f'impratio="{contact.impratio:.17g}"/>',
+           f'<option timestep="{_n(contact.timestep)}" gravity="0 0 {_n(-gravity)}" cone="{contact.cone}" '
+           f'impratio="{_n(contact.impratio)}"/>',
            '<visual><global offwidth="1280" offheight="720"/></visual>',
            '<asset><texture name="grid" type="2d" builtin="checker" rgb1=".85 .85 .85" rgb2=".7 .7 .7" '
            'width="512" height="512"/><material name="grid" texture="grid" texrepeat="40 40"/></asset>',
            '<worldbody>',
            '<light name="sun" pos="0 -3 4" dir="0 1 -1" directional="true"/>',
-           f'<geom name="floor" type="plane" size="200 2 0.1" pos="0 0 {-r:.17g}" material="grid" '
+           f'<geom name="floor" type="plane" size="200 2 0.1" pos="0 0 {_n(-r)}" material="grid" '
            f'condim="3" {fric} {sol}/>']
 
     def body(link: str, depth: int, joint: _Joint | None) -> None:
@@ -223,7 +228,7 @@ def mjcf(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, n
                 out.append(f'{pad}  <joint name="{joint.name}" type="hinge" axis="{_vec(joint.axis)}" '
                            'limited="false"/>')
         if L.mass > 0:
-            out.append(f'{pad}  <inertial pos="{_vec(L.com)}" mass="{L.mass:.17g}" '
+            out.append(f'{pad}  <inertial pos="{_vec(L.com)}" mass="{_n(L.mass)}" '
                        f'fullinertia="{_vec(_body_inertia(L))}"/>')
         for k, (a, b) in enumerate(L.segments):
             out.append(f'{pad}  <geom name="{link}_seg{k}" type="capsule" fromto="{_vec(a)} {_vec(b)}" size="0.02" '
@@ -231,7 +236,7 @@ def mjcf(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, n
             out.append(f'{pad}  <site name="{link}_seg{k}_a" pos="{_vec(a)}" size="0.005"/>')
             out.append(f'{pad}  <site name="{link}_seg{k}_b" pos="{_vec(b)}" size="0.005"/>')
         if link in feet:
-            out.append(f'{pad}  <geom name="{link}" type="sphere" size="{r:.17g}" condim="3" {fric} {sol} '
+            out.append(f'{pad}  <geom name="{link}" type="sphere" size="{_n(r)}" condim="3" {fric} {sol} '
                        'rgba=".8 .2 .2 1"/>')
             out.append(f'{pad}  <geom name="{link}_marker" type="sphere" size="0.025" contype="0" conaffinity="0" '
                        'group="1" rgba=".8 .2 .2 .6"/>')
@@ -246,7 +251,7 @@ def mjcf(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, n
     out.append("<actuator>")
     for j in act:
         lim = (torque_limits or {}).get(j.name, j.effort)
-        rng = f' ctrlrange="{-lim:.17g} {lim:.17g}"' if np.isfinite(lim) else ""
+        rng = f' ctrlrange="{_n(-lim)} {_n(lim)}"' if np.isfinite(lim) else ""
         out.append(f'  <motor name="{j.name}" joint="{j.name}" gear="1"{rng}/>')
     out.append("</actuator>")
     out.append("</mujoco>")

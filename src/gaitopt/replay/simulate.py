@@ -9,9 +9,9 @@ the legs swap and the phase restarts from the new stance foot.
 What is measured (``ReplayResult.metrics``), over the **settled** steps (the
 second half of the steps completed) unless said otherwise:
 
-- steps completed before a fall (a non-foot segment end below ``fall_height``,
+- steps completed before a fall (a non-foot segment end below ``FALL_HEIGHT``,
   i.e. torso or knee on the ground, or the base below half its planned
-  lowest height);
+  lowest height) or a stall (no touchdown for ``STALL_STEPS`` step periods);
 - settled speed = base distance / time between the touchdowns that bound the
   settled steps, and the mean step time;
 - joint RMS tracking error q − q_ref(p) over all joints and samples;
@@ -40,6 +40,7 @@ from .mjcf import Contact, build_model, coordinate_map
 
 IMPACT_WINDOW = 3e-3      # s after a touchdown counted as the landing
 FALL_HEIGHT = 0.02        # m: a torso or knee point this low is on the ground
+STALL_STEPS = 3           # no touchdown for this many step periods: the gait has stopped
 
 
 def other_foot(foot: str) -> str:
@@ -184,7 +185,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     k = 0
     t_step0 = 0.0
     touchdowns = [(0.0, float(q0[0]), 0)]
-    fell, why = False, ""
+    fell, why, stalled = False, "", False
     vid = _Video(model, video, fps) if video else None
     f6 = np.zeros(6)
     i = 0
@@ -231,6 +232,9 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
             touchdowns.append((float(data.time), float(data.qpos[qa[0]]), i))
             if k >= steps:
                 break
+        if data.time - t_step0 > STALL_STEPS * plan.T:
+            stalled = True
+            break
         zmin = data.site_xpos[seg_sites, 2].min() if len(seg_sites) else np.inf
         if zmin < FALL_HEIGHT or data.qpos[qa[1]] < base_low or not np.isfinite(data.qpos[qa[1]]):
             fell = True
@@ -244,6 +248,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     feet_idx = {f: fi for fi, f in enumerate(feet)}
     m = _metrics(plan, ref, log, touchdowns, dt, contact, feet_idx, odd_first=False)
     m.update(steps_requested=steps, steps_completed=len(touchdowns) - 1, fell=fell, fall_reason=why,
+             stalled=stalled,
              physics_steps=i, wall_time_s=wall, simulated_time_s=float(data.time), controller=mode,
              gains=gains.__dict__, torque_scale=torque_scale, model_changed=model_urdf is not None,
              contact=dict(contact.__dict__, solimp=list(contact.solimp)), video=str(video) if video else None)

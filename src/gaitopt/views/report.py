@@ -208,6 +208,7 @@ def render(run: Run, steps: int = 2, anim_steps: int = 4, fps: float = 25.0, gif
         "(trajectory.csv, solution.json, robot.urdf).</p>",
         "<h2>Status</h2>", summary(sol),
         "<h2>Verification</h2>", verification_table(sol),
+        _replay_section(run),
         "<h2>Actuator requirements (the paper's Table III)</h2>",
         "<p>hip / knee: a joint with its mirror over a stride (two steps), as the paper reports them; "
         "grey columns are the paper's values.</p>",
@@ -221,6 +222,15 @@ def render(run: Run, steps: int = 2, anim_steps: int = 4, fps: float = 25.0, gif
         "</body></html>",
     ]
     return "\n".join(parts)
+
+
+def _replay_section(run: Run) -> str:
+    """The MuJoCo replay (DIR/replay.json), if `gaitopt replay` wrote one."""
+    try:
+        from ..replay.report import section
+    except ImportError:
+        return ""
+    return section(run.directory)
 
 
 def write_report(out_dir: str | Path, dest: str | Path | None = None, steps: int = 2, anim_steps: int = 4,

@@ -1,0 +1,100 @@
+"""The replay's section of ``gaitopt report`` (only when DIR/replay.json exists)."""
+from __future__ import annotations
+
+import html
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .command import REPLAY_FILE
+
+
+def _f(v, fmt="{:.4g}") -> str:
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return html.escape(fmt.format(v))
+    return html.escape(str(v))
+
+
+def figure(rep: dict):
+    """Planned against simulated joint angles and ground force (last two steps)."""
+    from ..views import style
+
+    tr = rep.get("trace") or {}
+    fig, axes = style.figure(7.2, 5.2, nrows=2)
+    if not tr:
+        return fig
+    t = np.asarray(tr["t"])
+    qs, qp = np.asarray(tr["q_sim"]), np.asarray(tr["q_plan"])
+    sty = style.joint_styles(tr["joints"])
+    for i, j in enumerate(tr["joints"]):
+        c = sty[j]["color"]
+        axes[0].plot(t, qs[:, i], color=c, lw=1.6, label=f"{j} (MuJoCo)")
+        axes[0].plot(t, qp[:, i], color=c, lw=1.0, ls=":", label=f"{j} (plan at the same phase)")
+    axes[0].set_ylabel("joint angle [rad]")
+    axes[0].legend(fontsize=6.5, ncol=2, loc="best")
+    gs, gp = np.asarray(tr["grf_sim"]), np.asarray(tr["grf_plan"])
+    axes[1].plot(t, gs[:, 1], color="#333333", lw=1.4, label="F_z (MuJoCo)")
+    axes[1].plot(t, gp[:, 1], color="#333333", lw=1.0, ls=":", label="grf_z (plan)")
+    axes[1].plot(t, gs[:, 0], color="#b2182b", lw=1.4, label="F_x (MuJoCo)")
+    axes[1].plot(t, gp[:, 0], color="#b2182b", lw=1.0, ls=":", label="grf_x (plan)")
+    for td in tr.get("touchdowns", []):
+        for ax in axes:
+            ax.axvline(td, color="#000000", lw=0.6, ls=(0, (6, 2, 1.5, 2)))
+    axes[1].set_ylabel("ground force [N]")
+    axes[1].set_xlabel("time since the first touchdown shown [s]")
+    axes[1].set_ylim(min(-100.0, float(np.min(gp[:, 0])) * 1.3), 1.3 * max(float(np.max(gp[:, 1])), 1.0))
+    axes[1].legend(fontsize=7, ncol=2, loc="upper right")
+    return fig
+
+
+def section(directory) -> str:
+    """HTML of the replay section, or '' when DIR has no replay.json."""
+    path = Path(directory) / REPLAY_FILE
+    if not path.is_file():
+        return ""
+    try:
+        rep = json.loads(path.read_text())
+        m, fl = rep["metrics"], rep["floquet"]
+    except (ValueError, KeyError) as exc:
+        return f"<h2>Replay in MuJoCo</h2><p class='bad'>{html.escape(REPLAY_FILE)} is unreadable ({html.escape(str(exc))})</p>"
+    from ..views import style
+    from ..views.report import _img
+
+    ok = rep.get("stabilised") and rep.get("ran_all_steps")
+    rows = [("verdict", f"<span class='{'ok' if ok else 'bad'}'>{html.escape(str(rep.get('verdict')))}</span>"
+             + ("" if rep.get("ran_all_steps") else " (did not run every step)")),
+            ("steps completed", f"{_f(m['steps_completed'])} of {_f(m['steps_requested'])}"
+             + (f" (fell: {html.escape(str(m.get('fall_reason')))})" if m.get("fell") else "")
+             + (" (stalled: no touchdown for 3 step periods)" if m.get("stalled") else "")),
+            ("gains (hip/knee)", html.escape(f"Kp {rep['gains']['kp_hip']:g}/{rep['gains']['kp_knee']:g} N m/rad, "
+                                             f"Kd {rep['gains']['kd_hip']:g}/{rep['gains']['kd_knee']:g} N m s/rad "
+                                             f"({rep.get('gains_mode')})"))]
+    if m.get("settled_steps"):
+        rows += [("settled speed / step time", f"{_f(m['settled_speed_m_s'])} m/s / {_f(m['settled_step_time_s'])} s "
+                  f"(plan {_f(rep['plan']['speed_m_s'])} m/s / {_f(rep['plan']['step_period_s'])} s)"),
+                 ("joint RMS tracking error", f"{_f(1e3 * m['joint_rms_error_rad'])} mrad"),
+                 ("torque clipping", f"{_f(m['torque_clipping_time_s'])} s"),
+                 ("ground force RMS error (x, z)", f"{_f(m['grf_rms_error_x_N'])} N, {_f(m['grf_rms_error_z_N'])} N"),
+                 ("landing impulse", f"{_f(m['landing_impulse_excess_Ns'])} N s (plan {_f(m['landing_impulse_plan_Ns'])})"),
+                 ("largest friction ratio", f"{_f(m['max_friction_ratio'])} (μ = {_f(m['mu'])})"),
+                 ("largest foot slip", f"{_f(1e3 * m['max_foot_slip_m'])} mm")]
+        for k, v in m.get("energy_per_metre", {}).items():
+            rows.append((f"{html.escape(k)} per metre", f"{_f(v['sim_J_per_m'])} J/m (plan {_f(v['plan_J_per_m'])}, "
+                         f"{_f(100 * (v['ratio'] - 1), '{:+.2f}')} %)"))
+    table = "<table id='replay'>" + "".join(f"<tr><th>{html.escape(k)}</th><td style='text-align:left'>{v}</td></tr>"
+                                           for k, v in rows) + "</table>"
+    frows = ["<tr><th>controller</th><th>spectral radius</th><th>largest multipliers |λ|</th><th>stable</th></tr>"]
+    for r in fl.get("closed_loop", []) + ([fl["open_loop"]] if "open_loop" in fl else []):
+        mags = ", ".join(f"{x:.3g}" for x in r.get("multiplier_magnitudes", [])[:4])
+        frows.append(f"<tr><td>{html.escape(str(r.get('label')))}</td><td>{_f(r.get('spectral_radius'))}</td>"
+                     f"<td>{html.escape(mags)}</td><td>{'yes' if r.get('stable') else 'no'}</td></tr>")
+    ftable = "<table id='floquet'>" + "".join(frows) + "</table>"
+    img = _img(style.png_bytes(figure(rep)), "image/png", "replay tracking",
+               "MuJoCo against the plan at the same phase: joint angles and ground force, last two steps")
+    return "\n".join([
+        "<h2>Replay in MuJoCo</h2>",
+        f"<p>{html.escape(REPLAY_FILE)}: feedforward plus phase-indexed joint PD in MuJoCo (stiff, overdamped "
+        "point-foot contact); settled figures over the second half of the steps.</p>",
+        table, "<h3>Floquet multipliers (rigid model, step-to-step map)</h3>",
+        f"<p>{html.escape(str(fl.get('section', '')))}</p>", ftable, img])

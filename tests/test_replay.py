@@ -1,0 +1,296 @@
+"""gaitopt replay: the MuJoCo model against Pinocchio, the landing against the
+rigid impact map, the default gait's replay and Floquet multipliers, negative
+controls that must fail, bad input."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "egl")   # before mujoco is imported: offscreen rendering for the video test
+pytest.importorskip("mujoco")
+
+import mujoco  # noqa: E402
+
+from gaitopt.cli import main  # noqa: E402
+from gaitopt.errors import ConfigError  # noqa: E402
+from gaitopt.models.biped import FEET, JOINTS, biped_urdf  # noqa: E402
+from gaitopt.replay.controller import GAIN_SET, Controller  # noqa: E402
+from gaitopt.replay.mjcf import Contact, build_model, coordinate_map, mjcf, scale_link_mass  # noqa: E402
+from gaitopt.replay.simulate import Plan, replay  # noqa: E402
+from gaitopt.views.data import load_run  # noqa: E402
+from pin_oracle import ROBOTS, Oracle  # noqa: E402
+
+STEPS = 20
+
+
+def passes(m: dict, steps: int = STEPS) -> list[str]:
+    """The issue's acceptance checks for a replay; returns the failed ones."""
+    bad = []
+    if m["fell"] or m["stalled"] or m["steps_completed"] < steps:
+        bad.append(f"ran {m['steps_completed']} of {steps} steps")
+        return bad
+    for k in ("positive-work", "electrical"):
+        r = m["energy_per_metre"][k]["ratio"]
+        if not abs(r - 1) <= 0.03:
+            bad.append(f"{k} per metre {100 * (r - 1):+.1f} % of the plan")
+    if not m["joint_rms_error_rad"] < 0.010:
+        bad.append(f"joint RMS {m['joint_rms_error_rad'] * 1e3:.1f} mrad")
+    if not m["max_friction_ratio"] <= m["mu"] + 1e-6:
+        bad.append(f"friction ratio {m['max_friction_ratio']:.3f}")
+    if not m["max_foot_slip_m"] < 5e-3:
+        bad.append(f"slip {m['max_foot_slip_m'] * 1e3:.1f} mm")
+    return bad
+
+
+@pytest.fixture(scope="module")
+def plan(solved_dir):
+    return Plan.from_run(load_run(solved_dir))
+
+
+@pytest.fixture(scope="module")
+def replayed(solved_dir, tmp_path_factory):
+    """The default gait replayed by the product path (auto gains, replay.json)."""
+    from gaitopt.replay.command import replay_dir
+
+    d = tmp_path_factory.mktemp("replayed")
+    for f in ("robot.urdf", "trajectory.csv", "solution.json"):
+        shutil.copy(solved_dir / f, d / f)
+    rep = replay_dir(d, steps=STEPS, log=lambda *a: None)
+    return d, rep
+
+
+# ------------------------------------------------------------------ MJCF
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_mjcf_matches_pinocchio(name):
+    robot = ROBOTS[name]
+    urdf = biped_urdf(robot)
+    model = build_model(urdf, FEET.values(), gravity=robot.gravity)
+    cmap = coordinate_map(model, JOINTS)
+    data = mujoco.MjData(model)
+    oracle = Oracle(urdf, robot.gravity)
+    rng = np.random.default_rng(11)
+    M = np.zeros((model.nv, model.nv))
+    for _ in range(25):
+        q, v = rng.uniform(-1.5, 1.5, 7), rng.uniform(-4, 4, 7)
+        data.qpos[cmap.qpos], data.qvel[cmap.qvel] = q, v
+        mujoco.mj_forward(model, data)
+        mujoco.mj_fullM(model, data, M)
+        assert np.abs(M[np.ix_(cmap.qvel, cmap.qvel)] - oracle.M(q)).max() <= 1e-9
+        assert np.abs(data.qfrc_bias[cmap.qvel] - oracle.h(q, v)).max() <= 1e-9
+        for foot in FEET.values():
+            sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, foot)
+            assert np.abs(data.site_xpos[sid][[0, 2]] - oracle.foot_pos(q, foot)).max() <= 1e-12
+
+
+def test_mjcf_is_built_from_the_urdf():
+    """A changed URDF changes the model (nothing is hard-coded), and what cannot be exported is a ConfigError."""
+    urdf = biped_urdf(ROBOTS["default"])
+    heavy = build_model(scale_link_mass(urdf, "torso", 1.2), FEET.values())
+    base = build_model(urdf, FEET.values())
+    assert heavy.body("torso").mass[0] == pytest.approx(1.2 * base.body("torso").mass[0])
+    text = mjcf(urdf, FEET.values(), Contact())
+    assert 'timestep="0.0001"' in text and 'cone="elliptic"' in text and 'solref="0.0002 4.0"' in text
+    with pytest.raises(ConfigError):
+        mjcf(urdf.replace('type="revolute"', 'type="prismatic"', 1), FEET.values())
+    with pytest.raises(ConfigError):
+        mjcf("<robot", FEET.values())
+    with pytest.raises(ConfigError):
+        mjcf(urdf, ["left_toe"])
+    with pytest.raises(ConfigError):
+        Contact(timestep=-1).validate()
+
+
+# ---------------------------------------------------------------- landing
+def test_landing_matches_the_rigid_impact_map(plan):
+    """From the plan's pre-landing state: MuJoCo's landing against eq. (50),
+    both followed by the same 2 ms of pinned stance under the same torques
+    (the next step's first torques)."""
+    from gaitopt.models.dynamics import PlanarDynamics
+
+    tr = plan.traj
+    joints = plan.joints
+    q = np.array([tr["base_x"][-1], tr["base_z"][-1], tr["base_pitch"][-1]] + [tr[f"q_{j}"][-1] for j in joints])
+    v = np.array([tr["v_base_x"][-1], tr["v_base_z"][-1], tr["v_base_pitch"][-1]] + [tr[f"v_{j}"][-1] for j in joints])
+    # the torques at the start of the next step (the plan's first row, legs swapped) act after the landing
+    tau = np.array([tr[f"tau_{j}"][0] for j in joints])[plan.reference().perm_odd]
+    land = "right_foot"
+    dyn = PlanarDynamics(plan.urdf, tuple(joints), ("left_foot", land), plan.gravity)
+    assert abs(float(dyn.point_pos[land](q)[1])) < 1e-6
+    v_plus, impulse = dyn.impact(q, v, land)
+    window = 2e-3
+    # rigid: impact, then the pinned stance for the window (RK4)
+    y, fint, nsub = np.concatenate([q, v_plus]), np.zeros(2), 200
+    h = window / nsub
+    for _ in range(nsub):
+        def f(yy):
+            a, fc = dyn.forward(yy[:7], yy[7:], tau, land)
+            return np.concatenate([yy[7:], a]), fc
+        k1, f1 = f(y)
+        k2, _ = f(y + h / 2 * k1)
+        k3, _ = f(y + h / 2 * k2)
+        k4, f4 = f(y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        fint += h / 2 * (f1 + f4)
+    v_rigid = y[7:]
+    # MuJoCo
+    model = build_model(plan.urdf, ("left_foot", land), Contact(mu=plan.mu), plan.gravity)
+    cmap = coordinate_map(model, joints)
+    data = mujoco.MjData(model)
+    data.qpos[cmap.qpos], data.qvel[cmap.qvel] = q, v
+    data.ctrl[cmap.actuator] = tau
+    gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, land)
+    sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, land)
+    f6, J = np.zeros(6), 0.0
+    n_win = int(round(window / model.opt.timestep))
+    zs, vz_after, fz_min = [], [], np.inf
+    for i in range(int(round(0.01 / model.opt.timestep))):
+        mujoco.mj_step(model, data)
+        fz = 0.0
+        for c in range(data.ncon):
+            con = data.contact[c]
+            if gid in (con.geom1, con.geom2):
+                mujoco.mj_contactForce(model, data, c, f6)
+                fz += (con.frame.reshape(3, 3).T @ f6[:3])[2]
+        if i < n_win:
+            J += fz * model.opt.timestep
+        if i == n_win - 1:
+            v_mj = data.qvel[cmap.qvel].copy()
+        if i >= n_win:
+            fz_min = min(fz_min, fz)
+            zs.append(data.site_xpos[sid, 2])
+    jump = np.linalg.norm(v_plus - v)
+    err = np.linalg.norm(v_mj - v_rigid)
+    assert err <= 0.01 * jump, f"velocity error {err:.4g} vs jump {jump:.4g}"
+    impulse_mj = J - fint[1]            # the landing impulse beyond the regular stance force
+    assert impulse_mj == pytest.approx(impulse[1], rel=0.02)
+    assert fz_min > 0, "the foot lost contact after landing (rebound)"
+    assert max(zs) - min(zs) < 1e-4
+
+
+# ------------------------------------------------------ controller / rigid
+def test_casadi_controller_is_the_numpy_controller(plan):
+    from gaitopt.replay.floquet import RigidStepMap
+
+    sm = RigidStepMap(plan)
+    rng = np.random.default_rng(3)
+    q0, v0 = plan.initial_state()
+    for mode in ("phase", "open-loop"):
+        ctrl = Controller(sm.ref, GAIN_SET[1], plan.tau_limit, mode)
+        for _ in range(10):
+            q = q0 + rng.normal(0, 0.05, 7)
+            q[0] = rng.uniform(sm.ref.p0, sm.ref.p1)
+            v = v0 + rng.normal(0, 0.3, 7)
+            t = rng.uniform(0, plan.T)
+            expect = ctrl.torque(q, v, q[0], t, False)[0]
+            assert np.abs(sm.torque(q, v, t, ctrl) - expect).max() < 1e-8
+
+
+# ----------------------------------------------------------- default gait
+def test_default_gait_replays_and_is_stable(replayed):
+    d, rep = replayed
+    m = rep["metrics"]
+    assert passes(m) == [], passes(m)
+    fl = rep["floquet"]
+    radii = [r["spectral_radius"] for r in fl["closed_loop"]]
+    assert rep["stabilised"] and rep["ran_all_steps"]
+    assert fl["closed_loop"][fl["chosen"]]["spectral_radius"] == min(radii) < 1
+    assert rep["gains"] == fl["closed_loop"][fl["chosen"]]["gains"]
+    assert fl["open_loop"]["spectral_radius"] > 10          # the bare optimal gait is violently unstable
+    assert len(fl["closed_loop"][fl["chosen"]]["multipliers"]) == 10
+    assert abs(m["settled_speed_m_s"] - 1.0) < 0.1
+    on_disk = json.loads((d / "replay.json").read_text())
+    assert on_disk["verdict"] == "stabilised by phase-based PD"
+    assert not list(d.glob(".replay.json.*"))          # no temporary file left behind
+
+
+def test_report_includes_the_replay(replayed):
+    from gaitopt.views.report import write_report
+
+    d, _ = replayed
+    text = write_report(d).read_text()
+    assert "Replay in MuJoCo" in text and "Floquet" in text
+    assert 'alt="replay tracking"' in text
+
+
+# ------------------------------------------------------- negative controls
+@pytest.mark.parametrize("case", ["open-loop", "clock", "half-torque", "heavy-torso"])
+def test_negative_controls_fail(plan, replayed, case):
+    """What should not work does not pass the checks (with the gains chosen for the default)."""
+    from gaitopt.replay.controller import Gains
+
+    gains = Gains(**replayed[1]["gains"])
+    kw = {"open-loop": dict(mode="open-loop"), "clock": dict(mode="clock"),
+          "half-torque": dict(torque_scale=0.5),
+          "heavy-torso": dict(model_urdf=scale_link_mass(plan.urdf, "torso", 1.2))}[case]
+    m = replay(plan, STEPS, gains, **kw).metrics
+    failed = passes(m)
+    assert failed, f"{case} passed every check"
+    if case in ("open-loop", "clock"):
+        assert (m["fell"] or m["stalled"]) and m["steps_completed"] < 8
+
+
+def test_no_gain_that_stabilises_is_an_honest_exit_1(replayed, capsys):
+    d, _ = replayed
+    rc = main(["replay", str(d), "--steps", "2", "--gains", "0,0,0,0"])
+    out = capsys.readouterr().out
+    assert rc == 1
+    assert "not stabilised by phase-based PD" in out
+
+
+# --------------------------------------------------------------- bad input
+def test_bad_input_is_one_line_exit_2(tmp_path, solved_dir, capsys):
+    assert main(["replay", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "missing" in err
+    d = tmp_path / "unverified"
+    d.mkdir()
+    for f in ("robot.urdf", "trajectory.csv", "solution.json"):
+        shutil.copy(solved_dir / f, d / f)
+    sol = json.loads((d / "solution.json").read_text())
+    sol["verified"], sol["failed_checks"] = False, ["energy_balance_residual_W"]
+    (d / "solution.json").write_text(json.dumps(sol))
+    assert main(["replay", str(d)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--force" in err
+    e = tmp_path / "prismatic"
+    shutil.copytree(solved_dir, e)
+    (e / "robot.urdf").write_text((e / "robot.urdf").read_text().replace('type="revolute"', 'type="prismatic"', 1))
+    assert main(["replay", str(e)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "prismatic" in err
+    assert main(["replay", str(solved_dir), "--video", "x.avi"]) == 2
+    assert main(["replay", str(solved_dir), "--solref", "-1", "4"]) == 2
+    capsys.readouterr()
+
+
+def test_force_replays_an_unverified_solution(tmp_path, solved_dir, capsys):
+    d = tmp_path / "unverified"
+    shutil.copytree(solved_dir, d)
+    sol = json.loads((d / "solution.json").read_text())
+    sol["verified"], sol["failed_checks"] = False, ["energy_balance_residual_W"]
+    (d / "solution.json").write_text(json.dumps(sol))
+    rc = main(["replay", str(d), "--force", "--steps", "2", "--gains", "3000,1500,120,60"])
+    out = capsys.readouterr().out
+    assert "--force" in out and rc == 0
+    assert json.loads((d / "replay.json").read_text())["forced"] is True
+
+
+# ------------------------------------------------------------------ video
+def test_video_gif(plan, tmp_path):
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    try:
+        r = mujoco.Renderer(build_model(plan.urdf, FEET.values()), 64, 64)
+        r.close()
+    except Exception as exc:  # noqa: BLE001 - any GL failure means: no offscreen backend here
+        pytest.skip(f"no offscreen OpenGL backend (MUJOCO_GL={os.environ.get('MUJOCO_GL')}): {exc}")
+    path = tmp_path / "run.gif"
+    replay(plan, 1, GAIN_SET[2], video=str(path), fps=20)
+    import imageio.v2 as imageio
+
+    frames = imageio.mimread(path)
+    assert len(frames) >= 8 and frames[0].shape[:2] == (320, 480)
+    assert np.std(frames[0]) > 5                    # not a blank image
