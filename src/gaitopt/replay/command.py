@@ -93,7 +93,7 @@ def parse_gains(text: str):
 
 
 def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool = False, gains="auto",
-               contact=None, floquet_h: float = 1e-3, write: bool = True, log=print) -> dict:
+               contact=None, floquet_h: float = 1e-3, write: bool = True, log=print, fps: float = 30.0) -> dict:
     """Replay DIR's solution; returns (and writes to DIR/replay.json) the report."""
     from ..views.data import load_run
     from .controller import GAIN_SET, Gains
@@ -118,7 +118,7 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     gain_set = GAIN_SET if gains == "auto" else (gains if isinstance(gains, Gains) else parse_gains(gains),)
     fl = floquet(plan, gain_set, h=floquet_h)
     chosen = gain_set[fl["chosen"]]
-    res = replay(plan, steps, chosen, contact, video=video)
+    res = replay(plan, steps, chosen, contact, video=video, fps=fps)
     m = res.metrics
     out = {
         "format": "gaitopt-replay/1",
@@ -179,6 +179,8 @@ def cmd_replay(args) -> int:
         if not str(args.video).lower().endswith((".mp4", ".gif")):
             raise ConfigError("--video", f"got {args.video!r}; must end in .mp4 or .gif")
         os.environ.setdefault("MUJOCO_GL", "egl")
+        if not args.fps > 0:
+            raise ConfigError("--fps", f"got {args.fps}; must be positive")
     gains = args.gains if args.gains == "auto" else parse_gains(args.gains)
     from ..views.data import load_run
     mu = args.mu
@@ -191,7 +193,8 @@ def cmd_replay(args) -> int:
                       solimp=tuple(args.solimp), impratio=args.impratio, cone=args.cone,
                       foot_radius=args.foot_radius, mu=mu)
     contact.validate()
-    rep = replay_dir(args.dir, steps=args.steps, video=args.video, force=args.force, gains=gains, contact=contact)
+    rep = replay_dir(args.dir, steps=args.steps, video=args.video, force=args.force, gains=gains, contact=contact,
+                     fps=args.fps)
     for line in summary_lines(rep):
         print(line)
     print(f"wrote {Path(args.dir) / REPLAY_FILE}" + (f", {args.video}" if args.video else ""))
@@ -224,6 +227,7 @@ def register(sub) -> None:
     p.add_argument("--steps", type=_positive_int, default=20, help="steps to run (default: 20)")
     p.add_argument("--video", metavar="FILE", help="also render FILE.mp4 or FILE.gif offscreen (MUJOCO_GL=egl "
                    "unless set), camera following the robot")
+    p.add_argument("--fps", type=float, default=30.0, help="video frames per second of simulated time (default: 30)")
     p.add_argument("--force", action="store_true", help="replay an unconverged or unverified solution")
     p.add_argument("--gains", default="auto", help="'auto' (default: the smallest Floquet spectral radius among "
                    "Kp 600/300, 1500/600, 3000/1500 N m/rad with Kd 24/12, 60/25, 120/60 N m s/rad, hip/knee) or "

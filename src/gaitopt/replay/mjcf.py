@@ -136,6 +136,15 @@ def _vec(v) -> str:
     return " ".join(_n(c) for c in v)
 
 
+def _colour(link: str) -> str:
+    """Left leg blue, right leg red, the rest dark grey (the views' colours)."""
+    if "left" in link:
+        return ".12 .31 .61 1"
+    if "right" in link:
+        return ".7 .09 .17 1"
+    return ".2 .2 .2 1"
+
+
 def parse_urdf(urdf: str):
     """(links by name, joints, root link name) of a URDF text."""
     try:
@@ -207,7 +216,8 @@ def mjcf(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, n
            f'<option timestep="{_n(contact.timestep)}" gravity="0 0 {_n(-gravity)}" cone="{contact.cone}" '
            f'impratio="{_n(contact.impratio)}"/>',
            '<visual><global offwidth="1280" offheight="720"/></visual>',
-           '<asset><texture name="grid" type="2d" builtin="checker" rgb1=".85 .85 .85" rgb2=".7 .7 .7" '
+           '<asset><texture type="skybox" builtin="gradient" rgb1=".95 .96 1" rgb2=".7 .76 .85" width="256" '
+           'height="256"/><texture name="grid" type="2d" builtin="checker" rgb1=".85 .85 .85" rgb2=".7 .7 .7" '
            'width="512" height="512"/><material name="grid" texture="grid" texrepeat="40 40"/></asset>',
            '<worldbody>',
            '<light name="sun" pos="0 -3 4" dir="0 1 -1" directional="true"/>',
@@ -232,7 +242,7 @@ def mjcf(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, n
                        f'fullinertia="{_vec(_body_inertia(L))}"/>')
         for k, (a, b) in enumerate(L.segments):
             out.append(f'{pad}  <geom name="{link}_seg{k}" type="capsule" fromto="{_vec(a)} {_vec(b)}" size="0.02" '
-                       'contype="0" conaffinity="0" group="1" rgba=".3 .45 .7 1"/>')
+                       f'contype="0" conaffinity="0" group="1" rgba="{_colour(link)}"/>')
             out.append(f'{pad}  <site name="{link}_seg{k}_a" pos="{_vec(a)}" size="0.005"/>')
             out.append(f'{pad}  <site name="{link}_seg{k}_b" pos="{_vec(b)}" size="0.005"/>')
         if link in feet:
