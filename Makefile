@@ -23,6 +23,7 @@ figures: $(STAMP)
 	$(BIN)/gaitopt plot out/figures --out docs/figures --formats png --dpi 100 --steps 2
 	$(BIN)/gaitopt snapshots out/figures --out docs/figures --formats png --dpi 100
 	$(BIN)/gaitopt animate out/figures --out docs/figures --dpi 80 --no-mp4
+	$(BIN)/gaitopt replay out/figures --steps 6 --fps 20 --video docs/figures/replay.gif
 	$(BIN)/gaitopt report out/figures
 
 test: $(STAMP)
