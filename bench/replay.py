@@ -76,8 +76,10 @@ def main() -> None:
         for g, r in zip(GAIN_SET, fl["closed_loop"]):
             m = replay(plan, args.steps, g).metrics
             mj[g] = m
+            cyc = {1: "one-step cycle", 2: "two-step cycle (limp)"}.get(m.get("cycle_steps"), "no regular cycle")
             per_gain.append((name, g.label(), r["spectral_radius"], m["steps_completed"],
-                             "fell" if m["fell"] else "stalled" if m["stalled"] else "ran"))
+                             "fell" if m["fell"] else "stalled" if m["stalled"] else f"ran, {cyc}",
+                             f"{1e3 * m['joint_rms_error_rad']:.3g}" if m.get("settled_steps") else "–"))
         m = mj[chosen]
         walls = [m["wall_time_s"]]
         for _ in range(args.runs - 1):
@@ -103,8 +105,9 @@ def main() -> None:
         "joint RMS [mrad] | friction ratio | slip [mm] |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|", *rows, "",
         "Every gain set: Floquet spectral radius (rigid model) against what MuJoCo did.", "",
-        "| case | gains | spectral radius | MuJoCo steps run | outcome |", "|---|---|---|---|---|",
-        *[f"| {c} | {g} | {r:.3g} | {s} | {o} |" for c, g, r, s, o in per_gain], "",
+        "| case | gains | spectral radius | MuJoCo steps run | outcome | joint RMS [mrad] |",
+        "|---|---|---|---|---|---|",
+        *[f"| {c} | {g} | {r:.3g} | {s} | {o} | {e} |" for c, g, r, s, o, e in per_gain], "",
         f"Time of a {args.steps}-step replay with the chosen gains (MuJoCo physics + controller + logging, "
         f"median of {args.runs} runs), and of the Floquet analysis (3 gain sets + open loop):", "",
         "| case | physics steps | replay wall time [s] (median) | runs [s] | µs per physics step | Floquet [s] |",

@@ -202,6 +202,7 @@ def test_default_gait_replays_and_is_stable(replayed):
     assert fl["open_loop"]["spectral_radius"] > 10          # the bare optimal gait is violently unstable
     assert len(fl["closed_loop"][fl["chosen"]]["multipliers"]) == 10
     assert abs(m["settled_speed_m_s"] - 1.0) < 0.1
+    assert m["cycle_steps"] == 1
     on_disk = json.loads((d / "replay.json").read_text())
     assert on_disk["verdict"] == "stabilised by phase-based PD"
     assert not list(d.glob(".replay.json.*"))          # no temporary file left behind
@@ -226,11 +227,22 @@ def test_negative_controls_fail(plan, replayed, case):
     kw = {"open-loop": dict(mode="open-loop"), "clock": dict(mode="clock"),
           "half-torque": dict(torque_scale=0.5),
           "heavy-torso": dict(model_urdf=scale_link_mass(plan.urdf, "torso", 1.2))}[case]
-    m = replay(plan, STEPS, gains, **kw).metrics
-    failed = passes(m)
+    steps = 10 if case in ("half-torque", "heavy-torso") else STEPS   # enough settled steps to see the energy
+    m = replay(plan, steps, gains, **kw).metrics
+    failed = passes(m, steps)
     assert failed, f"{case} passed every check"
     if case in ("open-loop", "clock"):
         assert (m["fell"] or m["stalled"]) and m["steps_completed"] < 8
+
+
+def test_a_multiplier_below_minus_one_is_a_limp_in_mujoco(plan, replayed):
+    """Kp 600/300 on the default gait: the rigid model's multiplier near −2 says the one-step
+    cycle is unstable by period doubling, and MuJoCo indeed settles on a two-step limp."""
+    r = replayed[1]["floquet"]["closed_loop"][0]
+    assert r["gains"] == GAIN_SET[0].__dict__
+    assert r["multipliers"][0][0] < -1 and abs(r["multipliers"][0][1]) < 1e-9
+    m = replay(plan, STEPS, GAIN_SET[0]).metrics
+    assert m["cycle_steps"] == 2 and passes(m)
 
 
 def test_no_gain_that_stabilises_is_an_honest_exit_1(replayed, capsys):
@@ -294,3 +306,16 @@ def test_video_gif(plan, tmp_path):
     frames = imageio.mimread(path)
     assert len(frames) >= 8 and frames[0].shape[:2] == (320, 480)
     assert np.std(frames[0]) > 5                    # not a blank image
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["mu=0.5", "noise 2 mrad", "push +100 N", "push -100 N"])
+def test_study_gains_survive_disturbances(plan, case):
+    """The study's recipe (Kp 1500/600, Kd 60/25) on the default gait survives μ = 0.5,
+    2 mrad of angle noise and ±100 N pushes of 0.1 s (the auto-chosen, stiffer gains do
+    not survive the backward push: see the README)."""
+    kw = {"mu=0.5": dict(contact=Contact(mu=0.5)), "noise 2 mrad": dict(angle_noise=2e-3),
+          "push +100 N": dict(push=(3.0, 0.1, 100.0)), "push -100 N": dict(push=(3.0, 0.1, -100.0))}[case]
+    m = replay(plan, STEPS, GAIN_SET[1], **kw).metrics
+    assert not m["fell"] and not m["stalled"] and m["steps_completed"] == STEPS
+    assert m["max_friction_ratio"] <= m["mu"] + 1e-6

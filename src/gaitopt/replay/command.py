@@ -93,7 +93,8 @@ def parse_gains(text: str):
 
 
 def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool = False, gains="auto",
-               contact=None, floquet_h: float = 1e-3, write: bool = True, log=print, fps: float = 30.0) -> dict:
+               contact=None, floquet_h: float = 5e-4, write: bool = True, log=print, fps: float = 30.0,
+               push=None, angle_noise: float = 0.0) -> dict:
     """Replay DIR's solution; returns (and writes to DIR/replay.json) the report."""
     from ..views.data import load_run
     from .controller import GAIN_SET, Gains
@@ -118,7 +119,7 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     gain_set = GAIN_SET if gains == "auto" else (gains if isinstance(gains, Gains) else parse_gains(gains),)
     fl = floquet(plan, gain_set, h=floquet_h)
     chosen = gain_set[fl["chosen"]]
-    res = replay(plan, steps, chosen, contact, video=video, fps=fps)
+    res = replay(plan, steps, chosen, contact, video=video, fps=fps, push=push, angle_noise=angle_noise)
     m = res.metrics
     out = {
         "format": "gaitopt-replay/1",
@@ -158,6 +159,8 @@ def summary_lines(rep: dict) -> list[str]:
         lines.append(f"settled (steps {m['settled_from_step']}-{m['steps_completed']}): speed "
                      f"{m['settled_speed_m_s']:.4g} m/s (plan {rep['plan']['speed_m_s']:.4g}), step time "
                      f"{m['settled_step_time_s']:.4g} s (plan {rep['plan']['step_period_s']:.4g})")
+        cyc = {1: "a one-step cycle", 2: "a two-step cycle (limping)"}.get(m.get("cycle_steps"), "no regular cycle")
+        lines.append(f"  settled on {cyc}; settled step times within {1e3 * m['settled_step_time_range_s']:.3g} ms")
         lines.append(f"joint RMS tracking error {m['joint_rms_error_rad'] * 1e3:.3g} mrad; torque clipped "
                      f"{m['torque_clipping_time_s']:.3g} s ({100 * m['torque_clipping_fraction']:.2g} % of the time)")
         for k, v in e.items():
@@ -193,8 +196,18 @@ def cmd_replay(args) -> int:
                       solimp=tuple(args.solimp), impratio=args.impratio, cone=args.cone,
                       foot_radius=args.foot_radius, mu=mu)
     contact.validate()
+    push = None
+    if args.push:
+        try:
+            push = tuple(float(x) for x in args.push.split(","))
+        except ValueError:
+            push = ()
+        if len(push) != 3 or not (push[0] >= 0 and push[1] > 0 and np.isfinite(push[2])):
+            raise ConfigError("--push", f"got {args.push!r}; expected T0,DURATION,FORCE (s, s, N)")
+    if not (np.isfinite(args.angle_noise) and args.angle_noise >= 0):
+        raise ConfigError("--angle-noise", f"got {args.angle_noise}; must be >= 0 rad")
     rep = replay_dir(args.dir, steps=args.steps, video=args.video, force=args.force, gains=gains, contact=contact,
-                     fps=args.fps)
+                     fps=args.fps, push=push, angle_noise=args.angle_noise)
     for line in summary_lines(rep):
         print(line)
     print(f"wrote {Path(args.dir) / REPLAY_FILE}" + (f", {args.video}" if args.video else ""))
@@ -243,6 +256,10 @@ def register(sub) -> None:
                    "elliptic)")
     p.add_argument("--foot-radius", type=float, default=0.002, help="radius of the foot spheres in m (default: 0.002)")
     p.add_argument("--mu", type=float, default=None, help="friction coefficient (default: the solution's mu)")
+    p.add_argument("--push", metavar="T0,DURATION,FORCE", help="push the torso horizontally with FORCE N from T0 s "
+                   "for DURATION s (e.g. 3,0.1,100; negative pushes backward)")
+    p.add_argument("--angle-noise", type=float, default=0.0, metavar="RAD",
+                   help="standard deviation of the noise on the joint angles the controller measures (default: 0)")
     p.set_defaults(func=cmd_replay)
 
 

@@ -11,7 +11,9 @@ The legs swap at the actual touchdown (the simulator tells the controller);
 on odd steps every joint follows its mirror joint's reference.  The velocity
 reference is scaled by the actual over the planned forward speed, so a gait
 that runs a bit slower is not braked by the D term.  Beyond the plan's last
-phase (a late touchdown) the reference holds its final value.
+phase (a late touchdown) the reference continues linearly for 10 % of the
+step (so that the step map is smooth at the orbit, whose touchdown is
+exactly at the last phase), then holds.
 
 Negative controls use the same tables: ``mode="clock"`` indexes them by time
 (t mod T, legs swapped every T), ``mode="open-loop"`` applies τ_ff(t) only.
@@ -25,6 +27,39 @@ import numpy as np
 from ..errors import ConfigError
 
 MODES = ("phase", "clock", "open-loop")
+EXTEND = 0.1   # the reference continues linearly for 10 % of the step beyond both ends, then holds
+
+
+def _hermite(tq, t, y, dy):
+    """Cubic Hermite interpolation of samples (t, y, dy/dt) at tq (inside [t0, t1])."""
+    i = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, len(t) - 2)
+    h = t[i + 1] - t[i]
+    s = (tq - t[i]) / h
+    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    return h00 * y[i] + h10 * h * dy[i] + h01 * y[i + 1] + h11 * h * dy[i + 1]
+
+
+def _channel(tq, t, y, dy):
+    """A reference channel at times tq: Hermite with its derivative dy (linear if None),
+    continued linearly (with the end derivative) outside [t0, t1]."""
+    inside = np.clip(tq, t[0], t[-1])
+    if dy is None:
+        out = np.interp(inside, t, y)
+        d0, d1 = (y[1] - y[0]) / (t[1] - t[0]), (y[-1] - y[-2]) / (t[-1] - t[-2])
+    else:
+        out = _hermite(inside, t, y, dy)
+        d0, d1 = dy[0], dy[-1]
+    out = out + np.where(tq < t[0], (tq - t[0]) * d0, 0.0) + np.where(tq > t[-1], (tq - t[-1]) * d1, 0.0)
+    return out
+
+
+def _extrap(xq, x, y):
+    """np.interp with linear extrapolation from the end intervals."""
+    out = np.interp(xq, x, y)
+    lo, hi = xq < x[0], xq > x[-1]
+    out[lo] = y[0] + (xq[lo] - x[0]) * (y[1] - y[0]) / (x[1] - x[0])
+    out[hi] = y[-1] + (xq[hi] - x[-1]) * (y[-1] - y[-2]) / (x[-1] - x[-2])
+    return out
 
 
 @dataclass(frozen=True)
@@ -62,7 +97,7 @@ class Reference:
     (joints in the solution's order, for the solution's stance foot)."""
 
     def __init__(self, traj: dict, joints, mirror: dict, step_length: float, step_period: float,
-                 samples: int = 4000):
+                 samples: int = 20000):
         self.joints = list(joints)
         n = self.n = len(self.joints)
         self.S, self.T = float(step_length), float(step_period)
@@ -80,14 +115,28 @@ class Reference:
         self.t_plan, self.x_plan, self.data_plan = t, x, data
         self.p0, self.p1 = float(x[0]), float(x[-1])
         self.t1 = float(t[-1])
-        # uniform tables (linear interpolation of the samples)
-        self._pg = np.linspace(self.p0, self.p1, samples)
-        tp = np.interp(self._pg, x, t)
-        self.tab_p = np.array([np.interp(tp, t, data[:, c]) for c in range(data.shape[1])]).T.copy()
-        self._tg = np.linspace(0.0, self.t1, samples)
-        self.tab_t = np.array([np.interp(self._tg, t, data[:, c]) for c in range(data.shape[1])]).T.copy()
-        self._dp = (self.p1 - self.p0) / (samples - 1)
-        self._dt = self.t1 / (samples - 1)
+        # Smooth (C¹) reference: cubic Hermite through the samples with the plan's own derivatives
+        # (q with v, v with a, base x with its speed), torques and ground force linear (the plan's
+        # torques are piecewise linear).  A reference with a kink at every sample makes PD torques
+        # with a kink at every sample, which spoils the integration of the rigid model.
+        # Both ends are extended linearly by EXTEND of the step: touchdown on the orbit is exactly
+        # at the plan's last phase, and a reference held constant there would put a kink in the
+        # step map right on the orbit.  Tables are uniform and fine, read by linear interpolation.
+        deriv = ([traj.get(f"v_{j}") for j in self.joints] + [traj.get(f"a_{j}") for j in self.joints]
+                 + [None] * n + [traj.get("a_base_x"), None, None])
+        dv = [None if d is None else np.asarray(d, float)[keep] for d in deriv]
+        vx = np.asarray(traj["v_base_x"], float)[keep]
+        mp, mt = EXTEND * (self.p1 - self.p0), EXTEND * self.t1
+        self.pe0, self.pe1, self.te0, self.te1 = self.p0 - mp, self.p1 + mp, -mt, self.t1 + mt
+        tf = np.linspace(0.0, self.t1, 8 * samples + 1)
+        xf = _hermite(tf, t, x, vx)
+        self._pg = np.linspace(self.pe0, self.pe1, samples)
+        tp = _extrap(self._pg, xf, tf)        # the plan's time at each phase (extrapolated linearly)
+        self._tg = np.linspace(self.te0, self.te1, samples)
+        self.tab_p = np.array([_channel(tp, t, data[:, c], dv[c]) for c in range(data.shape[1])]).T.copy()
+        self.tab_t = np.array([_channel(self._tg, t, data[:, c], dv[c]) for c in range(data.shape[1])]).T.copy()
+        self._dp = (self.pe1 - self.pe0) / (samples - 1)
+        self._dt = (self.te1 - self.te0) / (samples - 1)
         self._nm1 = samples - 1
         # mirror permutation: on odd steps joint i follows plan column perm[i]
         idx = {j: i for i, j in enumerate(self.joints)}
@@ -106,10 +155,10 @@ class Reference:
         return tab[i] * (1.0 - f) + tab[i + 1] * f
 
     def at_phase(self, p: float) -> np.ndarray:
-        return self._lookup(self.tab_p, (p - self.p0) / self._dp, self._nm1)
+        return self._lookup(self.tab_p, (p - self.pe0) / self._dp, self._nm1)
 
     def at_time(self, t: float) -> np.ndarray:
-        return self._lookup(self.tab_t, t / self._dt, self._nm1)
+        return self._lookup(self.tab_t, (t - self.te0) / self._dt, self._nm1)
 
     def phase_of_time(self, t) -> np.ndarray:
         return np.interp(t, self.t_plan, self.x_plan)

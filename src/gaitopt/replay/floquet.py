@@ -23,8 +23,12 @@ four are removed:
 
 What remains, ``(pitch, joint angles, pitch rate, joint rates)``, ten
 numbers for the five-link biped, is the argument of the map.  Its Jacobian
-at the fixed point (found by Newton from the plan's initial state) comes from
-central finite differences, and its eigenvalues are the Floquet multipliers.
+at the fixed point (found by chord-Newton from the plan's initial state)
+comes from forward differences (1e-6), and its eigenvalues are the Floquet
+multipliers.  With the default RK4 step h = 5e-4 s the largest multiplier
+of the default gait is within about 0.01 of its h → 0 value (h = 1e-3,
+5e-4, 2.5e-4 s give 0.81, 0.84, 0.85 for Kp 1500/600 at the plan's state:
+the piecewise-linear feedforward torques limit RK4's order).
 The gait is stable (locally, for this controller) when all lie inside the
 unit circle.
 
@@ -42,6 +46,9 @@ from ..errors import GaitoptError
 from ..models.dynamics import PlanarDynamics
 from .controller import GAIN_SET, Controller, Gains
 from .simulate import Plan, other_foot
+
+
+BLOCK = 16   # RK4 steps per casadi call
 
 
 class StepFailed(GaitoptError):
@@ -70,7 +77,7 @@ class FloquetResult:
 class RigidStepMap:
     """The closed-loop (or open-loop) step map of the rigid model."""
 
-    def __init__(self, plan: Plan, h: float = 1e-3):
+    def __init__(self, plan: Plan, h: float = 5e-4):
         self.plan, self.h = plan, float(h)
         self.stance, self.swing = plan.stance_foot, other_foot(plan.stance_foot)
         self.dyn = PlanarDynamics(plan.urdf, tuple(plan.joints), (self.stance, self.swing), plan.gravity)
@@ -121,8 +128,8 @@ class RigidStepMap:
 
         def torque(yy, tc):
             q, v = yy[:nq], yy[nq:]
-            rp = tp(cs.fmin(cs.fmax(q[0], ref.p0), ref.p1))
-            rt = tt(cs.fmin(cs.fmax(tc, 0.0), ref.t1))
+            rp = tp(cs.fmin(cs.fmax(q[0], ref.pe0), ref.pe1))
+            rt = tt(cs.fmin(cs.fmax(tc, ref.te0), ref.te1))
             row = phase * rp + (1 - phase) * rt
             q_ref, v_ref, ff, vx = row[:n], row[n:2 * n], row[2 * n:3 * n], row[3 * n]
             v_ref = v_ref * (phase * v[0] / vx + (1 - phase))
@@ -152,10 +159,15 @@ class RigidStepMap:
             else:
                 g = self.dyn.point_pos[self.swing](y1[:nq])[1]
             f = cs.Function("rk4_stance" if stance else "rk4_flight", [y, t, h, par], [y1, g])
+            # BLOCK steps in one call: state and time accumulated, guard after each step
+            yt = cs.SX.sym("yt", 2 * nq + 1)
+            y1b, gb = f(yt[:-1], yt[-1], h, par)
+            blk = cs.Function("one", [yt, h, par], [cs.vertcat(y1b, yt[-1] + h), gb]).mapaccum(
+                "block", BLOCK, [0], [0])
             if stance:
-                self._rk_s = f
+                self._rk_s, self._block_s = f, blk
             else:
-                self._rk_f = f
+                self._rk_f, self._block_f = f, blk
 
     @staticmethod
     def params(ctrl: Controller) -> np.ndarray:
@@ -190,31 +202,33 @@ class RigidStepMap:
         yt, _ = self._rk4(y, t, th * self.h, par, stance)
         return yt, t + th * self.h
 
+    def _phase(self, y, t, g0, par, stance: bool):
+        """Integrate until the phase's event; returns (y, t) at the event."""
+        blk = self._block_s if stance else self._block_f
+        tmax = 3 * self.plan.T
+        t_on = 0.5 * self.t_lo
+        while True:
+            Y, G = blk(np.concatenate([y, [t]]), self.h, par)
+            Y, G = np.array(Y), np.array(G).ravel()
+            for k in range(BLOCK):
+                yk, tk, gk = Y[:-1, k], Y[-1, k], G[k]
+                hit = (gk < 0 <= g0 and tk > t_on) if stance else (gk <= 0 < g0)
+                if hit:
+                    return self._locate(y, t, g0, gk, par, stance)
+                y, t, g0 = yk, tk, gk
+            if t > tmax or not np.all(np.isfinite(y)):
+                raise StepFailed("no lift-off in the rigid model" if stance else "no touchdown in the rigid model")
+
     def step(self, z, ctrl: Controller):
         """One step from section point z: (z', step time)."""
         par = self.params(ctrl)
         q, v = self.full_state(z)
-        y, t = np.concatenate([q, v]), 0.0
+        y = np.concatenate([q, v])
         nq = self.nq
-        g0 = float(self._rk_s(y, t, 0.0, par)[1])
-        tmax = 3 * self.plan.T
-        while True:   # stance: lift-off when the pinned foot would need to pull
-            y1, g1 = self._rk4(y, t, self.h, par, True)
-            if t + self.h > 0.5 * self.t_lo and g1 < 0 <= g0:
-                y, t = self._locate(y, t, g0, g1, par, True)
-                break
-            y, t, g0 = y1, t + self.h, g1
-            if t > tmax or not np.all(np.isfinite(y)):
-                raise StepFailed("no lift-off in the rigid model")
-        g0 = float(self.dyn.point_pos[self.swing](y[:nq])[1])
-        while True:   # flight: touchdown of the swing foot
-            y1, g1 = self._rk4(y, t, self.h, par, False)
-            if g1 <= 0 < g0:
-                y, t = self._locate(y, t, g0, g1, par, False)
-                break
-            y, t, g0 = y1, t + self.h, g1
-            if t > tmax or not np.all(np.isfinite(y)):
-                raise StepFailed("no touchdown in the rigid model")
+        # stance: lift-off when the pinned foot would have to pull (f_z < 0), from half the planned stance on
+        y, t = self._phase(y, 0.0, float(self._rk_s(y, 0.0, 0.0, par)[1]), par, True)
+        # flight: touchdown of the swing foot
+        y, t = self._phase(y, t, float(self.dyn.point_pos[self.swing](y[:nq])[1]), par, False)
         q, v = y[:nq], y[nq:]
         v_plus, _ = self.dyn.impact(q, v, self.swing)
         foot = np.array(self.dyn.point_pos[self.swing](q)).ravel()
@@ -222,42 +236,49 @@ class RigidStepMap:
         q2[:2] -= foot
         return self.section(q2, self.K @ v_plus), t
 
-    def jacobian(self, z, ctrl, eps: float = 1e-6):
+    def jacobian(self, z, ctrl, eps: float = 1e-6, P=None):
+        """Forward differences of the step map at z (P = the map at z, if known)."""
+        P = self.step(z, ctrl)[0] if P is None else P
         cols = []
         for i in range(len(z)):
             e = np.zeros(len(z))
             e[i] = eps
-            cols.append((self.step(z + e, ctrl)[0] - self.step(z - e, ctrl)[0]) / (2 * eps))
+            cols.append((self.step(z + e, ctrl)[0] - P) / eps)
         return np.array(cols).T
 
-    def analyse(self, ctrl: Controller, newton: int = 10, tol: float = 1e-10) -> FloquetResult:
-        """Fixed point by chord-Newton from the plan's state (the Jacobian
-        at the plan's state), then the multipliers at the fixed point."""
+    def analyse(self, ctrl: Controller, newton: int = 12, tol: float = 1e-10) -> FloquetResult:
+        """Fixed point by Newton from the plan's state (chord steps with the
+        last Jacobian, refreshed when a step does not reduce the residual),
+        then the multipliers: the eigenvalues of the Jacobian at that point."""
         z = self.plan_point()
         P, T = self.step(z, ctrl)
-        A0 = self.jacobian(z, ctrl)
-        Ainv = np.linalg.pinv(A0 - np.eye(len(z)))
-        it = 0
+        A = self.jacobian(z, ctrl, P=P)
+        fresh, it = True, 0
         for it in range(1, newton + 1):
             r = P - z
             if np.linalg.norm(r) < tol:
                 break
-            zn = z - Ainv @ r
             try:
+                zn = z - np.linalg.solve(A - np.eye(len(z)), r)
                 Pn, Tn = self.step(zn, ctrl)
-            except StepFailed:
-                break
-            if np.linalg.norm(Pn - zn) >= np.linalg.norm(r):
-                break
-            z, P, T = zn, Pn, Tn
-        A = self.jacobian(z, ctrl) if it > 1 else A0
+                better = np.linalg.norm(Pn - zn) < np.linalg.norm(r)
+            except (StepFailed, np.linalg.LinAlgError):
+                better = False
+            if better:
+                z, P, T, fresh = zn, Pn, Tn, False
+            elif fresh:
+                break                      # a fresh Jacobian did not help either: stop here
+            else:
+                A, fresh = self.jacobian(z, ctrl, P=P), True
+        if not fresh:
+            A = self.jacobian(z, ctrl, P=P)
         mult = np.linalg.eigvals(A)
         mult = mult[np.argsort(-np.abs(mult))]
         return FloquetResult(None if ctrl.mode == "open-loop" else ctrl.gains, mult, float(np.max(np.abs(mult))),
                              float(np.linalg.norm(P - z)), it, float(T))
 
 
-def floquet(plan: Plan, gain_set=GAIN_SET, h: float = 1e-3, open_loop: bool = True) -> dict:
+def floquet(plan: Plan, gain_set=GAIN_SET, h: float = 5e-4, open_loop: bool = True) -> dict:
     """Multipliers for each gain set and open loop; the chosen gains (the
     smallest spectral radius), and whether any of them stabilises the gait."""
     sm = RigidStepMap(plan, h)

@@ -73,6 +73,8 @@ def section(directory) -> str:
     if m.get("settled_steps"):
         rows += [("settled speed / step time", f"{_f(m['settled_speed_m_s'])} m/s / {_f(m['settled_step_time_s'])} s "
                   f"(plan {_f(rep['plan']['speed_m_s'])} m/s / {_f(rep['plan']['step_period_s'])} s)"),
+                 ("settled cycle", html.escape({1: "one step", 2: "two steps (limping)"}.get(m.get("cycle_steps"),
+                                                                                           "none (irregular)"))),
                  ("joint RMS tracking error", f"{_f(1e3 * m['joint_rms_error_rad'])} mrad"),
                  ("torque clipping", f"{_f(m['torque_clipping_time_s'])} s"),
                  ("ground force RMS error (x, z)", f"{_f(m['grf_rms_error_x_N'])} N, {_f(m['grf_rms_error_z_N'])} N"),

@@ -13,7 +13,9 @@ second half of the steps completed) unless said otherwise:
   i.e. torso or knee on the ground, or the base below half its planned
   lowest height) or a stall (no touchdown for ``STALL_STEPS`` step periods);
 - settled speed = base distance / time between the touchdowns that bound the
-  settled steps, and the mean step time;
+  settled steps, and the mean step time; whether the settled steps repeat
+  every step (``cycle_steps`` 1), every two steps (2, a limp: what a Floquet
+  multiplier below −1 leads to) or neither (0);
 - joint RMS tracking error q − q_ref(p) over all joints and samples;
 - torque clipping: time with any joint at its limit (whole run);
 - energy per metre: ∫ Σ integrand dt / base distance, for positive work,
@@ -40,6 +42,7 @@ from .mjcf import Contact, build_model, coordinate_map
 
 IMPACT_WINDOW = 3e-3      # s after a touchdown counted as the landing
 FALL_HEIGHT = 0.02        # m: a torso or knee point this low is on the ground
+CYCLE_TOL = 0.01          # settled step times within 1 % of T: a one-step (or two-step) cycle
 STALL_STEPS = 3           # no touchdown for this many step periods: the gait has stopped
 
 
@@ -141,12 +144,13 @@ class _Video:
 def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Contact | None = None,
            mode: str = "phase", torque_scale: float = 1.0, model_urdf: str | None = None,
            push: tuple | None = None, video: str | None = None, fps: float = 30.0,
-           max_time: float | None = None) -> ReplayResult:
+           max_time: float | None = None, angle_noise: float = 0.0, seed: int = 0) -> ReplayResult:
     """Run ``steps`` steps (or until a fall) and measure them.
 
     ``model_urdf`` replaces the robot the simulator uses (a model error; the
     controller keeps the plan).  ``push = (t0, duration, force_x)`` applies a
-    horizontal force on the torso."""
+    horizontal force on the torso.  ``angle_noise`` (rad, standard deviation)
+    is added to the joint angles the controller measures, fresh each step."""
     import mujoco
 
     contact = contact or Contact(mu=plan.mu)
@@ -188,6 +192,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     fell, why, stalled = False, "", False
     vid = _Video(model, video, fps) if video else None
     f6 = np.zeros(6)
+    rng = np.random.default_rng(seed)
     i = 0
     wall0 = _time.perf_counter()
     while i < nmax - 1:
@@ -195,8 +200,17 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
         q = data.qpos[qa]
         v = data.qvel[va]
         p = q[0] - stance_x
-        tc = t - t_step0 if mode == "phase" else t - k * plan.T
-        tau, raw, q_ref = ctrl.torque(q, v, p, tc, odd)
+        if mode == "phase":
+            tc, odd_c = t - t_step0, odd
+        else:   # the clock alone: the step index, the leg swap and the time in the step come from t
+            kc = int((t + 1e-9) // plan.T)
+            tc, odd_c = t - kc * plan.T, bool(kc % 2)
+        if angle_noise:
+            qm = q.copy()
+            qm[3:] += rng.normal(0.0, angle_noise, n)
+            tau, raw, q_ref = ctrl.torque(qm, v, p, tc, odd_c)
+        else:
+            tau, raw, q_ref = ctrl.torque(q, v, p, tc, odd_c)
         data.ctrl[aa] = tau
         if push is not None and push[0] <= t < push[0] + push[1]:
             data.xfrc_applied[torso_id, 0] = push[2]
@@ -248,7 +262,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     feet_idx = {f: fi for fi, f in enumerate(feet)}
     m = _metrics(plan, ref, log, touchdowns, dt, contact, feet_idx, odd_first=False)
     m.update(steps_requested=steps, steps_completed=len(touchdowns) - 1, fell=fell, fall_reason=why,
-             stalled=stalled,
+             stalled=stalled, push=list(push) if push else None, angle_noise_rad=angle_noise,
              physics_steps=i, wall_time_s=wall, simulated_time_s=float(data.time), controller=mode,
              gains=gains.__dict__, torque_scale=torque_scale, model_changed=model_urdf is not None,
              contact=dict(contact.__dict__, solimp=list(contact.solimp)), video=str(video) if video else None)
@@ -290,6 +304,13 @@ def _metrics(plan: Plan, ref: Reference, log: dict, touchdowns: list, dt: float,
     out["settled_step_length_m"] = dist / (done - a)
     step_times = np.diff([td[0] for td in touchdowns])
     out["step_times_s"] = [float(s) for s in step_times]
+    st = step_times[a:done]
+    tol = CYCLE_TOL * plan.T
+    d1 = np.abs(np.diff(st)).max() if len(st) > 1 else np.inf
+    d2 = np.abs(st[2:] - st[:-2]).max() if len(st) > 2 else np.inf
+    out["settled_step_time_range_s"] = float(st.max() - st.min())
+    # the settled motion repeats every step (1), every two steps (2: a limp), or neither (0)
+    out["cycle_steps"] = 1 if d1 < tol else 2 if d2 < tol else 0
     err = log["q"][sl, 3:] - log["q_ref"][sl]
     out["joint_rms_error_rad"] = float(np.sqrt(np.mean(err**2)))
     out["joint_rms_error_per_joint_rad"] = {j: float(np.sqrt(np.mean(err[:, c] ** 2))) for c, j in enumerate(plan.joints)}
