@@ -109,66 +109,17 @@ def test_landing_matches_the_rigid_impact_map(plan):
     """From the plan's pre-landing state: MuJoCo's landing against eq. (50),
     both followed by the same 2 ms of pinned stance under the same torques
     (the next step's first torques)."""
-    from gaitopt.models.dynamics import PlanarDynamics
+    from gaitopt.replay.landing import landing_check
 
-    tr = plan.traj
-    joints = plan.joints
-    q = np.array([tr["base_x"][-1], tr["base_z"][-1], tr["base_pitch"][-1]] + [tr[f"q_{j}"][-1] for j in joints])
-    v = np.array([tr["v_base_x"][-1], tr["v_base_z"][-1], tr["v_base_pitch"][-1]] + [tr[f"v_{j}"][-1] for j in joints])
-    # the torques at the start of the next step (the plan's first row, legs swapped) act after the landing
-    tau = np.array([tr[f"tau_{j}"][0] for j in joints])[plan.reference().perm_odd]
-    land = "right_foot"
-    dyn = PlanarDynamics(plan.urdf, tuple(joints), ("left_foot", land), plan.gravity)
-    assert abs(float(dyn.point_pos[land](q)[1])) < 1e-6
-    v_plus, impulse = dyn.impact(q, v, land)
-    window = 2e-3
-    # rigid: impact, then the pinned stance for the window (RK4)
-    y, fint, nsub = np.concatenate([q, v_plus]), np.zeros(2), 200
-    h = window / nsub
-    for _ in range(nsub):
-        def f(yy):
-            a, fc = dyn.forward(yy[:7], yy[7:], tau, land)
-            return np.concatenate([yy[7:], a]), fc
-        k1, f1 = f(y)
-        k2, _ = f(y + h / 2 * k1)
-        k3, _ = f(y + h / 2 * k2)
-        k4, f4 = f(y + h * k3)
-        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        fint += h / 2 * (f1 + f4)
-    v_rigid = y[7:]
-    # MuJoCo
-    model = build_model(plan.urdf, ("left_foot", land), Contact(mu=plan.mu), plan.gravity)
-    cmap = coordinate_map(model, joints)
-    data = mujoco.MjData(model)
-    data.qpos[cmap.qpos], data.qvel[cmap.qvel] = q, v
-    data.ctrl[cmap.actuator] = tau
-    gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, land)
-    sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, land)
-    f6, J = np.zeros(6), 0.0
-    n_win = int(round(window / model.opt.timestep))
-    zs, vz_after, fz_min = [], [], np.inf
-    for i in range(int(round(0.01 / model.opt.timestep))):
-        mujoco.mj_step(model, data)
-        fz = 0.0
-        for c in range(data.ncon):
-            con = data.contact[c]
-            if gid in (con.geom1, con.geom2):
-                mujoco.mj_contactForce(model, data, c, f6)
-                fz += (con.frame.reshape(3, 3).T @ f6[:3])[2]
-        if i < n_win:
-            J += fz * model.opt.timestep
-        if i == n_win - 1:
-            v_mj = data.qvel[cmap.qvel].copy()
-        if i >= n_win:
-            fz_min = min(fz_min, fz)
-            zs.append(data.site_xpos[sid, 2])
-    jump = np.linalg.norm(v_plus - v)
-    err = np.linalg.norm(v_mj - v_rigid)
-    assert err <= 0.01 * jump, f"velocity error {err:.4g} vs jump {jump:.4g}"
-    impulse_mj = J - fint[1]            # the landing impulse beyond the regular stance force
-    assert impulse_mj == pytest.approx(impulse[1], rel=0.02)
-    assert fz_min > 0, "the foot lost contact after landing (rebound)"
-    assert max(zs) - min(zs) < 1e-4
+    r = landing_check(plan)
+    assert r["velocity_error"] <= 0.01 * r["velocity_jump"], r
+    assert abs(r["impulse_rel_error"]) <= 0.02, r
+    assert not r["rebound"] and r["min_normal_force_after_N"] > 0, r
+    assert r["foot_height_range_after_m"] < 1e-4, r
+    # the contact MuJoCo uses by default (soft, springy) is not this landing
+    soft = landing_check(plan, Contact(timestep=2e-3, timeconst=0.02, dampratio=1.0, solimp=(0.9, 0.95, 0.001),
+                                       impratio=1.0, cone="pyramidal", mu=plan.mu))
+    assert soft["velocity_error"] > 0.01 * soft["velocity_jump"] or soft["rebound"]
 
 
 # ------------------------------------------------------ controller / rigid

@@ -117,6 +117,9 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     # fail fast (exit 2) if the robot cannot be exported
     build_model(plan.urdf, (plan.stance_foot, other_foot(plan.stance_foot)), contact, plan.gravity)
     gain_set = GAIN_SET if gains == "auto" else (gains if isinstance(gains, Gains) else parse_gains(gains),)
+    from .landing import landing_check
+
+    land = landing_check(plan, contact)
     fl = floquet(plan, gain_set, h=floquet_h)
     chosen = gain_set[fl["chosen"]]
     res = replay(plan, steps, chosen, contact, video=video, fps=fps, push=push, angle_noise=angle_noise)
@@ -134,6 +137,7 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
         "ran_all_steps": (not m["fell"]) and (not m["stalled"]) and m["steps_completed"] >= steps,
         "metrics": m,
         "floquet": fl,
+        "landing_check": land,
         "trace": _trace(plan, plan.reference(), res),
     }
     if write:
@@ -171,6 +175,11 @@ def summary_lines(rep: dict) -> list[str]:
                      f"{m['landing_impulse_plan_Ns']:.4g})")
         lines.append(f"largest friction ratio {m['max_friction_ratio']:.3g} (mu {m['mu']:g}); largest foot slip "
                      f"{m['max_foot_slip_m'] * 1e3:.3g} mm")
+    lc = rep.get("landing_check")
+    if lc:
+        lines.append(f"landing vs the rigid impact map: velocity error {100 * lc['velocity_error_rel']:.2g} % of the "
+                     f"jump, impulse {lc['impulse_Ns']:.4g} N s (rigid {lc['impulse_rigid_Ns']:.4g}, "
+                     f"{100 * lc['impulse_rel_error']:+.2g} %), {'REBOUND' if lc['rebound'] else 'no rebound'}")
     lines.append(f"verdict: {rep['verdict']}" + ("" if rep["ran_all_steps"] else "; did not run every step"))
     return lines
 

@@ -84,6 +84,11 @@ def section(directory) -> str:
         for k, v in m.get("energy_per_metre", {}).items():
             rows.append((f"{html.escape(k)} per metre", f"{_f(v['sim_J_per_m'])} J/m (plan {_f(v['plan_J_per_m'])}, "
                          f"{_f(100 * (v['ratio'] - 1), '{:+.2f}')} %)"))
+    lc = rep.get("landing_check")
+    if lc:
+        rows.append(("landing vs rigid impact map", f"velocity error {_f(100 * lc['velocity_error_rel'], '{:.2g}')} % "
+                     f"of the jump, impulse {_f(lc['impulse_Ns'])} N s (rigid {_f(lc['impulse_rigid_Ns'])}), "
+                     f"{'rebound' if lc['rebound'] else 'no rebound'}"))
     table = "<table id='replay'>" + "".join(f"<tr><th>{html.escape(k)}</th><td style='text-align:left'>{v}</td></tr>"
                                            for k, v in rows) + "</table>"
     frows = ["<tr><th>controller</th><th>spectral radius</th><th>largest multipliers |λ|</th><th>stable</th></tr>"]
