@@ -157,6 +157,9 @@ def test_default_gait_replays_and_is_stable(replayed):
     on_disk = json.loads((d / "replay.json").read_text())
     assert on_disk["verdict"] == "stabilised by phase-based PD"
     assert not list(d.glob(".replay.json.*"))          # no temporary file left behind
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (d / "replay.json").stat().st_mode & 0o777 == 0o666 & ~umask
 
 
 def test_report_includes_the_replay(replayed):

@@ -46,7 +46,10 @@ def write_json_atomic(path: Path, data: dict) -> Path:
     path = Path(path)
     text = json.dumps(_finite(data), indent=2, default=_json_default)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    umask = os.umask(0)
+    os.umask(umask)
     try:
+        os.chmod(tmp, 0o666 & ~umask)        # mkstemp makes 0600; give it a normal file's mode
         with os.fdopen(fd, "w") as fh:
             fh.write(text)
             fh.flush()
