@@ -180,6 +180,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     nmax = int(t_end / dt) + 2
     n = len(plan.joints)
     L = {"t": np.empty(nmax), "q": np.empty((nmax, 3 + n)), "v": np.empty((nmax, 3 + n)),
+         "v_next": np.empty((nmax, 3 + n)),
          "tau": np.empty((nmax, n)), "clip": np.empty(nmax, bool), "p": np.empty(nmax), "q_ref": np.empty((nmax, n)),
          "step": np.empty(nmax, int), "f": np.zeros((nmax, 2, 2)), "foot": np.empty((nmax, 2, 3))}
     qa, va, aa = cmap.qpos, cmap.qvel, cmap.actuator
@@ -235,6 +236,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
         if vid:
             vid.maybe(data, t)
         mujoco.mj_step(model, data)
+        L["v_next"][i] = data.qvel[va]
         i += 1
         # touchdown of the swing foot past mid-step: swap legs
         if data.site_xpos[site[swing], 2] <= 0.0 and (data.qpos[qa[0]] - stance_x) > ref.p_mid:
@@ -315,7 +317,9 @@ def _metrics(plan: Plan, ref: Reference, log: dict, touchdowns: list, dt: float,
     out["joint_rms_error_rad"] = float(np.sqrt(np.mean(err**2)))
     out["joint_rms_error_per_joint_rad"] = {j: float(np.sqrt(np.mean(err[:, c] ** 2))) for c, j in enumerate(plan.joints)}
     # energy per metre over the settled steps
-    tau, om = log["tau"][sl].T, log["v"][sl, 3:].T
+    # joint power over physics step k: the held torque times the mean of the velocities at both ends
+    # (closes MuJoCo's energy balance in flight far better than either end alone)
+    tau, om = log["tau"][sl].T, 0.5 * (log["v"][sl, 3:] + log["v_next"][sl, 3:]).T
     costs = all_costs(plan.joule, plan.regeneration)
     planned = plan.energy_per_metre_plan()
     e = {}
