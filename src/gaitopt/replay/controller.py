@@ -185,20 +185,47 @@ class Controller:
         self._sq, self._sv, self._st = slice(0, n), slice(n, 2 * n), slice(2 * n, 3 * n)
         self._ivx = 3 * n
 
+        # per leg assignment, the tables with the joint columns already permuted (no fancy
+        # indexing in the inner loop); rows are then read as views
+        cols = np.arange(ref.tab_p.shape[1])
+        odd_cols = cols.copy()
+        for blk in range(3):
+            odd_cols[blk * n:(blk + 1) * n] = blk * n + ref.perm_odd
+        src = ref.tab_p if mode == "phase" else ref.tab_t
+        self._tabs = (np.ascontiguousarray(src), np.ascontiguousarray(src[:, odd_cols]))
+        if mode == "phase":
+            self._x0, self._dx = ref.pe0, ref._dp
+        else:
+            self._x0, self._dx = ref.te0, ref._dt
+        self._nm1 = ref._nm1
+        self._lo, self._hi = -self.tau_limit, self.tau_limit
+        self._kp_s, self._kd_s = self.kp * self.torque_scale, self.kd * self.torque_scale
+
+    def _row(self, p: float, t: float, odd: bool):
+        tab = self._tabs[1 if odd else 0]
+        u = ((p if self.mode == "phase" else t) - self._x0) / self._dx
+        if u <= 0.0:
+            return tab[0]
+        if u >= self._nm1:
+            return tab[self._nm1]
+        i = int(u)
+        f = u - i
+        return tab[i] * (1.0 - f) + tab[i + 1] * f
+
     def reference(self, p: float, t: float, odd: bool):
-        """(q_ref, v_ref (already speed-scaled in phase mode needs ẋ: see torque), τ_ff, ẋ_ref, row)."""
-        row = self.ref.at_phase(p) if self.mode == "phase" else self.ref.at_time(t)
-        perm = self.ref.perm_odd if odd else self.ref.perm_even
-        return row[self._sq][perm], row[self._sv][perm], row[self._st][perm], row[self._ivx]
+        """(q_ref, v_ref (not speed-scaled), τ_ff, ẋ_ref) for the actual joints."""
+        row = self._row(p, t, odd)
+        return row[self._sq], row[self._sv], row[self._st], row[self._ivx]
 
     def torque(self, q, v, p: float, t: float, odd: bool):
         """(τ applied (clipped), τ before clipping, q_ref)."""
-        q_ref, v_ref, tau_ff, vx_ref = self.reference(p, t, odd)
+        row = self._row(p, t, odd)
+        q_ref, tau_ff = row[self._sq], row[self._st]
         if self.mode == "open-loop":
-            tau = tau_ff.copy()
+            tau = tau_ff * self.torque_scale
         else:
+            v_ref = row[self._sv]
             if self.mode == "phase":
-                v_ref = v_ref * (v[0] / vx_ref)
-            tau = tau_ff + self.kp * (q_ref - q[3:]) + self.kd * (v_ref - v[3:])
-        tau = tau * self.torque_scale
-        return np.clip(tau, -self.tau_limit, self.tau_limit), tau, q_ref
+                v_ref = v_ref * (v[0] / row[self._ivx])
+            tau = tau_ff * self.torque_scale + self._kp_s * (q_ref - q[3:]) + self._kd_s * (v_ref - v[3:])
+        return np.minimum(np.maximum(tau, self._lo), self._hi), tau, q_ref

@@ -180,87 +180,95 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     nmax = int(t_end / dt) + 2
     n = len(plan.joints)
     L = {"t": np.empty(nmax), "q": np.empty((nmax, 3 + n)), "v": np.empty((nmax, 3 + n)),
-         "v_next": np.empty((nmax, 3 + n)),
-         "tau": np.empty((nmax, n)), "clip": np.empty(nmax, bool), "p": np.empty(nmax), "q_ref": np.empty((nmax, n)),
-         "step": np.empty(nmax, int), "f": np.zeros((nmax, 2, 2)), "foot": np.empty((nmax, 2, 3))}
+         "v_next": np.empty((nmax, 3 + n)), "tau": np.empty((nmax, n)), "raw": np.empty((nmax, n)),
+         "p": np.empty(nmax), "q_ref": np.empty((nmax, n)), "step": np.empty(nmax, int),
+         "fw": np.empty((nmax, 2, 6)), "foot_pos": np.empty((nmax, 2, 3)), "foot_rot": np.empty((nmax, 2, 2))}
+    Lt, Lq, Lv, Lvn, Ltau, Lraw, Lp, Lqr, Lstep, Lfw, Lfp, Lfr = (
+        L[k] for k in ("t", "q", "v", "v_next", "tau", "raw", "p", "q_ref", "step", "fw", "foot_pos", "foot_rot"))
     qa, va, aa = cmap.qpos, cmap.qvel, cmap.actuator
+    ident = np.array_equal(qa, np.arange(3 + n)) and np.array_equal(va, np.arange(3 + n))
+    fsites = np.array([site[f] for f in feet])
+    fbodies = np.array(foot_body)
+    rot_idx = np.ix_(fsites, [0, 2])
     odd = False
     stance_x = float(data.site_xpos[site[feet[0]], 0])
     swing = feet[1]
+    swing_site = site[swing]
     k = 0
     t_step0 = 0.0
     touchdowns = [(0.0, float(q0[0]), 0)]
     fell, why, stalled = False, "", False
     vid = _Video(model, video, fps) if video else None
-    f6 = np.zeros(6)
     rng = np.random.default_rng(seed)
+    torque = ctrl.torque
+    T, p_mid, phase_mode = plan.T, ref.p_mid, mode == "phase"
+    push_on = push is not None
     i = 0
     wall0 = _time.perf_counter()
     while i < nmax - 1:
         t = data.time
-        q = data.qpos[qa]
-        v = data.qvel[va]
+        if ident:
+            q, v = data.qpos.copy(), data.qvel.copy()
+        else:
+            q, v = data.qpos[qa], data.qvel[va]
         p = q[0] - stance_x
-        if mode == "phase":
+        if phase_mode:
             tc, odd_c = t - t_step0, odd
         else:   # the clock alone: the step index, the leg swap and the time in the step come from t
-            kc = int((t + 1e-9) // plan.T)
-            tc, odd_c = t - kc * plan.T, bool(kc % 2)
+            kc = int((t + 1e-9) // T)
+            tc, odd_c = t - kc * T, bool(kc % 2)
         if angle_noise:
             qm = q.copy()
             qm[3:] += rng.normal(0.0, angle_noise, n)
-            tau, raw, q_ref = ctrl.torque(qm, v, p, tc, odd_c)
+            tau, raw, q_ref = torque(qm, v, p, tc, odd_c)
         else:
-            tau, raw, q_ref = ctrl.torque(q, v, p, tc, odd_c)
+            tau, raw, q_ref = torque(q, v, p, tc, odd_c)
         data.ctrl[aa] = tau
-        if push is not None and push[0] <= t < push[0] + push[1]:
-            data.xfrc_applied[torso_id, 0] = push[2]
-        else:
-            data.xfrc_applied[torso_id, 0] = 0.0
-        L["t"][i], L["q"][i], L["v"][i], L["tau"][i] = t, q, v, tau
-        L["clip"][i] = bool(np.any(raw != tau))
-        L["p"][i], L["q_ref"][i], L["step"][i] = p, q_ref, k
-        for c in range(data.ncon):
-            con = data.contact[c]
-            fi = foot_geom.get(con.geom1, foot_geom.get(con.geom2))
-            if fi is None:
-                continue
-            mujoco.mj_contactForce(model, data, c, f6)
-            fw = con.frame.reshape(3, 3).T @ f6[:3]   # contact frame → world (force on geom2)
-            sign = 1.0 if con.geom2 in foot_geom else -1.0
-            L["f"][i, fi, 0] += sign * fw[0]
-            L["f"][i, fi, 1] += sign * fw[2]
-        for fi, f in enumerate(feet):
-            xm = data.site_xmat[site[f]]
-            L["foot"][i, fi] = (data.site_xpos[site[f], 0], data.site_xpos[site[f], 2], np.arctan2(xm[2], xm[0]))
+        if push_on:
+            data.xfrc_applied[torso_id, 0] = push[2] if push[0] <= t < push[0] + push[1] else 0.0
+        Lt[i], Lq[i], Lv[i], Ltau[i], Lraw[i], Lp[i], Lqr[i], Lstep[i] = t, q, v, tau, raw, p, q_ref, k
         if vid:
             vid.maybe(data, t)
         mujoco.mj_step(model, data)
-        L["v_next"][i] = data.qvel[va]
+        # after the step: kinematics and contact forces are those of time t (the start of the step),
+        # qpos/qvel those of t + dt
+        mujoco.mj_rnePostConstraint(model, data)
+        Lfw[i] = data.cfrc_ext[fbodies]
+        Lfp[i] = data.site_xpos[fsites]
+        Lfr[i] = data.site_xmat[rot_idx]
+        Lvn[i] = data.qvel if ident else data.qvel[va]
         i += 1
         # touchdown of the swing foot past mid-step: swap legs
-        if data.site_xpos[site[swing], 2] <= 0.0 and (data.qpos[qa[0]] - stance_x) > ref.p_mid:
+        if data.site_xpos[swing_site, 2] <= 0.0 and (data.qpos[qa[0]] - stance_x) > p_mid:
             k += 1
             odd = not odd
-            stance_x = float(data.site_xpos[site[swing], 0])
+            stance_x = float(data.site_xpos[swing_site, 0])
             swing = other_foot(swing)
-            t_step0 = data.time
-            touchdowns.append((float(data.time), float(data.qpos[qa[0]]), i))
+            swing_site = site[swing]
+            # the contact began at the start of the step just taken (row i − 1)
+            t_step0 = float(Lt[i - 1])
+            touchdowns.append((t_step0, float(Lq[i - 1, 0]), i - 1))
             if k >= steps:
                 break
-        if data.time - t_step0 > STALL_STEPS * plan.T:
-            stalled = True
-            break
-        zmin = data.site_xpos[seg_sites, 2].min() if len(seg_sites) else np.inf
-        if zmin < FALL_HEIGHT or data.qpos[qa[1]] < base_low or not np.isfinite(data.qpos[qa[1]]):
-            fell = True
-            why = ("base below half its planned lowest height" if data.qpos[qa[1]] < base_low else
-                   "torso or knee on the ground")
-            break
+        if i % 10 == 0:
+            if data.time - t_step0 > STALL_STEPS * T:
+                stalled = True
+                break
+            zb = data.qpos[qa[1]]
+            zmin = data.site_xpos[seg_sites, 2].min() if len(seg_sites) else np.inf
+            if zmin < FALL_HEIGHT or zb < base_low or not np.isfinite(zb):
+                fell = True
+                why = "base below half its planned lowest height" if zb < base_low else "torso or knee on the ground"
+                break
     wall = _time.perf_counter() - wall0
     if vid:
         vid.write()
     log = {key: val[:i] for key, val in L.items()}
+    # ground force on each foot (world x, z): the force part of cfrc_ext (MuJoCo's [torque, force])
+    log["f"] = log["fw"][:, :, [3, 5]]
+    log["foot"] = np.concatenate([log["foot_pos"][:, :, [0, 2]],
+                                  np.arctan2(log["foot_rot"][:, :, 1], log["foot_rot"][:, :, 0])[:, :, None]], axis=2)
+    log["clip"] = np.any(log["raw"] != log["tau"], axis=1)
     feet_idx = {f: fi for fi, f in enumerate(feet)}
     m = _metrics(plan, ref, log, touchdowns, dt, contact, feet_idx, odd_first=False)
     m.update(steps_requested=steps, steps_completed=len(touchdowns) - 1, fell=fell, fall_reason=why,
