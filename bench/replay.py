@@ -93,10 +93,12 @@ def main() -> None:
         rows.append(f"| {name} | {chosen.label()} | {fl['closed_loop'][fl['chosen']]['spectral_radius']:.3g} | "
                     f"{fl['open_loop']['spectral_radius']:.3g} | {m['steps_completed']} of {args.steps}"
                     f"{' (fell)' if m['fell'] else ' (stalled)' if m['stalled'] else ''} | "
-                    f"{m.get('settled_speed_m_s', float('nan')):.3g} | {m.get('settled_step_time_s', float('nan')):.3g} | "
+                    f"{m.get('settled_speed_m_s', float('nan')):.3g} | "
+                    f"{m.get('settled_step_time_s', float('nan')):.3g} | "
                     f"{ratio('positive-work')} | {ratio('electrical')} | {ratio('net-work')} | "
                     f"{1e3 * m.get('joint_rms_error_rad', float('nan')):.3g} | "
-                    f"{m.get('max_friction_ratio', float('nan')):.3g} | {1e3 * m.get('max_foot_slip_m', float('nan')):.2g} |")
+                    f"{m.get('max_friction_ratio', float('nan')):.3g} | "
+                    f"{1e3 * m.get('max_foot_slip_m', float('nan')):.2g} |")
         print(rows[-1], flush=True)
     lines = [
         f"Machine: {machine()}; {args.steps} steps per replay.", "",

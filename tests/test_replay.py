@@ -86,6 +86,32 @@ def test_mjcf_matches_pinocchio(name):
             assert np.abs(data.site_xpos[sid][[0, 2]] - oracle.foot_pos(q, foot)).max() <= 1e-12
 
 
+@pytest.mark.parametrize("example", ["five_link_urdf", "bolt"])
+def test_mjcf_matches_pinocchio_for_urdf_robots(example):
+    """Robots given as a URDF (the problem descriptor's robot, locked joints fixed): Bolt from
+    example-robot-data has rotated frames, off-diagonal inertias and inertia on massless links."""
+    from pathlib import Path
+
+    from gaitopt import config as C
+    from gaitopt.problem.robot import describe
+
+    ex = Path(__file__).resolve().parent.parent / "examples"
+    d = describe(C.from_dict(C.read_toml(ex / f"{example}.toml")).robot, ex)
+    model = build_model(d.urdf, d.contacts, gravity=d.gravity)
+    cmap = coordinate_map(model, d.joints)
+    data = mujoco.MjData(model)
+    oracle = Oracle(d.urdf, d.gravity, joints=d.joints, feet=d.contacts)
+    rng = np.random.default_rng(5)
+    M = np.zeros((model.nv, model.nv))
+    for _ in range(15):
+        q, v = rng.uniform(-1.5, 1.5, model.nq), rng.uniform(-4, 4, model.nv)
+        data.qpos[cmap.qpos], data.qvel[cmap.qvel] = q, v
+        mujoco.mj_forward(model, data)
+        mujoco.mj_fullM(model, data, M)
+        assert np.abs(M[np.ix_(cmap.qvel, cmap.qvel)] - oracle.M(q)).max() <= 1e-9
+        assert np.abs(data.qfrc_bias[cmap.qvel] - oracle.h(q, v)).max() <= 1e-9
+
+
 def test_mjcf_is_built_from_the_urdf():
     """A changed URDF changes the model (nothing is hard-coded), and what cannot be exported is a ConfigError."""
     urdf = biped_urdf(ROBOTS["default"])
@@ -234,8 +260,10 @@ def test_bad_input_is_one_line_exit_2(tmp_path, solved_dir, capsys):
 
 
 def test_force_replays_an_unverified_solution(tmp_path, solved_dir, capsys):
-    d = tmp_path / "unverified"
-    shutil.copytree(solved_dir, d)
+    d = tmp_path / "unverified"      # the result files only: a hand-edited file would not match manifest.json
+    d.mkdir()
+    for f in ("robot.urdf", "trajectory.csv", "solution.json"):
+        shutil.copy(solved_dir / f, d / f)
     sol = json.loads((d / "solution.json").read_text())
     sol["verified"], sol["failed_checks"] = False, ["energy_balance_residual_W"]
     (d / "solution.json").write_text(json.dumps(sol))

@@ -118,7 +118,7 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     plan = Plan.from_run(run)
     contact = contact or Contact(mu=plan.mu)
     # fail fast (exit 2) if the robot cannot be exported
-    build_model(plan.urdf, (plan.stance_foot, other_foot(plan.stance_foot)), contact, plan.gravity)
+    build_model(plan.urdf, (plan.stance_foot, plan.other or other_foot(plan.stance_foot)), contact, plan.gravity)
     gain_set = GAIN_SET if gains == "auto" else (gains if isinstance(gains, Gains) else parse_gains(gains),)
     from .landing import landing_check
 
@@ -173,7 +173,8 @@ def summary_lines(rep: dict) -> list[str]:
         for k, v in e.items():
             lines.append(f"  {k:14s} {v['sim_J_per_m']:8.4g} J/m  (plan {v['plan_J_per_m']:.4g}, "
                          f"{100 * (v['ratio'] - 1):+.2f} %)")
-        lines.append(f"ground force RMS error vs plan {m['grf_rms_error_x_N']:.3g} N (x), {m['grf_rms_error_z_N']:.3g} N"
+        lines.append(f"ground force RMS error vs plan {m['grf_rms_error_x_N']:.3g} N (x), "
+                     f"{m['grf_rms_error_z_N']:.3g} N"
                      f" (z); landing impulse {m['landing_impulse_excess_Ns']:.4g} N s (plan "
                      f"{m['landing_impulse_plan_Ns']:.4g})")
         lines.append(f"largest friction ratio {m['max_friction_ratio']:.3g} (mu {m['mu']:g}); largest foot slip "

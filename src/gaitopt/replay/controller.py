@@ -74,8 +74,10 @@ class Gains:
     def label(self) -> str:
         return f"Kp {self.kp_hip:g}/{self.kp_knee:g}, Kd {self.kd_hip:g}/{self.kd_knee:g}"
 
-    def arrays(self, joints) -> tuple[np.ndarray, np.ndarray]:
-        knee = np.array(["knee" in j for j in joints])
+    def arrays(self, joints, types=None) -> tuple[np.ndarray, np.ndarray]:
+        """Per joint Kp, Kd: knee gains for actuator type "knee" (or, without types, a joint
+        named *knee*), hip gains for every other joint."""
+        knee = np.array([t == "knee" for t in types] if types else ["knee" in j for j in joints])
         kp = np.where(knee, self.kp_knee, self.kp_hip).astype(float)
         kd = np.where(knee, self.kd_knee, self.kd_hip).astype(float)
         return kp, kd
@@ -97,8 +99,9 @@ class Reference:
     (joints in the solution's order, for the solution's stance foot)."""
 
     def __init__(self, traj: dict, joints, mirror: dict, step_length: float, step_period: float,
-                 samples: int = 20000):
+                 samples: int = 20000, types=None):
         self.joints = list(joints)
+        self.types = list(types) if types else None
         n = self.n = len(self.joints)
         self.S, self.T = float(step_length), float(step_period)
         t = np.asarray(traj["t"], float)
@@ -178,7 +181,7 @@ class Controller:
         if mode not in MODES:
             raise ConfigError("--controller", f"got {mode!r}; allowed: {', '.join(MODES)}")
         self.ref, self.gains, self.mode = ref, gains, mode
-        self.kp, self.kd = gains.arrays(ref.joints)
+        self.kp, self.kd = gains.arrays(ref.joints, ref.types)
         self.tau_limit = np.asarray(tau_limit, float)
         self.torque_scale = float(torque_scale)
         n = ref.n

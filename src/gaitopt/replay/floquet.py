@@ -79,7 +79,7 @@ class RigidStepMap:
 
     def __init__(self, plan: Plan, h: float = 5e-4):
         self.plan, self.h = plan, float(h)
-        self.stance, self.swing = plan.stance_foot, other_foot(plan.stance_foot)
+        self.stance, self.swing = plan.stance_foot, plan.other or other_foot(plan.stance_foot)
         self.dyn = PlanarDynamics(plan.urdf, tuple(plan.joints), (self.stance, self.swing), plan.gravity)
         self.ref = plan.reference()
         nq = self.nq = self.dyn.nq

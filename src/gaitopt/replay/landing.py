@@ -29,7 +29,7 @@ def landing_check(plan: Plan, contact: Contact | None = None, window: float = 2e
     q = np.array([tr["base_x"][-1], tr["base_z"][-1], tr["base_pitch"][-1]] + [tr[f"q_{j}"][-1] for j in joints])
     v = np.array([tr["v_base_x"][-1], tr["v_base_z"][-1], tr["v_base_pitch"][-1]] + [tr[f"v_{j}"][-1] for j in joints])
     tau = np.array([tr[f"tau_{j}"][0] for j in joints])[plan.reference().perm_odd]
-    stance, land = plan.stance_foot, other_foot(plan.stance_foot)
+    stance, land = plan.stance_foot, plan.other or other_foot(plan.stance_foot)
     dyn = PlanarDynamics(plan.urdf, tuple(joints), (stance, land), plan.gravity)
     nq = dyn.nq
     v_plus, impulse = dyn.impact(q, v, land)

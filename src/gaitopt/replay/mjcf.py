@@ -237,7 +237,7 @@ def mjcf(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, n
             if joint.kind in ("revolute", "continuous"):
                 out.append(f'{pad}  <joint name="{joint.name}" type="hinge" axis="{_vec(joint.axis)}" '
                            'limited="false"/>')
-        if L.mass > 0:
+        if L.mass > 0 or any(L.inertia):   # a massless link with rotational inertia counts too (as in Pinocchio)
             out.append(f'{pad}  <inertial pos="{_vec(L.com)}" mass="{_n(L.mass)}" '
                        f'fullinertia="{_vec(_body_inertia(L))}"/>')
         for k, (a, b) in enumerate(L.segments):

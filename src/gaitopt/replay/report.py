@@ -57,7 +57,8 @@ def section(directory) -> str:
         rep = json.loads(path.read_text())
         m, fl = rep["metrics"], rep["floquet"]
     except (ValueError, KeyError) as exc:
-        return f"<h2>Replay in MuJoCo</h2><p class='bad'>{html.escape(REPLAY_FILE)} is unreadable ({html.escape(str(exc))})</p>"
+        return (f"<h2>Replay in MuJoCo</h2><p class='bad'>{html.escape(REPLAY_FILE)} is unreadable "
+                f"({html.escape(str(exc))})</p>")
     from ..views import style
     from ..views.report import _img
 
@@ -78,7 +79,8 @@ def section(directory) -> str:
                  ("joint RMS tracking error", f"{_f(1e3 * m['joint_rms_error_rad'])} mrad"),
                  ("torque clipping", f"{_f(m['torque_clipping_time_s'])} s"),
                  ("ground force RMS error (x, z)", f"{_f(m['grf_rms_error_x_N'])} N, {_f(m['grf_rms_error_z_N'])} N"),
-                 ("landing impulse", f"{_f(m['landing_impulse_excess_Ns'])} N s (plan {_f(m['landing_impulse_plan_Ns'])})"),
+                 ("landing impulse",
+                  f"{_f(m['landing_impulse_excess_Ns'])} N s (plan {_f(m['landing_impulse_plan_Ns'])})"),
                  ("largest friction ratio", f"{_f(m['max_friction_ratio'])} (μ = {_f(m['mu'])})"),
                  ("largest foot slip", f"{_f(1e3 * m['max_foot_slip_m'])} mm")]
         for k, v in m.get("energy_per_metre", {}).items():

@@ -71,6 +71,8 @@ class Plan:
     regeneration: bool
     costs: dict            # cost name → mean over the step (W), from solution.json
     landing_impulse: float
+    other: str = ""        # the landing (swing) foot: the stance foot's mirror
+    joint_types: tuple = ()   # actuator type per joint ("hip", "knee", ...): picks the gains
 
     @classmethod
     def from_run(cls, run) -> "Plan":
@@ -78,18 +80,39 @@ class Plan:
             cfg = from_dict(run.solution["config"])
         except ConfigError as exc:
             raise ConfigError("DIR", f"solution.json config is not valid ({exc})") from None
+        sol = run.solution
+        base = sol.get("base", ["x", "z", "pitch"])
+        if list(base) != ["x", "z", "pitch"]:
+            raise ConfigError("DIR", f"the replay needs a planar base (x, z, pitch); this solution's base is {base}")
+        phases = sol.get("phases") or [{"contacts": [run.stance_foot]}, {"contacts": []}]
+        pinned = [list(p.get("contacts", [])) for p in phases]
+        if sol.get("gait", "run") != "run" or len(pinned) != 2 or pinned[0] != [run.stance_foot] or pinned[1]:
+            raise ConfigError("DIR", "the replay runs running gaits (stance on one foot, then flight); this "
+                              f"solution is a {sol.get('gait', '?')} gait with phases "
+                              f"{[p.get('name') for p in phases]}")
+        other = run.other_foot(run.stance_foot) if hasattr(run, "other_foot") else other_foot(run.stance_foot)
+        if other == run.stance_foot:
+            other = other_foot(run.stance_foot)
         r = cfg.robot
-        acts = [r.knee if "knee" in j else r.hip for j in run.joints]
+        table = {"hip": r.hip, "knee": r.knee, **dict(getattr(r, "actuators", {}) or {})}
+        given = dict(sol.get("joint_types") or {})
+        types = tuple(given.get(j, "knee" if "knee" in j else "hip") for j in run.joints)
+        missing = [t for t in types if t not in table]
+        if missing:
+            raise ConfigError("DIR", f"solution.json names actuator type {missing[0]!r}, which its config does not "
+                              "define")
+        acts = [table[t] for t in types]
         on = cfg.constraints.torque_limits
         tau_limit = np.array([a.torque_limit if on else np.inf for a in acts])
         costs = {k: float(v["value"] if isinstance(v, dict) else v) for k, v in run.solution.get("costs", {}).items()}
         ver = run.solution.get("verification", {})
         return cls(run.urdf, run.traj, run.joints, run.mirror, run.stance_foot, run.step_length, run.step_period,
                    run.alpha, cfg.constraints.mu, r.gravity, tau_limit, tuple(a.joule_coefficient for a in acts),
-                   cfg.cost.regeneration, costs, float(ver.get("landing_impulse_normal_Ns", float("nan"))))
+                   cfg.cost.regeneration, costs, float(ver.get("landing_impulse_normal_Ns", float("nan"))),
+                   other, types)
 
     def reference(self) -> Reference:
-        return Reference(self.traj, self.joints, self.mirror, self.S, self.T)
+        return Reference(self.traj, self.joints, self.mirror, self.S, self.T, types=self.joint_types or None)
 
     def initial_state(self):
         tr = self.traj
@@ -154,7 +177,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     import mujoco
 
     contact = contact or Contact(mu=plan.mu)
-    feet = (plan.stance_foot, other_foot(plan.stance_foot))
+    feet = (plan.stance_foot, plan.other or other_foot(plan.stance_foot))
     model = build_model(model_urdf or plan.urdf, feet, contact, plan.gravity,
                         torque_limits=dict(zip(plan.joints, plan.tau_limit)))
     cmap = coordinate_map(model, plan.joints)
@@ -167,7 +190,6 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     mujoco.mj_forward(model, data)
 
     site = {f: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f) for f in feet}
-    foot_geom = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f): i for i, f in enumerate(feet)}
     foot_body = [model.site_bodyid[site[f]] for f in feet]
     seg_sites = np.array([s for s in range(model.nsite)
                           if mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, s) not in feet
@@ -243,7 +265,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
             k += 1
             odd = not odd
             stance_x = float(data.site_xpos[swing_site, 0])
-            swing = other_foot(swing)
+            swing = feet[0] if swing == feet[1] else feet[1]
             swing_site = site[swing]
             # the contact began at the start of the step just taken (row i − 1)
             t_step0 = float(Lt[i - 1])
@@ -323,7 +345,8 @@ def _metrics(plan: Plan, ref: Reference, log: dict, touchdowns: list, dt: float,
     out["cycle_steps"] = 1 if d1 < tol else 2 if d2 < tol else 0
     err = log["q"][sl, 3:] - log["q_ref"][sl]
     out["joint_rms_error_rad"] = float(np.sqrt(np.mean(err**2)))
-    out["joint_rms_error_per_joint_rad"] = {j: float(np.sqrt(np.mean(err[:, c] ** 2))) for c, j in enumerate(plan.joints)}
+    out["joint_rms_error_per_joint_rad"] = {j: float(np.sqrt(np.mean(err[:, c] ** 2)))
+                                            for c, j in enumerate(plan.joints)}
     # energy per metre over the settled steps
     # joint power over physics step k: the held torque times the mean of the velocities at both ends
     # (closes MuJoCo's energy balance in flight far better than either end alone)

@@ -7,6 +7,7 @@ landing impulse.  Views, tables and files are functions of a Solution.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
@@ -33,12 +34,13 @@ class Solution:
     alpha: float
     cost_name: str
     objective: float            # value the solver minimised (incl. regularisation)
-    costs: dict                 # every cost as mean over the step (W; torque-squared (N m)²)
-    mirror: dict
-    verification: dict
+    # every mapping and array below is read-only (deeply): a Solution cannot be edited after the fact
+    costs: Mapping              # every cost as mean over the step (W; torque-squared (N m)²)
+    mirror: Mapping
+    verification: Mapping
     failed_checks: tuple
-    actuators: dict             # per joint, Table III figures over one step
-    actuator_types: dict        # hip / knee over a stride (the paper's Table III)
+    actuators: Mapping          # per joint, Table III figures over one step
+    actuator_types: Mapping     # hip / knee over a stride (the paper's Table III)
     total_mean_power_W: float   # Σ joints' mean net power (paper's "total consumption power")
     cost_of_transport: float    # mean positive mechanical power / (m g v)
     worst_constraint: tuple     # (name, violation) of the NLP constraints
@@ -48,6 +50,14 @@ class Solution:
     samples: dict = field(repr=False)   # t, phase, q, v, a, tau, f (columns = samples)
     raw: dict = field(repr=False)
     message: str = ""
+    base: tuple = ("x", "z", "pitch")   # base coordinates at the head of q
+    contacts: tuple = ()                # the robot's point feet
+    contact_mirror: Mapping = field(default_factory=lambda: MappingProxyType({}))
+    landing_foot: str = ""
+    phases: tuple = ()                  # per phase: name, contacts, start_s, duration_s
+    gait: str = "run"
+    locked: Mapping = field(default_factory=lambda: MappingProxyType({}))
+    joint_types: Mapping = field(default_factory=lambda: MappingProxyType({}))
 
     @property
     def verified(self) -> bool:
@@ -58,29 +68,37 @@ class Solution:
         return self.success and self.verified
 
 
-def _freeze(arrays: dict) -> MappingProxyType:
-    out = {}
-    for k, v in arrays.items():
-        if isinstance(v, np.ndarray):
-            v = v.copy()
-            v.setflags(write=False)
-        elif isinstance(v, dict):
-            v = _freeze(v)
-        out[k] = v
-    return MappingProxyType(out)
+def _frozen_array(a: np.ndarray) -> np.ndarray:
+    """A read-only copy whose memory is an immutable bytes object: ``setflags(write=True)`` fails."""
+    a = np.ascontiguousarray(a)
+    if a.dtype.hasobject:
+        a = a.astype(str)
+    out = np.frombuffer(a.tobytes(), dtype=a.dtype).reshape(a.shape)
+    assert not out.flags.writeable
+    return out
+
+
+def _freeze(value):
+    """Deep read-only view: dicts → MappingProxyType, lists → tuples, arrays → read-only arrays."""
+    if isinstance(value, np.ndarray):
+        return _frozen_array(value)
+    if isinstance(value, (dict, MappingProxyType)):
+        return MappingProxyType({k: _freeze(v) for k, v in value.items()})
+    if isinstance(value, (list, tuple)):
+        return tuple(_freeze(v) for v in value)
+    return value
 
 
 def dense_samples(problem: GaitProblem, raw: dict, per: int | None = None) -> dict:
     """Samples over the step: ``per`` per interval (default: enough for
     MIN_ROWS rows) plus both ends of each phase."""
-    T = problem.config.gait.step_period
     a = raw["alpha"]
     total_intervals = sum((raw[ph.name]["q"].shape[1] - 1) // 2 for ph in problem.phases)
     per = per or max(2, math.ceil(MIN_ROWS / total_intervals))
     parts, labels = [], []
     t0 = 0.0
     for ph in problem.phases:
-        dur = a * T if ph.name == "stance" else (1 - a) * T
+        dur = problem.phase_duration(ph, a)
         s = sample_phase(raw[ph.name], t0, dur, per)
         parts.append(s)
         labels += [ph.name] * len(s["t"])
@@ -98,29 +116,43 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
     T = cfg.gait.step_period
     smp = dense_samples(problem, raw)
     fine = dense_samples(problem, raw, per=QUADRATURE_SAMPLES)   # for integrals and peaks
-    omega, tau, t = fine["v"][3:], fine["tau"], fine["t"]
+    omega, tau, t = fine["v"][problem.nb:], fine["tau"], fine["t"]
     costs = {name: float(np.trapezoid(c.integrand(tau, omega), t) / T) for name, c in problem.costs.items()}
     per_joint = {j: joint_requirements(t, omega[i], tau[i], T) for i, j in enumerate(problem.joints)}
-    types = by_type(per_joint, problem.mirror)
+    types = by_type(per_joint, problem.mirror, dict(zip(problem.joints, problem.robot.actuator_types)))
     fig = verify(problem, raw)
     bad = tuple(failed_checks(problem, fig))
-    mgv = problem.dyn.total_mass * cfg.robot.gravity * cfg.gait.speed
+    mgv = problem.dyn.total_mass * problem.dyn.gravity * cfg.gait.speed
+    a = float(raw["alpha"])
+    phases = tuple({"name": ph.name, "contacts": list(ph.contacts),
+                    "start_s": float(problem.phase_start(ph, a)),
+                    "duration_s": float(problem.phase_duration(ph, a))} for ph in problem.phases)
     return Solution(
         config=cfg, status=status, success=success, solver=solver, iterations=iterations,
         solve_time_s=solve_time, alpha=float(raw["alpha"]), cost_name=cfg.cost.name,
-        objective=float(objective), costs=costs, mirror=dict(problem.mirror), verification=fig,
-        failed_checks=bad, actuators=per_joint, actuator_types=types,
+        objective=float(objective), costs=_freeze(costs), mirror=_freeze(dict(problem.mirror)),
+        verification=_freeze(fig), failed_checks=bad, actuators=_freeze(per_joint),
+        actuator_types=_freeze(types),
         total_mean_power_W=float(sum(v["mean_power_W"] for v in per_joint.values())),
         cost_of_transport=costs["positive-work"] / mgv,
         worst_constraint=tuple(worst_constraint), urdf=problem.urdf, joints=tuple(problem.joints),
-        stance_foot=problem.stance_foot, samples=_freeze(smp), raw=_freeze(raw), message=message)
+        stance_foot=problem.stance_foot, samples=_freeze(smp), raw=_freeze(raw), message=message,
+        base=tuple(problem.base.coordinates), contacts=tuple(problem.contacts),
+        contact_mirror=_freeze(dict(problem.robot.contact_mirror)), landing_foot=problem.schedule.landing,
+        phases=_freeze(phases), gait=problem.schedule.kind, locked=_freeze(dict(problem.robot.locked)),
+        joint_types=_freeze(dict(zip(problem.joints, problem.robot.actuator_types))))
 
 
 def solution_dict(sol: Solution) -> dict:
     """Everything in solution.json (no arrays)."""
+    from .. import __version__
     from .actuators import PAPER_TABLE_III, is_paper_case
+    from .checks import check_rows
+    from .schema import SCHEMA_VERSION
     from ..problem.costs import UNITS
     return {
+        "schema_version": SCHEMA_VERSION,
+        "gaitopt_version": __version__,
         "config": to_dict(sol.config),
         "status": sol.status,
         "success": sol.success,
@@ -136,6 +168,7 @@ def solution_dict(sol: Solution) -> dict:
         "costs": {k: {"value": v, "unit": UNITS[k]} for k, v in sol.costs.items()},
         "mirror": sol.mirror,
         "verification": sol.verification,
+        "checks": check_rows(sol.config, sol.verification),
         "worst_constraint": {"name": sol.worst_constraint[0], "violation": sol.worst_constraint[1]},
         "actuators": sol.actuators,
         "actuator_types": sol.actuator_types,
@@ -143,6 +176,14 @@ def solution_dict(sol: Solution) -> dict:
         "cost_of_transport": sol.cost_of_transport,
         "joints": list(sol.joints),
         "stance_foot": sol.stance_foot,
+        "gait": sol.gait,
+        "base": list(sol.base),
+        "contacts": list(sol.contacts),
+        "contact_mirror": sol.contact_mirror,
+        "landing_foot": sol.landing_foot,
+        "phases": [dict(p) for p in sol.phases],
+        "locked_joints": sol.locked,
+        "joint_types": sol.joint_types,
         # the paper's Table III, only where it is a comparison (Table I robot, Table II gait)
         "paper_table_iii": PAPER_TABLE_III if is_paper_case(sol.config) else {},
     }

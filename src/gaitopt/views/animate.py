@@ -10,6 +10,8 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+
+from ..fileio import atomic_file
 from . import style
 from .data import Run, stance_foot_of_step, state_at
 from .kinematics import StickModel
@@ -44,7 +46,7 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
     """RGB frames (H×W×3 uint8) of ``count`` steps, one every speed/fps seconds."""
     import matplotlib.pyplot as plt
 
-    model = model or StickModel(run.urdf, run.joints)
+    model = model or run.model
     times = frame_times(run, count, fps, speed)
     states = [state_at(run, float(t)) for t in times]
     com = np.array([model.com(q) for q, _, _ in states])
@@ -65,7 +67,8 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
     caption = ax.text(0.01, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=10,
                       family="monospace")
     g = run.solution["config"]["gait"]
-    ax.set_title(f"Running gait, S = {g['step_length']:g} m, T = {g['step_period']:g} s"
+    gait = "Walking" if run.solution.get("gait") == "walk" else "Running"
+    ax.set_title(f"{gait} gait, S = {g['step_length']:g} m, T = {g['step_period']:g} s"
                  + (" (real time)" if speed == 1 else f" ({speed:g}× real time)"), loc="left")
     from matplotlib.lines import Line2D
 
@@ -77,10 +80,10 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
     for i, (q, k, phase) in enumerate(states):
         for a in drawn:
             a.remove()
-        foot = stance_foot_of_step(run, k) if phase == "stance" else None
+        foot = stance_foot_of_step(run, k) if run.is_pinned(phase) else None
         drawn = draw_figure(ax, model, q, stance=foot, lw=3.0, zorder=4)
         trail.set_data(com[: i + 1, 0], com[: i + 1, 1])
-        where = f"stance on {foot.replace('_', ' ')}" if foot else "flight"
+        where = f"stance on {foot.replace('_', ' ')}" if foot else phase
         caption.set_text(f"t = {times[i]:5.3f} s   step {k + 1}/{count}   {where}")
         fig.canvas.draw()
         if i == 0:
@@ -96,8 +99,9 @@ def save_gif(frames: list[np.ndarray], path: Path, fps: float) -> Path:
 
     images = [Image.fromarray(f).quantize(colors=64, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
               for f in frames]
-    images[0].save(path, save_all=True, append_images=images[1:], duration=round(1000.0 / fps),
-                   loop=0, optimize=True, disposal=1)
+    with atomic_file(path) as tmp:
+        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
+                       duration=round(1000.0 / fps), loop=0, optimize=True, disposal=1)
     return path
 
 
@@ -108,8 +112,9 @@ def save_mp4(frames: list[np.ndarray], path: Path, fps: float, exe: str) -> Path
     h, w = frames[0].shape[:2]
     cmd = [exe, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}",
            "-r", f"{fps:g}", "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264",
-           "-pix_fmt", "yuv420p", str(path)]
-    subprocess.run(cmd, input=b"".join(f.tobytes() for f in frames), check=True)
+           "-pix_fmt", "yuv420p", "-f", "mp4"]
+    with atomic_file(path) as tmp:
+        subprocess.run([*cmd, str(tmp)], input=b"".join(f.tobytes() for f in frames), check=True)
     return path
 
 

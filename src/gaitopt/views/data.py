@@ -1,14 +1,16 @@
 """Read a solve's output directory and extend one step to several by symmetry.
 
 Views use only the files a solve writes (``trajectory.csv``, ``solution.json``,
-``robot.urdf``), so they work for any solver and any robot.  One step is
-stance (``phase == "stance"``, the ``stance_foot`` pinned) then flight; the
-next step is the same motion with the legs swapped (``mirror``: joint → joint,
-left_foot ↔ right_foot) and the base shifted forward by the step length.
+``robot.urdf``), so they work for any solver and any robot.  One step is the
+solution's ``phases`` in order (each with its pinned ``contacts``; rows carry
+the pinned frame in ``stance_foot``); the next step is the same motion with the
+legs swapped (``mirror``: joint → joint, ``contact_mirror``: foot → foot) and
+the base shifted forward by the step length.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +19,6 @@ from ..errors import ConfigError
 from ..results.io import read_solution, read_trajectory
 
 FILES = ("trajectory.csv", "solution.json", "robot.urdf")
-BASE_COLUMNS = ("base_x", "base_z", "base_pitch", "grf_x", "grf_z")
 
 
 @dataclass(frozen=True)
@@ -28,6 +29,18 @@ class Run:
     traj: dict            # column name → array over one step (see results/io.py)
     solution: dict        # solution.json
     urdf: str             # robot.urdf text
+    warnings: tuple = ()  # what the views should tell the user (e.g. non-finite samples left out)
+
+    @cached_property
+    def model(self):
+        """The stick-figure model of robot.urdf (kinematics.StickModel); ConfigError if it cannot be built."""
+        from .kinematics import StickModel
+
+        try:
+            return StickModel(self.urdf, self.joints, self.contacts)
+        except Exception as exc:  # noqa: BLE001 - any failure of a foreign URDF is bad input
+            raise ConfigError("DIR", f"{str(self.directory / 'robot.urdf')!r} cannot be used as the robot "
+                              f"of this solution ({type(exc).__name__}: {str(exc)[:120]})") from None
 
     @property
     def joints(self) -> list[str]:
@@ -57,12 +70,76 @@ class Run:
     def stance_foot(self) -> str:
         return str(self.solution["stance_foot"])
 
+    @property
+    def contacts(self) -> tuple[str, ...]:
+        return tuple(self.solution.get("contacts") or (self.stance_foot, self.other_foot(self.stance_foot)))
+
+    @property
+    def phases(self) -> list[dict]:
+        """Per phase: name, contacts, start_s, duration_s."""
+        return list(self.solution["phases"])
+
+    def other_foot(self, foot: str) -> str:
+        return dict(self.solution.get("contact_mirror") or {}).get(foot, foot)
+
+    def is_pinned(self, phase: str) -> bool:
+        return any(p["name"] == phase and p["contacts"] for p in self.phases)
+
+
+def _bad(path: Path, problem: str) -> ConfigError:
+    return ConfigError("DIR", f"{str(path)!r} {problem}")
+
+
+def _check_urdf(path: Path, text: str, joints) -> None:
+    """robot.urdf parses and has the solution's joints (the model itself is built by ``Run.model``)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise _bad(path, f"is not a URDF (XML error: {exc})") from None
+    if root.tag != "robot":
+        raise _bad(path, f"is not a URDF (root element <{root.tag[:40]}>, expected <robot>)")
+    have = {j.get("name") for j in root.iter("joint")}
+    missing = [j for j in joints if j not in have]
+    if missing:
+        raise _bad(path, f"has no joint {missing[0]!r} of solution.json's joints")
+
+
+def _check_columns(path: Path, traj: dict, needed: list[str]) -> list[str]:
+    """Refuse what cannot be drawn; return warnings for what is drawn with gaps."""
+    missing = [c for c in needed if c not in traj]
+    if missing:
+        raise _bad(path, f"has no column {missing[0]!r}")
+    if len(traj["t"]) < 2:
+        raise _bad(path, "has fewer than two rows")
+    t = traj["t"]
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        raise _bad(path, "has a time column t that is not finite and non-decreasing")
+    warnings, gaps = [], []
+    for c in needed:
+        if c in ("t", "phase"):
+            continue
+        ok = np.isfinite(traj[c])
+        if not ok.any():
+            raise _bad(path, f"column {c!r} has no finite value (a failed solve?)")
+        if not ok.all():
+            gaps.append(f"{c} ({int((~ok).sum())})")
+    if gaps:
+        warnings.append(f"{path} has non-finite values, left out of the figures: " + ", ".join(gaps[:6])
+                        + (" ..." if len(gaps) > 6 else ""))
+    return warnings
+
 
 def load_run(directory: str | Path) -> Run:
-    """Read DIR/{trajectory.csv, solution.json, robot.urdf}.
+    """Read DIR/{trajectory.csv, solution.json, robot.urdf} and check them.
 
-    Raises ConfigError naming the first missing or unreadable file (the CLI
-    turns it into one line and exit code 2)."""
+    Raises ConfigError naming the first missing, incomplete or malformed file
+    or field (the CLI turns it into one line and exit code 2): the manifest
+    (sizes and hashes) written with the result, the solution.json schema, the
+    CSV's table of numbers, the URDF's joints."""
+    from ..results.outdir import check_manifest
+
     d = Path(directory)
     if not d.is_dir():
         raise ConfigError("DIR", f"{str(d)!r} is not a directory (expected the --out directory of "
@@ -70,34 +147,27 @@ def load_run(directory: str | Path) -> Run:
     for name in FILES:
         if not (d / name).is_file():
             raise ConfigError("DIR", f"{str(d / name)!r} is missing (run `gaitopt solve --out {d}` first)")
+    check_manifest(d)
     try:
         traj = read_trajectory(d / "trajectory.csv")
-    except (ValueError, IndexError) as exc:
-        raise ConfigError("DIR", f"{str(d / 'trajectory.csv')!r} is not a gaitopt trajectory ({exc})") from None
+    except (ValueError, OSError) as exc:
+        raise _bad(d / "trajectory.csv", f"is not a gaitopt trajectory ({exc})") from None
     try:
         sol = read_solution(d / "solution.json")
-    except ValueError as exc:
-        raise ConfigError("DIR", f"{str(d / 'solution.json')!r} is not valid JSON ({exc})") from None
-    for key in ("config", "joints", "mirror", "alpha", "stance_foot"):
-        if key not in sol:
-            raise ConfigError("DIR", f"{str(d / 'solution.json')!r} has no {key!r} field")
-    needed = ["t", "phase", *BASE_COLUMNS] + [f"{p}_{j}" for j in sol["joints"]
+    except (ValueError, OSError, RecursionError) as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise _bad(d / "solution.json", f"is not valid JSON ({exc})") from None
+    base = [f"base_{b}" for b in sol["base"]]
+    needed = ["t", "phase", *base, "grf_x", "grf_z"] + [f"{p}_{j}" for j in sol["joints"]
                                               for p in ("q", "v", "tau", "power")]
-    missing = [c for c in needed if c not in traj]
-    if missing:
-        raise ConfigError("DIR", f"{str(d / 'trajectory.csv')!r} has no column {missing[0]!r}")
-    if len(traj["t"]) < 2:
-        raise ConfigError("DIR", f"{str(d / 'trajectory.csv')!r} has fewer than two rows")
-    return Run(directory=d, traj=traj, solution=sol, urdf=(d / "robot.urdf").read_text())
-
-
-def other_foot(foot: str) -> str:
-    """left_foot ↔ right_foot (any name with left/right swapped)."""
-    if "left" in foot:
-        return foot.replace("left", "right")
-    if "right" in foot:
-        return foot.replace("right", "left")
-    return foot
+    warnings = _check_columns(d / "trajectory.csv", traj, needed)
+    try:
+        urdf = (d / "robot.urdf").read_bytes().decode("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise _bad(d / "robot.urdf", f"cannot be read as UTF-8 text ({exc})") from None
+    _check_urdf(d / "robot.urdf", urdf, sol["joints"])
+    return Run(directory=d, traj=traj, solution=sol, urdf=urdf, warnings=tuple(warnings))
 
 
 def step(run: Run, k: int) -> dict:
@@ -114,7 +184,7 @@ def step(run: Run, k: int) -> dict:
                 if f"{p}_{m}" in tr:
                     out[f"{p}_{j}"] = np.array(tr[f"{p}_{m}"], copy=True)
         if "stance_foot" in tr:
-            out["stance_foot"] = np.array([other_foot(f) if f else f for f in tr["stance_foot"]])
+            out["stance_foot"] = np.array([run.other_foot(f) if f else f for f in tr["stance_foot"]])
     out["step"] = np.full(len(tr["t"]), k)
     return out
 
@@ -129,7 +199,7 @@ def steps(run: Run, count: int = 1) -> dict:
 
 
 def stance_foot_of_step(run: Run, k: int) -> str:
-    return run.stance_foot if k % 2 == 0 else other_foot(run.stance_foot)
+    return run.stance_foot if k % 2 == 0 else run.other_foot(run.stance_foot)
 
 
 def state_at(run: Run, t: float) -> tuple[np.ndarray, int, str]:
@@ -141,9 +211,13 @@ def state_at(run: Run, t: float) -> tuple[np.ndarray, int, str]:
     tau = t - k * T
     s = step(run, k)
     tt = run.traj["t"]
-    cols = ["base_x", "base_z", "base_pitch"] + [f"q_{j}" for j in run.joints]
+    cols = [f"base_{b}" for b in run.solution.get("base", ("x", "z", "pitch"))] + [f"q_{j}" for j in run.joints]
     # drop the duplicated phase boundary row so np.interp sees increasing times
     keep = np.concatenate([[True], np.diff(tt) > 0])
     q = np.array([np.interp(tau, tt[keep], s[c][keep]) for c in cols])
-    phase = "stance" if tau <= run.alpha * T else "flight"
+    phase = run.phases[-1]["name"]
+    for p in run.phases:
+        if tau <= p["start_s"] + p["duration_s"] + 1e-12:
+            phase = p["name"]
+            break
     return q, k, phase

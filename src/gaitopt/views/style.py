@@ -47,11 +47,12 @@ RC = {
 
 
 def side(joint: str) -> str:
-    """'left', 'right' or 'other' from the joint (or link) name."""
+    """'left', 'right' or 'other' from the joint (or link) name (the side
+    patterns of problem/robot.py: left_/right_, L_/R_, FL_/FR_, _l/_r)."""
     n = joint.lower()
-    if n.startswith("left") or n.startswith("l_"):
+    if n.startswith(("left", "l_", "fl_")) or n.endswith("_l"):
         return "left"
-    if n.startswith("right") or n.startswith("r_"):
+    if n.startswith(("right", "r_", "fr_")) or n.endswith("_r"):
         return "right"
     return "other"
 
@@ -95,13 +96,16 @@ def save(fig, stem, formats=("png", "svg"), dpi: int = 150) -> list:
     """Write ``stem.<fmt>`` for every format, close the figure, return the paths."""
     from pathlib import Path
 
+    from ..fileio import atomic_file
+
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = []
     with plt.rc_context(RC):
         for fmt in formats:
             p = stem.with_suffix("." + fmt)
-            fig.savefig(p, dpi=dpi, format=fmt, metadata={"Software": "gaitopt"} if fmt == "png" else None)
+            with atomic_file(p) as tmp:
+                fig.savefig(tmp, dpi=dpi, format=fmt, metadata={"Software": "gaitopt"} if fmt == "png" else None)
             paths.append(p)
     plt.close(fig)
     return paths
