@@ -112,6 +112,20 @@ def test_mjcf_matches_pinocchio_for_urdf_robots(example):
         assert np.abs(data.qfrc_bias[cmap.qvel] - oracle.h(q, v)).max() <= 1e-9
 
 
+def test_gain_set_is_scaled_by_mass_and_leg_length():
+    """The gain set is the Table I robot's (scale exactly 1 there) and scales with m l² elsewhere."""
+    from gaitopt.replay.controller import gain_scale, scaled_gain_set
+    from gaitopt.replay.mjcf import mass_and_leg_length
+
+    m, leg = mass_and_leg_length(biped_urdf(ROBOTS["default"]), FEET.values())
+    assert (m, leg) == pytest.approx((60.0, 0.6), abs=1e-12)
+    assert scaled_gain_set(gain_scale(m, leg)) == GAIN_SET
+    m2, leg2 = mass_and_leg_length(biped_urdf(ROBOTS["custom"]), FEET.values())
+    s = gain_scale(m2, leg2)
+    assert s == pytest.approx(m2 * leg2**2 / (60.0 * 0.36)) and s != 1
+    assert scaled_gain_set(s)[1].kp_hip == pytest.approx(1500 * s, rel=1e-2)
+
+
 def test_mjcf_is_built_from_the_urdf():
     """A changed URDF changes the model (nothing is hard-coded), and what cannot be exported is a ConfigError."""
     urdf = biped_urdf(ROBOTS["default"])

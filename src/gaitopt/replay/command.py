@@ -119,7 +119,13 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     contact = contact or Contact(mu=plan.mu)
     # fail fast (exit 2) if the robot cannot be exported
     build_model(plan.urdf, (plan.stance_foot, plan.other or other_foot(plan.stance_foot)), contact, plan.gravity)
-    gain_set = GAIN_SET if gains == "auto" else (gains if isinstance(gains, Gains) else parse_gains(gains),)
+    from .controller import gain_scale, scaled_gain_set
+    from .mjcf import mass_and_leg_length
+
+    mass, leg = mass_and_leg_length(plan.urdf, (plan.stance_foot, plan.other or other_foot(plan.stance_foot)))
+    scale = gain_scale(mass, leg)
+    gain_set = scaled_gain_set(scale, GAIN_SET) if gains == "auto" else \
+        (gains if isinstance(gains, Gains) else parse_gains(gains),)
     from .landing import landing_check
 
     land = landing_check(plan, contact)
@@ -134,6 +140,8 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
         "plan": {"step_length_m": plan.S, "step_period_s": plan.T, "speed_m_s": plan.S / plan.T,
                  "alpha": plan.alpha, "mu": plan.mu, "energy_per_metre_J_m": plan.energy_per_metre_plan()},
         "gains_mode": "auto" if gains == "auto" else "given",
+        "gain_scale": {"scale": scale, "total_mass_kg": mass, "leg_length_m": leg,
+                       "applied": gains == "auto" and abs(scale - 1) > 1e-9},
         "gains": chosen.__dict__,
         "stabilised": fl["stabilised"],
         "verdict": ("stabilised by phase-based PD" if fl["stabilised"] else "not stabilised by phase-based PD"),
@@ -156,7 +164,9 @@ def summary_lines(rep: dict) -> list[str]:
              + (", STALLED (no touchdown for 3 step periods)" if m.get("stalled") else "")
              + f"; {m['physics_steps']} physics steps in {m['wall_time_s']:.1f} s",
              f"gains: {rep['gains_mode']} -> Kp {rep['gains']['kp_hip']:g}/{rep['gains']['kp_knee']:g}, "
-             f"Kd {rep['gains']['kd_hip']:g}/{rep['gains']['kd_knee']:g} (hip/knee)"]
+             f"Kd {rep['gains']['kd_hip']:g}/{rep['gains']['kd_knee']:g} (hip/knee)"
+             + (f"; the set scaled by {rep['gain_scale']['scale']:.3g} for this robot's m l^2"
+                if rep.get("gain_scale", {}).get("applied") else "")]
     for r in fl["closed_loop"]:
         lines.append(f"  Floquet spectral radius {r['spectral_radius']:.4g}  {r['label']}"
                      + ("  <- chosen" if r["gains"] == rep["gains"] else ""))
@@ -256,7 +266,8 @@ def register(sub) -> None:
     p.add_argument("--fps", type=float, default=30.0, help="video frames per second of simulated time (default: 30)")
     p.add_argument("--force", action="store_true", help="replay an unconverged or unverified solution")
     p.add_argument("--gains", default="auto", help="'auto' (default: the smallest Floquet spectral radius among "
-                   "Kp 600/300, 1500/600, 3000/1500 N m/rad with Kd 24/12, 60/25, 120/60 N m s/rad, hip/knee) or "
+                   "Kp 600/300, 1500/600, 3000/1500 N m/rad with Kd 24/12, 60/25, 120/60 N m s/rad, hip/knee, for "
+                   "the Table I robot; scaled by m l^2 / (60 kg 0.36 m^2) for another robot) or "
                    "KP_HIP,KP_KNEE,KD_HIP,KD_KNEE")
     p.add_argument("--timestep", type=float, default=1e-4, help="physics time step in s (default: 1e-4)")
     p.add_argument("--solref", type=float, nargs=2, default=(2e-4, 4.0), metavar=("TIMECONST", "DAMPRATIO"),

@@ -92,6 +92,23 @@ GAIN_SET = (
 )
 
 
+# the set is sized for the Table I robot (60 kg, 0.6 m legs); other robots get it scaled by
+# m ℓ² / (60 kg · (0.6 m)²), their mass times the square of their leg length (1 for Table I)
+REFERENCE_MASS_KG, REFERENCE_LEG_M = 60.0, 0.6
+
+
+def gain_scale(total_mass: float, leg_length: float) -> float:
+    return float(total_mass * leg_length**2 / (REFERENCE_MASS_KG * REFERENCE_LEG_M**2))
+
+
+def scaled_gain_set(scale: float, gain_set=None) -> tuple:
+    gs = GAIN_SET if gain_set is None else gain_set
+    if abs(scale - 1.0) < 1e-9:
+        return tuple(gs)
+    return tuple(Gains(*(float(f"{scale * x:.3g}") for x in (g.kp_hip, g.kp_knee, g.kd_hip, g.kd_knee)))
+                 for g in gs)
+
+
 class Reference:
     """The solved step as lookup tables in phase p and in time t.
 

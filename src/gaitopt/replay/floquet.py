@@ -10,7 +10,8 @@ swap K and the shift that puts the new stance foot back at the origin.
 Torques come from the same :class:`.controller.Controller` as in MuJoCo
 (with the same torque clipping).  Integration: RK4 with a fixed step ``h``;
 events are located inside a step by secant iterations on the step fraction,
-so that the map is smooth in its argument.
+so that the map is smooth in its argument.  The step is h = 5e-4 s, smaller
+where the PD is stiff for the robot's joint inertias (h·max(Kd/I, √(Kp/I)) ≤ 0.2).
 
 **Section coordinates.**  The map acts on the state just after a touchdown,
 expressed in the new stance foot's frame.  Of the 2·7 planar coordinates,
@@ -282,11 +283,20 @@ def floquet(plan: Plan, gain_set=GAIN_SET, h: float = 5e-4, open_loop: bool = Tr
     """Multipliers for each gain set and open loop; the chosen gains (the
     smallest spectral radius), and whether any of them stabilises the gait."""
     sm = RigidStepMap(plan, h)
+    q0, _ = plan.initial_state()
+    diag = np.diag(np.array(sm.dyn.M(q0)))[3:]       # joint inertias at the plan's first state
+
+    def step_for(ctrl) -> float:
+        """h, or smaller where the PD is stiff for these inertias: h·max(Kd/I, √(Kp/I)) ≤ 0.2."""
+        rate = float(np.max(np.maximum(ctrl.kd / diag, np.sqrt(ctrl.kp / diag))))
+        return min(h, 0.2 / rate) if rate > 0 else h
+
     results = []
     for g in gain_set:
         ctrl = Controller(sm.ref, g, plan.tau_limit, "phase")
+        sm.h = step_for(ctrl)
         try:
-            results.append(sm.analyse(ctrl).as_dict())
+            results.append(dict(sm.analyse(ctrl).as_dict(), h_s=sm.h))
         except StepFailed as exc:
             results.append({"gains": g.__dict__, "label": g.label(), "spectral_radius": float("inf"),
                             "stable": False, "error": str(exc)})
@@ -298,6 +308,7 @@ def floquet(plan: Plan, gain_set=GAIN_SET, h: float = 5e-4, open_loop: bool = Tr
                       "base x and z rates (pinned stance foot after the impact)"}
     if open_loop:
         ctrl = Controller(sm.ref, gain_set[0], plan.tau_limit, "open-loop")
+        sm.h = h
         try:
             out["open_loop"] = sm.analyse(ctrl).as_dict()
         except StepFailed as exc:

@@ -306,6 +306,18 @@ def coordinate_map(model, joints) -> CoordinateMap:
     return CoordinateMap(np.array(qpos), np.array(qvel), np.array(act))
 
 
+def mass_and_leg_length(urdf: str, feet) -> tuple[float, float]:
+    """Total mass and leg length (base origin to the first foot in the x-z plane, every joint at 0)."""
+    import mujoco
+
+    model = build_model(urdf, feet)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, tuple(feet)[0])
+    d = data.site_xpos[sid] - data.xpos[1]
+    return float(np.sum(model.body_mass)), float(np.hypot(d[0], d[2]))   # in the sagittal plane
+
+
 def scale_link_mass(urdf: str, link: str, factor: float) -> str:
     """The URDF with the mass and inertia of ``link`` scaled by ``factor`` (a
     model error, for negative controls)."""
