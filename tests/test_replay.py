@@ -199,7 +199,7 @@ def test_default_gait_replays_and_is_stable(replayed):
     assert not list(d.glob(".replay.json.*"))          # no temporary file left behind
     umask = os.umask(0)
     os.umask(umask)
-    assert (d / "replay.json").stat().st_mode & 0o777 == 0o666 & ~umask
+    assert (d / "replay.json").stat().st_mode & 0o777 == 0o644 & ~umask
 
 
 def test_report_includes_the_replay(replayed):
@@ -269,6 +269,8 @@ def test_bad_input_is_one_line_exit_2(tmp_path, solved_dir, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "prismatic" in err
     assert main(["replay", str(solved_dir), "--video", "x.avi"]) == 2
+    (tmp_path / "a_file").write_text("")
+    assert main(["replay", str(solved_dir), "--video", str(tmp_path / "a_file" / "x.gif")]) == 2
     assert main(["replay", str(solved_dir), "--solref", "-1", "4"]) == 2
     capsys.readouterr()
 

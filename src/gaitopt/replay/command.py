@@ -13,7 +13,6 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -42,26 +41,10 @@ def _finite(o):
 
 
 def write_json_atomic(path: Path, data: dict) -> Path:
-    """Write JSON to a temporary file in the same directory, then os.replace."""
-    path = Path(path)
-    text = json.dumps(_finite(data), indent=2, default=_json_default)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    umask = os.umask(0)
-    os.umask(umask)
-    try:
-        os.chmod(tmp, 0o666 & ~umask)        # mkstemp makes 0600; give it a normal file's mode
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
+    """Write JSON whole or not at all (gaitopt.fileio: a temporary file beside it, then os.replace)."""
+    from ..fileio import write_text
+
+    return write_text(path, json.dumps(_finite(data), indent=2, default=_json_default))
 
 
 def _trace(plan, ref, result, steps_shown: int = 2, every: int = 20) -> dict:
@@ -207,6 +190,10 @@ def cmd_replay(args) -> int:
         os.environ.setdefault("MUJOCO_GL", "egl")
         if not args.fps > 0:
             raise ConfigError("--fps", f"got {args.fps}; must be positive")
+        from ..fileio import check_writable_dir
+
+        check_writable_dir(Path(args.video).resolve().parent, "--video")
+        Path(args.video).resolve().parent.mkdir(parents=True, exist_ok=True)
     gains = args.gains if args.gains == "auto" else parse_gains(args.gains)
     from ..views.data import load_run
     mu = args.mu

@@ -155,13 +155,33 @@ class _Video:
         self.frames.append(self.renderer.render().copy())
 
     def write(self):
+        """Written whole or not at all: to a temporary file beside it (with the same suffix, which
+        imageio's writers need), then os.replace."""
+        import contextlib
+        import os
+        import tempfile
+        from pathlib import Path
+
         import imageio.v2 as imageio
 
-        if str(self.path).lower().endswith(".gif"):
-            imageio.mimsave(self.path, self.frames, duration=1.0 / self.fps, loop=0)
-        else:
-            imageio.mimsave(self.path, self.frames, fps=self.fps, macro_block_size=1)
+        from ..fileio import fsync_path, umask
+
         self.renderer.close()
+        path = Path(self.path)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".partial{path.suffix}", dir=path.parent)
+        os.close(fd)
+        try:
+            if path.suffix.lower() == ".gif":
+                imageio.mimsave(tmp, self.frames, duration=1.0 / self.fps, loop=0)
+            else:
+                imageio.mimsave(tmp, self.frames, fps=self.fps, macro_block_size=1)
+            fsync_path(Path(tmp))
+            os.chmod(tmp, 0o644 & ~umask())
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
 
 
 def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Contact | None = None,
