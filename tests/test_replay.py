@@ -271,8 +271,10 @@ def test_bad_input_is_one_line_exit_2(tmp_path, solved_dir, capsys):
     assert main(["replay", str(solved_dir), "--video", "x.avi"]) == 2
     (tmp_path / "a_file").write_text("")
     assert main(["replay", str(solved_dir), "--video", str(tmp_path / "a_file" / "x.gif")]) == 2
-    assert main(["replay", str(solved_dir), "--solref", "-1", "4"]) == 2
     capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:        # refused by the option parser, one line
+        main(["replay", str(solved_dir), "--solref", "-1", "4"])
+    assert exc.value.code == 2 and capsys.readouterr().err.count("\n") == 1
 
 
 def test_force_replays_an_unverified_solution(tmp_path, solved_dir, capsys):

@@ -48,7 +48,7 @@ def trajectory_rows(sol: Solution):
 def _json_default(o):
     if isinstance(o, Mapping):
         return dict(o)
-    if isinstance(o, (np.floating, np.integer)):
+    if isinstance(o, (np.floating, np.integer, np.bool_)):
         return o.item()
     if isinstance(o, np.ndarray):
         return o.tolist()
@@ -68,14 +68,18 @@ def _finite(o):
     return o
 
 
+def json_text(obj) -> str:
+    """``obj`` as JSON text: numpy scalars and arrays as numbers and lists, NaN/inf as strings."""
+    return json.dumps(_finite(obj), indent=2, default=_json_default)
+
+
 def _write_files(sol: Solution, d: Path) -> list[str]:
     (d / "robot.urdf").write_text(sol.urdf, encoding="utf-8")
     with open(d / "trajectory.csv", "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(csv_header(sol.joints, sol.base))
         w.writerows(trajectory_rows(sol))
-    (d / "solution.json").write_text(json.dumps(_finite(solution_dict(sol)), indent=2, default=_json_default),
-                                     encoding="utf-8")
+    (d / "solution.json").write_text(json_text(solution_dict(sol)), encoding="utf-8")
     return list(RESULT_FILES)
 
 
