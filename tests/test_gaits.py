@@ -70,13 +70,16 @@ def test_compare_gaits_prints_the_cheaper_gait(capsys):
     assert code in (0, 1)
 
 
-def test_summary_prints_robot_mirror_map_and_phases(kelly_walk):
+def test_summary_prints_robot_mirror_map_and_phases():
     import io
 
     from gaitopt.cli import print_summary
 
+    cfg = config.load(EXAMPLES / "kelly_walker.toml")
+    coarse = config.from_dict(config.to_dict(cfg) | {"solver": config.to_dict(cfg)["solver"]
+                                                      | {"intervals_stance": 16, "intervals_flight": 4}})
     buf = io.StringIO()
-    print_summary(kelly_walk, buf)
+    print_summary(gaitopt.solve(coarse), buf)     # the text, not the optimum: a coarse mesh will do
     out = buf.getvalue()
     assert "mirror map: left_hip <-> right_hip; left_knee <-> right_knee; left_foot <-> right_foot" in out
     assert "gait: walk, phases stance (left_foot, 0.7 s) -> touchdown of right_foot" in out

@@ -102,7 +102,7 @@ def test_1_ctrl_c_on_the_real_cli(tmp_path):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     p = subprocess.Popen([sys.executable, "-m", "gaitopt.cli", "solve", "--out", str(tmp_path / "o")],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
-    time.sleep(6.0)
+    time.sleep(3.5)                  # past the imports: the model or NLP is being built, or IPOPT runs
     p.send_signal(signal.SIGINT)
     t0 = time.monotonic()
     out, err = p.communicate(timeout=120)
