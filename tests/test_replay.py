@@ -248,17 +248,22 @@ def test_no_gain_that_stabilises_is_an_honest_exit_1(replayed, capsys):
 
 
 # --------------------------------------------------------------- bad input
-def test_bad_input_is_one_line_exit_2(tmp_path, solved_dir, capsys):
-    assert main(["replay", str(tmp_path)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "missing" in err
-    d = tmp_path / "unverified"
+def _unverified_copy(solved_dir, d):
+    """The result files only (a hand-edited file would not match manifest.json), marked unverified."""
     d.mkdir()
     for f in ("robot.urdf", "trajectory.csv", "solution.json"):
         shutil.copy(solved_dir / f, d / f)
     sol = json.loads((d / "solution.json").read_text())
     sol["verified"], sol["failed_checks"] = False, ["energy_balance_residual_W"]
     (d / "solution.json").write_text(json.dumps(sol))
+    return d
+
+
+def test_bad_input_is_one_line_exit_2(tmp_path, solved_dir, capsys):
+    assert main(["replay", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "missing" in err
+    d = _unverified_copy(solved_dir, tmp_path / "unverified")
     assert main(["replay", str(d)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--force" in err
@@ -278,13 +283,7 @@ def test_bad_input_is_one_line_exit_2(tmp_path, solved_dir, capsys):
 
 
 def test_force_replays_an_unverified_solution(tmp_path, solved_dir, capsys):
-    d = tmp_path / "unverified"      # the result files only: a hand-edited file would not match manifest.json
-    d.mkdir()
-    for f in ("robot.urdf", "trajectory.csv", "solution.json"):
-        shutil.copy(solved_dir / f, d / f)
-    sol = json.loads((d / "solution.json").read_text())
-    sol["verified"], sol["failed_checks"] = False, ["energy_balance_residual_W"]
-    (d / "solution.json").write_text(json.dumps(sol))
+    d = _unverified_copy(solved_dir, tmp_path / "unverified")
     rc = main(["replay", str(d), "--force", "--steps", "2", "--gains", "3000,1500,120,60"])
     out = capsys.readouterr().out
     assert "--force" in out and rc == 0
