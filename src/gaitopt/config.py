@@ -322,9 +322,7 @@ def from_dict(data: dict) -> Config:
     name = data.get("preset", "default")
     if name not in PRESETS:
         raise ConfigError("preset", f"unknown preset {show(name)}; allowed: {', '.join(PRESETS)}")
-    cfg = _build(Config, data, "", preset(name))
-    validate(cfg)
-    return cfg
+    return _build(Config, data, "", preset(name))     # Config.__post_init__ validates it
 
 
 MAX_CONFIG_BYTES = 1_000_000  # a gaitopt configuration is a few kB
@@ -376,9 +374,7 @@ def read_toml(path: str | Path) -> dict:
 def load(path: str | Path | None) -> Config:
     """Read a TOML file (None: the defaults)."""
     if path is None:
-        cfg = Config()
-        validate(cfg)
-        return cfg
+        return Config()                                   # validated in __post_init__
     return from_dict(read_toml(path))
 
 
