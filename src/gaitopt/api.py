@@ -37,9 +37,11 @@ def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
         msg = f"IPOPT stopped at the wall-clock limit solver.max_time = {s.max_time} s"
     if not res.success:
         msg += f"; worst violated constraint: {worst[0]} ({worst[1]:.3g})"
+    import casadi as cs
+    reg = problem.config.cost.regularization * float(cs.Function("reg", [tr.x], [tr.regularization])(res.x))
     return build_solution(problem, tr.unpack(res.x), status=res.status, success=res.success,
                           solver="collocation", iterations=res.iterations, solve_time=res.solve_time,
-                          objective=res.f, worst_constraint=worst, message=msg)
+                          objective=res.f, worst_constraint=worst, message=msg, regularization=reg)
 
 
 def _config_of(config) -> Config:

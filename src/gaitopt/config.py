@@ -188,8 +188,13 @@ class Solver:
     tol: float = 1e-8
     linear_solver: Literal["mumps", "spral"] = "mumps"
     verify_state_tol: float = 1e-3     # m / rad: per-interval re-integration defect (20x for rad/s)
-    verify_open_loop_tol: float = 0.05  # m / rad: whole-phase open-loop re-integration (20x for rad/s)
+    # m / rad: re-integration over windows of verify_window s, each from the solution's state at
+    # its start (multiple shooting; 20x for rad/s).  Until 0.2 it bounded the whole-phase open-loop
+    # re-integration, which is now reported for information only (it grows with the instability).
+    verify_open_loop_tol: float = 0.01
+    verify_window: float = 0.05        # s: length of those windows (whole intervals, at least one)
     verify_power_tol: float = 0.5      # W: energy-balance residual
+    verify_cost_gap_tol: float = 0.02  # reported cost vs the solver's quadrature of it, relative
 
 
 @dataclass(frozen=True)
@@ -524,7 +529,8 @@ def validate(cfg: Config) -> None:
     if s.max_time is not None:
         _bounded("solver.max_time", s.max_time)
     _bounded("solver.tol", s.tol)
-    for key in ("verify_state_tol", "verify_open_loop_tol", "verify_power_tol"):
+    for key in ("verify_state_tol", "verify_open_loop_tol", "verify_power_tol", "verify_window",
+                "verify_cost_gap_tol"):
         _positive(f"solver.{key}", getattr(s, key))
 
 

@@ -114,6 +114,14 @@ SOLUTION = table(
 )
 
 
+def mesh(v, where):
+    """A phase's normalised knot positions: increasing numbers from 0 to 1 (results/sampling.py)."""
+    list_of(number)(v, where)
+    m = [float(x) for x in v]
+    if len(m) < 2 or not all(map(math.isfinite, m)) or m[0] != 0 or m[-1] != 1 or any(b <= a for a, b in zip(m, m[1:])):
+        raise SchemaError(where, "must be increasing knot positions from 0 to 1")
+
+
 def check_solution(sol: Any, path: str) -> dict:
     """``sol`` (parsed solution.json) if it is a result this gaitopt can read; else ConfigError
     (one line, field named)."""
@@ -132,6 +140,9 @@ def check_solution(sol: Any, path: str) -> dict:
         for j, m in mirror.items():
             if j not in joints or m not in joints or mirror.get(m) != j:
                 raise SchemaError(f"mirror.{j}", "must pair joints of 'joints' both ways")
+        for i, ph in enumerate(sol["phases"]):
+            if "mesh" in ph:                     # written since non-uniform meshes (optional)
+                mesh(ph["mesh"], f"phases[{i}].mesh")
         g = sol["config"]["gait"]
         if not 0 < float(NONFINITE.get(g["alpha_min"], g["alpha_min"])) <= 1:
             raise SchemaError("config.gait.alpha_min", f"must lie in (0, 1], got {show(g['alpha_min'])}")

@@ -1,8 +1,9 @@
 """The frozen result of a solve: plain arrays + metadata + verification.
 
 Built from solver-agnostic *raw* arrays: per phase the values on 2N+1
-Hermite–Simpson points (knots and midpoints) of q, v, a, τ, f, plus α and the
-landing impulse.  Views, tables and files are functions of a Solution.
+Hermite–Simpson points (knots and midpoints) of q, v, a, τ, f and optionally
+the phase's ``mesh`` (N+1 knot positions in [0, 1]; absent: uniform; see
+results/sampling.py), plus α and the landing impulse.  Views, tables and files are functions of a Solution.
 """
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ import numpy as np
 from ..config import Config, to_dict
 from ..problem.gait import GaitProblem
 from .actuators import by_type, joint_requirements
-from .sampling import sample_phase
+from .sampling import mesh, sample_phase
 from ..timing import stage
 from .verify import failed_checks, verify
 
@@ -111,9 +112,24 @@ def dense_samples(problem: GaitProblem, raw: dict, per: int | None = None) -> di
     return out
 
 
+def cost_gap(reported: float, objective: float, regularization: float) -> dict:
+    """Reported cost (dense quadrature of the samples) − the solver's own value of it
+    (objective − regularisation term; for the collocation the Simpson quadrature of the
+    integrand and its positive-part slacks, with the impact-loss form of ∫Στθ̇ for net
+    work, eq. 9), absolute and relative to the reported cost."""
+    gap = float(reported - (objective - regularization))
+    rel = gap / abs(reported) if reported else (0.0 if gap == 0 else float("inf"))
+    return {"cost_quadrature_gap": gap, "cost_quadrature_gap_rel": float(rel)}
+
+
 def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: bool, solver: str,
                    iterations: int, solve_time: float, objective: float,
-                   worst_constraint: tuple = ("none", 0.0), message: str = "") -> Solution:
+                   worst_constraint: tuple = ("none", 0.0), message: str = "",
+                   regularization: float | None = None) -> Solution:
+    """The Solution of ``raw``.  ``objective``: the value the solver minimised;
+    ``regularization``: the part of it that is the τ² regularisation (W), if
+    the method knows it — then the verification reports how far the reported
+    cost lies from the solver's own quadrature of it (``cost_quadrature_gap``)."""
     cfg = problem.config
     T = cfg.gait.step_period
     with stage("results"):
@@ -125,12 +141,15 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
         types = by_type(per_joint, problem.mirror, dict(zip(problem.joints, problem.robot.actuator_types)))
     with stage("verification"):
         fig = verify(problem, raw)
+        if regularization is not None:
+            fig.update(cost_gap(costs[cfg.cost.name], objective, regularization))
         bad = tuple(failed_checks(problem, fig))
     mgv = problem.dyn.total_mass * problem.dyn.gravity * cfg.gait.speed
     a = float(raw["alpha"])
     phases = tuple({"name": ph.name, "contacts": list(ph.contacts),
                     "start_s": float(problem.phase_start(ph, a)),
-                    "duration_s": float(problem.phase_duration(ph, a))} for ph in problem.phases)
+                    "duration_s": float(problem.phase_duration(ph, a)),
+                    "mesh": mesh(raw[ph.name]).tolist()} for ph in problem.phases)
     return Solution(
         config=cfg, status=status, success=success, solver=solver, iterations=iterations,
         solve_time_s=solve_time, alpha=float(raw["alpha"]), cost_name=cfg.cost.name,

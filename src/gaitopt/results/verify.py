@@ -1,8 +1,12 @@
 """Independent checks of a solution, from its own numbers only.
 
-- re-integration: each phase from the solution's start state under its
-  (interpolated) torques with an adaptive 8th-order integrator (DOP853),
-  stance with the foot pinned (eq. 6), flight free (eq. 8); largest defect;
+- re-integration under the solution's (interpolated) torques with an
+  adaptive 8th-order integrator (DOP853), stance with the foot pinned
+  (eq. 6), flight free (eq. 8); largest state defect at the knots of
+  (a) each interval from its own knot and (b) windows of
+  ``solver.verify_window`` seconds from their first knot (multiple shooting;
+  the accuracy checks), (c) each whole phase from its first point (open loop;
+  reported for information only: it measures the phase's instability);
 - energy balance: actuator work − impact loss − change of mechanical energy
   over the step (zero for an exact solution), in W;
 - periodicity through the numerically recomputed impact map (eq. 50) and K;
@@ -16,42 +20,86 @@ from scipy.integrate import solve_ivp
 
 from ..problem.gait import GaitProblem
 from . import checks
-from .sampling import sample_phase
+from .sampling import knot_times, sample_phase
 
 DENSE = 24  # samples per interval for quadratures and defects
 
 
-def _reintegrate(problem: GaitProblem, ph: dict, contact, t0, duration, times):
-    """The phase integrated open loop from its first point under its torques, evaluated at
-    ``times``.  Integrated interval by interval (each continuing from where the previous one
-    ended), so the integrator never steps across a kink of the torque interpolant."""
+def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cache: dict):
+    """Largest state error at the knots of each of ``wins`` — (first knot, number of
+    intervals) pairs — each re-integrated open loop from the solution's own state at its first
+    knot under the phase's torque interpolant, interval by interval (no integrator step
+    crosses a kink of τ).  The j-th intervals of all windows are integrated together as one
+    stacked ODE in the normalised time s ∈ [0, 1] of each interval (dx/ds = h_k f(x, τ_k(s)),
+    so every interval keeps its own length h_k on a non-uniform mesh); the tolerance is
+    tightened so that the stacked error norm still bounds each window's error.
+
+    Returns (worst |Δq| per window, worst |Δv| per window), arrays of len(wins)."""
     nq = problem.nq
-    N = (ph["q"].shape[1] - 1) // 2
-    h = duration / N
-    fwd = _batch_forward(problem.dyn, contact, 1)
-    times = np.clip(np.asarray(times, float), t0, t0 + duration)
-    out = np.full((2 * nq, len(times)), np.inf)
-    x = np.concatenate([ph["q"][:, 0], ph["v"][:, 0]])
-    for k in range(N):
-        u0, um, u1 = (ph["tau"][:, 2 * k + i][:, None] for i in range(3))
-        ta = t0 + k * h
+    W = len(wins)
+    k0 = np.array([w[0] for w in wins])
+    length = np.array([w[1] for w in wins])
+    x = np.vstack([ph["q"][:, 2 * k0], ph["v"][:, 2 * k0]])
+    err_q, err_v = np.zeros(W), np.zeros(W)
+    for j in range(int(length.max())):
+        act = np.flatnonzero(length > j)
+        k, n = k0[act] + j, len(act)
+        if n not in fwd_cache:
+            fwd_cache[n] = _batch_forward(problem.dyn, contact, n)
+        fwd = fwd_cache[n]
+        u0, um, u1 = ph["tau"][:, 2 * k], ph["tau"][:, 2 * k + 1], ph["tau"][:, 2 * k + 2]
+        hk = h[k][None, :]
 
-        def rhs(t, y):
-            s = (t - ta) / h
+        def rhs(s, y, u0=u0, um=um, u1=u1, hk=hk, n=n, fwd=fwd):
+            X = y.reshape(2 * nq, n)
             tau = u0 * (2 * s - 1) * (s - 1) + um * 4 * s * (1 - s) + u1 * s * (2 * s - 1)
-            return np.concatenate([y[nq:], fwd(y[:nq, None], y[nq:, None], tau)[:, 0]])
+            return (hk * np.vstack([X[nq:], fwd(X[:nq], X[nq:], tau)])).ravel()
 
-        last = k == N - 1
-        sel = np.flatnonzero((times >= ta) & ((times <= ta + h) if last else (times < ta + h)))
-        t_eval = times[sel]
-        if not (len(sel) and t_eval[-1] >= ta + h):
-            t_eval = np.append(t_eval, ta + h)          # the end state starts the next interval
-        sol = solve_ivp(rhs, (ta, ta + h), x, method="DOP853", rtol=1e-10, atol=1e-10, t_eval=t_eval)
+        tol = 1e-11 / np.sqrt(n)
+        sol = solve_ivp(rhs, (0.0, 1.0), x[:, act].ravel(), method="DOP853", rtol=tol, atol=tol)
         if not sol.success:  # pragma: no cover - integrator failure is reported as a huge defect
-            return out, False
-        out[:, sel] = sol.y[:, : len(sel)]
-        x = sol.y[:, -1]
-    return out, True
+            return np.full(W, np.inf), np.full(W, np.inf)
+        y = sol.y[:, -1].reshape(2 * nq, n)
+        err_q[act] = np.maximum(err_q[act], np.max(np.abs(y[:nq] - ph["q"][:, 2 * k + 2]), axis=0))
+        err_v[act] = np.maximum(err_v[act], np.max(np.abs(y[nq:] - ph["v"][:, 2 * k + 2]), axis=0))
+        x[:, act] = y
+    return err_q, err_v
+
+
+def windows(knots: np.ndarray, window: float) -> list[tuple[int, int]]:
+    """Consecutive runs of whole intervals, each the shortest reaching ``window`` seconds
+    (at least one interval; the last run may be shorter), covering the phase."""
+    out, k, N = [], 0, len(knots) - 1
+    while k < N:
+        j = k + 1
+        while j < N and knots[j] - knots[k] < window - 1e-12:
+            j += 1
+        out.append((k, j - k))
+        k = j
+    return out
+
+
+def phase_defects(problem: GaitProblem, ph: dict, contact, t0: float, duration: float,
+                  window: float) -> dict:
+    """Re-integration defects of one phase (m | rad, m/s | rad/s):
+
+    - ``interval``: every interval from its own knot (local accuracy, the
+      transcription error of eqs. 6/8 under Hermite–Simpson);
+    - ``window``: multiple shooting over windows of about ``window`` seconds,
+      each restarted from the solution's state at its first knot — the error
+      accumulated over a fixed short time, which does not grow with the
+      phase's open-loop instability;
+    - ``open_loop``: the whole phase from its first point (for information:
+      it grows like the phase's instability, e^{λD})."""
+    tk = knot_times(ph, t0, duration)
+    h, N = np.diff(tk), len(tk) - 1
+    cache: dict = {}
+    out = {}
+    for name, wins in (("interval", [(k, 1) for k in range(N)]), ("window", windows(tk, window)),
+                       ("open_loop", [(0, N)])):
+        eq, ev = _shoot(problem, ph, contact, h, wins, cache)
+        out[name] = (float(eq.max()), float(ev.max()))
+    return out
 
 
 def _batch_forward(dyn, contact, n: int):
@@ -81,48 +129,17 @@ def _batch_forward(dyn, contact, n: int):
     return fwd
 
 
-def _interval_defect(problem: GaitProblem, ph: dict, contact, t0, duration):
-    """Largest state error at each knot when re-integrating every interval
-    from its own knot (local accuracy, free of open-loop amplification).
-
-    All N intervals are integrated together, as one stacked ODE over the
-    common interval length h (same torque interpolant per interval as
-    ``controls``); the tolerance is tightened so that the stacked error norm
-    still bounds each interval's error."""
-    nq = problem.nq
-    N = (ph["q"].shape[1] - 1) // 2
-    h = duration / N
-    fwd = _batch_forward(problem.dyn, contact, N)
-    u0, um, u1 = ph["tau"][:, 0:-1:2], ph["tau"][:, 1::2], ph["tau"][:, 2::2]
-
-    def rhs(t, x):
-        X = x.reshape(2 * nq, N)
-        s = t / h
-        tau = u0 * (2 * s - 1) * (s - 1) + um * 4 * s * (1 - s) + u1 * s * (2 * s - 1)
-        return np.vstack([X[nq:], fwd(X[:nq], X[nq:], tau)]).ravel()
-
-    x0 = np.vstack([ph["q"][:, 0:-1:2], ph["v"][:, 0:-1:2]]).ravel()
-    tol = 1e-11 / np.sqrt(N)
-    sol = solve_ivp(rhs, (0.0, h), x0, method="DOP853", rtol=tol, atol=tol)
-    if not sol.success:  # pragma: no cover - reported as a huge defect
-        return np.inf, np.inf
-    y = sol.y[:, -1].reshape(2 * nq, N)
-    worst_q = float(np.max(np.abs(y[:nq] - ph["q"][:, 2::2])))
-    worst_v = float(np.max(np.abs(y[nq:] - ph["v"][:, 2::2])))
-    return worst_q, worst_v
-
-
 def verify(problem: GaitProblem, raw: dict) -> dict:
     """Verification figures (a flat dict of floats) for unpacked collocation
     arrays ``raw`` (see Transcription.unpack)."""
     cfg = problem.config
     dyn = problem.dyn
-    nq, nb = problem.nq, problem.nb
+    nb = problem.nb
     sched = problem.schedule
     T = cfg.gait.step_period
     alpha = raw["alpha"]
     out: dict[str, float] = {}
-    dq_max, dv_max, iq_max, iv_max = 0.0, 0.0, 0.0, 0.0
+    worst = {"interval": [0.0, 0.0], "window": [0.0, 0.0], "open_loop": [0.0, 0.0]}
     work = 0.0
     samples = []
     for ph in problem.phases:
@@ -130,17 +147,13 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
         t0, dur = problem.phase_start(ph, alpha), problem.phase_duration(ph, alpha)
         smp = sample_phase(d, t0, dur, DENSE)
         samples.append(smp)
-        y, ok = _reintegrate(problem, d, ph.contact, t0, dur, smp["t"])
-        dq_max = max(dq_max, float(np.max(np.abs(y[:nq] - smp["q"]))))
-        dv_max = max(dv_max, float(np.max(np.abs(y[nq:] - smp["v"]))))
-        iq, iv = _interval_defect(problem, d, ph.contact, t0, dur)
-        iq_max, iv_max = max(iq_max, iq), max(iv_max, iv)
+        for name, (eq, ev) in phase_defects(problem, d, ph.contact, t0, dur, cfg.solver.verify_window).items():
+            worst[name] = [max(worst[name][0], eq), max(worst[name][1], ev)]
         power = np.sum(smp["tau"] * smp["v"][nb:], axis=0)
         work += float(np.trapezoid(power, smp["t"]))
-    out["reintegration_position_defect"] = dq_max
-    out["reintegration_velocity_defect"] = dv_max
-    out["interval_position_defect"] = iq_max
-    out["interval_velocity_defect"] = iv_max
+    out["interval_position_defect"], out["interval_velocity_defect"] = worst["interval"]
+    out["window_position_defect"], out["window_velocity_defect"] = worst["window"]
+    out["reintegration_position_defect"], out["reintegration_velocity_defect"] = worst["open_loop"]
 
     first, final = problem.phases[0].name, problem.phases[-1].name
     q0, v0 = raw[first]["q"][:, 0], raw[first]["v"][:, 0]

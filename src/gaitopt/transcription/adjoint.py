@@ -168,5 +168,5 @@ def _finish(problem, ap, ev, status, total_it, solve_time, message):
                 f"penalty term {ev.J - ev.E:.3g} W")
     return build_solution(problem, raw, status=status, success=(status == "optimal"), solver="adjoint-cg",
                           iterations=total_it, solve_time=solve_time, objective=ev.E,
-                          worst_constraint=worst, message=message)
+                          worst_constraint=worst, message=message, regularization=ev.E - ev.E_plain)
 
