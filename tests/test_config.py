@@ -131,3 +131,39 @@ def test_examples_load():
     for f in files:
         cfg = gaitopt.load_config(f)
         assert isinstance(cfg, C.Config)
+
+
+# --------------------------------------------------------------------------- com and inertia of the links
+
+def _robot(**links):
+    return C.from_dict({"robot": links}).robot
+
+
+def test_link_warnings_flag_implausible_com_and_inertia():
+    assert C.link_warnings(C.Config().robot) == []                 # uniform rods
+    w = C.link_warnings(_robot(shin={"length": 0.3, "mass": 10.0, "inertia": 1.0}))    # k = 0.32 m > 0.3 m
+    assert len(w) == 1 and "robot.shin: radius of gyration" in w[0] and "0.316 m" in w[0]
+    assert C.link_warnings(_robot(shin={"length": 0.3, "mass": 10.0, "inertia": 0.8})) == []  # k = 0.28 m
+    w = C.link_warnings(_robot(torso={"length": 0.6, "mass": 20.0, "com": 0.2}))
+    assert len(w) == 1 and w[0].startswith("robot.torso: com = 0.2 m is set but inertia is not")
+    assert C.link_warnings(_robot(torso={"length": 0.6, "mass": 20.0, "com": 0.2, "inertia": 0.6})) == []
+    with pytest.raises(ConfigError, match="robot.thigh.com"):      # off the link: an error, not a warning
+        _robot(thigh={"length": 0.3, "mass": 10.0, "com": 0.35})
+
+
+def test_config_command_prints_each_links_meaning_and_values(tmp_path, capsys):
+    f = tmp_path / "r.toml"
+    f.write_text("[robot.torso]\nlength = 0.6\nmass = 20.0\ncom = 0.25\ninertia = 0.5\n"
+                 "[robot.shin]\nlength = 0.3\nmass = 10.0\ninertia = 1.2\n")
+    assert main(["config", str(f), "--set", "robot.thigh.mass=8"]) == 0
+    out, err = capsys.readouterr()
+    assert "mass = 8.0" in out
+    torso = next(line for line in out.splitlines() if line.startswith("#   torso:"))
+    assert "from the hip joints" in torso and "through the torso's COM" in torso
+    assert "com = 0.25 m of 0.6 m, inertia = 0.5 kg m^2" in torso and "I + m com^2 = 1.75 kg m^2" in torso
+    assert "from the knee joint down the shin" in out
+    assert "robot.shin: radius of gyration" in err and "robot.torso" not in err
+    assert C.load(f).robot.torso.com == 0.25                      # the printed TOML loads back
+    printed = tmp_path / "printed.toml"
+    printed.write_text(out)
+    assert C.load(printed).robot.thigh.mass == 8.0

@@ -237,22 +237,36 @@ def cmd_solve(args) -> int:
 
 
 def cmd_config(args) -> int:
-    from .config import preset
+    from .config import link_warnings, warnings
     from .tomlio import dumps
+
+    cfg = _load_config(args)
+    sys.stdout.write(dumps(cfg))
+    sys.stdout.write(link_notes(cfg.robot))
+    for w in [*warnings(cfg), *link_warnings(cfg.robot)]:
+        print(f"gaitopt: warning: {w}", file=sys.stderr)
+    return 0
+
+
+def link_notes(robot) -> str:
+    """TOML comments: what each built-in link's com and inertia mean, with this robot's values."""
+    import math
 
     from .config import LINK_MEANING
 
-    cfg = preset(args.preset or "default")
-    sys.stdout.write(dumps(cfg))
-    r = cfg.robot
-    sys.stdout.write("\n# What the built-in links' com and inertia mean (unset: uniform rod, L/2 and m L^2/12):\n")
+    if robot.urdf:
+        return ("\n# robot.urdf is set: masses, COMs and inertias come from the URDF (the links above "
+                "are unused)\n")
+    lines = ["", "# What the built-in links' com and inertia mean (unset: uniform rod, L/2 and m L^2/12):"]
     for name, meaning in LINK_MEANING.items():
-        link = getattr(r, name)
-        sys.stdout.write(f"#   {name}: {meaning}; here com = {link.com_offset:.4g} m, inertia = "
-                         f"{link.pitch_inertia:.4g} kg m^2\n")
-    sys.stdout.write("# A robot of your own: robot.urdf = PATH, robot.feet, [robot.joint_types], "
-                     "[robot.actuators.TYPE] (see examples/)\n")
-    return 0
+        link = getattr(robot, name)
+        c, i = link.com_offset, link.pitch_inertia
+        lines.append(f"#   {name}: {meaning}; here com = {c:.4g} m of {link.length:.4g} m, inertia = {i:.4g} "
+                     f"kg m^2 (radius of gyration {math.sqrt(i / link.mass):.3g} m; about the joint "
+                     f"I + m com^2 = {i + link.mass * c**2:.4g} kg m^2)")
+    lines.append("# A robot of your own: robot.urdf = PATH, robot.feet, [robot.joint_types], "
+                 "[robot.actuators.TYPE] (see examples/)")
+    return "\n".join(lines) + "\n"
 
 
 def _add_view_commands(sub) -> None:
@@ -367,9 +381,14 @@ def build_parser() -> argparse.ArgumentParser:
     cg.add_argument("--out", "-o", help="also write each solve to OUT/GAIT-COST")
     cg.set_defaults(func=cmd_compare_gaits, cost=None, solver=None)
     _add_problem_options(cg)
-    c = sub.add_parser("config", help="print a configuration as TOML (a starting point for your robot)")
+    c = sub.add_parser("config", help="print a configuration as TOML (a starting point for your robot), "
+                       "with what each link's com and inertia mean and warnings on implausible values",
+                       epilog=EPILOG)
+    c.add_argument("config", nargs="?", help="TOML configuration file to print resolved (default: the "
+                   "built-in defaults)")
     c.add_argument("--preset", choices=["default", "paper"], help="which preset (default: default)")
-    c.set_defaults(func=cmd_config)
+    _add_problem_options(c)
+    c.set_defaults(func=cmd_config, cost=None, solver=None)
     _add_view_commands(sub)
     from .replay.command import register as register_replay  # gaitopt replay (MuJoCo)
     register_replay(sub)

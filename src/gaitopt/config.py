@@ -30,12 +30,16 @@ class Link:
     """One rigid link of the built-in biped.
 
     ``com`` (m): distance of the link's centre of mass from the joint it hangs
-    on, along the link — for the torso from the *hip* (its bottom end) upward,
-    for a thigh from the hip downward, for a shin from the knee downward.
+    on, along the link — for the torso from the *hip* joints (its bottom end,
+    where both thighs hang) upward, for a thigh from the hip downward, for a
+    shin from the knee downward to the foot.  It must lie on the link
+    (0 ≤ com ≤ length, else a ConfigError).
     (Kelly's five-link walker measures the torso COM from the shoulders: enter
     length − that.)  ``inertia`` (kg m²): moment of inertia about the pitch
-    (y) axis through the COM (not about the joint).  ``None`` means the
-    uniform-rod values L/2 and mL²/12.  See :data:`LINK_MEANING`."""
+    (y) axis through the COM (not about the joint: the model adds m·com²
+    itself).  ``None`` means the uniform-rod values L/2 and mL²/12.  See
+    :data:`LINK_MEANING`; :func:`link_warnings` flags implausible values and
+    ``gaitopt config`` prints them."""
 
     length: float
     mass: float
@@ -52,15 +56,22 @@ class Link:
 
 
 LINK_MEANING = {
-    "torso": "com: metres from the hip up the torso; inertia: about the pitch axis through the COM",
-    "thigh": "com: metres from the hip down the thigh; inertia: about the pitch axis through the COM",
-    "shin": "com: metres from the knee down the shin; inertia: about the pitch axis through the COM",
+    "torso": "com: metres from the hip joints (the torso's bottom end) up the torso; inertia: about the "
+             "pitch axis through the torso's COM",
+    "thigh": "com: metres from the hip joint down the thigh; inertia: about the pitch axis through the "
+             "thigh's COM",
+    "shin": "com: metres from the knee joint down the shin (towards the foot); inertia: about the pitch "
+            "axis through the shin's COM",
 }
 
 
 def link_warnings(robot: "Robot") -> list[str]:
-    """Implausible but legal link values: a radius of gyration sqrt(I/m)
-    longer than the link (no rigid rod of that length has it)."""
+    """Implausible but legal link values (a com off the link is an error, see :func:`validate`):
+
+    - a radius of gyration sqrt(I/m) about the COM longer than the link (no rigid
+      link of that length has it: an inertia about the joint, or in g cm^2?);
+    - ``com`` given without ``inertia``: the inertia is then the uniform rod's
+      m L²/12, which belongs to a COM at mid-length."""
     out = []
     if robot.urdf:
         return out
@@ -70,6 +81,9 @@ def link_warnings(robot: "Robot") -> list[str]:
         if k > link.length:
             out.append(f"robot.{name}: radius of gyration sqrt(I/m) = {k:.3g} m is longer than the link "
                        f"({link.length:g} m); is inertia about the COM, in kg m^2?")
+        if link.com is not None and link.inertia is None and abs(link.com - link.length / 2) > 1e-9:
+            out.append(f"robot.{name}: com = {link.com:g} m is set but inertia is not: the uniform rod's "
+                       f"m L^2/12 = {link.pitch_inertia:.4g} kg m^2 about the COM is used")
     return out
 
 
