@@ -91,7 +91,8 @@ def test_config_documents_link_com_and_inertia(capsys):
 
     assert main(["config"]) == 0
     out = capsys.readouterr().out
-    assert "torso: com: metres from the hip up the torso" in out and "here com = 0.3 m" in out
+    assert "torso: com: metres from the hip joints (the torso's bottom end) up the torso" in out
+    assert "here com = 0.3 m" in out
 
 
 def test_implausible_inertia_warns(tmp_path, capsys, monkeypatch):
