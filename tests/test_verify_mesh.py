@@ -194,3 +194,27 @@ def test_the_old_open_loop_key_still_loads_and_sets_the_window_tolerance():
     assert failed_checks(C.Config(), fig) == ["window_position_defect"]
     with pytest.raises(C.ConfigError, match="verify_window"):
         C.from_dict({"solver": {"verify_window": 0.0}})
+
+
+def test_the_adjoint_reads_torques_from_a_non_uniform_raw():
+    """from_raw picks the control knots from a uniform grid and interpolates them on a graded
+    one; a piecewise-linear torque is read back exactly either way."""
+    from dataclasses import replace
+
+    from gaitopt.transcription.adjoint import AdjointProblem
+    from gaitopt.transcription.guess import initial_guess
+
+    cfg = gaitopt.preset("paper")
+    ap = AdjointProblem(GaitProblem(replace(cfg, solver=replace(cfg.solver, name="adjoint-cg",
+                                                                 intervals_stance=4, intervals_flight=4))))
+    raw = initial_guess(ap.problem)
+    x = ap.from_raw(raw)
+    explicit = raw | {ph.name: raw[ph.name] | {"mesh": mesh(raw[ph.name])} for ph in ap.problem.phases}
+    assert np.allclose(ap.from_raw(explicit), x)            # the explicit uniform mesh: the same
+    # a graded mesh carrying a torque linear in time: the knots' values are recovered
+    st = dict(raw["stance"])
+    m = np.linspace(0, 1, 9) ** 1.5
+    tp = point_times({"q": np.zeros((1, 17)), "mesh": m}, 0.0, 1.0)
+    st.update(q=np.repeat(raw["stance"]["q"][:, :1], 17, axis=1), tau=np.vstack([tp] * 4) * 10.0, mesh=m)
+    Us = ap.split(ap.from_raw(raw | {"stance": st}))[1]
+    assert np.allclose(np.asarray(Us).reshape(-1, 4)[:, 0], 10.0 * np.arange(5) / 4)

@@ -173,20 +173,25 @@ class AdjointProblem:
         a collocation solution or an adjoint solution on its RK4 grid): θ, φ at
         the stance start, the flight-end velocity (just before landing), α;
         torques at the control knots τ = k/N, the flight ones reversed (τ = 0
-        is landing).  The raw grid must contain the control knots."""
+        is landing).  A uniform raw grid must contain the control knots; on a
+        non-uniform one (``mesh``) the torques are its interpolant there."""
         st, fl = (raw[p.name] for p in self.problem.phases)
         qs0 = np.asarray(st["q"])[:, 0]
         vT = np.asarray(fl["v"])[:, -1]
         z0p = np.concatenate([qs0[3:], [qs0[2]], vT[3:], [vT[2]], vT[:2], [raw["alpha"]]])
 
-        def knots(tau, n):
-            tau = np.asarray(tau)
+        def knots(ph, n):
+            tau = np.asarray(ph["tau"])
             P = tau.shape[1]
+            if ph.get("mesh") is not None:        # a non-uniform mesh: its torque interpolant there
+                from ..results.sampling import controls
+                u = controls(ph, 0.0, 1.0)
+                return np.stack([u(k / n) for k in range(n + 1)], axis=1)
             if (P - 1) % n:
                 raise ValueError(f"raw grid of {P} points does not contain the {n + 1} control knots")
             return tau[:, :: (P - 1) // n]
-        Us = knots(st["tau"], self.Ns).T
-        Uf = knots(fl["tau"], self.Nf)[:, ::-1].T
+        Us = knots(st, self.Ns).T
+        Uf = knots(fl, self.Nf)[:, ::-1].T
         return self.project(self.join(z0p, Us, Uf))
 
     def to_raw(self, ev: Evaluation) -> dict:
