@@ -65,10 +65,8 @@ FIGURES: tuple[Figure, ...] = (
     Figure("window_velocity_defect", "re-integration defect per window, velocity", "m/s | rad/s",
            "max", lambda c: 20 * _s(c).verify_open_loop_tol),
     # the whole phase open loop: grows like the phase's instability, so reported only
-    Figure("reintegration_position_defect", "open-loop re-integration over a phase, position (info)",
-           "m | rad"),
-    Figure("reintegration_velocity_defect", "open-loop re-integration over a phase, velocity (info)",
-           "m/s | rad/s"),
+    Figure("reintegration_position_defect", "whole-phase open loop, position (info only)", "m | rad"),
+    Figure("reintegration_velocity_defect", "whole-phase open loop, velocity (info only)", "m/s | rad/s"),
     Figure("actuator_work_W", "actuator net work per step / T", "W"),
     Figure("impact_loss_W", "impact energy loss / T", "W"),
     Figure("energy_change_W", "energy change over the step / T", "W"),
