@@ -182,9 +182,15 @@ def test_the_cost_gap_is_reported_and_checked(small):
     reg = sol.objective - (sol.costs[sol.cost_name] - v["cost_quadrature_gap"])
     assert 0 < reg < 0.1 * sol.objective                     # the regularisation term, a small part
     assert abs(v["cost_quadrature_gap_rel"]) < problem.config.solver.verify_cost_gap_tol
-    g = cost_gap(100.0, 95.0, 0.5)
+    g = cost_gap(100.0, 95.0, 0.5, floor=25.0)
     assert g["cost_quadrature_gap"] == pytest.approx(5.5) and g["cost_quadrature_gap_rel"] == pytest.approx(0.055)
     assert failed_checks(problem.config, {**v, **g}) == ["cost_quadrature_gap_rel"]
+    # a cost near zero (the paper's net work): judged against the floor, in absolute terms
+    small = cost_gap(0.08, 0.38, 0.3, floor=25.0)
+    assert small["cost_quadrature_gap"] == pytest.approx(0.0) and abs(small["cost_quadrature_gap_rel"]) < 1e-9
+    g = cost_gap(0.1, 0.3, 0.3, floor=25.0)                 # 0.1 W gap on a 0.1 W cost: within 0.5 W
+    assert g["cost_quadrature_gap_rel"] == pytest.approx(0.004)
+    assert failed_checks(problem.config, {**v, **g}) == []
 
 
 def test_the_old_open_loop_key_still_loads_and_sets_the_window_tolerance():

@@ -73,7 +73,8 @@ FIGURES: tuple[Figure, ...] = (
     Figure("energy_balance_residual_W", "energy balance residual", "W", "abs", lambda c: _s(c).verify_power_tol),
     # reported cost − (objective − regularisation): the NLP's quadrature against the dense one
     Figure("cost_quadrature_gap", "reported cost - solver's quadrature of it", "W | (N m)^2"),
-    Figure("cost_quadrature_gap_rel", "  the same, relative to the reported cost", "–", "abs",
+    # relative to max(cost, verify_power_tol / verify_cost_gap_tol): |gap| <= max(tol x cost, power tol)
+    Figure("cost_quadrature_gap_rel", "  the same / max(cost, power tol / gap tol)", "–", "abs",
            lambda c: _s(c).verify_cost_gap_tol),
     Figure("periodicity_q", "periodicity residual, q", "m | rad", "max", lambda c: 1e-6),
     Figure("periodicity_v", "periodicity residual, v", "m/s | rad/s", "max", lambda c: 1e-5),

@@ -112,13 +112,15 @@ def dense_samples(problem: GaitProblem, raw: dict, per: int | None = None) -> di
     return out
 
 
-def cost_gap(reported: float, objective: float, regularization: float) -> dict:
+def cost_gap(reported: float, objective: float, regularization: float, floor: float = 0.0) -> dict:
     """Reported cost (dense quadrature of the samples) − the solver's own value of it
     (objective − regularisation term; for the collocation the Simpson quadrature of the
     integrand and its positive-part slacks, with the impact-loss form of ∫Στθ̇ for net
-    work, eq. 9), absolute and relative to the reported cost."""
+    work, eq. 9): absolute, and relative to the reported cost but never to less than
+    ``floor`` (a cost near zero, e.g. the paper's net work, is judged in absolute terms)."""
     gap = float(reported - (objective - regularization))
-    rel = gap / abs(reported) if reported else (0.0 if gap == 0 else float("inf"))
+    scale = max(abs(reported), floor)
+    rel = gap / scale if scale else (0.0 if gap == 0 else float("inf"))
     return {"cost_quadrature_gap": gap, "cost_quadrature_gap_rel": float(rel)}
 
 
@@ -142,7 +144,9 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
     with stage("verification"):
         fig = verify(problem, raw)
         if regularization is not None:
-            fig.update(cost_gap(costs[cfg.cost.name], objective, regularization))
+            s = cfg.solver           # |gap| <= max(tol x cost, verify_power_tol)
+            fig.update(cost_gap(costs[cfg.cost.name], objective, regularization,
+                                floor=s.verify_power_tol / s.verify_cost_gap_tol))
         bad = tuple(failed_checks(problem, fig))
     mgv = problem.dyn.total_mass * problem.dyn.gravity * cfg.gait.speed
     a = float(raw["alpha"])
