@@ -1,5 +1,7 @@
-"""The NLP's exact derivatives (casadi AD) against central finite differences,
-Crocoddyl-style: tolerance ≈ ε^(1/3) relative."""
+"""The NLP's exact derivatives — the structure-exploiting Jacobian and
+Lagrangian Hessian that IPOPT is given (transcription/structured.py) —
+against central finite differences of g and f, Crocoddyl-style: tolerance
+≈ ε^(1/3) relative; and against casadi's own AD of the whole graph."""
 from __future__ import annotations
 
 import dataclasses
@@ -19,19 +21,27 @@ def nlp():
     cfg = dataclasses.replace(base, solver=dataclasses.replace(base.solver, intervals_stance=6,
                                                                intervals_flight=4))
     tr = build(GaitProblem(cfg))
-    x = tr.x
-    f = cs.Function("f", [x], [tr.objective])
-    g = cs.Function("g", [x], [tr.g])
-    jac = cs.Function("J", [x], [cs.jacobian(tr.g, x)])
-    grad = cs.Function("grad", [x], [cs.gradient(tr.objective, x)])
-    lam = cs.SX.sym("lam", tr.g.shape[0])
+    x, p = tr.x, tr.p
+    pv = tr.parameter_values()
+    f = cs.Function("f", [x, p], [tr.objective])
+    g = cs.Function("g", [x, p], [tr.g])
+    jac_g, hess_lag = tr.derivatives["jac_g"], tr.derivatives["hess_lag"]
+    grad = cs.Function("grad", [x, p], [cs.gradient(tr.objective, x)])
+    lam = cs.MX.sym("lam", tr.g.shape[0])
     lag = tr.objective + cs.dot(lam, tr.g)
-    hess = cs.Function("H", [x, lam], [cs.hessian(lag, x)[0]])
-    lag_grad = cs.Function("dL", [x, lam], [cs.gradient(lag, x)])
+    lag_grad = cs.Function("dL", [x, p, lam], [cs.gradient(lag, x)])
+    auto_hess = cs.Function("H", [x, p, lam], [cs.hessian(lag, x)[0]])
+    auto_jac = cs.Function("J", [x, p], [cs.jacobian(tr.g, x)])
+
+    def hess(x0, lam0):          # the full symmetric matrix from its upper triangle
+        U = np.array(cs.densify(hess_lag(x0, pv, 1.0, lam0)))
+        return U + U.T - np.diag(np.diag(U))
     rng = np.random.default_rng(3)
     x0 = tr.layout.guess * (1 + 0.05 * rng.standard_normal(tr.layout.size))
-    return dict(f=f, g=g, jac=jac, grad=grad, hess=hess, lag_grad=lag_grad, x0=x0, rng=rng,
-                ng=tr.g.shape[0])
+    return dict(f=lambda x: f(x, pv), g=lambda x: g(x, pv), jac=lambda x: jac_g(x, pv)[1],
+                grad=lambda x: grad(x, pv), hess=hess, lag_grad=lambda x, lam: lag_grad(x, pv, lam),
+                auto_hess=lambda x, lam: auto_hess(x, pv, lam), auto_jac=lambda x: auto_jac(x, pv),
+                x0=x0, rng=rng, ng=tr.g.shape[0])
 
 
 def _fd(fun, x, i, h):
@@ -42,7 +52,7 @@ def _fd(fun, x, i, h):
 
 def test_constraint_jacobian_matches_finite_differences(nlp):
     x0 = nlp["x0"]
-    J = np.array(nlp["jac"](x0).full())
+    J = np.array(cs.densify(nlp["jac"](x0)))
     cols = nlp["rng"].choice(x0.size, 40, replace=False)
     for i in cols:
         h = 1e-6 * max(1.0, abs(x0[i]))
@@ -61,9 +71,18 @@ def test_objective_gradient_matches_finite_differences(nlp):
 def test_lagrangian_hessian_matches_finite_differences_of_its_gradient(nlp):
     x0 = nlp["x0"]
     lam = nlp["rng"].standard_normal(nlp["ng"])
-    H = np.array(nlp["hess"](x0, lam).full())
-    assert np.allclose(H, H.T, atol=1e-9)
+    H = nlp["hess"](x0, lam)
     for i in nlp["rng"].choice(x0.size, 15, replace=False):
         h = 1e-5 * max(1.0, abs(x0[i]))
         fd = _fd(lambda x: nlp["lag_grad"](x, lam), x0, i, h)
         assert np.allclose(H[:, i], fd, rtol=1e-4, atol=1e-5 * max(1.0, np.abs(fd).max())), i
+
+
+def test_structured_derivatives_equal_casadi_ad_of_the_whole_graph(nlp):
+    """Same numbers and same sparsity as differentiating the assembled MX graph."""
+    x0 = nlp["x0"]
+    lam = nlp["rng"].standard_normal(nlp["ng"])
+    J, Ja = (np.array(cs.densify(m)) for m in (nlp["jac"](x0), nlp["auto_jac"](x0)))
+    assert np.allclose(J, Ja, rtol=1e-12, atol=1e-10 * np.abs(Ja).max())
+    H, Ha = nlp["hess"](x0, lam), np.array(cs.densify(nlp["auto_hess"](x0, lam)))
+    assert np.allclose(H, Ha, rtol=1e-12, atol=1e-10 * np.abs(Ha).max())

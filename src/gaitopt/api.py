@@ -18,30 +18,116 @@ from .solvers.stop import Stopper
 from .timing import stage
 
 
-def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
-                      guess: dict | None = None) -> Solution:
-    """Hermite–Simpson collocation + IPOPT (exact Hessian)."""
-    from .transcription.collocation import build
-
-    with stage("transcription"):
-        tr = build(problem, guess)
-    s = problem.config.solver
-    lay, cons = tr.layout, tr.cons
-    res = solve_nlp(tr.nlp(), lay.guess, lay.lb, lay.ub, cons.lb, cons.ub, max_iter=s.max_iter,
-                    tol=s.tol, linear_solver=s.linear_solver, progress=progress)
-    worst = cons.worst(res.g)
+def _message(res, s) -> str:
     msg = f"IPOPT: {res.ipopt_status}"
     if res.status == "interrupted":
         msg = "IPOPT stopped by a signal (Ctrl-C or SIGTERM)"
     elif res.status == "time-limit":
         msg = f"IPOPT stopped at the wall-clock limit solver.max_time = {s.max_time} s"
+    return msg
+
+
+def _collocation_solution(problem: GaitProblem, tr, res, p) -> Solution:
+    s = problem.config.solver
+    worst = tr.cons.worst(res.g)
+    msg = _message(res, s)
     if not res.success:
         msg += f"; worst violated constraint: {worst[0]} ({worst[1]:.3g})"
-    import casadi as cs
-    reg = problem.config.cost.regularization * float(cs.Function("reg", [tr.x], [tr.regularization])(res.x))
+    reg = problem.config.cost.regularization * tr.regularization_value(res.x, p)
     return build_solution(problem, tr.unpack(res.x), status=res.status, success=res.success,
                           solver="collocation", iterations=res.iterations, solve_time=res.solve_time,
                           objective=res.f, worst_constraint=worst, message=msg, regularization=reg)
+
+
+def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
+                      guess: dict | None = None, mesh: dict | None = None) -> Solution:
+    """Hermite–Simpson collocation + IPOPT (exact Hessian), built and solved once."""
+    from .transcription.collocation import build
+
+    with stage("transcription"):
+        tr = build(problem, guess, mesh)
+    s = problem.config.solver
+    lay, cons = tr.layout, tr.cons
+    p = tr.parameter_values()
+    res = solve_nlp(tr.nlp(), lay.guess, lay.lb, lay.ub, cons.lb, cons.ub, p=p, max_iter=s.max_iter,
+                    tol=s.tol, linear_solver=s.linear_solver, progress=progress, derivatives=tr.derivatives)
+    return _collocation_solution(problem, tr, res, p)
+
+
+class Solver:
+    """One built collocation NLP for a robot, gait schedule, limits and mesh,
+    solved for many step lengths and periods (the NLP's parameters)::
+
+        solver = gaitopt.Solver("robot.toml")
+        a = solver.solve()                                  # cold, from the built-in guess
+        b = solver.solve(step_length=0.55, step_period=0.5) # warm: from a's primal and dual values
+        c = solver.solve(step_length=0.6, guess=a)          # warm from a given solution
+        d = solver.solve(step_length=0.6, guess="cold")     # the built-in guess at the new gait
+
+    The transcription and IPOPT's set-up are paid once; a warm start reuses the
+    previous solution's multipliers (IPOPT's warm-start mode).  A guess
+    ``Solution`` on another mesh is resampled onto this one."""
+
+    def __init__(self, config: Config | dict | str | Path | None = None, *, mesh: dict | None = None):
+        from .solvers.ipopt import NlpSolver
+        from .transcription.collocation import build
+
+        base_dir = Path(config).parent if isinstance(config, (str, os.PathLike)) else None
+        cfg = _config_of(config)
+        _config.validate(cfg)
+        if cfg.solver.name != "collocation":
+            raise ConfigError("solver.name", f"Solver builds the collocation NLP; got {cfg.solver.name!r} "
+                              "(use gaitopt.solve for the adjoint method)")
+        with timing.collect() as times:
+            with stage("model"):
+                self.problem = GaitProblem(cfg, base_dir)
+            with stage("transcription"):
+                self.transcription = build(self.problem, mesh=mesh)
+            s = cfg.solver
+            self._nlp = NlpSolver(self.transcription.nlp(), max_iter=s.max_iter, tol=s.tol,
+                                  linear_solver=s.linear_solver, derivatives=self.transcription.derivatives)
+        self.build_timings = MappingProxyType(dict(times))
+        self._last = None       # (Solution, NlpResult) of the previous solve
+
+    @property
+    def mesh(self) -> dict:
+        return self.transcription.mesh
+
+    def _start(self, problem: GaitProblem, guess):
+        """x0 (and multipliers for a warm start) for ``problem``."""
+        from .transcription.guess import initial_guess
+        from .transcription.warmstart import raw_on_mesh
+
+        tr = self.transcription
+        if isinstance(guess, str):
+            if guess != "cold":
+                raise ConfigError("guess", f"got {guess!r}; give a Solution, a raw dict, 'cold' or None")
+            return tr.pack(initial_guess(problem, mesh=tr.mesh)), None, None
+        if guess is None and self._last is None:
+            return tr.pack(initial_guess(problem, mesh=tr.mesh)), None, None
+        if guess is None or (self._last is not None and guess is self._last[0]):
+            res = self._last[1]
+            return res.x, res.lam_x, res.lam_g
+        raw = guess.raw if isinstance(guess, Solution) else guess
+        return tr.pack(raw_on_mesh(problem, raw, tr.mesh)), None, None
+
+    def solve(self, step_length: float | None = None, step_period: float | None = None, *,
+              guess=None, progress: Progress | None = None) -> Solution:
+        """The optimal gait at ``step_length`` (m) and ``step_period`` (s) (unset: the
+        config's).  ``guess``: None (the previous solve's solution with its multipliers,
+        or the built-in guess on the first solve), a Solution or raw dict, or "cold"."""
+        problem = self.problem.with_gait(step_length, step_period)
+        tr = self.transcription
+        with Stopper(problem.config.solver.max_time), timing.collect() as times:
+            x0, lam_x, lam_g = self._start(problem, guess)
+            p = tr.parameter_values(problem)
+            lay, cons = tr.layout, tr.cons
+            res = self._nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, lam_x0=lam_x, lam_g0=lam_g,
+                                  progress=progress)
+            sol = _collocation_solution(problem, tr, res, p)
+        sol = dataclasses.replace(sol, timings=MappingProxyType(dict(times)))
+        self._last = (sol, res)
+        return sol
 
 
 def _config_of(config) -> Config:

@@ -55,6 +55,19 @@ class GaitProblem:
                                  (s.intervals_stance, s.intervals_flight))
         self.phases = self.schedule.phases
 
+    def with_gait(self, step_length: float | None = None, step_period: float | None = None) -> "GaitProblem":
+        """The same robot, schedule and limits at another step length and period
+        (the dynamics are shared, not rebuilt)."""
+        import copy
+        import dataclasses
+
+        g = self.config.gait
+        gait = dataclasses.replace(g, step_length=g.step_length if step_length is None else float(step_length),
+                                   step_period=g.step_period if step_period is None else float(step_period))
+        other = copy.copy(self)
+        other.config = dataclasses.replace(self.config, gait=gait)     # validated by Config
+        return other
+
     # ----------------------------------------------------------- geometry
     @property
     def nq(self) -> int:

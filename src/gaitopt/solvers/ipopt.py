@@ -47,15 +47,16 @@ class NlpResult:
     solve_time: float
     ipopt_status: str
     lam_g: np.ndarray
+    lam_x: np.ndarray | None = None
 
 
 class _IterationCallback(cs.Callback):
     """Called by IPOPT every iteration: forwards it to ``progress`` (if any) and
     asks IPOPT to stop (returns 1) when a stop was requested (solvers/stop.py)."""
 
-    def __init__(self, nx, ng, progress: Progress | None, lbg, ubg):
+    def __init__(self, nx, ng, progress: Progress | None, lbg, ubg, n_p: int = 0):
         cs.Callback.__init__(self)
-        self.nx, self.ng, self.progress = nx, ng, progress
+        self.nx, self.ng, self.n_p, self.progress = nx, ng, n_p, progress
         self.lbg, self.ubg = lbg, ubg
         self.it = 0
         self.construct("gaitopt_progress", {})
@@ -80,6 +81,8 @@ class _IterationCallback(cs.Callback):
             return cs.Sparsity.dense(self.nx)
         if n in ("g", "lam_g"):
             return cs.Sparsity.dense(self.ng)
+        if n == "lam_p":
+            return cs.Sparsity.dense(self.n_p)
         return cs.Sparsity(0, 0)
 
     def eval(self, arg):
@@ -93,10 +96,13 @@ class _IterationCallback(cs.Callback):
         return [1 if stop.reason() else 0]
 
 
-def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level: int = 0) -> dict:
-    """casadi nlpsol options for IPOPT (the one place they are written)."""
-    return {
-        "expand": True,
+def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level: int = 0,
+                  warm: bool = False) -> dict:
+    """casadi nlpsol options for IPOPT (the one place they are written).  ``warm``: for a
+    start from a previous solution's primal and dual values (small initial barrier
+    parameter, iterate kept close to the given point)."""
+    opts = {
+        "expand": False,        # the MX graph of mapped per-point Functions stays as it is
         "print_time": False,
         "ipopt": {
             "max_iter": max_iter,
@@ -109,33 +115,80 @@ def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level
             "bound_relax_factor": 1e-10,
         },
     }
+    if warm:
+        opts["ipopt"].update({
+            "warm_start_init_point": "yes",
+            "mu_init": 1e-6,
+            "warm_start_bound_push": 1e-9,
+            "warm_start_bound_frac": 1e-9,
+            "warm_start_slack_bound_push": 1e-9,
+            "warm_start_slack_bound_frac": 1e-9,
+            "warm_start_mult_bound_push": 1e-9,
+        })
+    return opts
 
 
-def solve_nlp(nlp: dict, x0, lbx, ubx, lbg, ubg, *, max_iter=3000, tol=1e-8,
+class NlpSolver:
+    """One IPOPT solver for a parametric NLP ``{x, p, f, g}``: built once (the
+    casadi set-up, mostly derivative generation), solved many times with other
+    parameters, bounds and starting points.  A start with multipliers
+    (``lam_x0``/``lam_g0``) uses a second, warm-start instance, built on first use."""
+
+    def __init__(self, nlp: dict, *, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level: int = 0,
+                 derivatives: dict | None = None):
+        self.nlp = nlp
+        self.derivatives = dict(derivatives or {})     # nlpsol's jac_g / hess_lag, if the NLP brings them
+        self.kw = dict(max_iter=max_iter, tol=tol, linear_solver=linear_solver, print_level=print_level)
+        self.nx, self.ng = nlp["x"].shape[0], nlp["g"].shape[0]
+        n_p = nlp["p"].shape[0] if "p" in nlp else 0
+        self.callback = _IterationCallback(self.nx, self.ng, None, np.zeros(self.ng), np.zeros(self.ng), n_p)
+        self._solvers: dict[bool, cs.Function] = {}
+        self._instance(False)
+
+    def _instance(self, warm: bool) -> cs.Function:
+        if warm not in self._solvers:
+            opts = ipopt_options(warm=warm, **self.kw)
+            opts["iteration_callback"] = self.callback
+            opts.update(self.derivatives)
+            with stage("nlp setup"):
+                self._solvers[warm] = cs.nlpsol("gaitopt_warm" if warm else "gaitopt", "ipopt", self.nlp, opts)
+        return self._solvers[warm]
+
+    def solve(self, x0, lbx, ubx, lbg, ubg, p=None, *, lam_x0=None, lam_g0=None,
+              progress: Progress | None = None) -> NlpResult:
+        warm = lam_g0 is not None
+        solver = self._instance(warm)
+        cb = self.callback
+        cb.progress, cb.lbg, cb.ubg, cb.it = progress, np.asarray(lbg, float), np.asarray(ubg, float), 0
+        args = dict(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        if p is not None:
+            args["p"] = p
+        if warm:
+            args["lam_g0"] = lam_g0
+            args["lam_x0"] = lam_x0 if lam_x0 is not None else np.zeros(self.nx)
+        stopper = stop.current()
+        t0 = time.perf_counter()
+        with stage("solver"):
+            sol = solver(**args)
+        elapsed = time.perf_counter() - t0
+        if stopper is not None and stopper.hard:
+            stopper.leave()       # the second signal's exception was swallowed inside IPOPT
+        st = solver.stats()
+        raw = st.get("return_status", "unknown")
+        status = STATUS.get(raw, "error")
+        if status != "optimal" and stop.reason():
+            status = stop.reason()      # stopped on request: say so, not "error" or "user stop"
+        return NlpResult(
+            x=np.array(sol["x"]).ravel(), g=np.array(sol["g"]).ravel(), f=float(sol["f"]),
+            status=status, success=(status == "optimal") and bool(st.get("success", False)),
+            iterations=int(st.get("iter_count", -1)), solve_time=elapsed, ipopt_status=raw,
+            lam_g=np.array(sol["lam_g"]).ravel(), lam_x=np.array(sol["lam_x"]).ravel())
+
+
+def solve_nlp(nlp: dict, x0, lbx, ubx, lbg, ubg, *, p=None, max_iter=3000, tol=1e-8,
               linear_solver="mumps", progress: Progress | None = None,
-              print_level: int = 0) -> NlpResult:
-    opts = ipopt_options(max_iter=max_iter, tol=tol, linear_solver=linear_solver, print_level=print_level)
-    cb = _IterationCallback(nlp["x"].shape[0], nlp["g"].shape[0], progress, lbg, ubg)
-    opts["iteration_callback"] = cb
-    stopper = stop.current()
-    remaining = stopper.remaining() if stopper is not None else None
-    if remaining is not None:   # the callback also checks the deadline every iteration
-        opts["ipopt"]["max_wall_time"] = max(remaining, 1e-3)
-    with stage("nlp setup"):
-        solver = cs.nlpsol("gaitopt", "ipopt", nlp, opts)
-    t0 = time.perf_counter()
-    with stage("solver"):
-        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-    elapsed = time.perf_counter() - t0
-    if stopper is not None and stopper.hard:
-        stopper.leave()       # the second signal's exception was swallowed inside IPOPT
-    st = solver.stats()
-    raw = st.get("return_status", "unknown")
-    status = STATUS.get(raw, "error")
-    if status != "optimal" and stop.reason():
-        status = stop.reason()      # stopped on request: say so, not "error" or "user stop"
-    return NlpResult(
-        x=np.array(sol["x"]).ravel(), g=np.array(sol["g"]).ravel(), f=float(sol["f"]),
-        status=status, success=(status == "optimal") and bool(st.get("success", False)),
-        iterations=int(st.get("iter_count", -1)), solve_time=elapsed, ipopt_status=raw,
-        lam_g=np.array(sol["lam_g"]).ravel())
+              print_level: int = 0, derivatives: dict | None = None) -> NlpResult:
+    """Build and solve once (the deadline of solvers/stop.py is checked every iteration)."""
+    solver = NlpSolver(nlp, max_iter=max_iter, tol=tol, linear_solver=linear_solver, print_level=print_level,
+                       derivatives=derivatives)
+    return solver.solve(x0, lbx, ubx, lbg, ubg, p, progress=progress)

@@ -1,18 +1,29 @@
 """Direct collocation of the gait problem: Hermite–Simpson (separated form)
-per phase, implicit (inverse-dynamics) dynamics, exact Hessians via casadi SX.
+per phase, implicit (inverse-dynamics) dynamics, exact Hessians via casadi.
 
 Per phase with N intervals there are 2N+1 points (knots at even, midpoints at
 odd indices) holding q, v, a, τ and — in stance — the contact force f.  At
 every point: ``M(q) a + h(q, v) = B τ + J_cᵀ f`` (eqs. 5–8 in descriptor
 form) and in stance ``J_c a + J̇_c v = 0`` (eq. 4).  Hermite–Simpson links
-points (4th-order accurate)::
+points (4th-order accurate) on each interval k of length h_k::
 
-    x_m = (x_k + x_{k+1})/2 + h/8 (ẋ_k − ẋ_{k+1}),   x_{k+1} − x_k = h/6 (ẋ_k + 4ẋ_m + ẋ_{k+1})
+    x_m = (x_k + x_{k+1})/2 + h_k/8 (ẋ_k − ẋ_{k+1}),   x_{k+1} − x_k = h_k/6 (ẋ_k + 4ẋ_m + ẋ_{k+1})
+
+A phase's mesh may be non-uniform: ``mesh[phase]`` holds its N+1 knot
+positions in [0, 1] (``h_k = (mesh[k+1] − mesh[k])·duration``).
 
 Transitions: continuity at lift-off; at landing the impact (eqs. 48–50)
 ``M (v⁺ − v⁻) = J_swᵀ Λ, J_sw v⁺ = 0`` with the swing foot at (S, 0); then
 periodicity ``q₀ = K q_T − S``, ``v₀ = K v⁺`` (eqs. 10–13).  The phase
 durations are αT and (1−α)T with α a decision variable (eq. 18).
+
+The NLP is assembled from *pieces* (``structured.py``): the dynamics, the
+Hermite–Simpson rows, friction, clearance and the cost integrand are each one
+SX function of one point or interval, with its own exact Jacobian and
+Hessian, mapped over the mesh; only the few transition rows are plain casadi
+MX.  The step length S, period T, friction coefficient, swing height, Joule
+coefficients and regularisation weight are NLP *parameters*
+(``PARAMETERS``), so one built solver serves many gaits (``api.Solver``).
 """
 from __future__ import annotations
 
@@ -22,27 +33,75 @@ import casadi as cs
 import numpy as np
 
 from ..problem.gait import GaitProblem
+from . import points
 from .guess import initial_guess
-from .layout import Constraints, Layout
+from .layout import Constraints, Layout, Parameters
+from .structured import Structured
+
+# the NLP parameters: name → (rows, value for a problem)
+PARAMETERS = {
+    "step_length": (1, lambda p: p.config.gait.step_length),
+    "step_period": (1, lambda p: p.config.gait.step_period),
+    "mu": (1, lambda p: p.config.constraints.mu),
+    "swing_height": (1, lambda p: p.config.constraints.swing_height),
+    "regularization": (1, lambda p: p.config.cost.regularization),
+    "joule": (None, lambda p: [a.joule_coefficient for a in p.joint_actuators]),
+}
+
+
+def uniform_mesh(problem: GaitProblem) -> dict[str, np.ndarray]:
+    """Every phase's knots evenly spaced (``solver.intervals_*`` intervals)."""
+    return {ph.name: np.linspace(0.0, 1.0, ph.intervals + 1) for ph in problem.phases}
+
+
+def point_fractions(mesh: np.ndarray) -> np.ndarray:
+    """Positions in [0, 1] of the 2N+1 collocation points (knots and interval centres)."""
+    out = np.empty(2 * len(mesh) - 1)
+    out[0::2], out[1::2] = mesh, (mesh[:-1] + mesh[1:]) / 2
+    return out
+
+
+def simpson_weights(mesh: np.ndarray) -> np.ndarray:
+    """P×N matrix W with ∫ L dt / duration = L_points · W · (Δmesh)ᵀ (Simpson per interval)."""
+    N = len(mesh) - 1
+    W = np.zeros((2 * N + 1, N))
+    for k in range(N):
+        W[2 * k, k] += 1 / 6
+        W[2 * k + 1, k] += 4 / 6
+        W[2 * k + 2, k] += 1 / 6
+    return W
 
 
 @dataclass
 class Transcription:
-    """The NLP: x, f, g with bounds and the named layouts to read results."""
+    """The NLP: x, p, f, g with bounds, the named layouts to read results and the
+    structure-exploiting derivative functions (nlpsol options ``jac_g``, ``hess_lag``)."""
 
     problem: GaitProblem
     layout: Layout
     cons: Constraints
-    x: cs.SX
-    objective: cs.SX
-    g: cs.SX
-    regularization: cs.SX
+    params: Parameters
+    mesh: dict
+    x: cs.MX
+    p: cs.MX
+    objective: cs.MX
+    g: cs.MX
+    regularization: cs.MX
+    derivatives: dict
 
     def nlp(self) -> dict:
-        return {"x": self.x, "f": self.objective, "g": self.g}
+        return {"x": self.x, "p": self.p, "f": self.objective, "g": self.g}
+
+    def parameter_values(self, problem: GaitProblem | None = None) -> np.ndarray:
+        """p for ``problem`` (default: the one it was built for)."""
+        return self.params.values(problem or self.problem)
+
+    def regularization_value(self, x_opt, p_val) -> float:
+        """Σ τ² term (mean over the step) at a solution, without its weight."""
+        return float(cs.Function("reg", [self.x, self.p], [self.regularization])(x_opt, p_val))
 
     def unpack(self, x_opt: np.ndarray) -> dict:
-        """Physical arrays per phase plus α and the landing impulse."""
+        """Physical arrays per phase (with its mesh) plus α and the landing impulse."""
         lay = self.layout
         alpha = (float(lay.view(x_opt, "alpha")[0, 0]) if "alpha" in lay.blocks
                  else self.problem.schedule.alpha_fixed)
@@ -51,160 +110,239 @@ class Transcription:
             d = {k: lay.view(x_opt, f"{ph.name}.{k}") for k in ("q", "v", "a", "tau")}
             d["f"] = (lay.view(x_opt, f"{ph.name}.f") if ph.contact
                       else np.zeros((2, d["q"].shape[1])))
+            d["mesh"] = np.array(self.mesh[ph.name], float)
             out[ph.name] = d
         return out
 
+    def pack(self, raw: dict) -> np.ndarray:
+        """The scaled decision vector of raw arrays on this transcription's mesh (the
+        inverse of ``unpack``; slacks of positive parts at their least value)."""
+        x = self.layout.guess.copy()
+        lay = self.layout
 
-def _positive_slacks(lay, cons, name, terms, n_points):
-    """Slack s ≥ max(p, 0) for each positive part; returns the slack rows."""
-    rows = []
-    for i, p in enumerate(terms):
-        s = lay.add(f"{name}.slack{i}", 1, n_points, lb=0.0, ub=np.inf, guess=1.0, scale=10.0)
-        cons.add(f"{name}.slack{i}", cs.vec(s).T - p, lb=0.0, ub=np.inf)
-        rows.append(s)
-    return rows
+        def put(name, val):
+            b = lay.blocks[name]
+            n = b.shape[0] * b.shape[1]
+            x[b.offset:b.offset + n] = np.asarray(val, float).reshape(b.shape).ravel(order="F") / b.scale
+        if "alpha" in lay.blocks:
+            put("alpha", [[raw["alpha"]]])
+        put("impulse", np.asarray(raw["impulse"], float)[:, None])
+        for ph in self.problem.phases:
+            for k in ("q", "v", "a", "tau") + (("f",) if ph.contact else ()):
+                put(f"{ph.name}.{k}", raw[ph.name][k])
+        return x
 
 
-def build(problem: GaitProblem, guess: dict | None = None) -> Transcription:
+def _check_mesh(problem: GaitProblem, mesh: dict) -> dict:
+    out = {}
+    for ph in problem.phases:
+        m = np.asarray(mesh[ph.name], float)
+        if m.ndim != 1 or len(m) < 2 or abs(m[0]) > 1e-12 or abs(m[-1] - 1) > 1e-12 or np.any(np.diff(m) <= 0):
+            raise ValueError(f"mesh of phase {ph.name!r} must rise from 0 to 1, got {m}")
+        out[ph.name] = m
+    return out
+
+
+def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = None) -> Transcription:
+    """The collocation NLP of ``problem`` on ``mesh`` (default: uniform), started from
+    ``guess`` (raw arrays on the mesh's points; default: the built-in guess)."""
     cfg = problem.config
     dyn = problem.dyn
     nq, n, nb = problem.nq, problem.n_joints, problem.nb
     sched = problem.schedule
-    T = cfg.gait.step_period
     c = cfg.constraints
     mg = dyn.total_mass * dyn.gravity
-    guess = guess or initial_guess(problem)
-    lay, cons = Layout(), Constraints()
+    mesh = _check_mesh(problem, mesh or uniform_mesh(problem))
+    guess = guess or initial_guess(problem, mesh=mesh)
+    lay, cons, par = Layout(), Constraints(), Parameters()
+    prm = {name: par.add(name, rows or n, get) for name, (rows, get) in PARAMETERS.items()}
+    S, T, mu = prm["step_length"], prm["step_period"], prm["mu"]
+    cost_point, n_pos, net_power = points.cost_integrand(problem.cost, n)
 
-    if sched.alpha_fixed is None:
-        alpha = lay.add("alpha", 1, 1, lb=cfg.gait.alpha_min, ub=cfg.gait.alpha_max, guess=guess["alpha"])
-    else:
-        alpha = cs.SX(guess["alpha"])
+    # ---------------------------------------------------------------- variables
+    free_alpha = sched.alpha_fixed is None
+    if free_alpha:
+        lay.add("alpha", 1, 1, lb=cfg.gait.alpha_min, ub=cfg.gait.alpha_max, guess=guess["alpha"])
     q_lo, q_hi = problem.q_bounds
     qlb = np.concatenate([problem.base.lower, q_lo])
     qub = np.concatenate([problem.base.upper, q_hi])
     vlim = np.concatenate([np.full(nb, np.inf), problem.speed_limit])
     tlim = problem.tau_limit
-    cost_fn = problem.cost
-    reg_w = cfg.cost.regularization
-
-    total, reg_total = 0, 0
-    phase_vars = []
-    last = len(problem.phases) - 1
-    for ip, ph in enumerate(problem.phases):
-        P = 2 * ph.intervals + 1
+    blocks = []
+    for ph in problem.phases:
+        P = 2 * (len(mesh[ph.name]) - 1) + 1
         gs = guess[ph.name]
         Q = lay.add(f"{ph.name}.q", nq, P, qlb, qub, gs["q"])
         V = lay.add(f"{ph.name}.v", nq, P, -vlim, vlim, gs["v"], scale=3.0)
         A = lay.add(f"{ph.name}.a", nq, P, -np.inf, np.inf, gs["a"], scale=30.0)
-        U = lay.add(f"{ph.name}.tau", n, P, -tlim, tlim, gs["tau"], scale=50.0)
+        # torque bounds at the knots only: a midpoint's torque is its knots' mean (the
+        # linear_control rows), inside the bounds already; bounding it too would make three
+        # active constraints of every saturated interval linearly dependent
+        t_ub = np.tile(tlim[:, None], (1, P))
+        t_ub[:, 1::2] = np.inf
+        U = lay.add(f"{ph.name}.tau", n, P, -t_ub, t_ub, gs["tau"], scale=50.0)
         F = None
         if ph.contact:
-            f_lo = np.array([-np.inf, 0.0 if c.unilateral else -np.inf])
+            f_lo = np.tile(np.array([[-np.inf], [0.0 if c.unilateral else -np.inf]]), (1, P))
+            if lifts_off(problem, ph):
+                f_lo[1, -1] = -np.inf     # the lift-off rows fix it at zero (no bound beside them)
             F = lay.add(f"{ph.name}.f", 2, P, f_lo, np.inf, gs["f"], scale=mg)
-        duration = ph.fraction(alpha) * T
-        t0 = sched.starts(alpha)[ip] * T
-        h = duration / ph.intervals
-
-        # dynamics at every point (implicit form)
-        for j in range(P):
-            q, v, a, u = Q[:, j], V[:, j], A[:, j], U[:, j]
-            res = cs.mtimes(dyn.M(q), a) + dyn.h(q, v) - cs.mtimes(dyn.B, u)
-            if ph.contact:
-                Jc = dyn.point_jac[ph.contact](q)
-                res = res - cs.mtimes(Jc.T, F[:, j])
-                cons.add(f"{ph.name}.contact_acceleration",
-                         cs.mtimes(Jc, a) + dyn.point_jdotv[ph.contact](q, v))
-            cons.add(f"{ph.name}.dynamics", res / mg)
-        # Hermite–Simpson
-        for k in range(ph.intervals):
-            i0, im, i1 = 2 * k, 2 * k + 1, 2 * k + 2
-            cons.add(f"{ph.name}.linear_control", U[:, im] - (U[:, i0] + U[:, i1]) / 2)
-            for X, Xd, tag in ((Q, V, "q"), (V, A, "v")):
-                cons.add(f"{ph.name}.hs_mid_{tag}",
-                         X[:, im] - (X[:, i0] + X[:, i1]) / 2 - h / 8 * (Xd[:, i0] - Xd[:, i1]))
-                cons.add(f"{ph.name}.hs_step_{tag}",
-                         X[:, i1] - X[:, i0] - h / 6 * (Xd[:, i0] + 4 * Xd[:, im] + Xd[:, i1]))
-        # contact and clearance
-        if ph.contact:
-            if c.friction:
-                cons.add(f"{ph.name}.friction", cs.vertcat(F[0, :] - c.mu * F[1, :],
-                                                           -F[0, :] - c.mu * F[1, :]), -np.inf, 0.0)
-        if c.clearance:
-            times = [t0 + duration * j / (P - 1) for j in range(P)]
-            released = sched.released_before(ip)
-            for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
-                if foot == sched.landing:
-                    # the landing foot above the swing-height profile (zero at both ends of the
-                    # step); the landing point itself is on the ground
-                    end = P - 1 if ip == last else P
-                    zr = cs.horzcat(*[dyn.point_pos[foot](Q[:, j])[1]
-                                      - problem.swing_height_profile(times[j]) for j in range(end)])
-                    cons.add(f"{ph.name}.swing_clearance", zr, 0.0, np.inf)
-                else:
-                    first = 1 if foot in released else 0      # from lift-off on
-                    zl = cs.horzcat(*[dyn.point_pos[foot](Q[:, j])[1] for j in range(first, P)])
-                    cons.add(f"{ph.name}.liftoff_clearance", zl, 0.0, np.inf)
-        # cost by Simpson quadrature
-        L = []
-        for j in range(P):
-            terms = cost_fn.terms([U[i, j] for i in range(n)], [V[nb + i, j] for i in range(n)])
-            L.append(terms)
-        smooth = cs.horzcat(*[cs.SX(t.smooth) for t in L])
-        n_pos = len(L[0].positive_parts)
-        integrand = smooth
-        if n_pos:
-            parts = [cs.horzcat(*[L[j].positive_parts[i] for j in range(P)]) for i in range(n_pos)]
-            slacks = _positive_slacks(lay, cons, f"{ph.name}.cost", parts, P)
-            integrand = integrand + sum(slacks)
-        reg = cs.sum1(U**2)
-        w = np.ones(P)
-        w[1::2] = 4.0
-        w[2:-1:2] = 2.0
-        total = total + h / 3 * cs.mtimes(integrand, w / 2)  # Simpson on the half-step grid
-        reg_total = reg_total + h / 3 * cs.mtimes(reg, w / 2)
-        phase_vars.append((Q, V, A, U, F))
-
-    # lift-off between consecutive phases
-    for (prev, (Qa, Va, _, Ua, Fa)), (ph, (Qb, Vb, _, Ub, _)) in zip(
-            zip(problem.phases, phase_vars), list(zip(problem.phases, phase_vars))[1:]):
-        cons.add("liftoff.continuity_q", Qb[:, 0] - Qa[:, -1])
-        cons.add("liftoff.continuity_v", Vb[:, 0] - Va[:, -1])
-        if c.unilateral and prev.contact and prev.contact not in ph.contacts:
-            # rigid unilateral contact releases only when its force has gone to zero, and a
-            # motor's torque does not jump: take-off is smooth (complementarity at lift-off)
-            cons.add("liftoff.normal_force_zero", Fa[1, -1] / mg)
-            cons.add("liftoff.torque_continuity", (Ub[:, 0] - Ua[:, -1]) / 50.0)
-    # touchdown impact and periodicity
+        for i in range(n_pos):
+            lay.add(f"{ph.name}.cost.slack{i}", 1, P, lb=0.0, ub=np.inf, guess=1.0, scale=10.0)
+        blocks.append((Q, V, A, U, F))
     Lam = lay.add("impulse", 2, 1, np.array([-np.inf, 0.0 if c.unilateral else -np.inf]), np.inf,
                   guess["impulse"], scale=dyn.total_mass)
-    K = problem.K
-    Q0, V0 = phase_vars[0][:2]
-    QT, VT = phase_vars[-1][:2]
+    st = Structured(lay, par, cons)
+    st.start()
+
+    # ---------------------------------------------------------------- pieces per phase
+    alpha_in = [("alpha", 0)] if free_alpha else []
+    last = len(problem.phases) - 1
+    reg_total = 0
+    for ip, ph in enumerate(problem.phases):
+        name, m = ph.name, mesh[ph.name]
+        N = len(m) - 1
+        P = 2 * N + 1
+        pts = np.arange(P)
+        start, share = sched.starts(0.0)[ip], ph.share    # start(α) = a0 + a1 α (linear in α)
+        start_slope = sched.starts(1.0)[ip] - start
+
+        def timing(var, p, share=share, start=start, start_slope=start_slope):
+            al = var[-1] if free_alpha else sched.alpha_fixed
+            return (share[0] + share[1] * al) * p["step_period"], (start + start_slope * al) * p["step_period"]
+
+        # dynamics at every point (implicit form)
+        fd = points.dynamics_residual(dyn, ph.contact, mg)
+
+        def dynamics(v, p, cc, fd=fd, name=name, contact=ph.contact):
+            out = fd(*v)
+            if contact:
+                return [(f"{name}.contact_acceleration", out[0], 0.0, 0.0),
+                        (f"{name}.dynamics", out[1], 0.0, 0.0)], None
+            return [(f"{name}.dynamics", out, 0.0, 0.0)], None
+        keys = ("q", "v", "a", "tau") + (("f",) if ph.contact else ())
+        st.piece(f"{name}_dynamics", [(f"{name}.{k}", pts) for k in keys], P, dynamics)
+
+        # Hermite–Simpson on every interval (h_k = Δmesh_k · duration(α))
+        def hs(v, p, cc, name=name, timing=timing):
+            q0, qm, q1, v0, vm, v1, a0, am, a1, u0, um, u1 = v[:12]
+            h = cc[0] * timing(v, p)[0]
+            rows = [(f"{name}.linear_control", um - (u0 + u1) / 2, 0.0, 0.0)]
+            for (x0, xm, x1), (d0, dm, d1), tag in (((q0, qm, q1), (v0, vm, v1), "q"),
+                                                    ((v0, vm, v1), (a0, am, a1), "v")):
+                rows.append((f"{name}.hs_mid_{tag}", xm - (x0 + x1) / 2 - h / 8 * (d0 - d1), 0.0, 0.0))
+                rows.append((f"{name}.hs_step_{tag}", x1 - x0 - h / 6 * (d0 + 4 * dm + d1), 0.0, 0.0))
+            return rows, None
+        k = np.arange(N)
+        st.piece(f"{name}_hermite_simpson",
+                 [(f"{name}.{key}", cols) for key in ("q", "v", "a", "tau") for cols in (2 * k, 2 * k + 1, 2 * k + 2)]
+                 + alpha_in, N, hs, consts=np.diff(m)[None, :])
+
+        # contact and clearance
+        if ph.contact and c.friction:
+            fc = pts[:-1] if lifts_off(problem, ph) else pts     # at lift-off the force is zero
+            st.piece(f"{name}_friction", [(f"{name}.f", fc)], len(fc), lambda v, p, cc, name=name: (
+                [(f"{name}.friction", cs.vertcat(v[0][0] - p["mu"] * v[0][1], -v[0][0] - p["mu"] * v[0][1]),
+                  -np.inf, 0.0)], None))
+        if c.clearance:
+            released = sched.released_before(ip)
+            fr = point_fractions(m)
+            for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
+                zf = points.point_z(dyn, foot)
+                if foot == sched.landing:
+                    # the landing foot above the swing-height profile h·4s(1−s), s = t/T (zero at
+                    # both ends of the step); the landing point itself is on the ground
+                    cols = pts[:P - 1] if ip == last else pts
+
+                    def swing(v, p, cc, zf=zf, name=name, timing=timing):
+                        dur, t0 = timing(v, p)
+                        s = (t0 + cc[0] * dur) / p["step_period"]
+                        return [(f"{name}.swing_clearance", zf(v[0]) - p["swing_height"] * 4 * s * (1 - s),
+                                 0.0, np.inf)], None
+                    st.piece(f"{name}_swing_clearance_{foot}", [(f"{name}.q", cols)] + alpha_in, len(cols),
+                             swing, consts=fr[cols][None, :])
+                else:
+                    cols = pts[1:] if foot in released else pts     # from lift-off on
+                    st.piece(f"{name}_liftoff_clearance_{foot}", [(f"{name}.q", cols)], len(cols),
+                             lambda v, p, cc, zf=zf, name=name: (
+                                 [(f"{name}.liftoff_clearance", zf(v[0]), 0.0, np.inf)], None))
+
+        # cost by Simpson quadrature: Σ_j w_j L_j · duration / T, slacks s ≥ max(part, 0)
+        weights = simpson_weights(m) @ np.diff(m)                         # P
+
+        def cost(v, p, cc, name=name, timing=timing):
+            u, om, slacks = v[0], v[1], v[2:2 + n_pos]
+            smooth, parts, tau_sq = cost_point(u, om, p["joule"])
+            scale = cc[0] * timing(v, p)[0] / p["step_period"]
+            integrand = smooth + sum(slacks, cs.SX(0))
+            rows = [(f"{name}.cost.slack{i}", slacks[i] - parts[i], 0.0, np.inf) for i in range(n_pos)]
+            return rows, scale * (integrand + p["regularization"] * tau_sq)
+        st.piece(f"{name}_cost", [(f"{name}.tau", pts), (f"{name}.v", pts, slice(nb, None))]
+                 + [(f"{name}.cost.slack{i}", pts) for i in range(n_pos)] + alpha_in, P, cost,
+                 consts=weights[None, :])
+        U = blocks[ip][3]
+        alpha_mx = lay_alpha(lay, st.x) if free_alpha else sched.alpha_fixed
+        reg_total = reg_total + cs.mtimes(cs.sum1(U**2), cs.DM(weights)) * ph.fraction(alpha_mx)
+
+    # ---------------------------------------------------------------- transitions (MX rows)
+    for (prev, (Qa, Va, _, Ua, Fa)), (ph, (Qb, Vb, _, Ub, _)) in zip(
+            zip(problem.phases, blocks), list(zip(problem.phases, blocks))[1:]):
+        cons.add("liftoff.continuity_q", Qb[:, 0] - Qa[:, -1])
+        cons.add("liftoff.continuity_v", Vb[:, 0] - Va[:, -1])
+        if lifts_off(problem, prev):
+            # rigid unilateral contact releases only when its force has gone to zero, and a
+            # motor's torque does not jump: take-off is smooth (complementarity at lift-off).
+            # Both components vanish (with friction, |F_x| ≤ μ F_z = 0); written as equalities
+            # rather than the friction pair plus the bound F_z ≥ 0, which would be four active
+            # rows on two variables (degenerate multipliers, IPOPT's dual infeasibility ~1e7)
+            cons.add("liftoff.normal_force_zero", Fa[1, -1] / mg)
+            if c.friction:
+                cons.add("liftoff.tangential_force_zero", Fa[0, -1] / mg)
+            cons.add("liftoff.torque_continuity", (Ub[:, 0] - Ua[:, -1]) / 50.0)
+    # touchdown impact and periodicity
+    K = cs.DM(problem.K)
+    Q0, V0 = blocks[0][:2]
+    QT, VT = blocks[-1][:2]
     qT, vT = QT[:, -1], VT[:, -1]
     v_plus = cs.mtimes(K, V0[:, 0])
     land = sched.landing
     Jsw = dyn.point_jac[land](qT)
-    cons.add("landing.position", dyn.point_pos[land](qT) - problem.landing_point)
-    cons.add("landing.impact", (cs.mtimes(dyn.M(qT), v_plus - vT) - cs.mtimes(Jsw.T, Lam)) / dyn.total_mass)
+    MT = dyn.M(qT)
+    cons.add("landing.position", dyn.point_pos[land](qT) - cs.vertcat(S, 0))
+    cons.add("landing.impact", (cs.mtimes(MT, v_plus - vT) - cs.mtimes(Jsw.T, Lam)) / dyn.total_mass)
     cons.add("landing.foot_at_rest", cs.mtimes(Jsw, v_plus))
     if c.friction:
-        cons.add("landing.friction", cs.vertcat(Lam[0] - c.mu * Lam[1], -Lam[0] - c.mu * Lam[1]),
+        cons.add("landing.friction", cs.vertcat(Lam[0] - mu * Lam[1], -Lam[0] - mu * Lam[1]),
                  -np.inf, 0.0)
     if c.unilateral:
         for foot in sched.released_at_touchdown():
             # the support passes to the landing foot: the old stance foot leaves the ground
             cons.add("landing.release_velocity", cs.mtimes(dyn.point_jac[foot](qT), v_plus)[1],
                      0.0, np.inf)
-    cons.add("periodicity.q", Q0[:, 0] - (cs.mtimes(K, qT) - problem.step_vector))
+    forward = np.zeros(nq)
+    forward[problem.base.forward] = 1.0
+    cons.add("periodicity.q", Q0[:, 0] - (cs.mtimes(K, qT) - S * cs.DM(forward)))
 
-    U0 = phase_vars[0][3]
-    if cost_fn.terms([U0[i, 0] for i in range(n)], [V0[nb + i, 0] for i in range(n)]).net_power:
+    if net_power:
         # ∫ Σ θ̇ᵢnᵢ dt over a periodic step = kinetic energy lost at landing
         # (work–energy theorem; the stance contact does no work).  Minimising
         # this form instead of the quadrature denies the optimiser the
         # discretisation errors that a cost linear in τ otherwise exploits.
-        impact_loss = 0.5 * (cs.mtimes([vT.T, dyn.M(qT), vT]) - cs.mtimes([v_plus.T, dyn.M(qT), v_plus]))
-        total = total + impact_loss
-    objective = total / T + reg_w * reg_total / T
-    return Transcription(problem, lay, cons, lay.vector(), objective, cons.vector(), reg_total / T)
+        impact_loss = 0.5 * (cs.mtimes([vT.T, MT, vT]) - cs.mtimes([v_plus.T, MT, v_plus]))
+        st.add_objective(impact_loss / T)
+    return Transcription(problem, lay, cons, par, mesh, st.x, st.p, st.objective(), cons.vector(),
+                         reg_total, st.derivative_options())
+
+
+def lifts_off(problem: GaitProblem, ph) -> bool:
+    """Whether phase ``ph`` ends with its unilateral contact released (a lift-off)."""
+    phases = problem.phases
+    i = phases.index(ph)
+    return bool(problem.config.constraints.unilateral and ph.contact and i + 1 < len(phases)
+                and ph.contact not in phases[i + 1].contacts)
+
+
+def lay_alpha(lay: Layout, x):
+    """α as an MX expression of x (the support ratio's block)."""
+    b = lay.blocks["alpha"]
+    return b.scale * x[b.offset]

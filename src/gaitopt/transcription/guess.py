@@ -139,8 +139,9 @@ def _reach(problem: GaitProblem) -> tuple[float, float]:
     return float(-p[1]), float(p[0])
 
 
-def initial_guess(problem: GaitProblem, alpha: float | None = None) -> dict:
-    """Guess for every phase on its collocation points (2N+1 per phase).
+def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict | None = None) -> dict:
+    """Guess for every phase on its collocation points (2N+1 per phase; on
+    ``mesh[phase]``'s knots and interval centres where given, else uniform).
 
     Returns ``{"alpha": α, "impulse": Λ, PHASE: {...}, ...}`` with per phase
     arrays ``t, q, v, a, tau, f`` (columns = points)."""
@@ -168,9 +169,16 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None) -> dict:
     ik = TwoLinkIK(problem, legs) if legs else FeetIK(problem)
     starts = sched.starts(alpha)
     for ip, ph in enumerate(problem.phases):
-        n = 2 * ph.intervals + 1
         t0 = starts[ip] * T
-        t = np.linspace(t0, t0 + ph.fraction(alpha) * T, n)
+        m = None if mesh is None else np.asarray(mesh[ph.name], float)
+        uniform = m is None or np.allclose(np.diff(m), 1.0 / (len(m) - 1), rtol=0, atol=1e-14)
+        n = 2 * (ph.intervals if m is None else len(m) - 1) + 1
+        if uniform:
+            t = np.linspace(t0, t0 + ph.fraction(alpha) * T, n)
+        else:
+            frac = np.empty(n)
+            frac[0::2], frac[1::2] = m, (m[:-1] + m[1:]) / 2
+            t = t0 + frac * ph.fraction(alpha) * T
         hx = hip(t)
         # first stance foot (offsets from the hip): pinned at 0 while in contact, then drifts back and up
         if stance in ph.contacts:
@@ -186,7 +194,7 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None) -> dict:
         base[problem.base.forward] = hx
         base[1] = height * np.ones(n)
         q = np.vstack([base, ik(base, {stance: first, swing: second})])
-        dt = t[1] - t[0]
+        dt = t[1] - t[0] if uniform else t       # spacing, or the point times of a graded mesh
         v = np.gradient(q, dt, axis=1, edge_order=2)
         a = np.gradient(v, dt, axis=1, edge_order=2)
         tau, f = _fit_torques(problem, q, v, a, ph.contact)

@@ -6,9 +6,12 @@ guess, so no code does index arithmetic on the flat vector::
     lay = Layout()
     Q = lay.add("stance.q", 7, 41, lb=..., ub=..., guess=..., scale=1.0)
     ...
-    x = lay.vector()            # flat SX
+    x = lay.vector()            # flat MX (or SX with Layout(cs.SX))
     lay.view(x_opt, "stance.q") # the 7×41 numpy block, unscaled
-"""
+
+``Parameters`` does the same for the NLP's parameter vector p (values that
+can change between solves of one built NLP: step length and period, friction,
+weights)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -27,6 +30,7 @@ class Block:
 
 @dataclass
 class Layout:
+    kind: type = cs.MX                            # casadi symbol type of the decision variables
     blocks: dict[str, Block] = field(default_factory=dict)
     _sym: list = field(default_factory=list)
     _lb: list = field(default_factory=list)
@@ -40,19 +44,19 @@ class Layout:
 
         Bounds and guess are in physical units and broadcast over columns when
         given per row."""
-        sym = cs.SX.sym(name, rows, cols)
+        sym = self.kind.sym(name, rows * cols)        # a column: a valid NLP input for MX too
         def full(v):
             a = np.asarray(v, float)
             if a.ndim == 1 and a.size == rows and cols != rows:
                 a = a[:, None]
             return np.broadcast_to(a, (rows, cols)).astype(float)
         self.blocks[name] = Block(name, (rows, cols), self.size, scale)
-        self._sym.append(cs.vec(sym))
+        self._sym.append(sym)
         self._lb.append(full(lb).ravel(order="F") / scale)
         self._ub.append(full(ub).ravel(order="F") / scale)
         self._x0.append(full(guess).ravel(order="F") / scale)
         self.size += rows * cols
-        return scale * sym
+        return scale * cs.reshape(sym, rows, cols)
 
     def vector(self):
         return cs.vertcat(*self._sym)
@@ -76,6 +80,29 @@ class Layout:
 
 
 @dataclass
+class Parameters:
+    """Named NLP parameters: ``add`` returns the symbol, ``vector`` the flat p and
+    ``values(problem)`` its numbers for a problem (each name's getter)."""
+
+    kind: type = cs.MX
+    getters: dict = field(default_factory=dict)   # name → (rows, problem → values)
+    _sym: list = field(default_factory=list)
+
+    def add(self, name: str, rows: int, getter):
+        sym = self.kind.sym(name, rows)
+        self.getters[name] = (rows, getter)
+        self._sym.append(sym)
+        return sym
+
+    def vector(self):
+        return cs.vertcat(*self._sym) if self._sym else self.kind(0, 1)
+
+    def values(self, problem) -> np.ndarray:
+        out = [np.broadcast_to(np.asarray(get(problem), float), (rows,)) for rows, get in self.getters.values()]
+        return np.concatenate(out) if out else np.zeros(0)
+
+
+@dataclass
 class Constraints:
     """Named groups of constraints g with lbg ≤ g ≤ ubg."""
 
@@ -86,7 +113,7 @@ class Constraints:
     size: int = 0
 
     def add(self, name: str, expr, lb=0.0, ub=0.0) -> None:
-        e = cs.vec(cs.SX(expr)) if not isinstance(expr, cs.SX) else cs.vec(expr)
+        e = cs.vec(expr if isinstance(expr, (cs.SX, cs.MX)) else cs.DM(expr))
         n = e.shape[0]
         if n == 0:
             return

@@ -1,0 +1,148 @@
+"""Speed benchmark (issue "Speed"): medians of several runs, printed as tables
+and written to bench/speed.md.
+
+    .venv/bin/python bench/speed.py [--repeats 5] [--quick]
+
+- warm process: ``gaitopt.solve`` after one untimed solve (imports, caches warm);
+- CLI end to end, cold: ``gaitopt solve --quiet --out DIR`` as a new process;
+- one NLP, many solves: ``gaitopt.Solver`` built once; a second speed warm-started
+  from the first solution (primal and dual);
+- per-iteration cost of the slow gait (S = 0.3 m, T = 0.6 s) against the default;
+- scaling with the mesh: 30 + 6 … 240 + 48 intervals.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import gaitopt
+from gaitopt import config as C
+from gaitopt.api import Solver
+
+R = dataclasses.replace
+
+
+def machine() -> str:
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{platform.machine()}, {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def with_gait(cfg, S, T):
+    return R(cfg, gait=R(cfg.gait, step_length=S, step_period=T))
+
+
+def with_mesh(cfg, ns, nf):
+    return R(cfg, solver=R(cfg.solver, intervals_stance=ns, intervals_flight=nf))
+
+
+def timed(fn, repeats):
+    out, times = None, []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return out, statistics.median(times), times
+
+
+def per_iteration(sol) -> float:
+    return sol.timings.get("solver", sol.solve_time_s) / max(sol.iterations, 1)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--quick", action="store_true", help="skip the 240 + 48 mesh and the CLI runs")
+    a = ap.parse_args()
+    n = a.repeats
+    lines = [f"Machine: {machine()}; medians of {n} runs unless stated.", ""]
+    base = C.Config()
+    cases = {"default (electrical, 1 m/s)": base,
+             "positive-work, 1 m/s": R(base, cost=R(base.cost, name="positive-work")),
+             "paper preset (net-work)": C.preset("paper"),
+             "electrical, 2 m/s": with_gait(base, 0.8, 0.4),
+             "slow gait, 0.5 m/s (S 0.3, T 0.6)": with_gait(base, 0.3, 0.6)}
+    gaitopt.solve(C.preset("paper"))          # warm the process: imports, ADAM, casadi plugins
+    lines += ["Warm process, `gaitopt.solve` (build + IPOPT + verification):", "",
+              "| problem | status | verified | iterations | wall [s] | set-up [s] | IPOPT [s] | ms / iteration | "
+              "verification [s] | cost |", "|---|---|---|---|---|---|---|---|---|---|"]
+    per_it = {}
+    for name, cfg in cases.items():
+        sol, med, _ = timed(lambda cfg=cfg: gaitopt.solve(cfg), n)
+        tm = sol.timings
+        setup = tm.get("model", 0) + tm.get("transcription", 0) + tm.get("nlp setup", 0)
+        per_it[name] = per_iteration(sol)
+        lines.append(f"| {name} | {sol.status} | {sol.verified} | {sol.iterations} | {med:.2f} | {setup:.2f} | "
+                     f"{tm.get('solver', 0):.2f} | {1e3 * per_it[name]:.1f} | {tm.get('verification', 0):.2f} | "
+                     f"{sol.costs[sol.cost_name]:.4g} |")
+        print(lines[-1], flush=True)
+    d, s = per_it["default (electrical, 1 m/s)"], per_it["slow gait, 0.5 m/s (S 0.3, T 0.6)"]
+    lines += ["", f"Slow gait per iteration: {1e3 * s:.1f} ms against the default's {1e3 * d:.1f} ms "
+              f"({s / d:.2f}×).", ""]
+
+    # one NLP, many solves
+    lines += ["One built NLP (`gaitopt.Solver`), default problem: first solve cold, then a second speed "
+              "warm-started from the first solution:", "",
+              "| solve | status | verified | iterations | wall [s] | IPOPT [s] | cost |", "|---|---|---|---|---|---|---|"]
+    (solver, build_s, _) = timed(lambda: Solver(base), 1)
+    lines.append(f"| build (model, transcription, IPOPT set-up) | | | | {build_s:.2f} | | |")
+    first = solver.solve()
+    lines.append(f"| S 0.50 m, T 0.5 s, cold | {first.status} | {first.verified} | {first.iterations} | "
+                 f"{sum(first.timings.values()):.2f} | {first.timings['solver']:.2f} | {first.costs['electrical']:.4g} |")
+    for S in (0.55, 0.6):
+        sol, med, _ = timed(lambda S=S: solver.solve(step_length=S, guess=first), n)
+        lines.append(f"| S {S:.2f} m, warm from S 0.50 | {sol.status} | {sol.verified} | {sol.iterations} | "
+                     f"{med:.2f} | {sol.timings['solver']:.2f} | {sol.costs['electrical']:.4g} |")
+        print(lines[-1], flush=True)
+    paper = Solver(C.preset("paper"))
+    pfirst = paper.solve()
+    sol, med, _ = timed(lambda: paper.solve(step_length=0.55, guess=pfirst), n)
+    lines.append(f"| paper preset: S 0.55 m, warm from S 0.50 | {sol.status} | {sol.verified} | {sol.iterations} | "
+                 f"{med:.2f} | {sol.timings['solver']:.2f} | {sol.costs['net-work']:.4g} |")
+
+    # CLI, cold
+    if not a.quick:
+        exe = Path(sys.executable).with_name("gaitopt")
+        with tempfile.TemporaryDirectory() as tmp:
+            def cli(i=[0]):
+                i[0] += 1
+                subprocess.run([str(exe), "solve", "--quiet", "--out", f"{tmp}/run{i[0]}"], check=False,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            _, med, _ = timed(cli, n)
+        lines += ["", f"CLI end to end, cold process (`gaitopt solve --quiet --out DIR`, default problem): "
+                  f"{med:.2f} s.", ""]
+
+    # scaling
+    lines += ["Scaling with the mesh (default problem, one run each):", "",
+              "| stance + flight intervals | status | iterations | set-up [s] | IPOPT [s] | ms / iteration | "
+              "ms / iteration / interval | cost |", "|---|---|---|---|---|---|---|---|"]
+    meshes = ((30, 6), (60, 12), (120, 24)) + (() if a.quick else ((240, 48),))
+    for ns, nf in meshes:
+        sol = gaitopt.solve(with_mesh(base, ns, nf))
+        tm = sol.timings
+        setup = tm.get("model", 0) + tm.get("transcription", 0) + tm.get("nlp setup", 0)
+        pi = per_iteration(sol)
+        lines.append(f"| {ns} + {nf} | {sol.status} | {sol.iterations} | {setup:.2f} | {tm['solver']:.2f} | "
+                     f"{1e3 * pi:.1f} | {1e3 * pi / (ns + nf):.3f} | {sol.costs['electrical']:.4g} |")
+        print(lines[-1], flush=True)
+    text = "\n".join(lines)
+    print(text)
+    Path(__file__).with_name("speed.md").write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
