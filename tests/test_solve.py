@@ -89,6 +89,18 @@ def test_other_robots_and_speeds(name):
     assert abs(sol.verification["energy_balance_residual_W"]) < sol.config.solver.verify_power_tol
 
 
+@pytest.mark.slow
+def test_slow_gait_solves_in_reasonable_iterations():
+    """0.5 m/s (S = 0.3 m, T = 0.6 s) at 60 + 12 intervals: with the electrical cost's
+    slacks scaled at 10 W IPOPT sat at mu_max and did not finish in 30 minutes."""
+    sol = gaitopt.solve(_cfg(gait={"step_length": 0.3, "step_period": 0.6},
+                             solver={"intervals_stance": 60, "intervals_flight": 12, "max_time": 300.0}))
+    assert sol.status == "optimal", sol.message
+    assert sol.iterations < 400
+    assert sol.verified, sol.failed_checks
+    assert 49.0 < sol.costs["electrical"] < 52.5
+
+
 def test_paper_preset_drives_net_work_to_the_impact_loss():
     """With regeneration the paper's cost equals the landing loss, which a soft
     landing makes nearly zero: what remains is the regularisation."""

@@ -127,9 +127,16 @@ class Transcription:
         if "alpha" in lay.blocks:
             put("alpha", [[raw["alpha"]]])
         put("impulse", np.asarray(raw["impulse"], float)[:, None])
+        nb, cost = self.problem.nb, self.problem.cost
         for ph in self.problem.phases:
+            d = raw[ph.name]
             for k in ("q", "v", "a", "tau") + (("f",) if ph.contact else ()):
-                put(f"{ph.name}.{k}", raw[ph.name][k])
+                put(f"{ph.name}.{k}", d[k])
+            tau, om = np.asarray(d["tau"], float), np.asarray(d["v"], float)[nb:]
+            parts = cost.terms(list(tau), list(om)).positive_parts
+            for i, part in enumerate(parts):      # each slack at its positive part (feasible)
+                if f"{ph.name}.cost.slack{i}" in lay.blocks:
+                    put(f"{ph.name}.cost.slack{i}", np.maximum(part, 0.0)[None, :] + 1e-2)
         return x
 
 
@@ -188,7 +195,9 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                 f_lo[1, -1] = -np.inf     # the lift-off rows fix it at zero (no bound beside them)
             F = lay.add(f"{ph.name}.f", 2, P, f_lo, np.inf, gs["f"], scale=mg)
         for i in range(n_pos):
-            lay.add(f"{ph.name}.cost.slack{i}", 1, P, lb=0.0, ub=np.inf, guess=1.0, scale=10.0)
+            # scaled like one joint's power (100 W): at 10 the slow gait (S 0.3, T 0.6) trapped
+            # IPOPT's adaptive barrier parameter at its ceiling (mu_max) and never converged
+            lay.add(f"{ph.name}.cost.slack{i}", 1, P, lb=0.0, ub=np.inf, guess=1.0, scale=100.0)
         blocks.append((Q, V, A, U, F))
     Lam = lay.add("impulse", 2, 1, np.array([-np.inf, 0.0 if c.unilateral else -np.inf]), np.inf,
                   guess["impulse"], scale=dyn.total_mass)
