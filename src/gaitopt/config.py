@@ -79,7 +79,9 @@ class Actuator:
 
     Angles in rad, torque in N m, speed in rad/s. ``resistance`` (ohm),
     ``torque_constant`` (N m/A, motor side) and ``gear_ratio`` feed the
-    ``electrical`` cost: Joule loss = τ² R / (k_t G)²."""
+    ``electrical`` cost: Joule loss = τ² R / (k_t G)².  ``torque_rate_limit``
+    (N m/s) bounds |dτ/dt| of this joint type (its motor's current slew, its
+    transmission's compliance); unset: ``constraints.max_torque_rate``."""
 
     lower: float
     upper: float
@@ -88,6 +90,7 @@ class Actuator:
     resistance: float = 0.5
     torque_constant: float = 0.1
     gear_ratio: float = 50.0
+    torque_rate_limit: float | None = None   # N m/s, |dτ/dt|; unset: constraints.max_torque_rate
 
     @property
     def joule_coefficient(self) -> float:
@@ -160,7 +163,38 @@ class Cost:
 
 @dataclass(frozen=True)
 class Constraints:
-    """Physical feasibility the paper omits, each switchable."""
+    """Physical feasibility the paper omits, each switchable (the ``paper``
+    preset turns all of them off).
+
+    Actuators.  ``torque_continuity``: a motor's torque does not jump, so the
+    torques are continuous at lift-off and at landing (the last flight torque
+    equals the next step's first stance torque, legs swapped by K).
+    ``max_torque_rate`` (N m/s, unset: no limit) bounds |dτ/dt| of every joint
+    (``robot.<type>.torque_rate_limit`` overrides it per actuator type); it is
+    enforced between consecutive knots and, as continuity, across the
+    transitions.  With it the peaks converge under mesh refinement instead of
+    growing into one-interval spikes.
+
+    Take-off.  ``takeoff_ramp``: the normal force reaches zero at lift-off
+    with a bounded rate, F_n(t) ≤ ``max_normal_force_rate``·m g·(t_liftoff − t),
+    so the ramp lasts a time, not one interval, and refining the mesh does not
+    shorten it.  The default 25 m g/s is a runner's push-off (the vertical
+    ground force of human running falls from about 2.5 m g to zero in about
+    0.1 s): a fall from 1 m g takes at least 40 ms, five stance intervals of
+    the default mesh.  Applies with ``unilateral`` only.
+
+    Posture.  ``pitch_limits``: the base (torso) pitch stays in
+    [``pitch_min``, ``pitch_max``] rad, positive leaning forward.  Default
+    ±0.35 rad (±20°): a runner's torso leans a few degrees forward; without it
+    the energy optimum leans 20–60°.
+
+    Soft landing.  ``soft_landing``: the landing foot's velocity just before
+    impact has |forward| ≤ ``touchdown_forward_speed`` and downward ≤
+    ``touchdown_down_speed`` (m/s).  Defaults 1 m/s each: the foot lands no
+    faster than the body runs (1 m/s in the default gait) and about the speed a
+    foot falls in a 5 cm drop (1 m/s).
+
+    The adjoint-cg method enforces none of them and refuses them when on."""
 
     unilateral: bool = True     # normal force ≥ 0 in stance, landing impulse ≥ 0
     friction: bool = True       # |F_x| ≤ μ F_z, also for the landing impulse
@@ -170,6 +204,16 @@ class Constraints:
     joint_limits: bool = True
     torque_limits: bool = True
     speed_limits: bool = True
+    torque_continuity: bool = True          # torques continuous at lift-off and at landing (leg swap K)
+    max_torque_rate: float | None = None    # N m/s, |dτ/dt| of every joint; unset: no limit
+    takeoff_ramp: bool = True               # F_n ≤ max_normal_force_rate·m g·(t_liftoff − t)
+    max_normal_force_rate: float = 25.0     # m g per second
+    pitch_limits: bool = True               # base (torso) pitch in [pitch_min, pitch_max]
+    pitch_min: float = -0.35                # rad (positive: leaning forward)
+    pitch_max: float = 0.35                 # rad
+    soft_landing: bool = True               # landing foot's velocity just before impact bounded
+    touchdown_forward_speed: float = 1.0    # m/s, |forward velocity| of the landing foot
+    touchdown_down_speed: float = 1.0       # m/s, downward velocity of the landing foot
 
 
 @dataclass(frozen=True)
@@ -219,7 +263,9 @@ def preset(name: str) -> Config:
             preset="paper",
             cost=Cost(name="net-work", regeneration=True),
             constraints=Constraints(unilateral=False, friction=False, clearance=False,
-                                    joint_limits=False, torque_limits=False, speed_limits=False),
+                                    joint_limits=False, torque_limits=False, speed_limits=False,
+                                    torque_continuity=False, takeoff_ramp=False, pitch_limits=False,
+                                    soft_landing=False),
         )
     raise ConfigError("preset", f"unknown preset {show(name)}; allowed: {', '.join(PRESETS)}")
 
@@ -412,6 +458,9 @@ LIMITS = {
     "regularization": (0.0, 1e3, "W/(N m)^2"),  # 0 allowed
     "max_time": (0.0, 7 * 24 * 3600.0, "s"),
     "tol": (0.0, 1.0, ""),
+    "torque_rate_limit": (0.0, 1e7, "N m/s"),
+    "max_torque_rate": (0.0, 1e7, "N m/s"),
+    "max_normal_force_rate": (0.0, 1e5, "m g/s"),
 }
 MAX_INTERVALS = 1000        # per phase: 60 are the default, 240 are already slow
 MAX_ITER = 100_000
@@ -480,6 +529,8 @@ def validate(cfg: Config) -> None:
             raise ConfigError(f"robot.{name}.lower", f"lower ({a.lower}) must be below upper ({a.upper})")
         for key in ("torque_limit", "speed_limit", "resistance", "torque_constant", "gear_ratio"):
             _bounded(f"robot.{name}.{key}", getattr(a, key))
+        if a.torque_rate_limit is not None:
+            _bounded(f"robot.{name}.torque_rate_limit", a.torque_rate_limit)
     if not r.urdf and r.knee.lower < 0 and cfg.constraints.joint_limits:
         raise ConfigError("robot.knee.lower", f"got {r.knee.lower}; must be >= 0 (a knee cannot hyperextend)")
     if not 0 <= r.hip_width <= LIMITS["hip_width"][1]:
@@ -508,6 +559,20 @@ def validate(cfg: Config) -> None:
     if not 0 <= c.swing_height < (r.leg_length if not r.urdf else math.inf):
         raise ConfigError("constraints.swing_height", f"got {c.swing_height}; must be >= 0 and below "
                           f"the leg length {r.leg_length}")
+    if c.max_torque_rate is not None:
+        _bounded("constraints.max_torque_rate", c.max_torque_rate)
+    _bounded("constraints.max_normal_force_rate", c.max_normal_force_rate)
+    for key in ("pitch_min", "pitch_max"):
+        if abs(getattr(c, key)) >= math.pi / 2:
+            raise ConfigError(f"constraints.{key}", f"got {getattr(c, key)!r}; must lie strictly within "
+                              "+-pi/2 rad (the base's own pitch range)")
+    if not c.pitch_min < c.pitch_max:
+        raise ConfigError("constraints.pitch_min", f"pitch_min ({c.pitch_min}) must be below pitch_max "
+                          f"({c.pitch_max})")
+    for key in ("touchdown_forward_speed", "touchdown_down_speed"):
+        v = getattr(c, key)
+        if not 0 <= v <= 100.0:
+            raise ConfigError(f"constraints.{key}", f"got {v!r}; must be between 0 and 100 m/s")
     if not 0 <= cfg.cost.regularization <= LIMITS["regularization"][1]:
         raise ConfigError("cost.regularization", f"got {cfg.cost.regularization}; must be between 0 and "
                           f"{LIMITS['regularization'][1]:g} W/(N m)^2")
@@ -534,4 +599,8 @@ def warnings(cfg: Config) -> list[str]:
     if cfg.cost.regeneration and cfg.cost.name in ("positive-work", "torque-squared"):
         out.append(f"cost.regeneration = true has no effect on cost {cfg.cost.name!r} (it applies to "
                    "'electrical'; 'net-work' always regenerates, 'positive-work' never does)")
+    c = cfg.constraints
+    if c.takeoff_ramp and not c.unilateral:
+        out.append("constraints.takeoff_ramp = true has no effect with constraints.unilateral = false (the "
+                   "normal force need not reach zero at lift-off)")
     return out

@@ -54,6 +54,14 @@ def _c(cfg):
     return cfg.constraints
 
 
+def _continuous(cfg) -> bool:
+    """Torque continuity asked for, or implied by a torque-rate limit."""
+    r = cfg.robot
+    types = [r.hip, r.knee] if not r.urdf else list(r.actuators.values())
+    return (_c(cfg).torque_continuity or _c(cfg).max_torque_rate is not None
+            or any(a.torque_rate_limit is not None for a in types))
+
+
 FIGURES: tuple[Figure, ...] = (
     Figure("interval_position_defect", "re-integration defect per interval, position", "m | rad",
            "max", lambda c: _s(c).verify_state_tol),
@@ -91,6 +99,26 @@ FIGURES: tuple[Figure, ...] = (
     # limits hold exactly at collocation points; the cubic interpolant may overshoot between them
     Figure("max_joint_limit_violation_rad", "largest joint-limit violation", "rad", "max", lambda c: 1e-2,
            lambda c: _c(c).joint_limits),
+    # actuators, take-off, posture, touchdown (results/feasibility.py)
+    Figure("liftoff_torque_jump_Nm", "largest torque jump at lift-off", "N m", "max", lambda c: 1e-3,
+           _continuous),
+    Figure("landing_torque_jump_Nm", "largest torque jump at landing (legs swapped)", "N m", "max",
+           lambda c: 1e-3, _continuous),
+    Figure("peak_torque_rate_Nm_s", "largest |d torque/dt|", "N m/s"),
+    # reported only where a rate limit is set
+    Figure("max_torque_rate_ratio", "largest |d torque/dt| / its limit", "–", "max", lambda c: 1 + 1e-6),
+    Figure("takeoff_ramp_s", "take-off ramp: normal force from 1 m g to zero in", "s"),
+    Figure("takeoff_ramp_excess_mg", "normal force above its take-off ramp by", "m g", "max", lambda c: 1e-2,
+           lambda c: _c(c).takeoff_ramp and _c(c).unilateral,
+           why="the force is quadratic between collocation points, the ramp bound holds at the points"),
+    Figure("min_pitch_rad", "least base (torso) pitch", "rad"),
+    Figure("max_pitch_rad", "largest base (torso) pitch", "rad"),
+    Figure("pitch_limit_violation_rad", "largest pitch-range violation", "rad", "max", lambda c: 1e-2,
+           lambda c: _c(c).pitch_limits),
+    Figure("touchdown_forward_velocity_m_s", "landing foot's forward velocity before impact", "m/s", "abs",
+           lambda c: _c(c).touchdown_forward_speed + 1e-6, lambda c: _c(c).soft_landing),
+    Figure("touchdown_down_speed_m_s", "landing foot's downward speed before impact", "m/s", "max",
+           lambda c: _c(c).touchdown_down_speed + 1e-6, lambda c: _c(c).soft_landing),
 )
 BY_KEY = {f.key: f for f in FIGURES}
 

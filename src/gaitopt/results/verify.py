@@ -15,7 +15,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..problem.gait import GaitProblem
-from . import checks
+from . import checks, feasibility
 from .sampling import sample_phase
 
 DENSE = 24  # samples per interval for quadratures and defects
@@ -205,6 +205,7 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     hi = np.array([a.upper for a in problem.joint_actuators])
     out["max_joint_limit_violation_rad"] = float(np.max(np.maximum(lo[:, None] - q_all, 0)
                                                         + np.maximum(q_all - hi[:, None], 0)))
+    out.update(feasibility.figures(problem, raw, samples))   # actuators, take-off, posture, touchdown
     return out
 
 

@@ -22,6 +22,7 @@ import casadi as cs
 import numpy as np
 
 from ..problem.gait import GaitProblem
+from . import actuation
 from .guess import initial_guess
 from .layout import Constraints, Layout
 
@@ -164,6 +165,7 @@ def build(problem: GaitProblem, guess: dict | None = None) -> Transcription:
         total = total + h / 3 * cs.mtimes(integrand, w / 2)  # Simpson on the half-step grid
         reg_total = reg_total + h / 3 * cs.mtimes(reg, w / 2)
         phase_vars.append((Q, V, A, U, F))
+        actuation.phase_rows(problem, cons, ip, phase_vars[-1], h)
 
     # lift-off between consecutive phases
     for (prev, (Qa, Va, _, Ua, Fa)), (ph, (Qb, Vb, _, Ub, _)) in zip(
@@ -174,7 +176,6 @@ def build(problem: GaitProblem, guess: dict | None = None) -> Transcription:
             # rigid unilateral contact releases only when its force has gone to zero, and a
             # motor's torque does not jump: take-off is smooth (complementarity at lift-off)
             cons.add("liftoff.normal_force_zero", Fa[1, -1] / mg)
-            cons.add("liftoff.torque_continuity", (Ub[:, 0] - Ua[:, -1]) / 50.0)
     # touchdown impact and periodicity
     Lam = lay.add("impulse", 2, 1, np.array([-np.inf, 0.0 if c.unilateral else -np.inf]), np.inf,
                   guess["impulse"], scale=dyn.total_mass)
@@ -197,6 +198,7 @@ def build(problem: GaitProblem, guess: dict | None = None) -> Transcription:
             cons.add("landing.release_velocity", cs.mtimes(dyn.point_jac[foot](qT), v_plus)[1],
                      0.0, np.inf)
     cons.add("periodicity.q", Q0[:, 0] - (cs.mtimes(K, qT) - problem.step_vector))
+    actuation.transition_rows(problem, cons, phase_vars)   # torque continuity, rate, soft landing
 
     U0 = phase_vars[0][3]
     if cost_fn.terms([U0[i, 0] for i in range(n)], [V0[nb + i, 0] for i in range(n)]).net_power:
