@@ -59,9 +59,11 @@ periodicity through eqs. 24–27, continuity by restoration).  α is kept in
 [alpha_min, alpha_max] and, with ``constraints.torque_limits``, the torques
 in their box by projection (projected CG: bound-active variables are frozen
 and CG restarts when that set changes).  Unilateral contact, friction,
-clearance and joint limits cannot be enforced and are refused with a
-ConfigError; speed limits (off in the paper preset) are not enforced but,
-when on, checked afterwards by the shared verification.
+clearance, joint limits, torque continuity, torque-rate limits, the pitch
+range and the soft landing cannot be enforced and are refused with a
+ConfigError (the take-off ramp needs ``unilateral``, refused already);
+speed limits (off in the paper preset) are not enforced but, when on,
+checked afterwards by the shared verification.
 
 Status.  ``optimal`` (success) only when max|c| < ``feas_tol`` (1e-9) and
 the reduced L² gradient norm is <= max(``gtol``, ``gtol_rel`` × its value at
@@ -82,6 +84,7 @@ from ..errors import ConfigError
 from ..problem.gait import GaitProblem
 from ..results.solution import Solution, build_solution
 from ..timing import stage
+from .actuation import torque_rate_limits
 from .adjoint_dynamics import CONTINUITY_NAMES, NJ
 from .adjoint_restoration import solve_restoration
 from .adjoint_shooting import AdjointProblem
@@ -137,6 +140,16 @@ def check_options(problem: GaitProblem) -> None:
             raise ConfigError(f"constraints.{name}", f"the adjoint-cg solver cannot enforce {what} "
                               f"(only take-off continuity and box limits on torques and "
                               f"alpha); set constraints.{name} = false, {alt}")
+    for name, what in (("torque_continuity", "torque continuity at lift-off and landing"),
+                       ("pitch_limits", "a torso pitch range"),
+                       ("soft_landing", "touchdown velocity bounds")):
+        if getattr(c, name):
+            raise ConfigError(f"constraints.{name}", f"the adjoint-cg solver cannot enforce {what}; set "
+                              f"constraints.{name} = false, {alt}")
+    if np.isfinite(torque_rate_limits(problem)).any():
+        raise ConfigError("constraints.max_torque_rate", "the adjoint-cg solver cannot enforce a torque-rate "
+                          "limit; unset constraints.max_torque_rate and robot.<type>.torque_rate_limit, "
+                          f"{alt}")
 
 
 # --------------------------------------------------------------------------- the solver
