@@ -85,9 +85,10 @@ def phase_rows(problem, cons, ip: int, blocks, h) -> None:
     name = ph.name
 
     rate = torque_rate_limits(problem)
-    for i in np.flatnonzero(np.isfinite(rate)):
-        du = U[int(i), 2::2] - U[int(i), 0:-1:2]                # knot to knot
-        cons.add(f"{name}.torque_rate", cs.vertcat(du - rate[i] * hrow, du + rate[i] * hrow) / TORQUE_SCALE,
+    for i in map(int, np.flatnonzero(np.isfinite(rate))):
+        du = U[i, 2:P:2] - U[i, 0:P - 1:2]      # knot to knot (casadi: no negative slice bounds)
+        step = float(rate[i]) * hrow        # a Python float: numpy scalars do not multiply casadi types
+        cons.add(f"{name}.torque_rate", cs.horzcat(du - step, du + step) / TORQUE_SCALE,
                  np.r_[np.full(N, -np.inf), np.zeros(N)], np.r_[np.zeros(N), np.full(N, np.inf)])
 
     if c.takeoff_ramp and c.unilateral and F is not None and _releases_contact(problem, ip):
