@@ -233,7 +233,7 @@ def test_a_multiplier_below_minus_one_is_a_limp_in_mujoco(plan, replayed):
     """Kp 600/300 on the default gait: the rigid model's multiplier below −1 says the one-step
     cycle is unstable by period doubling, and MuJoCo indeed does not hold it: it limps on a
     two-step cycle or falls (the gait before the actuation, posture and touchdown constraints
-    limped; the present default falls after 10 steps)."""
+    limped; the present default falls after 9 steps)."""
     r = replayed[1]["floquet"]["closed_loop"][0]
     assert r["gains"] == GAIN_SET[0].__dict__
     assert r["multipliers"][0][0] < -1 and abs(r["multipliers"][0][1]) < 1e-9

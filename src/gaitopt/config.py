@@ -190,9 +190,11 @@ class Constraints:
 
     Soft landing.  ``soft_landing``: the landing foot's velocity just before
     impact has |forward| ≤ ``touchdown_forward_speed`` and downward ≤
-    ``touchdown_down_speed`` (m/s).  Defaults 1 m/s each: the foot lands no
-    faster than the body runs (1 m/s in the default gait) and about the speed a
-    foot falls in a 5 cm drop (1 m/s).
+    ``touchdown_down_speed`` (m/s).  Defaults: 2 m/s forward (the swing foot
+    moves forward at about twice the body speed at mid-swing and must have
+    slowed by touchdown; without the bound optima land at up to 4.9 m/s, and
+    1 m/s makes walking solves such as Kelly's walker at 0.71 m/s fail to
+    converge), 1 m/s down (the speed of a 5 cm drop; up to 3.2 m/s without it).
 
     The adjoint-cg method enforces none of them and refuses them when on."""
 
@@ -212,7 +214,7 @@ class Constraints:
     pitch_min: float = -0.35                # rad (positive: leaning forward)
     pitch_max: float = 0.35                 # rad
     soft_landing: bool = True               # landing foot's velocity just before impact bounded
-    touchdown_forward_speed: float = 1.0    # m/s, |forward velocity| of the landing foot
+    touchdown_forward_speed: float = 2.0    # m/s, |forward velocity| of the landing foot
     touchdown_down_speed: float = 1.0       # m/s, downward velocity of the landing foot
 
 
