@@ -95,6 +95,12 @@ def test_adjoint_refuses_a_rate_limit():
     assert e.value.field == "constraints.max_torque_rate"
 
 
+def test_ramp_without_unilateral_contact_is_a_warning():
+    cfg = C.from_dict({"constraints": {"unilateral": False}})
+    assert any("takeoff_ramp" in w for w in C.warnings(cfg))
+    assert not any("takeoff_ramp" in w for w in C.warnings(C.Config()))
+
+
 def test_ramp_duration_of_a_linear_fall():
     t = np.linspace(0.0, 0.2, 201)
     mg = 600.0
@@ -153,9 +159,13 @@ def test_rate_limit_makes_peaks_converge():
         assert s.success and set(s.failed_checks) <= OPEN_LOOP, s.failed_checks
         assert s.verification["max_torque_rate_ratio"] <= 1 + 1e-6
     a, b = (s.actuator_types for s in sols)
+    # measured: peak torques within 2.5 %, RMS 1 %, peak powers 12 % (without the limit the knee's
+    # peak torque moves 194 -> 250 N m and its peak braking power 958 -> 1393 W)
+    tol = {"peak_torque_Nm": 0.05, "rms_torque_Nm": 0.05, "peak_positive_power_W": 0.15,
+           "peak_negative_power_W": 0.15}
     for t in a:
-        for key in ("peak_torque_Nm", "peak_positive_power_W", "peak_negative_power_W", "rms_torque_Nm"):
-            assert abs(b[t][key] - a[t][key]) <= 0.15 * abs(b[t][key]), (t, key, a[t][key], b[t][key])
+        for key, rel in tol.items():
+            assert abs(b[t][key] - a[t][key]) <= rel * abs(b[t][key]), (t, key, a[t][key], b[t][key])
 
 
 # ------------------------------------------------------------------ paper preset unchanged
