@@ -207,7 +207,13 @@ def cmd_solve(args) -> int:
     for w in [*warnings(cfg), *link_warnings(cfg.robot)]:
         print(f"gaitopt: warning: {w}", file=sys.stderr)
     prog, cb = _progress(args.quiet)
-    if prog:
+    adaptive = None
+    if args.refine:
+        from .refine import solve_adaptive
+        log = None if args.quiet else (lambda line: print(f"gaitopt: {line}", file=sys.stderr))
+        adaptive = solve_adaptive(cfg, rtol=args.refine_tol, log=log)
+        sol = adaptive.solution
+    elif prog:
         with prog:
             sol = solve(cfg, progress=cb)
     else:
@@ -218,6 +224,9 @@ def cmd_solve(args) -> int:
     where = paths["solution"].parent
     if not args.quiet:
         print_summary(sol)
+        if adaptive is not None:
+            from .refine import format_figures
+            print("\n" + format_figures(adaptive), end="")
         print(f"\nwrote {', '.join(str(p) for p in paths.values())}")
     elif not sol.ok:
         print(f"gaitopt: {sol.status} ({'converged, not verified' if sol.success else 'not converged'}); "
@@ -275,6 +284,16 @@ def _add_view_commands(sub) -> None:
     except ImportError:
         return
     commands.register(sub)
+
+
+def _fraction(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number between 0 and 1, got {text!r}") from None
+    if not 0 < v < 1:
+        raise argparse.ArgumentTypeError(f"expected a number between 0 and 1, got {text!r}")
+    return v
 
 
 class _Parser(argparse.ArgumentParser):
@@ -371,6 +390,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--solver", choices=list(METHOD_NAMES), help="solution method (overrides solver.name)")
     _add_problem_options(s)
     s.add_argument("--quiet", "-q", action="store_true", help="no progress and no summary")
+    s.add_argument("--refine", action="store_true", help="adaptive mesh: refine where the error estimate is "
+                   "largest until the cost and every actuator figure change by less than --refine-tol; "
+                   "prints each figure with its mesh uncertainty")
+    s.add_argument("--refine-tol", type=_fraction, default=0.03, metavar="FRACTION",
+                   help="relative change at which --refine stops (default 0.03)")
     s.add_argument("--report", action="store_true", help="also write report.html to --out")
     s.set_defaults(func=cmd_solve)
     cg = sub.add_parser("compare-gaits", help="solve walking and running at the same speed and print which "

@@ -61,6 +61,7 @@ class Solution:
     locked: Mapping = field(default_factory=lambda: MappingProxyType({}))
     joint_types: Mapping = field(default_factory=lambda: MappingProxyType({}))
     timings: Mapping = field(default_factory=lambda: MappingProxyType({}))   # stage → s (timing.py)
+    mesh_convergence: Mapping = field(default_factory=lambda: MappingProxyType({}))  # refine.py, if adaptive
 
     @property
     def verified(self) -> bool:
@@ -170,6 +171,15 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
         joint_types=_freeze(dict(zip(problem.joints, problem.robot.actuator_types))))
 
 
+def _plain(value):
+    """Frozen mappings and tuples back to dicts and lists (for JSON)."""
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    return value
+
+
 def solution_dict(sol: Solution) -> dict:
     """Everything in solution.json (no arrays)."""
     from .. import __version__
@@ -190,6 +200,7 @@ def solution_dict(sol: Solution) -> dict:
         "iterations": sol.iterations,
         "solve_time_s": sol.solve_time_s,
         "timings_s": dict(sol.timings),
+        **({"mesh_convergence": _plain(sol.mesh_convergence)} if sol.mesh_convergence else {}),
         "alpha": sol.alpha,
         "cost": {"name": sol.cost_name, "objective": sol.objective,
                  "regularization": sol.config.cost.regularization},

@@ -33,7 +33,7 @@ import casadi as cs
 import numpy as np
 
 from ..problem.gait import GaitProblem
-from . import points
+from . import actuation, points
 from .guess import initial_guess
 from .layout import Constraints, Layout, Parameters
 from .structured import Structured
@@ -292,6 +292,8 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         U = blocks[ip][3]
         alpha_mx = lay_alpha(lay, st.x) if free_alpha else sched.alpha_fixed
         reg_total = reg_total + cs.mtimes(cs.sum1(U**2), cs.DM(weights)) * ph.fraction(alpha_mx)
+        # torque rate, take-off ramp, pitch range (transcription/actuation.py; MX rows)
+        actuation.phase_rows(problem, cons, ip, blocks[ip], ph.fraction(alpha_mx) * T * cs.DM(np.diff(m)).T)
 
     # ---------------------------------------------------------------- transitions (MX rows)
     for (prev, (Qa, Va, _, Ua, Fa)), (ph, (Qb, Vb, _, Ub, _)) in zip(
@@ -299,15 +301,13 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         cons.add("liftoff.continuity_q", Qb[:, 0] - Qa[:, -1])
         cons.add("liftoff.continuity_v", Vb[:, 0] - Va[:, -1])
         if lifts_off(problem, prev):
-            # rigid unilateral contact releases only when its force has gone to zero, and a
-            # motor's torque does not jump: take-off is smooth (complementarity at lift-off).
+            # rigid unilateral contact releases only when its force has gone to zero.
             # Both components vanish (with friction, |F_x| ≤ μ F_z = 0); written as equalities
             # rather than the friction pair plus the bound F_z ≥ 0, which would be four active
             # rows on two variables (degenerate multipliers, IPOPT's dual infeasibility ~1e7)
             cons.add("liftoff.normal_force_zero", Fa[1, -1] / mg)
             if c.friction:
                 cons.add("liftoff.tangential_force_zero", Fa[0, -1] / mg)
-            cons.add("liftoff.torque_continuity", (Ub[:, 0] - Ua[:, -1]) / 50.0)
     # touchdown impact and periodicity
     K = cs.DM(problem.K)
     Q0, V0 = blocks[0][:2]
@@ -331,6 +331,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     forward = np.zeros(nq)
     forward[problem.base.forward] = 1.0
     cons.add("periodicity.q", Q0[:, 0] - (cs.mtimes(K, qT) - S * cs.DM(forward)))
+    actuation.transition_rows(problem, cons, blocks)   # torque continuity, soft landing
 
     if net_power:
         # ∫ Σ θ̇ᵢnᵢ dt over a periodic step = kinetic energy lost at landing
