@@ -97,12 +97,14 @@ def main() -> None:
     # one NLP, many solves
     lines += ["One built NLP (`gaitopt.Solver`), default problem: first solve cold, then a second speed "
               "warm-started from the first solution:", "",
-              "| solve | status | verified | iterations | wall [s] | IPOPT [s] | cost |", "|---|---|---|---|---|---|---|"]
-    (solver, build_s, _) = timed(lambda: Solver(base), 1)
+              "| solve | status | verified | iterations | wall [s] | IPOPT [s] | cost |",
+              "|---|---|---|---|---|---|---|"]
+    solver, build_s, _ = timed(lambda: Solver(base), 1)
     lines.append(f"| build (model, transcription, IPOPT set-up) | | | | {build_s:.2f} | | |")
     first = solver.solve()
     lines.append(f"| S 0.50 m, T 0.5 s, cold | {first.status} | {first.verified} | {first.iterations} | "
-                 f"{sum(first.timings.values()):.2f} | {first.timings['solver']:.2f} | {first.costs['electrical']:.4g} |")
+                 f"{sum(first.timings.values()):.2f} | {first.timings['solver']:.2f} | "
+                 f"{first.costs['electrical']:.4g} |")
     for S in (0.55, 0.6):
         sol, med, _ = timed(lambda S=S: solver.solve(step_length=S, guess=first), n)
         lines.append(f"| S {S:.2f} m, warm from S 0.50 | {sol.status} | {sol.verified} | {sol.iterations} | "
