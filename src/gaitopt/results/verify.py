@@ -25,7 +25,8 @@ from .sampling import knot_times, sample_phase
 DENSE = 24  # samples per interval for quadratures and defects
 
 
-def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cache: dict):
+def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cache: dict,
+           tol: float = 1e-11):
     """Largest state error at the knots of each of ``wins`` — (first knot, number of
     intervals) pairs — each re-integrated open loop from the solution's own state at its first
     knot under the phase's torque interpolant, interval by interval (no integrator step
@@ -55,8 +56,8 @@ def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cac
             tau = u0 * (2 * s - 1) * (s - 1) + um * 4 * s * (1 - s) + u1 * s * (2 * s - 1)
             return (hk * np.vstack([X[nq:], fwd(X[:nq], X[nq:], tau)])).ravel()
 
-        tol = 1e-11 / np.sqrt(n)
-        sol = solve_ivp(rhs, (0.0, 1.0), x[:, act].ravel(), method="DOP853", rtol=tol, atol=tol)
+        t = tol / np.sqrt(n)
+        sol = solve_ivp(rhs, (0.0, 1.0), x[:, act].ravel(), method="DOP853", rtol=t, atol=t)
         if not sol.success:  # pragma: no cover - integrator failure is reported as a huge defect
             return np.full(W, np.inf), np.full(W, np.inf)
         y = sol.y[:, -1].reshape(2 * nq, n)
@@ -95,9 +96,10 @@ def phase_defects(problem: GaitProblem, ph: dict, contact, t0: float, duration: 
     h, N = np.diff(tk), len(tk) - 1
     cache: dict = {}
     out = {}
-    for name, wins in (("interval", [(k, 1) for k in range(N)]), ("window", windows(tk, window)),
-                       ("open_loop", [(0, N)])):
-        eq, ev = _shoot(problem, ph, contact, h, wins, cache)
+    # the whole-phase figure is information, not a check: integrated to 1e-8 (it is ~1e-3 or more)
+    for name, wins, tol in (("interval", [(k, 1) for k in range(N)], 1e-11),
+                            ("window", windows(tk, window), 1e-11), ("open_loop", [(0, N)], 1e-8)):
+        eq, ev = _shoot(problem, ph, contact, h, wins, cache, tol)
         out[name] = (float(eq.max()), float(ev.max()))
     return out
 
