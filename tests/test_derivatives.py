@@ -25,7 +25,7 @@ def nlp():
     pv = tr.parameter_values()
     f = cs.Function("f", [x, p], [tr.objective])
     g = cs.Function("g", [x, p], [tr.g])
-    jac_g, hess_lag = tr.derivatives["jac_g"], tr.derivatives["hess_lag"]
+    jac_g, hess_lag, grad_f = (tr.derivatives[k] for k in ("jac_g", "hess_lag", "grad_f"))
     grad = cs.Function("grad", [x, p], [cs.gradient(tr.objective, x)])
     lam = cs.MX.sym("lam", tr.g.shape[0])
     lag = tr.objective + cs.dot(lam, tr.g)
@@ -41,7 +41,7 @@ def nlp():
     return dict(f=lambda x: f(x, pv), g=lambda x: g(x, pv), jac=lambda x: jac_g(x, pv)[1],
                 grad=lambda x: grad(x, pv), hess=hess, lag_grad=lambda x, lam: lag_grad(x, pv, lam),
                 auto_hess=lambda x, lam: auto_hess(x, pv, lam), auto_jac=lambda x: auto_jac(x, pv),
-                x0=x0, rng=rng, ng=tr.g.shape[0])
+                structured_grad=lambda x: grad_f(x, pv)[1], x0=x0, rng=rng, ng=tr.g.shape[0])
 
 
 def _fd(fun, x, i, h):
@@ -82,7 +82,30 @@ def test_structured_derivatives_equal_casadi_ad_of_the_whole_graph(nlp):
     """Same numbers and same sparsity as differentiating the assembled MX graph."""
     x0 = nlp["x0"]
     lam = nlp["rng"].standard_normal(nlp["ng"])
+    gs, ga = np.array(nlp["structured_grad"](x0)).ravel(), np.array(nlp["grad"](x0)).ravel()
+    assert np.allclose(gs, ga, rtol=1e-12, atol=1e-10 * np.abs(ga).max())
     J, Ja = (np.array(cs.densify(m)) for m in (nlp["jac"](x0), nlp["auto_jac"](x0)))
     assert np.allclose(J, Ja, rtol=1e-12, atol=1e-10 * np.abs(Ja).max())
     H, Ha = nlp["hess"](x0, lam), np.array(cs.densify(nlp["auto_hess"](x0, lam)))
     assert np.allclose(H, Ha, rtol=1e-12, atol=1e-10 * np.abs(Ha).max())
+
+
+def test_compiled_derivatives_give_the_same_numbers(tmp_path, monkeypatch):
+    """solver.jit: the pieces' derivatives compiled to C (cached on disk) equal the SX ones."""
+    from gaitopt.transcription.jit import compiler
+    if compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
+    base = C.Config()
+    cfgs = [dataclasses.replace(base, solver=dataclasses.replace(base.solver, intervals_stance=6,
+                                                                 intervals_flight=4, jit=j)) for j in (False, True)]
+    a, b = (build(GaitProblem(c)) for c in cfgs)
+    assert list((tmp_path / "jit").glob("*.so"))
+    rng = np.random.default_rng(5)
+    x0 = a.layout.guess * (1 + 0.05 * rng.standard_normal(a.layout.size))
+    lam = rng.standard_normal(a.g.shape[0])
+    pv = a.parameter_values()
+    for key, args in (("grad_f", (x0, pv)), ("jac_g", (x0, pv)), ("hess_lag", (x0, pv, 0.7, lam))):
+        ra, rb = a.derivatives[key](*args), b.derivatives[key](*args)
+        ra, rb = (ra[-1], rb[-1]) if isinstance(ra, (list, tuple)) else (ra, rb)
+        assert np.allclose(np.array(cs.densify(ra)), np.array(cs.densify(rb)), rtol=1e-12, atol=1e-12), key

@@ -341,7 +341,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         impact_loss = 0.5 * (cs.mtimes([vT.T, MT, vT]) - cs.mtimes([v_plus.T, MT, v_plus]))
         st.add_objective(impact_loss / T)
     return Transcription(problem, lay, cons, par, mesh, st.x, st.p, st.objective(), cons.vector(),
-                         reg_total, st.derivative_options())
+                         reg_total, st.derivative_options(jit=cfg.solver.jit))
 
 
 def lifts_off(problem: GaitProblem, ph) -> bool:

@@ -38,6 +38,7 @@ class Piece:
     fn: cs.Function            # (z, p, c) → (rows..., objective)
     jac: cs.Function           # (z, p, c) → Jacobian nonzeros of the rows (dense column)
     hess: cs.Function          # (z, p, c, lam, sigma) → selected upper-triangle Hessian nonzeros
+    grad: cs.Function          # (z, p, c) → gradient of the objective term
     index: np.ndarray          # n_z × m: x index of each input entry per instance
     consts: np.ndarray         # n_c × m
     rows: np.ndarray           # K × m: g row of each output entry per instance
@@ -113,6 +114,7 @@ class Structured:
         keep = sel[:, 0] if m else np.zeros(len(hr), bool)
         if not np.all(sel == keep[:, None]):
             raise AssertionError(f"piece {name}: variable order differs between instances")
+        grad = cs.Function(f"{name}_grad", [z, p, c], [cs.gradient(objective, z)])
         hnz = H.nonzeros()
         hess = cs.Function(f"{name}_hess", [z, p, c, lam, sigma],
                            [cs.vertcat(*[hnz[i] for i in np.flatnonzero(keep)]) if keep.any() else cs.SX(0, 1)])
@@ -129,7 +131,7 @@ class Structured:
             self._piece_rows.update(range(start, start + k * m))
             out[group] = val
         rows_idx = np.vstack(rowmap) if rowmap else np.zeros((0, m), int)
-        pc = Piece(name, fn, jac, hess, index, consts, rows_idx, (np.array(jr, int), np.array(jc, int)),
+        pc = Piece(name, fn, jac, hess, grad, index, consts, rows_idx, (np.array(jr, int), np.array(jc, int)),
                    (hr[keep], hc[keep]), z_mx, cs.sum2(res[-1]))
         self.pieces.append(pc)
         return out
@@ -154,19 +156,38 @@ class Structured:
             return np.zeros(0, int), cs.MX(0, 1)
         return np.concatenate(rows), cs.vertcat(*exprs)
 
-    def derivative_options(self) -> dict:
-        """``jac_g`` and ``hess_lag`` Functions for nlpsol (casadi's signatures)."""
+    def derivative_options(self, jit: bool = False) -> dict:
+        """``grad_f``, ``jac_g`` and ``hess_lag`` Functions for nlpsol (casadi's
+        signatures).  ``jit``: the pieces' derivative functions compiled (jit.py)."""
         x, p = self.x, self.p
         nx, ng = x.shape[0], self.cons.size
         g = self.cons.vector()
         gen, g_gen = self._generic()
+        fns = {pc.name: (pc.jac, pc.hess, pc.grad) for pc in self.pieces}
+        if jit:
+            from .jit import compiled
+            flat = compiled([f for trio in fns.values() for f in trio], "gaitopt_pieces")
+            fns = {name: tuple(flat[3 * i:3 * i + 3]) for i, name in enumerate(fns)}
+        # ---- gradient of the objective
+        f = self.objective()
+        rows, vals = [], []
+        for pc in self.pieces:
+            m = pc.index.shape[1]
+            if m:
+                gz = fns[pc.name][2].map(m).call([pc.z_mx, p, cs.DM(pc.consts)])[0]
+                rows.append(pc.index.ravel(order="F"))
+                vals.append(cs.vec(gz))
+        gg = cs.gradient(self.generic_objective, x) if isinstance(self.generic_objective, cs.MX) \
+            else cs.MX(nx, 1)
+        grad = _assemble(nx, 1, rows, [np.zeros(len(r), int) for r in rows], vals, duplicates=True)
+        grad_f = cs.Function("nlp_grad_f", [x, p], [f, cs.densify(grad + gg)], ["x", "p"], ["f", "grad_f_x"])
         # ---- Jacobian of g
         rows, cols, vals = [], [], []
         for pc in self.pieces:
             m = pc.index.shape[1]
             if not len(pc.jac_rc[0]) or not m:
                 continue
-            nz = pc.jac.map(m).call([pc.z_mx, p, cs.DM(pc.consts)])[0]
+            nz = fns[pc.name][0].map(m).call([pc.z_mx, p, cs.DM(pc.consts)])[0]
             jr, jc = pc.jac_rc
             rows.append(pc.rows[jr, :].ravel(order="F"))
             cols.append(pc.index[jc, :].ravel(order="F"))
@@ -187,7 +208,7 @@ class Structured:
             if not len(pc.hess_rc[0]) or not m:
                 continue
             lam = cs.reshape(lam_g[pc.rows.ravel(order="F").tolist()], pc.rows.shape[0], m)
-            nz = pc.hess.map(m).call([pc.z_mx, p, cs.DM(pc.consts), lam, lam_f])[0]
+            nz = fns[pc.name][1].map(m).call([pc.z_mx, p, cs.DM(pc.consts), lam, lam_f])[0]
             hr, hc = pc.hess_rc
             rows.append(pc.index[hr, :].ravel(order="F"))
             cols.append(pc.index[hc, :].ravel(order="F"))
@@ -204,7 +225,7 @@ class Structured:
         hess = _assemble(nx, nx, rows, cols, vals, duplicates=True)
         hess_lag = cs.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hess],
                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-        return {"jac_g": jac_g, "hess_lag": hess_lag}
+        return {"grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_lag}
 
 
 def _assemble(nrow, ncol, rows, cols, vals, duplicates: bool):
