@@ -75,3 +75,20 @@ def test_a_converged_figure_stays_within_its_uncertainty_on_one_more_refinement(
         f = a.figures[key]
         # the change on one more mesh is of the size of the last one (2x: the estimate is one sample)
         assert abs(value - f["value"]) <= max(2 * f["uncertainty"], 0.03 * abs(f["value"]), 1e-6), key
+
+
+def test_cli_refine_reports_every_figure_with_its_uncertainty(tmp_path, capsys):
+    import json
+
+    from gaitopt.cli import main
+
+    rc = main(["solve", "--preset", "paper", "--refine", "--out", str(tmp_path / "r")])
+    out = capsys.readouterr().out
+    mc = json.loads((tmp_path / "r" / "solution.json").read_text())["mesh_convergence"]
+    assert rc == (0 if mc["converged"] else 1)
+    assert "mesh convergence" in out and "knee peak torque" in out and " ± " in out
+    assert len(mc["rounds"]) >= 2 and mc["rounds"][-1]["verified"]
+    assert all(f["uncertainty"] is not None for f in mc["figures"].values())
+    # the written solution is on the last, non-uniform mesh
+    phases = json.loads((tmp_path / "r" / "solution.json").read_text())["phases"]
+    assert [len(p["mesh"]) - 1 for p in phases] == list(mc["rounds"][-1]["intervals"].values())

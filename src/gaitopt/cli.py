@@ -242,6 +242,10 @@ def cmd_solve(args) -> int:
         path = report.write_report(where)
         if not args.quiet:
             print(f"wrote {path}")
+    if adaptive is not None and not adaptive.converged and sol.ok:
+        print(f"gaitopt: mesh refinement {adaptive.message}; the figures carry the uncertainties printed "
+              f"(solution.json: mesh_convergence)", file=sys.stderr)
+        return 1
     return _exit_code(sol)
 
 

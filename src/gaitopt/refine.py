@@ -39,8 +39,10 @@ from .problem.gait import GaitProblem
 from .results.sampling import knot_times
 from .results.solution import Solution
 
-# figure floors (absolute): a change below them is no change, whatever its relative size
-FLOORS = {"cost": 0.01, "torque": 1.0, "speed": 0.1, "power": 5.0, "force": 1.0, "impulse": 0.01}
+# figure floors (absolute): changes are relative to max(|figure|, floor), so a figure near zero
+# (the paper's net work, ~0.005 W) is judged in absolute terms; the cost's floor is the
+# energy-balance tolerance's default (solver.verify_power_tol)
+FLOORS = {"cost": 0.5, "torque": 1.0, "speed": 0.1, "power": 5.0, "force": 1.0, "impulse": 0.01}
 
 
 def figures(sol: Solution) -> dict[str, tuple[float, str, str]]:
