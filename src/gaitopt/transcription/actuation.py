@@ -12,9 +12,12 @@ and a gait a robot can live with (``[constraints]`` in the config):
 - a take-off ramp: F_n(t) ≤ r·m g·(t_liftoff − t) in the stance phase that
   ends with a lift-off, so the force reaches zero over a time, not one interval;
 - the base (torso) pitch range;
-- the landing foot's velocity just before impact (a "soft landing");
-- the friction cone also between collocation points (at the quarter points of each interval, on
-  the force's quadratic interpolant), where a small normal force makes the ratio overshoot.
+- the landing foot's velocity just before impact (a "soft landing").
+
+(The friction cone at the quarter points of each interval was tried and dropped: near lift-off,
+where the ramp makes the cone tiny, both sides of it are nearly active at every point and quarter
+point, the constraints are degenerate, and IPOPT's Hessian regularisation rose to 1e7: 0.8 s per
+iteration instead of 0.1 s on the default case.)
 
 The functions only read the phase blocks (Q, V, A, U, F: rows × points,
 knots at even and midpoints at odd columns) and the phase's interval lengths,
@@ -74,7 +77,7 @@ def _releases_contact(problem, ip: int) -> bool:
 
 
 def phase_rows(problem, cons, ip: int, blocks, h) -> None:
-    """Rows of phase ``ip``: torque rate, take-off ramp, friction between points, pitch range.
+    """Rows of phase ``ip``: torque rate, take-off ramp, pitch range.
 
     ``blocks`` = (Q, V, A, U, F) of the phase (F None in flight); ``h`` its
     interval lengths (one value for a uniform mesh, or N values)."""
@@ -99,18 +102,6 @@ def phase_rows(problem, cons, ip: int, blocks, h) -> None:
         # the last point is liftoff.normal_force_zero (an equality): not repeated here
         cons.add(f"{name}.takeoff_ramp", F[1, :P - 1] / mg - c.max_normal_force_rate * rem[:, :P - 1],
                  -np.inf, 0.0)
-
-    if c.friction and F is not None:
-        # the friction cone also at the quarter points of each interval, on the quadratic force
-        # interpolant the verification samples: where the normal force is small (the take-off
-        # ramp, a mid-stance unloading) the ratio |F_x|/F_z overshoots μ between collocation points.
-        # In N like the friction rows at the points (scaled by m g, the default solve took 534
-        # IPOPT iterations instead of 144)
-        F0, Fm, F1 = F[:, 0:P - 1:2], F[:, 1:P:2], F[:, 2:P:2]
-        for w0, wm, w1 in ((0.375, 0.75, -0.125), (-0.125, 0.75, 0.375)):   # s = 1/4, 3/4
-            Fs = w0 * F0 + wm * Fm + w1 * F1
-            cons.add(f"{name}.friction_between_points",
-                     cs.horzcat(Fs[0, :] - c.mu * Fs[1, :], -Fs[0, :] - c.mu * Fs[1, :]), -np.inf, 0.0)
 
     if c.pitch_limits and "pitch" in problem.base.coordinates:
         k = problem.base.coordinates.index("pitch")
