@@ -141,6 +141,7 @@ def test_bounds_respected_and_reported(coarse):
     assert "max_torque_rate_ratio" not in v          # no rate limit set: not a figure
 
 
+@pytest.mark.slow
 def test_takeoff_ramp_does_not_shrink_under_refinement(coarse, fine):
     """The bounded-rate ramp lasts about 1/r = 40 ms on both meshes (without it: one interval,
     7.5 ms at 60 intervals, shorter on finer meshes)."""

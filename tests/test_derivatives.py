@@ -90,6 +90,7 @@ def test_structured_derivatives_equal_casadi_ad_of_the_whole_graph(nlp):
     assert np.allclose(H, Ha, rtol=1e-12, atol=1e-10 * np.abs(Ha).max())
 
 
+@pytest.mark.slow
 def test_compiled_derivatives_give_the_same_numbers(tmp_path, monkeypatch):
     """solver.jit: the pieces' derivatives compiled to C (cached on disk) equal the SX ones."""
     from gaitopt.transcription.jit import compiler

@@ -40,7 +40,7 @@ def test_when_every_interval_meets_the_target_the_worst_quarter_is_halved():
 
 
 def _coarse(ns=16, nf=4):
-    base = C.Config()
+    base = C.preset("paper")          # 20 iterations: the estimate, not the optimum, is under test
     return R(base, solver=R(base.solver, intervals_stance=ns, intervals_flight=nf))
 
 
@@ -82,7 +82,8 @@ def test_cli_refine_reports_every_figure_with_its_uncertainty(tmp_path, capsys):
 
     from gaitopt.cli import main
 
-    rc = main(["solve", "--preset", "paper", "--refine", "--out", str(tmp_path / "r")])
+    rc = main(["solve", "--preset", "paper", "--refine", "--set", "solver.intervals_stance=24",
+               "--set", "solver.intervals_flight=8", "--out", str(tmp_path / "r")])
     out = capsys.readouterr().out
     mc = json.loads((tmp_path / "r" / "solution.json").read_text())["mesh_convergence"]
     assert rc == (0 if mc["converged"] else 1)

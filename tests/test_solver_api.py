@@ -1,0 +1,72 @@
+"""gaitopt.Solver: one built NLP (S, T as parameters), many solves, warm starts."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import gaitopt
+from gaitopt import config as C
+from gaitopt.problem.gait import GaitProblem
+
+R = dataclasses.replace
+
+
+def _paper(ns=60, nf=12):
+    cfg = C.preset("paper")
+    return R(cfg, solver=R(cfg.solver, intervals_stance=ns, intervals_flight=nf))
+
+
+@pytest.fixture(scope="module")
+def solver():
+    return gaitopt.Solver(_paper())
+
+
+@pytest.fixture(scope="module")
+def first(solver):
+    sol = solver.solve()
+    assert sol.ok, (sol.status, sol.failed_checks)
+    return sol
+
+
+def _landing_x(sol):
+    problem = GaitProblem(sol.config)
+    qT = np.asarray(sol.raw[problem.phases[-1].name]["q"])[:, -1]
+    return float(np.array(problem.dyn.point_pos[problem.schedule.landing](qT))[0, 0])
+
+
+def test_another_step_length_on_the_same_nlp_is_solved_for_that_gait(solver, first):
+    sol = solver.solve(step_length=0.55, guess=first)
+    assert sol.ok
+    assert sol.config.gait.step_length == 0.55 and sol.config.gait.step_period == first.config.gait.step_period
+    assert _landing_x(sol) == pytest.approx(0.55, abs=1e-9)       # S reached the NLP as a parameter
+    assert _landing_x(first) == pytest.approx(0.5, abs=1e-9)
+
+
+def test_warm_start_takes_fewer_iterations_than_a_cold_one_and_finds_the_same_gait(solver, first):
+    warm = solver.solve(step_length=0.52, guess=first)
+    cold = solver.solve(step_length=0.52, guess="cold")
+    assert warm.ok and cold.ok
+    assert warm.iterations < cold.iterations
+    assert warm.costs["net-work"] == pytest.approx(cold.costs["net-work"], rel=0.05, abs=0.02)
+
+
+def test_the_same_gait_as_gaitopt_solve(first):
+    ref = gaitopt.solve(_paper())
+    assert first.iterations == ref.iterations
+    assert first.objective == pytest.approx(ref.objective, rel=1e-9)
+
+
+def test_a_guess_on_another_mesh_is_resampled():
+    coarse = gaitopt.Solver(_paper(20, 4)).solve()
+    fine = gaitopt.Solver(_paper(30, 6))
+    sol = fine.solve(guess=coarse)
+    assert sol.success
+    assert [len(p["mesh"]) - 1 for p in sol.phases] == [30, 6]
+
+
+def test_bad_guess_is_a_config_error(solver):
+    with pytest.raises(gaitopt.ConfigError) as e:
+        solver.solve(guess="warmish")
+    assert e.value.field == "guess"
