@@ -66,7 +66,12 @@ def per_iteration(sol) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--quick", action="store_true", help="skip the 240 + 48 mesh and the CLI runs")
+    ap.add_argument("--quick", action="store_true", help="skip the 240 + 48 mesh")
+    ap.add_argument("--sections", default="cases,solver,cli,scaling",
+                    help="comma-separated subset of: cases, solver, cli, scaling")
+    ap.add_argument("--cases", default=None, help="comma-separated substrings of the case names to run")
+    ap.add_argument("--max-repeat-s", type=float, default=15.0,
+                    help="a case whose first run takes longer is not repeated (one run, stated)")
     a = ap.parse_args()
     n = a.repeats
     lines = [f"Machine: {machine()}; medians of {n} runs unless stated.", ""]
@@ -77,22 +82,34 @@ def main() -> None:
              "electrical, 2 m/s": with_gait(base, 0.8, 0.4),
              "slow gait, 0.5 m/s (S 0.3, T 0.6)": with_gait(base, 0.3, 0.6)}
     gaitopt.solve(C.preset("paper"))          # warm the process: imports, ADAM, casadi plugins
+    sections = set(a.sections.split(","))
+    if a.cases:
+        cases = {k: v for k, v in cases.items() if any(c in k for c in a.cases.split(","))}
+    if "cases" not in sections:
+        cases = {}
     lines += ["Warm process, `gaitopt.solve` (build + IPOPT + verification):", "",
-              "| problem | status | verified | iterations | wall [s] | set-up [s] | IPOPT [s] | ms / iteration | "
-              "verification [s] | cost |", "|---|---|---|---|---|---|---|---|---|---|"]
+              "| problem | runs | status | verified | iterations | wall [s] | set-up [s] | IPOPT [s] | "
+              "ms / iteration | "
+              "verification [s] | cost |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     per_it = {}
     for name, cfg in cases.items():
-        sol, med, _ = timed(lambda cfg=cfg: gaitopt.solve(cfg), n)
+        sol, first_s, _ = timed(lambda cfg=cfg: gaitopt.solve(cfg), 1)
+        runs = 1 if first_s > a.max_repeat_s else n
+        sol, med, _ = (sol, first_s, None) if runs == 1 else timed(lambda cfg=cfg: gaitopt.solve(cfg), n)
         tm = sol.timings
         setup = tm.get("model", 0) + tm.get("transcription", 0) + tm.get("nlp setup", 0)
         per_it[name] = per_iteration(sol)
-        lines.append(f"| {name} | {sol.status} | {sol.verified} | {sol.iterations} | {med:.2f} | {setup:.2f} | "
+        lines.append(f"| {name} | {runs} | {sol.status} | {sol.verified} | {sol.iterations} | {med:.2f} | "
+                     f"{setup:.2f} | "
                      f"{tm.get('solver', 0):.2f} | {1e3 * per_it[name]:.1f} | {tm.get('verification', 0):.2f} | "
                      f"{sol.costs[sol.cost_name]:.4g} |")
         print(lines[-1], flush=True)
-    d, s = per_it["default (electrical, 1 m/s)"], per_it["slow gait, 0.5 m/s (S 0.3, T 0.6)"]
-    lines += ["", f"Slow gait per iteration: {1e3 * s:.1f} ms against the default's {1e3 * d:.1f} ms "
-              f"({s / d:.2f}×).", ""]
+    d, s = per_it.get("default (electrical, 1 m/s)"), per_it.get("slow gait, 0.5 m/s (S 0.3, T 0.6)")
+    if d and s:
+        lines += ["", f"Slow gait per iteration: {1e3 * s:.1f} ms against the default's {1e3 * d:.1f} ms "
+                  f"({s / d:.2f}×).", ""]
+    if "solver" not in sections:
+        return _write(lines, a, sections)
 
     # one NLP, many solves
     lines += ["One built NLP (`gaitopt.Solver`), default problem: first solve cold, then a second speed "
@@ -116,8 +133,14 @@ def main() -> None:
     lines.append(f"| paper preset: S 0.55 m, warm from S 0.50 | {sol.status} | {sol.verified} | {sol.iterations} | "
                  f"{med:.2f} | {sol.timings['solver']:.2f} | {sol.costs['net-work']:.4g} |")
 
+    return _write(lines, a, sections)
+
+
+def _write(lines, a, sections) -> None:
+    n = a.repeats
+    base = C.Config()
     # CLI, cold
-    if not a.quick:
+    if "cli" in sections:
         exe = Path(sys.executable).with_name("gaitopt")
         with tempfile.TemporaryDirectory() as tmp:
             def cli(i=[0]):
@@ -133,7 +156,7 @@ def main() -> None:
               "| stance + flight intervals | status | iterations | set-up [s] | IPOPT [s] | ms / iteration | "
               "ms / iteration / interval | cost |", "|---|---|---|---|---|---|---|---|"]
     meshes = ((30, 6), (60, 12), (120, 24)) + (() if a.quick else ((240, 48),))
-    for ns, nf in meshes:
+    for ns, nf in meshes if "scaling" in sections else ():
         sol = gaitopt.solve(with_mesh(base, ns, nf))
         tm = sol.timings
         setup = tm.get("model", 0) + tm.get("transcription", 0) + tm.get("nlp setup", 0)
@@ -143,7 +166,8 @@ def main() -> None:
         print(lines[-1], flush=True)
     text = "\n".join(lines)
     print(text)
-    Path(__file__).with_name("speed.md").write_text(text + "\n")
+    Path(__file__).with_name("speed.md" if sections == {"cases", "solver", "cli", "scaling"}
+                             else f"speed_{'_'.join(sorted(sections))}.md").write_text(text + "\n")
 
 
 if __name__ == "__main__":

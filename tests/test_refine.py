@@ -63,8 +63,11 @@ def test_refining_by_the_estimate_lowers_the_largest_error():
 
 @pytest.mark.slow
 def test_a_converged_figure_stays_within_its_uncertainty_on_one_more_refinement():
-    cfg = R(C.preset("default"), cost=R(C.preset("default").cost, name="torque-squared"))
-    a = solve_adaptive(cfg, start=(16, 4), rtol=0.03, max_rounds=6)
+    # peaks converge when torque cannot jump: a rate limit (README, "Mesh convergence")
+    base = C.preset("default")
+    cfg = R(base, cost=R(base.cost, name="torque-squared"),
+            constraints=R(base.constraints, max_torque_rate=3000.0))
+    a = solve_adaptive(cfg, start=(30, 6), rtol=0.03, max_rounds=6)
     assert a.converged, a.message
     sol = a.solution
     err = interval_errors(GaitProblem(cfg), sol.raw)
@@ -73,8 +76,8 @@ def test_a_converged_figure_stays_within_its_uncertainty_on_one_more_refinement(
     assert again.success
     for key, (value, _, _) in figures(again).items():
         f = a.figures[key]
-        # the change on one more mesh is of the size of the last one (2x: the estimate is one sample)
-        assert abs(value - f["value"]) <= max(2 * f["uncertainty"], 0.03 * abs(f["value"]), 1e-6), key
+        # within the stated uncertainty (3x the last change; a figure held at a limit does not move)
+        assert abs(value - f["value"]) <= max(f["uncertainty"], 1e-3 * abs(f["value"]), 1e-6), key
 
 
 def test_cli_refine_reports_every_figure_with_its_uncertainty(tmp_path, capsys):

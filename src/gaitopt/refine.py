@@ -19,8 +19,8 @@ the answers stop moving.
 - **Stop.** When the cost and every actuator figure — per joint type peak
   |τ|, peak |ω|, peak positive and negative power, RMS τ; the peak normal
   force and the landing impulse — change by less than ``rtol`` between the
-  last two meshes.  Each figure is reported with that change as its
-  uncertainty.
+  last two meshes.  Each figure is reported with an uncertainty of three
+  times that change (Roache's safety factor for a two-mesh estimate).
 
 Each mesh is solved from the built-in guess: IPOPT started from the coarser
 mesh's solution (primal only) took 3–6× more iterations in our measurements.
@@ -42,6 +42,9 @@ from .results.solution import Solution
 # figure floors (absolute): changes are relative to max(|figure|, floor), so a figure near zero
 # (the paper's net work, ~0.005 W) is judged in absolute terms; the cost's floor is the
 # energy-balance tolerance's default (solver.verify_power_tol)
+# the stated uncertainty: the last change times Roache's safety factor for a two-mesh estimate
+# (grid convergence index); one more refinement changed the figures by up to 2.4× the last change
+SAFETY = 3.0
 FLOORS = {"cost": 0.5, "torque": 1.0, "speed": 0.1, "power": 5.0, "force": 1.0, "impulse": 0.01}
 
 
@@ -130,8 +133,8 @@ def _changes(new: dict, old: dict | None) -> dict:
             continue
         d = abs(v - old[k][0])
         scale = max(abs(v), FLOORS[kind])
-        out[k] = {"value": v, "uncertainty": d, "relative": d / scale if d > FLOORS[kind] * 1e-3 else 0.0,
-                  "unit": unit}
+        out[k] = {"value": v, "uncertainty": SAFETY * d,
+                  "relative": d / scale if d > FLOORS[kind] * 1e-3 else 0.0, "unit": unit}
     return out
 
 

@@ -113,6 +113,9 @@ def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level
             "mu_strategy": "adaptive",
             "nlp_scaling_method": "gradient-based",
             "bound_relax_factor": 1e-10,
+            # a ceiling on the adaptive barrier parameter: at the default (~1e4 here) the slow gait
+            # (S 0.3 m, T 0.6 s) sat at it with dual infeasibility 1e11 and never converged
+            "mu_max": 10.0,
         },
     }
     if warm:
