@@ -20,7 +20,13 @@ the answers stop moving.
   |τ|, peak |ω|, peak positive and negative power, RMS τ; the peak normal
   force and the landing impulse — change by less than ``rtol`` between the
   last two meshes.  Each figure is reported with an uncertainty of three
-  times that change (Roache's safety factor for a two-mesh estimate).
+  times that change (Roache's safety factor for a two-mesh estimate), and
+  never less than the figure's resolution (``FLOORS``: 1 N m, 0.1 rad/s,
+  5 W of peak power, 1 N, 0.01 N s, 0.5 W of cost).  It is an estimate
+  from one refinement: one more refinement of the default case (torque-squared,
+  rate-limited) moved the knee's peak braking power by 17.5 W (3.6 %)
+  against a stated 6.1 W, the solve on the finer mesh landing in a nearby
+  local optimum.
 
 Each mesh is solved from the built-in guess: IPOPT started from the coarser
 mesh's solution (primal only) took 3–6× more iterations in our measurements.
@@ -133,7 +139,7 @@ def _changes(new: dict, old: dict | None) -> dict:
             continue
         d = abs(v - old[k][0])
         scale = max(abs(v), FLOORS[kind])
-        out[k] = {"value": v, "uncertainty": SAFETY * d,
+        out[k] = {"value": v, "uncertainty": max(SAFETY * d, FLOORS[kind]),
                   "relative": d / scale if d > FLOORS[kind] * 1e-3 else 0.0, "unit": unit}
     return out
 
