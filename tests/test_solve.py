@@ -98,7 +98,7 @@ def test_slow_gait_solves_in_reasonable_iterations():
     assert sol.status == "optimal", sol.message
     assert sol.iterations < 800            # 426 measured with mu_max = 10 (stuck for 30 min before)
     assert sol.verified, sol.failed_checks
-    assert 49.0 < sol.costs["electrical"] < 52.5
+    assert 63.0 < sol.costs["electrical"] < 70.0     # 66.3 W with the actuation constraints (50.7 W without)
 
 
 def test_paper_preset_drives_net_work_to_the_impact_loss():
