@@ -69,7 +69,7 @@ def _remaining_time(hrow, N: int):
     return cs.mtimes(gaps, cs.sparsify(tri))
 
 
-def _releases_contact(problem, ip: int) -> bool:
+def releases_contact(problem, ip: int) -> bool:
     """Phase ip ends with a lift-off of its contact (the next phase does not pin it)."""
     phases = problem.phases
     ph = phases[ip]
@@ -96,7 +96,7 @@ def phase_rows(problem, cons, ip: int, blocks, h) -> None:
         cons.add(f"{name}.torque_rate", cs.horzcat(du - step, du + step) / TORQUE_SCALE,
                  np.r_[np.full(N, -np.inf), np.zeros(N)], np.r_[np.zeros(N), np.full(N, np.inf)])
 
-    if c.takeoff_ramp and c.unilateral and F is not None and _releases_contact(problem, ip):
+    if c.takeoff_ramp and c.unilateral and F is not None and releases_contact(problem, ip):
         mg = problem.dyn.total_mass * problem.dyn.gravity
         rem = _remaining_time(hrow, N)
         # the last point is liftoff.normal_force_zero (an equality): not repeated here

@@ -346,10 +346,8 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
 
 def lifts_off(problem: GaitProblem, ph) -> bool:
     """Whether phase ``ph`` ends with its unilateral contact released (a lift-off)."""
-    phases = problem.phases
-    i = phases.index(ph)
-    return bool(problem.config.constraints.unilateral and ph.contact and i + 1 < len(phases)
-                and ph.contact not in phases[i + 1].contacts)
+    return bool(problem.config.constraints.unilateral
+                and actuation.releases_contact(problem, problem.phases.index(ph)))
 
 
 def lay_alpha(lay: Layout, x):
