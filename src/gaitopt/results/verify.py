@@ -15,6 +15,7 @@
 """
 from __future__ import annotations
 
+import casadi as cs
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -46,21 +47,21 @@ def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cac
         act = np.flatnonzero(length > j)
         k, n = k0[act] + j, len(act)
         if n not in fwd_cache:
-            fwd_cache[n] = _batch_forward(problem.dyn, contact, n)
-        fwd = fwd_cache[n]
-        u0, um, u1 = ph["tau"][:, 2 * k], ph["tau"][:, 2 * k + 1], ph["tau"][:, 2 * k + 2]
-        hk = h[k][None, :]
+            fwd_cache[n] = _batch_rhs(problem.dyn, contact, n)
+        f = fwd_cache[n]
+        # the interval's torques (knots and centre) and length, one casadi matrix per step
+        fixed = cs.DM(np.vstack([ph["tau"][:, 2 * k], ph["tau"][:, 2 * k + 1], ph["tau"][:, 2 * k + 2],
+                                 h[k][None, :]]))
+        shape = (2 * nq, n)
 
-        def rhs(s, y, u0=u0, um=um, u1=u1, hk=hk, n=n, fwd=fwd):
-            X = y.reshape(2 * nq, n)
-            tau = u0 * (2 * s - 1) * (s - 1) + um * 4 * s * (1 - s) + u1 * s * (2 * s - 1)
-            return (hk * np.vstack([X[nq:], fwd(X[:nq], X[nq:], tau)])).ravel()
+        def rhs(s, y, fixed=fixed, f=f, shape=shape):
+            return np.asarray(f(y.reshape(shape), fixed, s)).ravel()
 
         t = tol / np.sqrt(n)
         sol = solve_ivp(rhs, (0.0, 1.0), x[:, act].ravel(), method="DOP853", rtol=t, atol=t)
         if not sol.success:  # pragma: no cover - integrator failure is reported as a huge defect
             return np.full(W, np.inf), np.full(W, np.inf)
-        y = sol.y[:, -1].reshape(2 * nq, n)
+        y = sol.y[:, -1].reshape(shape)
         err_q[act] = np.maximum(err_q[act], np.max(np.abs(y[:nq] - ph["q"][:, 2 * k + 2]), axis=0))
         err_v[act] = np.maximum(err_v[act], np.max(np.abs(y[nq:] - ph["v"][:, 2 * k + 2]), axis=0))
         x[:, act] = y
@@ -104,31 +105,30 @@ def phase_defects(problem: GaitProblem, ph: dict, contact, t0: float, duration: 
     return out
 
 
-def _batch_forward(dyn, contact, n: int):
-    """Accelerations of eq. (6)/(8) for ``n`` states at once (columns): one call of a mapped
-    casadi function for M, h, J, J̇v and one batched linear solve, instead of n Python-level
-    calls of ``dyn.forward``.  In stance ``[M −Jᵀ; J 0][a; f] = [Bτ − h; −J̇v]``."""
-    import casadi as cs
-
-    nq = dyn.nq
-    q, v = cs.SX.sym("q", nq), cs.SX.sym("v", nq)
-    outs = [dyn.M(q), dyn.h(q, v)]
+def _batch_rhs(dyn, contact, n: int):
+    """dx/ds of ``n`` stacked states (columns of x = [q; v]) at the normalised time ``s``
+    of their intervals: h_k·[v; a(q, v, τ_k(s))], τ_k the interval's quadratic torque
+    interpolant through its knots and centre (u0, um, u1), a from eq. (8) in flight and
+    eq. (6) in stance, ``[M −Jᵀ; J 0][a; f] = [Bτ − h; −J̇v]`` solved by the Schur complement
+    on M.  One mapped casadi Function (one call per right-hand side, no Python loop);
+    ``fixed`` stacks each column's u0, um, u1 and h_k."""
+    nq, nj = dyn.nq, dyn.n_joints
+    x, fixed, s = cs.SX.sym("x", 2 * nq), cs.SX.sym("fixed", 3 * nj + 1), cs.SX.sym("s")
+    u0, um, u1, hk = fixed[:nj], fixed[nj:2 * nj], fixed[2 * nj:3 * nj], fixed[3 * nj]
+    q, v = x[:nq], x[nq:]
+    tau = u0 * (2 * s - 1) * (s - 1) + um * 4 * s * (1 - s) + u1 * s * (2 * s - 1)
+    M = dyn.M(q)
+    r = cs.mtimes(cs.DM(dyn.B), tau) - dyn.h(q, v)
     if contact:
-        outs += [dyn.point_jac[contact](q), dyn.point_jdotv[contact](q, v)]
-    parts = cs.Function("dynamics_parts", [q, v], outs).map(n)
-
-    def fwd(q, v, tau):
-        res = parts(q, v)
-        Mb = np.array(res[0]).reshape(nq, n, nq).transpose(1, 0, 2)
-        rhs = (dyn.B @ tau - np.array(res[1])).T                       # (n, nq)
-        if not contact:
-            return np.linalg.solve(Mb, rhs[..., None])[..., 0].T
-        Jb = np.array(res[2]).reshape(2, n, nq).transpose(1, 0, 2)
-        K = np.zeros((n, nq + 2, nq + 2))
-        K[:, :nq, :nq], K[:, :nq, nq:], K[:, nq:, :nq] = Mb, -Jb.transpose(0, 2, 1), Jb
-        b = np.concatenate([rhs, -np.array(res[3]).T], axis=1)
-        return np.linalg.solve(K, b[..., None])[:, :nq, 0].T
-    return fwd
+        J = dyn.point_jac[contact](q)
+        both = cs.solve(M, cs.horzcat(J.T, r))          # M⁻¹[Jᵀ r], one factorisation
+        MiJt, Mir = both[:, :-1], both[:, -1]
+        f = -cs.solve(cs.mtimes(J, MiJt), dyn.point_jdotv[contact](q, v) + cs.mtimes(J, Mir))
+        a = Mir + cs.mtimes(MiJt, f)
+    else:
+        a = cs.solve(M, r)
+    one = cs.Function("verify_rhs", [x, fixed, s], [hk * cs.vertcat(v, a)], dict(cse=True))
+    return one.map(n)
 
 
 def verify(problem: GaitProblem, raw: dict) -> dict:

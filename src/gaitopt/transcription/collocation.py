@@ -132,12 +132,18 @@ class Transcription:
             d = raw[ph.name]
             for k in ("q", "v", "a", "tau") + (("f",) if ph.contact else ()):
                 put(f"{ph.name}.{k}", d[k])
-            tau, om = np.asarray(d["tau"], float), np.asarray(d["v"], float)[nb:]
-            parts = cost.terms(list(tau), list(om)).positive_parts
-            for i, part in enumerate(parts):      # each slack at its positive part (feasible)
+            for i, val in enumerate(slack_guess(cost, d["tau"], np.asarray(d["v"], float)[nb:])):
                 if f"{ph.name}.cost.slack{i}" in lay.blocks:
-                    put(f"{ph.name}.cost.slack{i}", np.maximum(part, 0.0)[None, :] + 1e-2)
+                    put(f"{ph.name}.cost.slack{i}", val)
         return x
+
+
+def slack_guess(cost, tau, omega) -> list[np.ndarray]:
+    """Each positive part's slack (1 × points) just above the part and zero: feasible, and
+    near its least value (starting every slack at one constant instead made the built-in
+    guess 380 W infeasible and cost the default solve 30 more iterations, measured)."""
+    parts = cost.terms(list(np.asarray(tau, float)), list(np.asarray(omega, float))).positive_parts
+    return [np.maximum(part, 0.0)[None, :] + 1e-2 for part in parts]
 
 
 def _check_mesh(problem: GaitProblem, mesh: dict) -> dict:
@@ -194,10 +200,10 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             if lifts_off(problem, ph):
                 f_lo[1, -1] = -np.inf     # the lift-off rows fix it at zero (no bound beside them)
             F = lay.add(f"{ph.name}.f", 2, P, f_lo, np.inf, gs["f"], scale=mg)
-        for i in range(n_pos):
+        for i, sg in enumerate(slack_guess(problem.cost, gs["tau"], np.asarray(gs["v"], float)[nb:])):
             # scaled like one joint's power (100 W): at 10 the slow gait (S 0.3, T 0.6) trapped
             # IPOPT's adaptive barrier parameter at its ceiling (mu_max) and never converged
-            lay.add(f"{ph.name}.cost.slack{i}", 1, P, lb=0.0, ub=np.inf, guess=1.0, scale=100.0)
+            lay.add(f"{ph.name}.cost.slack{i}", 1, P, lb=0.0, ub=np.inf, guess=sg, scale=100.0)
         blocks.append((Q, V, A, U, F))
     Lam = lay.add("impulse", 2, 1, np.array([-np.inf, 0.0 if c.unilateral else -np.inf]), np.inf,
                   guess["impulse"], scale=dyn.total_mass)
