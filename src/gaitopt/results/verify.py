@@ -47,7 +47,7 @@ def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cac
         act = np.flatnonzero(length > j)
         k, n = k0[act] + j, len(act)
         if n not in fwd_cache:
-            fwd_cache[n] = _batch_rhs(problem.dyn, contact, n)
+            fwd_cache[n] = _rhs_one(problem.dyn, contact).map(n)
         f = fwd_cache[n]
         # the interval's torques (knots and centre) and length, one casadi matrix per step
         fixed = cs.DM(np.vstack([ph["tau"][:, 2 * k], ph["tau"][:, 2 * k + 1], ph["tau"][:, 2 * k + 2],
@@ -58,7 +58,9 @@ def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cac
             return np.asarray(f(y.reshape(shape), fixed, s)).ravel()
 
         t = tol / np.sqrt(n)
-        sol = solve_ivp(rhs, (0.0, 1.0), x[:, act].ravel(), method="DOP853", rtol=t, atol=t)
+        # first try the whole interval in one step (accepted only within tolerance, as any step):
+        # scipy's own first-step guess cost 2 evaluations and usually a step too many (2x in all)
+        sol = solve_ivp(rhs, (0.0, 1.0), x[:, act].ravel(), method="DOP853", rtol=t, atol=t, first_step=1.0)
         if not sol.success:  # pragma: no cover - integrator failure is reported as a huge defect
             return np.full(W, np.inf), np.full(W, np.inf)
         y = sol.y[:, -1].reshape(shape)
@@ -105,13 +107,16 @@ def phase_defects(problem: GaitProblem, ph: dict, contact, t0: float, duration: 
     return out
 
 
-def _batch_rhs(dyn, contact, n: int):
-    """dx/ds of ``n`` stacked states (columns of x = [q; v]) at the normalised time ``s``
+def _rhs_one(dyn, contact):
+    """dx/ds of a state x = [q; v] (mapped over stacked columns by the caller) at the normalised time ``s``
     of their intervals: h_k·[v; a(q, v, τ_k(s))], τ_k the interval's quadratic torque
     interpolant through its knots and centre (u0, um, u1), a from eq. (8) in flight and
     eq. (6) in stance, ``[M −Jᵀ; J 0][a; f] = [Bτ − h; −J̇v]`` solved by the Schur complement
-    on M.  One mapped casadi Function (one call per right-hand side, no Python loop);
-    ``fixed`` stacks each column's u0, um, u1 and h_k."""
+    on M.  ``fixed`` stacks the interval's u0, um, u1 and h_k.  Built once per model and
+    contact (kept on the model)."""
+    cache = dyn.__dict__.setdefault("_verify_rhs", {})
+    if contact in cache:
+        return cache[contact]
     nq, nj = dyn.nq, dyn.n_joints
     x, fixed, s = cs.SX.sym("x", 2 * nq), cs.SX.sym("fixed", 3 * nj + 1), cs.SX.sym("s")
     u0, um, u1, hk = fixed[:nj], fixed[nj:2 * nj], fixed[2 * nj:3 * nj], fixed[3 * nj]
@@ -127,8 +132,8 @@ def _batch_rhs(dyn, contact, n: int):
         a = Mir + cs.mtimes(MiJt, f)
     else:
         a = cs.solve(M, r)
-    one = cs.Function("verify_rhs", [x, fixed, s], [hk * cs.vertcat(v, a)], dict(cse=True))
-    return one.map(n)
+    cache[contact] = cs.Function("verify_rhs", [x, fixed, s], [hk * cs.vertcat(v, a)], dict(cse=True))
+    return cache[contact]
 
 
 def verify(problem: GaitProblem, raw: dict) -> dict:
@@ -178,9 +183,10 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     last = len(problem.phases) - 1
     for ip, (ph, smp) in enumerate(zip(problem.phases, samples)):
         m = smp["q"].shape[1]
+        at = {foot: np.array(pos[foot].map(m)(smp["q"]))                  # (2, m) per foot
+              for foot in dict.fromkeys((sched.landing,) + tuple(problem.contacts))}
         for foot in ph.contacts:
-            p = np.hstack([np.array(pos[foot](smp["q"][:, j])) for j in range(m)])
-            drift = max(drift, float(np.max(np.abs(p))))
+            drift = max(drift, float(np.max(np.abs(at[foot]))))
         if ph.contacts:
             fx, fz = smp["f"]
             fz_min = min(fz_min, float(fz.min()))
@@ -188,14 +194,14 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
         released = sched.released_before(ip)
         for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
             if foot == sched.landing:
-                cols = range(m - DENSE) if ip == last else range(m)   # not the landing interval
-                z = [float(pos[foot](smp["q"][:, j])[1]) for j in cols]
+                cols = slice(0, m - DENSE) if ip == last else slice(0, m)   # not the landing interval
+                z = list(at[foot][1, cols])
                 z_free += z
                 z_margin += z
-                t_margin.append(smp["t"][list(cols)])
+                t_margin.append(smp["t"][cols])
             else:
-                cols = range(DENSE if foot in released else 0, m)       # not the lift-off interval
-                z_free += [float(pos[foot](smp["q"][:, j])[1]) for j in cols]
+                cols = slice(DENSE if foot in released else 0, m)       # not the lift-off interval
+                z_free += list(at[foot][1, cols])
     out["stance_foot_drift"] = drift
     out["min_normal_force_N"] = float(fz_min)
     out["max_friction_ratio"] = float(fric)
@@ -227,3 +233,6 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
 def failed_checks(problem: GaitProblem, fig: dict) -> list[str]:
     """Names of the verification figures outside their tolerances (the table in :mod:`.checks`)."""
     return checks.failed_checks(problem.config, fig)
+
+
+
