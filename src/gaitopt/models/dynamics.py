@@ -14,7 +14,7 @@ twist by a constant selection ``P`` (x→vx, z→vz, pitch→ωy) and the projec
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import casadi as cs
 import numpy as np
@@ -151,3 +151,13 @@ class PlanarDynamics:
 
     def energy(self, q, v) -> float:
         return float(self.kinetic(q, v)) + float(self.potential(q))
+
+
+@lru_cache(maxsize=8)
+def planar_dynamics(urdf: str, joints: tuple[str, ...], points: tuple[str, ...],
+                    gravity: float = 9.81) -> PlanarDynamics:
+    """A shared PlanarDynamics per model (URDF text, joints, points, gravity): building one
+    takes about 0.1 s, which a process that solves the same robot many times pays once.
+    Its Functions are immutable; what is cached on it (``link_points``, the verifier's
+    right-hand sides) depends on the model only."""
+    return PlanarDynamics(urdf, tuple(joints), tuple(points), float(gravity))

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import Config, resolved
-from ..models.dynamics import PlanarDynamics
+from ..models.dynamics import PlanarDynamics, planar_dynamics
 from .costs import EnergyCost, all_costs
 from .robot import RobotDescriptor, describe
 from .schedule import Phase, schedule
@@ -49,7 +49,7 @@ class GaitProblem:
         self.contacts = rb.contacts
         self.stance_foot = rb.contacts[0]
         self.swing_foot = rb.swing_contact
-        self.dyn = PlanarDynamics(self.urdf, rb.joints, rb.contacts, rb.gravity)
+        self.dyn = planar_dynamics(self.urdf, tuple(rb.joints), tuple(rb.contacts), rb.gravity)
         s = self.config.solver
         self.schedule = schedule(self.config.gait.kind, (self.stance_foot, self.swing_foot),
                                  (s.intervals_stance, s.intervals_flight))

@@ -27,7 +27,7 @@ DENSE = 24  # samples per interval for quadratures and defects
 
 
 def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cache: dict,
-           tol: float = 1e-11):
+           tol: float = 1e-10):
     """Largest state error at the knots of each of ``wins`` — (first knot, number of
     intervals) pairs — each re-integrated open loop from the solution's own state at its first
     knot under the phase's torque interpolant, interval by interval (no integrator step
@@ -99,9 +99,10 @@ def phase_defects(problem: GaitProblem, ph: dict, contact, t0: float, duration: 
     h, N = np.diff(tk), len(tk) - 1
     cache: dict = {}
     out = {}
-    # the whole-phase figure is information, not a check: integrated to 1e-8 (it is ~1e-3 or more)
-    for name, wins, tol in (("interval", [(k, 1) for k in range(N)], 1e-11),
-                            ("window", windows(tk, window), 1e-11), ("open_loop", [(0, N)], 1e-8)):
+    # interval and window defects to 1e-10 (they are 1e-6 or more: 4 digits; 1e-11 changed no
+    # reported digit and cost 15 % more); the whole-phase figure is information, not a check: 1e-8
+    for name, wins, tol in (("interval", [(k, 1) for k in range(N)], 1e-10),
+                            ("window", windows(tk, window), 1e-10), ("open_loop", [(0, N)], 1e-8)):
         eq, ev = _shoot(problem, ph, contact, h, wins, cache, tol)
         out[name] = (float(eq.max()), float(ev.max()))
     return out
