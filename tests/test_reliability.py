@@ -127,6 +127,31 @@ def test_1_second_signal_leaves_at_once_and_writes_nothing(tmp_path, monkeypatch
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.parametrize("sig, exc", [(signal.SIGINT, KeyboardInterrupt), (signal.SIGTERM, SystemExit)])
+def test_1_a_script_looping_over_solves_ends_at_the_signal(sig, exc):
+    """A signal during one solve of a loop: that solve returns what it has (interrupted), the next
+    solve raises the signal's exception instead of starting, and after acknowledge() solves run."""
+    from gaitopt.solvers import stop
+
+    def cb(it, obj, viol):
+        if it == 2:
+            os.kill(os.getpid(), sig)
+
+    cfg = dict(_small(), preset="paper")
+    first = gaitopt.solve(cfg, progress=cb)
+    assert first.status == "interrupted" and stop.pending() == sig
+    with pytest.raises(exc) as info:
+        gaitopt.solve(cfg)
+    if sig == signal.SIGTERM:
+        assert info.value.code == 143
+    assert stop.pending() is None                              # raised once
+    assert gaitopt.solve(cfg).status == "optimal"              # and the process can go on
+    first = gaitopt.solve(cfg, progress=cb)
+    stop.acknowledge()                                         # a caller that handled it itself
+    assert gaitopt.solve(cfg).status == "optimal"
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
 def test_1_time_limit():
     sol = gaitopt.solve(_small(solver={"max_time": 0.3}))
     assert sol.status == "time-limit" and not sol.success

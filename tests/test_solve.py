@@ -159,7 +159,10 @@ def test_progress_reports_iterations():
     assert sol.status == "max-iterations"
     assert [s[0] for s in seen] == list(range(len(seen))) and len(seen) == 5   # iterations 0..4
     assert all(np.isfinite(obj) and viol >= 0 for _, obj, viol in seen)
-    assert seen[-1][2] < seen[0][2]          # the constraint violation went down
+    # what was reported is the iterate itself: the last report is the returned point
+    assert seen[-1][1] == pytest.approx(sol.objective, rel=1e-9)
+    assert seen[-1][2] == pytest.approx(sol.worst_constraint[1], rel=1e-6, abs=1e-12)
+    assert len({s[1] for s in seen}) > 1    # and it moved
 
 
 def test_paper_columns_only_for_the_paper_case(default_solution):

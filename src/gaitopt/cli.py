@@ -424,6 +424,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .solvers import stop
+
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -447,6 +449,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"gaitopt: internal error: {type(exc).__name__}: {one_line(exc)} (rerun with --debug for "
               "details)", file=sys.stderr)
         return 1
+    finally:
+        stop.acknowledge()      # an interrupted solve was handled here: written, exit code 130/143
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -13,6 +13,14 @@ for SIGTERM) wherever Python runs (verification, say), and since casadi
 swallows exceptions raised inside IPOPT's callback, ``solve_nlp`` raises it
 again once IPOPT has returned (``hard``).
 ``last_signal()`` tells the CLI which signal it was (exit code 128 + n).
+
+A stop request outlives the solve it stopped: that solve returns what it has
+(status ``interrupted``), and the *next* solve of the process raises the
+signal's exception before it starts (KeyboardInterrupt, SystemExit(143) for
+SIGTERM), so a script looping over solves ends at the signal instead of
+taking it as one solve's business and carrying on.  A caller that has handled
+the interruption itself (the CLI: it writes the files and exits) calls
+``acknowledge()``.
 """
 from __future__ import annotations
 
@@ -22,6 +30,7 @@ import time
 
 _active: "Stopper | None" = None
 _last_signal: int | None = None
+_pending: int | None = None      # a signal that stopped a solve, not yet acknowledged
 
 
 class Stopper:
@@ -45,15 +54,17 @@ class Stopper:
         return None if self.deadline is None else max(0.0, self.deadline - time.monotonic())
 
     def _handle(self, signum, frame):
-        global _last_signal
+        global _last_signal, _pending
         if self.signal_number is None:
-            self.signal_number = _last_signal = signum
+            self.signal_number = _last_signal = _pending = signum
             return
         self.hard = True
         self.leave()
 
     def leave(self) -> None:
         """Raise what the second signal asks for (KeyboardInterrupt, or SystemExit for SIGTERM)."""
+        global _pending
+        _pending = None           # honoured now
         self._restore()
         if self.signal_number == signal.SIGTERM:
             raise SystemExit(128 + signal.SIGTERM)
@@ -65,7 +76,13 @@ class Stopper:
         self._old.clear()
 
     def __enter__(self) -> "Stopper":
-        global _active, _last_signal
+        global _active, _last_signal, _pending
+        if _pending is not None and _active is None:
+            # an earlier solve was stopped by a signal that nobody acknowledged: honour it now
+            sig, _pending = _pending, None
+            if sig == signal.SIGTERM:
+                raise SystemExit(128 + signal.SIGTERM)
+            raise KeyboardInterrupt
         _last_signal = None
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
@@ -87,6 +104,17 @@ def current() -> Stopper | None:
 def reason() -> str | None:
     """Why the solve in progress should stop now, or None."""
     return _active.reason() if _active is not None else None
+
+
+def acknowledge() -> None:
+    """The interruption of the latest solve has been handled (the next solve runs normally)."""
+    global _pending
+    _pending = None
+
+
+def pending() -> int | None:
+    """The signal that stopped a solve and has not been acknowledged (None if none)."""
+    return _pending
 
 
 def last_signal() -> int | None:
