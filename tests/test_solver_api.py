@@ -52,6 +52,17 @@ def test_warm_start_takes_fewer_iterations_than_a_cold_one_and_finds_the_same_ga
     assert warm.costs["net-work"] == pytest.approx(cold.costs["net-work"], rel=0.05, abs=0.02)
 
 
+def test_a_warm_start_from_one_of_its_solutions_is_the_same_whatever_came_between(solver, first):
+    """guess=first uses first's multipliers even after other solves (a sweep from one anchor)."""
+    a = solver.solve(step_length=0.53, guess=first)
+    solver.solve(step_length=0.47, guess="cold")
+    b = solver.solve(step_length=0.53, guess=first)
+    assert a.ok and b.ok
+    assert a.iterations == b.iterations and a.objective == pytest.approx(b.objective, rel=1e-12)
+    c = solver.solve(step_length=0.53, guess=dataclasses.replace(first))   # a copy: primal values only
+    assert c.ok and c.iterations != a.iterations
+
+
 def test_the_same_gait_as_gaitopt_solve(first):
     ref = gaitopt.solve(_paper())
     assert first.iterations == ref.iterations

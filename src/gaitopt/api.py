@@ -61,12 +61,13 @@ class Solver:
         solver = gaitopt.Solver("robot.toml")
         a = solver.solve()                                  # cold, from the built-in guess
         b = solver.solve(step_length=0.55, step_period=0.5) # warm: from a's primal and dual values
-        c = solver.solve(step_length=0.6, guess=a)          # warm from a given solution
+        c = solver.solve(step_length=0.6, guess=a)          # warm from a (its multipliers too)
         d = solver.solve(step_length=0.6, guess="cold")     # the built-in guess at the new gait
 
     The transcription and IPOPT's set-up are paid once; a warm start reuses the
-    previous solution's multipliers (IPOPT's warm-start mode).  A guess
-    ``Solution`` on another mesh is resampled onto this one."""
+    previous solution's multipliers (IPOPT's warm-start mode), and so does a
+    guess that is one of this Solver's latest 8 solutions.  Any other guess
+    ``Solution`` (another mesh: resampled onto this one) gives the primal values only."""
 
     def __init__(self, config: Config | dict | str | Path | None = None, *, mesh: dict | None = None):
         from .solvers.ipopt import NlpSolver
@@ -88,6 +89,7 @@ class Solver:
                                   linear_solver=s.linear_solver, derivatives=self.transcription.derivatives)
         self.build_timings = MappingProxyType(dict(times))
         self._last = None       # (Solution, NlpResult) of the previous solve
+        self._made: dict[int, tuple] = {}   # id → (Solution, NlpResult) of the latest solves (8)
 
     @property
     def mesh(self) -> dict:
@@ -105,8 +107,12 @@ class Solver:
             return tr.pack(initial_guess(problem, mesh=tr.mesh)), None, None
         if guess is None and self._last is None:
             return tr.pack(initial_guess(problem, mesh=tr.mesh)), None, None
-        if guess is None or (self._last is not None and guess is self._last[0]):
+        if guess is None:
             res = self._last[1]
+            return res.x, res.lam_x, res.lam_g
+        made = self._made.get(id(guess))
+        if made is not None and made[0] is guess:      # one of ours: its primal and dual values
+            res = made[1]
             return res.x, res.lam_x, res.lam_g
         raw = guess.raw if isinstance(guess, Solution) else guess
         return tr.pack(raw_on_mesh(problem, raw, tr.mesh)), None, None
@@ -127,6 +133,9 @@ class Solver:
             sol = _collocation_solution(problem, tr, res, p)
         sol = dataclasses.replace(sol, timings=MappingProxyType(dict(times)))
         self._last = (sol, res)
+        self._made[id(sol)] = (sol, res)
+        while len(self._made) > 8:
+            self._made.pop(next(iter(self._made)))
         return sol
 
 
