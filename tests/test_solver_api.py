@@ -81,3 +81,21 @@ def test_bad_guess_is_a_config_error(solver):
     with pytest.raises(gaitopt.ConfigError) as e:
         solver.solve(guess="warmish")
     assert e.value.field == "guess"
+
+
+def test_gaitopt_solve_reuses_the_built_nlp_for_another_speed_only():
+    """gaitopt.solve builds the NLP once per problem in a thread; a new step length or
+    period reuses it (same result as a fresh build), anything else builds anew."""
+    import gaitopt.api as api
+
+    cfg = _paper(20, 5)
+    api._BUILT.__dict__.get("cache", {}).clear()
+    a = gaitopt.solve(cfg)
+    assert "transcription" in a.timings
+    b = gaitopt.solve(R(cfg, gait=R(cfg.gait, step_length=0.55)))
+    assert "transcription" not in b.timings and _landing_x(b) == pytest.approx(0.55, abs=1e-9)
+    api._BUILT.cache.clear()
+    fresh = gaitopt.solve(R(cfg, gait=R(cfg.gait, step_length=0.55)))
+    assert fresh.iterations == b.iterations and fresh.objective == b.objective
+    other = gaitopt.solve(R(cfg, constraints=R(cfg.constraints, mu=0.5)))
+    assert "transcription" in other.timings           # not a parameter of the cache: built again

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import threading
 from pathlib import Path
 from types import MappingProxyType
 
@@ -41,17 +42,61 @@ def _collocation_solution(problem: GaitProblem, tr, res, p) -> Solution:
 
 def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
                       guess: dict | None = None, mesh: dict | None = None) -> Solution:
-    """Hermite–Simpson collocation + IPOPT (exact Hessian), built and solved once."""
+    """Hermite–Simpson collocation + IPOPT (exact Hessian), from the built-in guess
+    (or ``guess``, raw arrays on ``mesh``).  Without a guess and mesh the built NLP is
+    reused from an earlier solve of the same problem in this thread (:func:`_built`)."""
+    from .transcription.collocation import build
+    from .transcription.guess import initial_guess
+
+    s = problem.config.solver
+    if guess is None and mesh is None:
+        tr, nlp, fresh = _built(problem)
+        x0 = tr.layout.guess if fresh else tr.pack(initial_guess(problem, mesh=tr.mesh))
+    else:
+        with stage("transcription"):
+            tr = build(problem, guess, mesh)
+        nlp, x0 = None, tr.layout.guess
+    lay, cons = tr.layout, tr.cons
+    p = tr.parameter_values(problem)
+    if nlp is None:
+        res = solve_nlp(tr.nlp(), x0, lay.lb, lay.ub, cons.lb, cons.ub, p=p, max_iter=s.max_iter,
+                        tol=s.tol, linear_solver=s.linear_solver, progress=progress, derivatives=tr.derivatives)
+    else:
+        res = nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, progress=progress)
+    return _collocation_solution(problem, tr, res, p)
+
+
+_BUILT = threading.local()      # per thread: key → (Transcription, NlpSolver), the latest 4
+
+
+def _built(problem: GaitProblem):
+    """The transcription and IPOPT instance of ``problem``, built once per thread for
+    everything but the step length and period (NLP parameters, as in :class:`Solver`):
+    a process that solves one robot at many speeds builds it once.  The key is the
+    whole resolved config without those two, and the URDF text.  Returns
+    (transcription, NlpSolver, built now)."""
+    import hashlib
+    import json
+
+    from .solvers.ipopt import NlpSolver
     from .transcription.collocation import build
 
+    d = _config.to_dict(problem.config)
+    d["gait"] = {k: v for k, v in d["gait"].items() if k not in ("step_length", "step_period")}
+    key = hashlib.sha256((json.dumps(d, sort_keys=True, default=repr) + problem.urdf).encode()).hexdigest()
+    cache = _BUILT.__dict__.setdefault("cache", {})
+    if key in cache:
+        cache[key] = cache.pop(key)                     # most recently used last
+        return (*cache[key], False)
     with stage("transcription"):
-        tr = build(problem, guess, mesh)
+        tr = build(problem)
     s = problem.config.solver
-    lay, cons = tr.layout, tr.cons
-    p = tr.parameter_values()
-    res = solve_nlp(tr.nlp(), lay.guess, lay.lb, lay.ub, cons.lb, cons.ub, p=p, max_iter=s.max_iter,
-                    tol=s.tol, linear_solver=s.linear_solver, progress=progress, derivatives=tr.derivatives)
-    return _collocation_solution(problem, tr, res, p)
+    nlp = NlpSolver(tr.nlp(), max_iter=s.max_iter, tol=s.tol, linear_solver=s.linear_solver,
+                    derivatives=tr.derivatives)
+    cache[key] = (tr, nlp)
+    while len(cache) > 4:
+        cache.pop(next(iter(cache)))
+    return tr, nlp, True
 
 
 class Solver:

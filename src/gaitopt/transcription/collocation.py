@@ -38,6 +38,17 @@ from .guess import initial_guess
 from .layout import Constraints, Layout, Parameters
 from .structured import Structured
 
+# The electrical and positive-work costs' slacks s ≥ max(part, 0): their scale (W per NLP unit; at
+# 10 the slow gait (S 0.3, T 0.6) trapped IPOPT's adaptive barrier parameter at its ceiling) and how
+# far above the part they start.  The start decides the iteration count more than any IPOPT option
+# (measured, cold solves of the default, slow, positive-work, 2 m/s (S 1, T 0.5) and 2 m/s (S 0.8,
+# T 0.4) problems): a constant 1 W start 286/426/420/-/590 iterations, part + 0.01 W 256/721/481/-/350,
+# constant 100 W 134/81/192/299/-, 300 W 74/60/223/193/118, 500 W 89/82/112/132/111, 1000 W
+# 103/80/243/231/-, part + 100 W 101/110/112/382/-, part + 500 W 112/74/112/138/86 (adopted: feasible,
+# and the best total).  Interior-point methods want inequality slacks away from their bounds.
+SLACK_SCALE = 100.0
+SLACK_START = 5 * SLACK_SCALE
+
 # the NLP parameters: name → (rows, value for a problem)
 PARAMETERS = {
     "step_length": (1, lambda p: p.config.gait.step_length),
@@ -139,11 +150,10 @@ class Transcription:
 
 
 def slack_guess(cost, tau, omega) -> list[np.ndarray]:
-    """Each positive part's slack (1 × points) just above the part and zero: feasible, and
-    near its least value (starting every slack at one constant instead made the built-in
-    guess 380 W infeasible and cost the default solve 30 more iterations, measured)."""
+    """Each positive part's slack (1 × points) at the part's positive value plus
+    ``SLACK_START``: feasible and well inside its bounds."""
     parts = cost.terms(list(np.asarray(tau, float)), list(np.asarray(omega, float))).positive_parts
-    return [np.maximum(part, 0.0)[None, :] + 1e-2 for part in parts]
+    return [np.maximum(part, 0.0)[None, :] + SLACK_START for part in parts]
 
 
 def _check_mesh(problem: GaitProblem, mesh: dict) -> dict:
@@ -201,9 +211,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                 f_lo[1, -1] = -np.inf     # the lift-off rows fix it at zero (no bound beside them)
             F = lay.add(f"{ph.name}.f", 2, P, f_lo, np.inf, gs["f"], scale=mg)
         for i, sg in enumerate(slack_guess(problem.cost, gs["tau"], np.asarray(gs["v"], float)[nb:])):
-            # scaled like one joint's power (100 W): at 10 the slow gait (S 0.3, T 0.6) trapped
-            # IPOPT's adaptive barrier parameter at its ceiling (mu_max) and never converged
-            lay.add(f"{ph.name}.cost.slack{i}", 1, P, lb=0.0, ub=np.inf, guess=sg, scale=100.0)
+            lay.add(f"{ph.name}.cost.slack{i}", 1, P, lb=0.0, ub=np.inf, guess=sg, scale=SLACK_SCALE)
         blocks.append((Q, V, A, U, F))
     Lam = lay.add("impulse", 2, 1, np.array([-np.inf, 0.0 if c.unilateral else -np.inf]), np.inf,
                   guess["impulse"], scale=dyn.total_mass)
