@@ -89,6 +89,12 @@ def test_other_robots_and_speeds(name):
     assert abs(sol.verification["energy_balance_residual_W"]) < sol.config.solver.verify_power_tol
 
 
+def test_default_solve_takes_few_iterations(default_solution):
+    """A count, not a time: 112 measured with the cost slacks started 500 W above their
+    positive parts (286 with a 1 W start; see collocation.SLACK_START)."""
+    assert default_solution.status == "optimal" and default_solution.iterations < 250
+
+
 @pytest.mark.slow
 def test_slow_gait_solves_in_reasonable_iterations():
     """0.5 m/s (S = 0.3 m, T = 0.6 s) at 60 + 12 intervals: with the electrical cost's
@@ -96,7 +102,9 @@ def test_slow_gait_solves_in_reasonable_iterations():
     sol = gaitopt.solve(_cfg(gait={"step_length": 0.3, "step_period": 0.6},
                              solver={"intervals_stance": 60, "intervals_flight": 12, "max_time": 300.0}))
     assert sol.status == "optimal", sol.message
-    assert sol.iterations < 800            # 426 measured with mu_max = 10 (stuck for 30 min before)
+    # 74 measured with the slacks started 500 W above their parts (426 at 1 W, 721 at +0.01 W;
+    # stuck for 30 min with 10-W slack scaling)
+    assert sol.iterations < 300
     assert sol.verified, sol.failed_checks
     assert 63.0 < sol.costs["electrical"] < 70.0     # 66.3 W with the actuation constraints (50.7 W without)
 
