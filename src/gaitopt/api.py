@@ -4,6 +4,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import threading
+import weakref
 from pathlib import Path
 from types import MappingProxyType
 
@@ -111,7 +112,7 @@ class Solver:
 
     The transcription and IPOPT's set-up are paid once; a warm start reuses the
     previous solution's multipliers (IPOPT's warm-start mode), and so does a
-    guess that is one of this Solver's latest 8 solutions.  Any other guess
+    guess that is any solution this Solver returned (while it is alive).  Any other guess
     ``Solution`` (another mesh: resampled onto this one) gives the primal values only."""
 
     def __init__(self, config: Config | dict | str | Path | None = None, *, mesh: dict | None = None):
@@ -134,7 +135,8 @@ class Solver:
                                   linear_solver=s.linear_solver, derivatives=self.transcription.derivatives)
         self.build_timings = MappingProxyType(dict(times))
         self._last = None       # (Solution, NlpResult) of the previous solve
-        self._made: dict[int, tuple] = {}   # id → (Solution, NlpResult) of the latest solves (8)
+        # id → (weak reference to a Solution of ours, its NlpResult), while the Solution lives
+        self._made: dict[int, tuple] = {}
 
     @property
     def mesh(self) -> dict:
@@ -156,7 +158,7 @@ class Solver:
             res = self._last[1]
             return res.x, res.lam_x, res.lam_g
         made = self._made.get(id(guess))
-        if made is not None and made[0] is guess:      # one of ours: its primal and dual values
+        if made is not None and made[0]() is guess:    # one of ours: its primal and dual values
             res = made[1]
             return res.x, res.lam_x, res.lam_g
         raw = guess.raw if isinstance(guess, Solution) else guess
@@ -178,9 +180,8 @@ class Solver:
             sol = _collocation_solution(problem, tr, res, p)
         sol = dataclasses.replace(sol, timings=MappingProxyType(dict(times)))
         self._last = (sol, res)
-        self._made[id(sol)] = (sol, res)
-        while len(self._made) > 8:
-            self._made.pop(next(iter(self._made)))
+        key = id(sol)
+        self._made[key] = (weakref.ref(sol, lambda _, key=key, made=self._made: made.pop(key, None)), res)
         return sol
 
 
