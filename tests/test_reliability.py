@@ -85,6 +85,7 @@ def test_1_signal_stops_ipopt_promptly_and_keeps_a_verified_result(tmp_path, mon
     out = tmp_path / "x"
     write_outputs(good, out)
     before = _files(out)
+    handler = signal.getsignal(signal.SIGINT)  # default_int_handler, or SIG_IGN in a background job
     calls = _signal_at(monkeypatch, sig)
     assert main(["solve", "--out", str(out), "-q", *SMALL_SET]) == code
     assert max(calls) <= 4                     # IPOPT stopped at the next iteration
@@ -94,7 +95,7 @@ def test_1_signal_stops_ipopt_promptly_and_keeps_a_verified_result(tmp_path, mon
     assert "error" not in sol["message"].lower() and "stopped by a signal" in sol["message"]
     err = capsys.readouterr().err
     assert "interrupted" in err and "Traceback" not in err
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler   # handlers put back
+    assert signal.getsignal(signal.SIGINT) is handler      # handlers put back
 
 
 def test_1_ctrl_c_on_the_real_cli(tmp_path):
@@ -137,6 +138,7 @@ def test_1_a_script_looping_over_solves_ends_at_the_signal(sig, exc):
         if it == 2:
             os.kill(os.getpid(), sig)
 
+    handler = signal.getsignal(signal.SIGINT)
     cfg = dict(_small(), preset="paper")
     first = gaitopt.solve(cfg, progress=cb)
     assert first.status == "interrupted" and stop.pending() == sig
@@ -149,7 +151,7 @@ def test_1_a_script_looping_over_solves_ends_at_the_signal(sig, exc):
     first = gaitopt.solve(cfg, progress=cb)
     stop.acknowledge()                                         # a caller that handled it itself
     assert gaitopt.solve(cfg).status == "optimal"
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is handler          # handlers put back
 
 
 def test_1_time_limit():
