@@ -99,3 +99,24 @@ def test_gaitopt_solve_reuses_the_built_nlp_for_another_speed_only():
     assert fresh.iterations == b.iterations and fresh.objective == b.objective
     other = gaitopt.solve(R(cfg, constraints=R(cfg.constraints, mu=0.5)))
     assert "transcription" in other.timings           # not a parameter of the cache: built again
+
+
+def test_a_reused_nlp_starts_where_a_fresh_build_would():
+    """The cost slacks' start depends on the gait (∝ m g S/T): a reused NLP's start is the
+    fresh build's, so the electrical problem gets the same solve either way."""
+    import gaitopt.api as api
+    from gaitopt.transcription.collocation import build
+    from gaitopt.transcription.guess import initial_guess
+
+    cfg = C.Config(solver=R(C.Config().solver, intervals_stance=30, intervals_flight=6))
+    other = GaitProblem(R(cfg, gait=R(cfg.gait, step_length=0.55)))
+    tr = build(GaitProblem(cfg))
+    fresh = build(other)
+    assert np.array_equal(tr.pack(initial_guess(other, mesh=tr.mesh), other), fresh.layout.guess)
+    api._BUILT.__dict__.get("cache", {}).clear()
+    gaitopt.solve(cfg)
+    reused = gaitopt.solve(R(cfg, gait=R(cfg.gait, step_length=0.55)))
+    api._BUILT.cache.clear()
+    new = gaitopt.solve(R(cfg, gait=R(cfg.gait, step_length=0.55)))
+    assert "transcription" not in reused.timings and "transcription" in new.timings
+    assert reused.iterations == new.iterations and reused.objective == new.objective

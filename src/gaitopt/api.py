@@ -52,7 +52,7 @@ def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
     s = problem.config.solver
     if guess is None and mesh is None:
         tr, nlp, fresh = _built(problem)
-        x0 = tr.layout.guess if fresh else tr.pack(initial_guess(problem, mesh=tr.mesh))
+        x0 = tr.layout.guess if fresh else tr.pack(initial_guess(problem, mesh=tr.mesh), problem)
     else:
         with stage("transcription"):
             tr = build(problem, guess, mesh)
@@ -151,9 +151,9 @@ class Solver:
         if isinstance(guess, str):
             if guess != "cold":
                 raise ConfigError("guess", f"got {guess!r}; give a Solution, a raw dict, 'cold' or None")
-            return tr.pack(initial_guess(problem, mesh=tr.mesh)), None, None
+            return tr.pack(initial_guess(problem, mesh=tr.mesh), problem), None, None
         if guess is None and self._last is None:
-            return tr.pack(initial_guess(problem, mesh=tr.mesh)), None, None
+            return tr.pack(initial_guess(problem, mesh=tr.mesh), problem), None, None
         if guess is None:
             res = self._last[1]
             return res.x, res.lam_x, res.lam_g
@@ -162,7 +162,7 @@ class Solver:
             res = made[1]
             return res.x, res.lam_x, res.lam_g
         raw = guess.raw if isinstance(guess, Solution) else guess
-        return tr.pack(raw_on_mesh(problem, raw, tr.mesh)), None, None
+        return tr.pack(raw_on_mesh(problem, raw, tr.mesh), problem), None, None
 
     def solve(self, step_length: float | None = None, step_period: float | None = None, *,
               guess=None, progress: Progress | None = None) -> Solution:

@@ -44,10 +44,25 @@ from .structured import Structured
 # (measured, cold solves of the default, slow, positive-work, 2 m/s (S 1, T 0.5) and 2 m/s (S 0.8,
 # T 0.4) problems): a constant 1 W start 286/426/420/-/590 iterations, part + 0.01 W 256/721/481/-/350,
 # constant 100 W 134/81/192/299/-, 300 W 74/60/223/193/118, 500 W 89/82/112/132/111, 1000 W
-# 103/80/243/231/-, part + 100 W 101/110/112/382/-, part + 500 W 112/74/112/138/86 (adopted: feasible,
-# and the best total).  Interior-point methods want inequality slacks away from their bounds.
+# 103/80/243/231/-, part + 100 W 101/110/112/382/-, part + 500 W 112/74/112/138/86, part + m g v
+# (589 W at 1 m/s) 91/72/217/-/84.  Interior-point methods want inequality slacks away from their
+# bounds.  Adopted: part + 500 W for the built-in 60 kg robot at 1 m/s, scaled by the robot's weight
+# times its mean speed (m g S/T; 112/74/112/-/98), so that a small robot's slacks start as far inside
+# as a large one's: Bolt took 1319 iterations with a fixed 500 W, 452 with this, 348 with the old 1 W.
+# (0.85 m g S/T, 500.3 W here, led the default problem to another local optimum, 0.1 % dearer: the
+# path is that sensitive.)
 SLACK_SCALE = 100.0
-SLACK_START = 5 * SLACK_SCALE
+SLACK_START_W = 500.0                  # at the reference weight × speed below
+SLACK_START_REFERENCE = 60.0 * 9.81 * 1.0
+
+
+def slack_start(problem: GaitProblem) -> float:
+    """How far above its positive part each cost slack starts (W): 500 W × m g (S/T) / (60 kg ×
+    9.81 m/s² × 1 m/s)."""
+    g = problem.config.gait
+    weight_speed = problem.dyn.total_mass * problem.dyn.gravity * g.step_length / g.step_period
+    return SLACK_START_W * weight_speed / SLACK_START_REFERENCE
+
 
 # the NLP parameters: name → (rows, value for a problem)
 PARAMETERS = {
@@ -125,9 +140,10 @@ class Transcription:
             out[ph.name] = d
         return out
 
-    def pack(self, raw: dict) -> np.ndarray:
+    def pack(self, raw: dict, problem: GaitProblem | None = None) -> np.ndarray:
         """The scaled decision vector of raw arrays on this transcription's mesh (the
-        inverse of ``unpack``; slacks of positive parts at their least value)."""
+        inverse of ``unpack``; the cost slacks started above their parts for ``problem``'s
+        gait, default the one it was built for)."""
         x = self.layout.guess.copy()
         lay = self.layout
 
@@ -143,17 +159,18 @@ class Transcription:
             d = raw[ph.name]
             for k in ("q", "v", "a", "tau") + (("f",) if ph.contact else ()):
                 put(f"{ph.name}.{k}", d[k])
-            for i, val in enumerate(slack_guess(cost, d["tau"], np.asarray(d["v"], float)[nb:])):
+            start = slack_start(problem or self.problem)
+            for i, val in enumerate(slack_guess(cost, d["tau"], np.asarray(d["v"], float)[nb:], start)):
                 if f"{ph.name}.cost.slack{i}" in lay.blocks:
                     put(f"{ph.name}.cost.slack{i}", val)
         return x
 
 
-def slack_guess(cost, tau, omega) -> list[np.ndarray]:
-    """Each positive part's slack (1 × points) at the part's positive value plus
-    ``SLACK_START``: feasible and well inside its bounds."""
+def slack_guess(cost, tau, omega, start: float) -> list[np.ndarray]:
+    """Each positive part's slack (1 × points) at the part's positive value plus ``start``
+    (W, :func:`slack_start`): feasible and well inside its bounds."""
     parts = cost.terms(list(np.asarray(tau, float)), list(np.asarray(omega, float))).positive_parts
-    return [np.maximum(part, 0.0)[None, :] + SLACK_START for part in parts]
+    return [np.maximum(part, 0.0)[None, :] + start for part in parts]
 
 
 def _check_mesh(problem: GaitProblem, mesh: dict) -> dict:
@@ -210,7 +227,8 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             if lifts_off(problem, ph):
                 f_lo[1, -1] = -np.inf     # the lift-off rows fix it at zero (no bound beside them)
             F = lay.add(f"{ph.name}.f", 2, P, f_lo, np.inf, gs["f"], scale=mg)
-        for i, sg in enumerate(slack_guess(problem.cost, gs["tau"], np.asarray(gs["v"], float)[nb:])):
+        for i, sg in enumerate(slack_guess(problem.cost, gs["tau"], np.asarray(gs["v"], float)[nb:],
+                                           slack_start(problem))):
             lay.add(f"{ph.name}.cost.slack{i}", 1, P, lb=0.0, ub=np.inf, guess=sg, scale=SLACK_SCALE)
         blocks.append((Q, V, A, U, F))
     Lam = lay.add("impulse", 2, 1, np.array([-np.inf, 0.0 if c.unilateral else -np.inf]), np.inf,
