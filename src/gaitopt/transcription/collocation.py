@@ -48,7 +48,7 @@ from .structured import Structured
 # (589 W at 1 m/s) 91/72/217/-/84.  Interior-point methods want inequality slacks away from their
 # bounds.  Adopted: part + 500 W for the built-in 60 kg robot at 1 m/s, scaled by the robot's weight
 # times its mean speed (m g S/T; 112/74/112/-/98), so that a small robot's slacks start as far inside
-# as a large one's: Bolt took 1319 iterations with a fixed 500 W, 452 with this, 348 with the old 1 W.
+# as a large one's: Bolt took 1319 iterations with a fixed 500 W, 410 with this, 348 with the old 1 W.
 # (0.85 m g S/T, 500.3 W here, led the default problem to another local optimum, 0.1 % dearer: the
 # path is that sensitive.)
 SLACK_SCALE = 100.0
@@ -155,11 +155,11 @@ class Transcription:
             put("alpha", [[raw["alpha"]]])
         put("impulse", np.asarray(raw["impulse"], float)[:, None])
         nb, cost = self.problem.nb, self.problem.cost
+        start = slack_start(problem or self.problem)
         for ph in self.problem.phases:
             d = raw[ph.name]
             for k in ("q", "v", "a", "tau") + (("f",) if ph.contact else ()):
                 put(f"{ph.name}.{k}", d[k])
-            start = slack_start(problem or self.problem)
             for i, val in enumerate(slack_guess(cost, d["tau"], np.asarray(d["v"], float)[nb:], start)):
                 if f"{ph.name}.cost.slack{i}" in lay.blocks:
                     put(f"{ph.name}.cost.slack{i}", val)
