@@ -255,8 +255,41 @@ def test_walk_schedule_has_no_flight_and_alpha_one():
     pb = GaitProblem(replace(Config(), gait=replace(Config().gait, kind="walk")))
     assert len(pb.phases) == 1 and pb.phases[0].contacts == (pb.stance_foot,)
     assert pb.schedule.alpha_fixed == 1.0 and pb.schedule.released_at_touchdown() == (pb.stance_foot,)
+    # after the leg swap the released foot is the next step's swing foot, on the ground at its start
+    assert pb.schedule.on_ground_at_start() == (pb.swing_foot,)
     run = GaitProblem(Config())
     assert [len(p.contacts) for p in run.phases] == [1, 0] and run.schedule.alpha_fixed is None
+    assert run.schedule.on_ground_at_start() == ()
+
+
+def test_walk_has_no_clearance_row_where_the_swing_foot_was_the_support():
+    """At a walking step's first point the swing foot is the previous support (zero height by
+    its contact): a clearance row there is nearly dependent on the contact's own rows."""
+    from gaitopt.transcription.collocation import build
+
+    for kind, first_row in (("walk", False), ("run", True)):
+        pb = GaitProblem(replace(Config(), gait=replace(Config().gait, kind=kind),
+                                 solver=replace(Config().solver, intervals_stance=6, intervals_flight=4)))
+        rows = {name: stop - start for name, start, stop in build(pb).cons.groups}
+        points = 2 * 6 + 1
+        # every stance point but the landing one (last phase) or all (run: flight follows)
+        expected = (points - 1 if kind == "walk" else points) - (0 if first_row else 1)
+        assert rows["stance.swing_clearance"] == expected, kind
+
+
+def test_robot_scales_are_one_for_the_builtin_robot_and_follow_size():
+    from gaitopt.transcription.collocation import objective_scale, robot_scales
+
+    rs = robot_scales(GaitProblem(Config()))
+    assert rs == {"torque": 1.0, "power": 1.0}
+    heavy = Config().robot
+    heavy = replace(heavy, torso=replace(heavy.torso, mass=heavy.torso.mass + 60.0))
+    pb = GaitProblem(replace(Config(), robot=heavy))
+    big = robot_scales(pb)
+    assert big["torque"] == pytest.approx(2.0) and big["power"] == pytest.approx(2.0)
+    assert objective_scale(pb, big) == pytest.approx(0.5)
+    sq = GaitProblem(replace(Config(), robot=heavy, cost=replace(Config().cost, name="torque-squared")))
+    assert objective_scale(sq, big) == pytest.approx(0.25)        # (N m)^2: torque scale squared
 
 
 # ----------------------------------------------------------------------------- layering

@@ -35,10 +35,12 @@ def kelly_walk():
     return gaitopt.solve(config.load(EXAMPLES / "kelly_walker.toml"))
 
 
-@pytest.mark.slow
 def test_kelly_walker_walks_with_torque_squared(kelly_walk, tmp_path):
     sol = kelly_walk
     assert sol.ok, (sol.status, sol.failed_checks)
+    # a count, not a time: 18 measured; 744 (2 min) while the swing foot's clearance row at the
+    # first point repeated the previous support's zero height (multipliers ~2e8)
+    assert sol.iterations < 100
     assert sol.cost_name == "torque-squared" and sol.alpha == 1.0 and sol.gait == "walk"
     assert [p["name"] for p in sol.phases] == ["stance"] and sol.phases[0]["duration_s"] == pytest.approx(0.7)
     assert sol.verification["min_release_speed_m_s"] >= -1e-6       # the old stance foot leaves the ground
@@ -49,7 +51,6 @@ def test_kelly_walker_walks_with_torque_squared(kelly_walk, tmp_path):
     assert k == 1 and run.is_pinned(phase)
 
 
-@pytest.mark.slow
 def test_walk_needs_no_flight_phase_in_files(kelly_walk, tmp_path):
     from gaitopt.results.io import read_trajectory
     gaitopt.write_outputs(kelly_walk, tmp_path)

@@ -61,7 +61,8 @@ def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
     p = tr.parameter_values(problem)
     if nlp is None:
         res = solve_nlp(tr.nlp(), x0, lay.lb, lay.ub, cons.lb, cons.ub, p=p, max_iter=s.max_iter,
-                        tol=s.tol, linear_solver=s.linear_solver, progress=progress, derivatives=tr.derivatives)
+                        tol=s.tol, linear_solver=s.linear_solver, progress=progress, derivatives=tr.derivatives,
+                        objective_scale=tr.objective_scale)
     else:
         res = nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, progress=progress)
     return _collocation_solution(problem, tr, res, p)
@@ -93,7 +94,7 @@ def _built(problem: GaitProblem):
         tr = build(problem)
     s = problem.config.solver
     nlp = NlpSolver(tr.nlp(), max_iter=s.max_iter, tol=s.tol, linear_solver=s.linear_solver,
-                    derivatives=tr.derivatives)
+                    derivatives=tr.derivatives, objective_scale=tr.objective_scale)
     cache[key] = (tr, nlp)
     while len(cache) > 4:
         cache.pop(next(iter(cache)))
@@ -132,7 +133,8 @@ class Solver:
                 self.transcription = build(self.problem, mesh=mesh)
             s = cfg.solver
             self._nlp = NlpSolver(self.transcription.nlp(), max_iter=s.max_iter, tol=s.tol,
-                                  linear_solver=s.linear_solver, derivatives=self.transcription.derivatives)
+                                  linear_solver=s.linear_solver, derivatives=self.transcription.derivatives,
+                                  objective_scale=self.transcription.objective_scale)
         self.build_timings = MappingProxyType(dict(times))
         self._last = None       # (Solution, NlpResult) of the previous solve
         # id → (weak reference to a Solution of ours, its NlpResult), while the Solution lives

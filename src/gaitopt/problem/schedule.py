@@ -56,6 +56,13 @@ class Schedule:
         """Contacts of the last phase that leave the ground when ``landing`` touches down."""
         return tuple(c for c in self.phases[-1].contacts if c != self.landing)
 
+    def on_ground_at_start(self) -> tuple[str, ...]:
+        """Unpinned contacts that are on the ground at the step's first instant: those
+        released at touchdown, after the leg swap (the first phase's contact ↔ ``landing``).
+        Their height there is the previous support's, zero by the contact, not a choice."""
+        swap = {self.phases[0].contact: self.landing, self.landing: self.phases[0].contact}
+        return tuple(swap.get(c, c) for c in self.released_at_touchdown())
+
     def free_contacts(self, phase: Phase, contacts) -> list[str]:
         """Contacts not pinned in ``phase`` (each once, in the given order)."""
         return list(dict.fromkeys(c for c in contacts if c not in phase.contacts))

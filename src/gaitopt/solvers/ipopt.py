@@ -97,10 +97,11 @@ class _IterationCallback(cs.Callback):
 
 
 def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level: int = 0,
-                  warm: bool = False) -> dict:
+                  warm: bool = False, objective_scale: float = 1.0) -> dict:
     """casadi nlpsol options for IPOPT (the one place they are written).  ``warm``: for a
     start from a previous solution's primal and dual values (small initial barrier
-    parameter, iterate kept close to the given point)."""
+    parameter, iterate kept close to the given point).  ``objective_scale``: IPOPT's
+    ``obj_scaling_factor`` (the transcription's, from the robot's size)."""
     opts = {
         "expand": False,        # the MX graph of mapped per-point Functions stays as it is
         "print_time": False,
@@ -116,6 +117,7 @@ def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level
             # a ceiling on the adaptive barrier parameter: at the default (~1e4 here) the slow gait
             # (S 0.3 m, T 0.6 s) sat at it with dual infeasibility 1e11 and never converged
             "mu_max": 10.0,
+            "obj_scaling_factor": float(objective_scale),
         },
     }
     if warm:
@@ -142,10 +144,11 @@ class NlpSolver:
     (``lam_x0``/``lam_g0``) uses a second, warm-start instance, built on first use."""
 
     def __init__(self, nlp: dict, *, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level: int = 0,
-                 derivatives: dict | None = None):
+                 derivatives: dict | None = None, objective_scale: float = 1.0):
         self.nlp = nlp
         self.derivatives = dict(derivatives or {})     # nlpsol's jac_g / hess_lag, if the NLP brings them
-        self.kw = dict(max_iter=max_iter, tol=tol, linear_solver=linear_solver, print_level=print_level)
+        self.kw = dict(max_iter=max_iter, tol=tol, linear_solver=linear_solver, print_level=print_level,
+                       objective_scale=objective_scale)
         self.nx, self.ng = nlp["x"].shape[0], nlp["g"].shape[0]
         n_p = nlp["p"].shape[0] if "p" in nlp else 0
         self.callback = _IterationCallback(self.nx, self.ng, None, np.zeros(self.ng), np.zeros(self.ng), n_p)
@@ -194,8 +197,9 @@ class NlpSolver:
 
 def solve_nlp(nlp: dict, x0, lbx, ubx, lbg, ubg, *, p=None, max_iter=3000, tol=1e-8,
               linear_solver="mumps", progress: Progress | None = None,
-              print_level: int = 0, derivatives: dict | None = None) -> NlpResult:
+              print_level: int = 0, derivatives: dict | None = None,
+              objective_scale: float = 1.0) -> NlpResult:
     """Build and solve once (the deadline of solvers/stop.py is checked every iteration)."""
     solver = NlpSolver(nlp, max_iter=max_iter, tol=tol, linear_solver=linear_solver, print_level=print_level,
-                       derivatives=derivatives)
+                       derivatives=derivatives, objective_scale=objective_scale)
     return solver.solve(x0, lbx, ubx, lbg, ubg, p, progress=progress)

@@ -52,6 +52,7 @@ from .structured import Structured
 # (0.85 m g S/T, 500.3 W here, led the default problem to another local optimum, 0.1 % dearer: the
 # path is that sensitive.)
 SLACK_SCALE = 100.0
+TORQUE_SCALE = 50.0                    # N m per NLP unit; both scales at the reference robot below
 SLACK_START_W = 500.0                  # at the reference weight × speed below
 SLACK_START_REFERENCE = 60.0 * 9.81 * 1.0
 
@@ -62,6 +63,26 @@ def slack_start(problem: GaitProblem) -> float:
     g = problem.config.gait
     weight_speed = problem.dyn.total_mass * problem.dyn.gravity * g.step_length / g.step_period
     return SLACK_START_W * weight_speed / SLACK_START_REFERENCE
+
+
+def robot_scales(problem: GaitProblem) -> dict[str, float]:
+    """The robot's torque and power scales relative to the built-in robot's (60 kg, 0.6 m from
+    base to foot with every joint at 0): torque ∝ m g L, power ∝ m g √(g L).  Robot-only (not S,
+    T), so one built NLP serves every speed; exactly 1 for the built-in robot."""
+    dyn = problem.dyn
+    foot = np.array(dyn.point_pos[problem.stance_foot](np.zeros(problem.nq))).ravel()
+    leg = max(float(np.hypot(*foot)), 1e-3)
+    m, g = dyn.total_mass, dyn.gravity
+    return {"torque": m * g * leg / (60.0 * 9.81 * 0.6),
+            "power": m * g * np.sqrt(g * leg) / (60.0 * 9.81 * np.sqrt(9.81 * 0.6))}
+
+
+def objective_scale(problem: GaitProblem, rs: dict[str, float]) -> float:
+    """The objective's scale for IPOPT: 1 over the robot's power scale (a cost in W) or torque
+    scale squared (torque-squared).  Measured on Bolt (1.25 kg, a 2 W optimum): 410 iterations
+    unscaled, 124 scaled, to a 0.9 % better optimum; 56 is its factor."""
+    unit = problem.cost.spec.unit
+    return 1.0 / (rs["power"] if unit == "W" else rs["torque"] ** 2)
 
 
 # the NLP parameters: name → (rows, value for a problem)
@@ -114,6 +135,7 @@ class Transcription:
     g: cs.MX
     regularization: cs.MX
     derivatives: dict
+    objective_scale: float = 1.0      # IPOPT's obj_scaling_factor (robot_scales: 1 for the built-in)
 
     def nlp(self) -> dict:
         return {"x": self.x, "p": self.p, "f": self.objective, "g": self.g}
@@ -209,6 +231,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     vlim = np.concatenate([np.full(nb, np.inf), problem.speed_limit])
     tlim = problem.tau_limit
     blocks = []
+    rs = robot_scales(problem)
     for ph in problem.phases:
         P = 2 * (len(mesh[ph.name]) - 1) + 1
         gs = guess[ph.name]
@@ -220,7 +243,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         # active constraints of every saturated interval linearly dependent
         t_ub = np.tile(tlim[:, None], (1, P))
         t_ub[:, 1::2] = np.inf
-        U = lay.add(f"{ph.name}.tau", n, P, -t_ub, t_ub, gs["tau"], scale=50.0)
+        U = lay.add(f"{ph.name}.tau", n, P, -t_ub, t_ub, gs["tau"], scale=TORQUE_SCALE * rs["torque"])
         F = None
         if ph.contact:
             f_lo = np.tile(np.array([[-np.inf], [0.0 if c.unilateral else -np.inf]]), (1, P))
@@ -229,7 +252,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             F = lay.add(f"{ph.name}.f", 2, P, f_lo, np.inf, gs["f"], scale=mg)
         for i, sg in enumerate(slack_guess(problem.cost, gs["tau"], np.asarray(gs["v"], float)[nb:],
                                            slack_start(problem))):
-            lay.add(f"{ph.name}.cost.slack{i}", 1, P, lb=0.0, ub=np.inf, guess=sg, scale=SLACK_SCALE)
+            lay.add(f"{ph.name}.cost.slack{i}", 1, P, lb=0.0, ub=np.inf, guess=sg, scale=SLACK_SCALE * rs["power"])
         blocks.append((Q, V, A, U, F))
     Lam = lay.add("impulse", 2, 1, np.array([-np.inf, 0.0 if c.unilateral else -np.inf]), np.inf,
                   guess["impulse"], scale=dyn.total_mass)
@@ -292,8 +315,12 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                 zf = points.point_z(dyn, foot)
                 if foot == sched.landing:
                     # the landing foot above the swing-height profile h·4s(1−s), s = t/T (zero at
-                    # both ends of the step); the landing point itself is on the ground
-                    cols = pts[:P - 1] if ip == last else pts
+                    # both ends of the step); the landing point itself is on the ground, and so is
+                    # the first point where the foot was the support until touchdown (walking):
+                    # a row there would repeat the contact's own zero height (nearly dependent
+                    # rows, multipliers ~2e8 and 744 iterations for Kelly's walker)
+                    first = 1 if ip == 0 and foot in sched.on_ground_at_start() else 0
+                    cols = pts[first:P - 1] if ip == last else pts[first:]
 
                     def swing(v, p, cc, zf=zf, name=name, timing=timing):
                         dur, t0 = timing(v, p)
@@ -373,7 +400,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         impact_loss = 0.5 * (cs.mtimes([vT.T, MT, vT]) - cs.mtimes([v_plus.T, MT, v_plus]))
         st.add_objective(impact_loss / T)
     return Transcription(problem, lay, cons, par, mesh, st.x, st.p, st.objective(), cons.vector(),
-                         reg_total, st.derivative_options(jit=cfg.solver.jit))
+                         reg_total, st.derivative_options(jit=cfg.solver.jit), objective_scale(problem, rs))
 
 
 def lifts_off(problem: GaitProblem, ph) -> bool:
