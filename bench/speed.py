@@ -28,6 +28,7 @@ from gaitopt import config as C
 from gaitopt.api import Solver
 
 R = dataclasses.replace
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def machine() -> str:
@@ -80,7 +81,9 @@ def main() -> None:
              "positive-work, 1 m/s": R(base, cost=R(base.cost, name="positive-work")),
              "paper preset (net-work)": C.preset("paper"),
              "electrical, 2 m/s": with_gait(base, 0.8, 0.4),
-             "slow gait, 0.5 m/s (S 0.3, T 0.6)": with_gait(base, 0.3, 0.6)}
+             "slow gait, 0.5 m/s (S 0.3, T 0.6)": with_gait(base, 0.3, 0.6),
+             "Kelly's walker walking (torque-squared)": C.load(EXAMPLES / "kelly_walker.toml"),
+             "Bolt running (electrical, 1.25 kg)": C.load(EXAMPLES / "bolt.toml")}
     gaitopt.solve(C.preset("paper"))          # warm the process: imports, ADAM, casadi plugins
     sections = set(a.sections.split(","))
     if a.cases:
