@@ -68,8 +68,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="skip the 240 + 48 mesh")
-    ap.add_argument("--sections", default="cases,solver,cli,scaling",
-                    help="comma-separated subset of: cases, solver, cli, scaling")
+    ap.add_argument("--sections", default="cases,solver,cli,jit,scaling",
+                    help="comma-separated subset of: cases, solver, cli, jit, scaling")
     ap.add_argument("--cases", default=None, help="comma-separated substrings of the case names to run")
     ap.add_argument("--max-repeat-s", type=float, default=15.0,
                     help="a case whose first run takes longer is not repeated (one run, stated)")
@@ -154,10 +154,39 @@ def _write(lines, a, sections) -> None:
         lines += ["", f"CLI end to end, cold process (`gaitopt solve --quiet --out DIR`, default problem): "
                   f"{med:.2f} s.", ""]
 
+    # compiled derivatives (solver.jit): CLI cold process with an empty and a filled library cache,
+    # and the warm-process solve
+    if "jit" in sections:
+        exe = Path(sys.executable).with_name("gaitopt")
+        rows = []
+        with tempfile.TemporaryDirectory() as tmp:
+            env = dict(os.environ, GAITOPT_CACHE=f"{tmp}/cache")
+            for jit in ("false", "true"):
+                def cli(i=[0], jit=jit, fresh=False):
+                    i[0] += 1
+                    if fresh:
+                        subprocess.run(["rm", "-rf", f"{tmp}/cache"], check=False)
+                    subprocess.run([str(exe), "solve", "--quiet", "--set", f"solver.jit={jit}", "--out",
+                                    f"{tmp}/run{i[0]}"], check=False, env=env,
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                if jit == "true":
+                    _, cold, _ = timed(lambda: cli(fresh=True), n)
+                _, warm, _ = timed(cli, n)
+                cfg = R(base, solver=R(base.solver, jit=jit == "true"))
+                os.environ["GAITOPT_CACHE"] = f"{tmp}/cache"
+                sol, med, _ = timed(lambda cfg=cfg: gaitopt.solve(cfg), n)
+                rows.append(f"| {jit} | {f'{cold:.2f}' if jit == 'true' else '–'} | {warm:.2f} | {med:.2f} | "
+                            f"{sol.iterations} | {1e3 * per_iteration(sol):.1f} | {sol.costs['electrical']:.4g} |")
+                print(rows[-1], flush=True)
+        lines += ["", "Compiled derivatives (`solver.jit`), default problem:", "",
+                  "| jit | CLI cold, empty library cache [s] | CLI cold, cache filled [s] | warm process [s] | "
+                  "iterations | ms / iteration | cost |", "|---|---|---|---|---|---|---|"] + rows + [""]
+
     # scaling
-    lines += ["Scaling with the mesh (default problem, one run each):", "",
-              "| stance + flight intervals | status | iterations | set-up [s] | IPOPT [s] | ms / iteration | "
-              "ms / iteration / interval | cost |", "|---|---|---|---|---|---|---|---|"]
+    if "scaling" in sections:
+        lines += ["Scaling with the mesh (default problem, one run each):", "",
+                  "| stance + flight intervals | status | iterations | set-up [s] | IPOPT [s] | ms / iteration | "
+                  "ms / iteration / interval | cost |", "|---|---|---|---|---|---|---|---|"]
     meshes = ((30, 6), (60, 12), (120, 24)) + (() if a.quick else ((240, 48),))
     for ns, nf in meshes if "scaling" in sections else ():
         sol = gaitopt.solve(with_mesh(base, ns, nf))
@@ -169,7 +198,7 @@ def _write(lines, a, sections) -> None:
         print(lines[-1], flush=True)
     text = "\n".join(lines)
     print(text)
-    Path(__file__).with_name("speed.md" if sections == {"cases", "solver", "cli", "scaling"}
+    Path(__file__).with_name("speed.md" if sections == {"cases", "solver", "cli", "jit", "scaling"}
                              else f"speed_{'_'.join(sorted(sections))}.md").write_text(text + "\n")
 
 
