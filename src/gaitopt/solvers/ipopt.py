@@ -118,6 +118,11 @@ def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level
             # (S 0.3 m, T 0.6 s) sat at it with dual infeasibility 1e11 and never converged
             "mu_max": 10.0,
             "obj_scaling_factor": float(objective_scale),
+            # MUMPS's own row/column scaling, recomputed at every factorisation, is redundant after
+            # the NLP's scaling: off, twelve default-mesh problems (electrical and positive-work at
+            # six speeds) took 1288 iterations and 57 s instead of 1883 and 99 s, with the same
+            # electrical optima (bench/speed.md, "IPOPT options")
+            "mumps_scaling": 0,
         },
     }
     if warm:
