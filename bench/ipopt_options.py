@@ -1,10 +1,13 @@
 """IPOPT options measured over the benchmark problems: iterations and the cost reached.
 
-    .venv/bin/python bench/ipopt_options.py [VARIANT,...] [CASE,...]
+    .venv/bin/python bench/ipopt_options.py [VARIANT,...] [CASE,...|grid]
 
 Each variant adds IPOPT options to gaitopt's own (solvers/ipopt.py:ipopt_options);
-one solve per variant and problem, printed as JSON lines.  Iterations and costs
-do not depend on the machine's load; times do (compare them only within a run).
+one solve per variant and problem, printed as JSON lines, then a total per variant.
+``grid``: the electrical and positive-work costs at six (S, T) each, default mesh.
+Iterations and costs do not depend on the machine's load; times do (compare them
+only within a run).  The path of these solves is sensitive (±50 % in iterations for a
+small change of the start), so decide on many problems, never on one.
 """
 from __future__ import annotations
 
@@ -19,6 +22,8 @@ from gaitopt.solvers import ipopt as I
 
 VARIANTS = {
     "current": {},
+    "mumps-scaled": {"mumps_scaling": 77},          # MUMPS's automatic scaling (gaitopt's until the fourth session)
+    "mumps-amf": {"mumps_pivot_order": 2},
     "mumps-noscale": {"mumps_scaling": 0, "mumps_permuting_scaling": 0},
     "nlpscale-none": {"nlp_scaling_method": "none"},
     "noscale+monotone": {"mumps_scaling": 0, "mumps_permuting_scaling": 0, "mu_strategy": "monotone",
@@ -38,17 +43,32 @@ def cases() -> dict[str, C.Config]:
     }
 
 
+def grid() -> dict[str, C.Config]:
+    base = C.Config()
+    out = {}
+    for cost in ("electrical", "positive-work"):
+        for S, T in ((0.3, 0.6), (0.5, 0.5), (0.8, 0.4), (0.4, 0.4), (0.6, 0.6), (0.7, 0.5)):
+            out[f"{cost} S {S} T {T}"] = dataclasses.replace(
+                base, cost=dataclasses.replace(base.cost, name=cost),
+                gait=dataclasses.replace(base.gait, step_length=S, step_period=T))
+    return out
+
+
 def main(argv: list[str]) -> None:
+    from gaitopt import api
+
     original = I.ipopt_options
-    all_cases = cases()
+    all_cases = {**cases(), **grid()}
     variants = argv[0].split(",") if argv else list(VARIANTS)
-    names = argv[1].split(",") if len(argv) > 1 else list(all_cases)
+    names = (list(grid()) if argv[1] == "grid" else argv[1].split(",")) if len(argv) > 1 else list(cases())
     for v in variants:
         def options(**kw):
             o = original(**kw)
             o["ipopt"].update(VARIANTS[v])
             return o
         I.ipopt_options = options
+        api._BUILT.__dict__.pop("cache", None)     # built NLPs carry their options: build anew
+        total_it, total_s = 0, 0.0
         for name in names:
             t = time.perf_counter()
             sol = gaitopt.solve(all_cases[name])
@@ -57,6 +77,9 @@ def main(argv: list[str]) -> None:
                               "wall_s": round(time.perf_counter() - t, 1),
                               "cost": round(sol.costs[sol.cost_name], 4), "alpha": round(sol.alpha, 4)}),
                   flush=True)
+            total_it, total_s = total_it + sol.iterations, total_s + sol.solve_time_s
+        print(json.dumps({"variant": v, "total_iterations": total_it, "total_ipopt_s": round(total_s, 1)}),
+              flush=True)
     I.ipopt_options = original
 
 
