@@ -314,12 +314,17 @@ def test_video_gif(plan, tmp_path):
 # regression of robustness, in the README; strict, so a fix shows up as a failing xfail
 _FORWARD_PUSH_FALLS = pytest.mark.xfail(strict=True, reason="the constrained default gait falls under a "
                                         "forward push with phase-based PD")
+# +100 N at 3.2 s fell with the third session's solve and survives the fourth's, which reaches the
+# same optimum (157.6 W, every reported figure equal) by another IPOPT path (MUMPS scaling off): the
+# outcome hangs on differences below the solver's tolerance, so it is not asserted either way
+_FORWARD_PUSH_UNDECIDED = pytest.mark.xfail(strict=False, reason="survives or falls with differences below "
+                                            "the solver's tolerance")
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["mu=0.5", "noise 2 mrad",
                                   pytest.param("push +50 N", marks=_FORWARD_PUSH_FALLS), "push -50 N",
-                                  pytest.param("push +100 N", marks=_FORWARD_PUSH_FALLS), "push -100 N"])
+                                  pytest.param("push +100 N", marks=_FORWARD_PUSH_UNDECIDED), "push -100 N"])
 def test_chosen_gains_survive_disturbances(plan, replayed, case):
     """The auto-chosen gains on the default gait survive μ = 0.5, 2 mrad of angle noise and
     pushes of 0.1 s (±100 N survives at most, not all, phases of the step: see the README)."""

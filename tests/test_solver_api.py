@@ -108,7 +108,7 @@ def test_a_reused_nlp_starts_where_a_fresh_build_would():
     from gaitopt.transcription.collocation import build
     from gaitopt.transcription.guess import initial_guess
 
-    cfg = C.Config(solver=R(C.Config().solver, intervals_stance=30, intervals_flight=6))
+    cfg = C.Config(solver=R(C.Config().solver, intervals_stance=12, intervals_flight=4))
     other = GaitProblem(R(cfg, gait=R(cfg.gait, step_length=0.55)))
     tr = build(GaitProblem(cfg))
     fresh = build(other)
