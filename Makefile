@@ -40,8 +40,9 @@ figures-robots: $(STAMP)
 	cp out/bolt/snapshots.png docs/figures/bolt_snapshots.png
 	cp out/kelly-walk/joint_torques.png docs/figures/kelly_walk_joint_torques.png
 
+# two workers (pytest-xdist): the 2-core machines this runs on finish in about half the time
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2
 
 # the slow tests only (multi-robot and full-mesh solves); test-all = test + test-slow
 test-slow: $(STAMP)
