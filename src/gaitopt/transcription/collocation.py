@@ -52,7 +52,7 @@ from .structured import Structured
 # (0.85 m g S/T, 500.3 W here, led the default problem to another local optimum, 0.1 % dearer: the
 # path is that sensitive.)
 SLACK_SCALE = 100.0
-TORQUE_SCALE = 50.0                    # N m per NLP unit; both scales at the reference robot below
+TORQUE_SCALE = actuation.TORQUE_SCALE  # N m per NLP unit, as the torque rows; both at the reference robot
 SLACK_START_W = 500.0                  # at the reference weight × speed below
 SLACK_START_REFERENCE = 60.0 * 9.81 * 1.0
 
