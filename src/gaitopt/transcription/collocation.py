@@ -304,10 +304,29 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
 
         # contact and clearance
         if ph.contact and c.friction:
-            fc = pts[:-1] if lifts_off(problem, ph) else pts     # at lift-off the force is zero
-            st.piece(f"{name}_friction", [(f"{name}.f", fc)], len(fc), lambda v, p, cc, name=name: (
-                [(f"{name}.friction", cs.vertcat(v[0][0] - p["mu"] * v[0][1], -v[0][0] - p["mu"] * v[0][1]),
-                  -np.inf, 0.0)], None))
+            def cone(fv, p):
+                return cs.vertcat(fv[0] - p["mu"] * fv[1], -fv[0] - p["mu"] * fv[1])
+            knots = pts[0:P - 1:2] if lifts_off(problem, ph) else pts[0::2]   # at lift-off F = 0
+            st.piece(f"{name}_friction", [(f"{name}.f", knots)], len(knots), lambda v, p, cc, name=name: (
+                [(f"{name}.friction", cone(v[0], p), -np.inf, 0.0)], None))
+            # Between the points the force is the quadratic through f_k, f_m, f_{k+1}, whose Bézier
+            # control points are f_k, 2 f_m − (f_k + f_{k+1})/2 and f_{k+1}: the convex cone holds the
+            # whole curve if it holds the three (convex hull), so rows on the middle control point
+            # replace the midpoint's.  With rows at the points only, the force left the cone near
+            # lift-off (|F_x|/F_z 0.84–0.91 against μ 0.8: three of twelve grid problems failed
+            # verification); the condition is sufficient, conservative by the curve's bend, O(h²)
+            iv = np.arange(N)
+            st.piece(f"{name}_friction_between",
+                     [(f"{name}.f", 2 * iv), (f"{name}.f", 2 * iv + 1), (f"{name}.f", 2 * iv + 2)], N,
+                     lambda v, p, cc, name=name: (
+                         [(f"{name}.friction", cone(2 * v[1] - (v[0] + v[2]) / 2, p), -np.inf, 0.0)], None))
+        elif ph.contact and c.unilateral:
+            # without friction rows, the normal force's curve is kept ≥ 0 the same way
+            iv = np.arange(N)
+            st.piece(f"{name}_unilateral_between",
+                     [(f"{name}.f", 2 * iv, [1]), (f"{name}.f", 2 * iv + 1, [1]), (f"{name}.f", 2 * iv + 2, [1])],
+                     N, lambda v, p, cc, name=name: (
+                         [(f"{name}.unilateral", 2 * v[1] - (v[0] + v[2]) / 2, 0.0, np.inf)], None))
         if c.clearance:
             released = sched.released_before(ip)
             fr = point_fractions(m)
