@@ -90,7 +90,6 @@ def test_structured_derivatives_equal_casadi_ad_of_the_whole_graph(nlp):
     assert np.allclose(H, Ha, rtol=1e-12, atol=1e-10 * np.abs(Ha).max())
 
 
-@pytest.mark.slow
 def test_compiled_derivatives_give_the_same_numbers(tmp_path, monkeypatch):
     """solver.jit: the pieces' derivatives compiled to C (cached on disk) equal the SX ones."""
     from gaitopt.transcription.jit import compiler
@@ -110,3 +109,48 @@ def test_compiled_derivatives_give_the_same_numbers(tmp_path, monkeypatch):
         ra, rb = a.derivatives[key](*args), b.derivatives[key](*args)
         ra, rb = (ra[-1], rb[-1]) if isinstance(ra, (list, tuple)) else (ra, rb)
         assert np.allclose(np.array(cs.densify(ra)), np.array(cs.densify(rb)), rtol=1e-12, atol=1e-12), key
+
+
+def _small(jit: bool):
+    base = C.Config()
+    return dataclasses.replace(base, solver=dataclasses.replace(base.solver, intervals_stance=6,
+                                                                intervals_flight=4, jit=jit))
+
+
+def test_jit_is_on_by_default():
+    assert C.Config().solver.jit is True
+
+
+def test_without_a_compiler_jit_warns_and_uses_the_sx_functions(tmp_path, monkeypatch):
+    from gaitopt.transcription import jit
+    monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
+    monkeypatch.setattr(jit, "compiler", lambda: None)
+    with pytest.warns(RuntimeWarning, match="no C compiler"):
+        tr = build(GaitProblem(_small(True)))
+    assert not (tmp_path / "jit").exists()
+    ref = build(GaitProblem(_small(False)))
+    x0, pv = ref.layout.guess, ref.parameter_values()
+    assert np.array_equal(np.array(tr.derivatives["jac_g"](x0, pv)[1].nonzeros()),
+                          np.array(ref.derivatives["jac_g"](x0, pv)[1].nonzeros()))
+
+
+def test_a_failing_compile_warns_and_uses_the_sx_functions(tmp_path, monkeypatch):
+    from gaitopt.transcription import jit
+    monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
+    monkeypatch.setattr(jit, "compiler", lambda: "false")       # a "compiler" that always fails
+    with pytest.warns(RuntimeWarning, match="compiling gaitopt_pieces failed"):
+        tr = build(GaitProblem(_small(True)))
+    assert not list((tmp_path / "jit").glob("*.so"))
+    assert tr.derivatives["hess_lag"].name() == "nlp_hess_l"
+
+
+def test_the_library_cache_keeps_the_newest(tmp_path):
+    import os
+
+    from gaitopt.transcription.jit import _prune
+    for i in range(5):
+        f = tmp_path / f"lib{i}.so"
+        f.write_bytes(b"")
+        os.utime(f, (1000 + i, 1000 + i))
+    _prune(tmp_path, keep=2)
+    assert sorted(p.name for p in tmp_path.glob("*.so")) == ["lib3.so", "lib4.so"]

@@ -151,6 +151,22 @@ def test_cli_prints_table_iii_and_verification(default_solution, tmp_path, capsy
     assert {p.name for p in tmp_path.iterdir()} >= {"robot.urdf", "trajectory.csv", "solution.json"}
 
 
+def test_cli_shows_a_warning_as_one_line(default_solution, tmp_path, capsys, monkeypatch):
+    """e.g. solver.jit without a compiler: one line on stderr, no source path; exit 0."""
+    import warnings
+
+    import gaitopt.api
+
+    def solve(cfg, progress=None):
+        warnings.warn("solver.jit: no C compiler (gcc or cc) on PATH; using casadi's SX functions",
+                      RuntimeWarning)
+        return default_solution
+    monkeypatch.setattr(gaitopt.api, "solve", solve)
+    assert main(["solve", "--quiet", "--out", str(tmp_path)]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["gaitopt: warning: solver.jit: no C compiler (gcc or cc) on PATH; using casadi's SX functions"]
+
+
 def test_cli_exit_1_when_not_verified(default_solution, tmp_path, capsys, monkeypatch):
     import gaitopt.api
 

@@ -428,6 +428,12 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    import warnings as _warnings
+
+    def one_line_warning(message, category, filename, lineno, file=None, line=None):
+        print(f"gaitopt: warning: {one_line(message)}", file=sys.stderr)
+    shown = _warnings.showwarning
+    _warnings.showwarning = one_line_warning       # e.g. solver.jit without a compiler: one line
     try:
         return int(args.func(args) or 0)
     except ConfigError as exc:
@@ -450,6 +456,7 @@ def main(argv: list[str] | None = None) -> int:
               "details)", file=sys.stderr)
         return 1
     finally:
+        _warnings.showwarning = shown
         stop.acknowledge()      # an interrupted solve was handled here: written, exit code 130/143
 
 

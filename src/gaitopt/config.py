@@ -238,10 +238,12 @@ class Solver:
     (Hermite–Simpson intervals for collocation, control intervals for
     adjoint-cg); unset: the method's default (``methods.METHODS``).  ``max_time``:
     wall-clock limit in s for the solve (building the NLP included); a solve
-    that reaches it stops with status ``time-limit``.  ``jit``: compile the
-    collocation NLP's derivative functions to C with the system compiler, cached
-    in ``$GAITOPT_CACHE`` (default ~/.cache/gaitopt): the first solve of a robot
-    and constraint set pays the compile, later ones load the library."""
+    that reaches it stops with status ``time-limit``.  ``jit`` (on by default):
+    compile the collocation NLP's derivative functions to C with the system
+    compiler, cached in ``$GAITOPT_CACHE`` (default ~/.cache/gaitopt): the first
+    solve of a robot and constraint set pays the compile (about 1 s), later ones
+    load the library; without a compiler, a warning and the uncompiled functions
+    (the same numbers, slower)."""
 
     name: Literal[METHOD_NAMES] = "collocation"       # the names of methods.py's METHODS
     intervals_stance: int | None = None
@@ -250,7 +252,7 @@ class Solver:
     max_time: float | None = None      # s of wall clock for the whole solve; unset: no limit ("time-limit")
     tol: float = 1e-8
     linear_solver: Literal["mumps", "spral"] = "mumps"
-    jit: bool = False                  # compile the NLP's derivative functions (C, cached on disk; collocation)
+    jit: bool = True                   # compile the NLP's derivative functions (C, cached on disk; collocation)
     verify_state_tol: float = 1e-3     # m / rad: per-interval re-integration defect (20x for rad/s)
     # m / rad: re-integration over windows of verify_window s, each from the solution's state at
     # its start (multiple shooting; 20x for rad/s).  Until 0.2 it bounded the whole-phase open-loop

@@ -123,6 +123,10 @@ def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level
             # six speeds) took 1288 iterations and 57 s instead of 1883 and 99 s, with the same
             # electrical optima (bench/speed.md, "IPOPT options")
             "mumps_scaling": 0,
+            # MUMPS's workspace: 50 % above its estimate, not IPOPT's 1000 %: the default problem's
+            # 72 MB allocation (16 MB used) was made and paged in at every factorisation; 4.4 ->
+            # 4.05 s, the same iterates (IPOPT enlarges it and factorises again if ever short)
+            "mumps_mem_percent": 50,
         },
     }
     if warm:
