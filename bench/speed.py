@@ -151,8 +151,8 @@ def _write(lines, a, sections) -> None:
                 subprocess.run([str(exe), "solve", "--quiet", "--out", f"{tmp}/run{i[0]}"], check=False,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             _, med, _ = timed(cli, n)
-        lines += ["", f"CLI end to end, cold process (`gaitopt solve --quiet --out DIR`, default problem): "
-                  f"{med:.2f} s.", ""]
+        lines += ["", f"CLI end to end, cold process (`gaitopt solve --quiet --out DIR`, default problem, "
+                  f"`solver.jit` on with its library cached): {med:.2f} s.", ""]
 
     # compiled derivatives (solver.jit): CLI cold process with an empty and a filled library cache,
     # and the warm-process solve
@@ -173,12 +173,18 @@ def _write(lines, a, sections) -> None:
                     _, cold, _ = timed(lambda: cli(fresh=True), n)
                 _, warm, _ = timed(cli, n)
                 cfg = R(base, solver=R(base.solver, jit=jit == "true"))
+                saved = os.environ.get("GAITOPT_CACHE")
                 os.environ["GAITOPT_CACHE"] = f"{tmp}/cache"
                 sol, med, _ = timed(lambda cfg=cfg: gaitopt.solve(cfg), n)
+                if saved is None:       # later sections use the user's cache, not this deleted folder
+                    os.environ.pop("GAITOPT_CACHE")
+                else:
+                    os.environ["GAITOPT_CACHE"] = saved
                 rows.append(f"| {jit} | {f'{cold:.2f}' if jit == 'true' else '–'} | {warm:.2f} | {med:.2f} | "
                             f"{sol.iterations} | {1e3 * per_iteration(sol):.1f} | {sol.costs['electrical']:.4g} |")
                 print(rows[-1], flush=True)
-        lines += ["", "Compiled derivatives (`solver.jit`), default problem:", "",
+        lines += ["", "Compiled derivatives (`solver.jit`, on by default since the fifth session), default "
+                  "problem:", "",
                   "| jit | CLI cold, empty library cache [s] | CLI cold, cache filled [s] | warm process [s] | "
                   "iterations | ms / iteration | cost |", "|---|---|---|---|---|---|---|"] + rows + [""]
 

@@ -313,8 +313,9 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             # control points are f_k, 2 f_m − (f_k + f_{k+1})/2 and f_{k+1}: the convex cone holds the
             # whole curve if it holds the three (convex hull), so rows on the middle control point
             # replace the midpoint's.  With rows at the points only, the force left the cone near
-            # lift-off (|F_x|/F_z 0.84–0.91 against μ 0.8: three of twelve grid problems failed
-            # verification); the condition is sufficient, conservative by the curve's bend, O(h²)
+            # lift-off (|F_x|/F_z 0.84–0.91 against μ 0.8: two grid problems and electrical at
+            # S 0.3 m, T 0.4 s failed verification); the condition is sufficient, conservative by
+            # the curve's bend, O(h²)
             iv = np.arange(N)
             st.piece(f"{name}_friction_between",
                      [(f"{name}.f", 2 * iv), (f"{name}.f", 2 * iv + 1), (f"{name}.f", 2 * iv + 2)], N,
