@@ -173,3 +173,71 @@ def test_oracle_detects_one_sided_length_change():
     assert np.max(np.abs(_np(dyn.point_pos["right_foot"](q)).ravel() - bad.foot_pos(q, "right_foot"))) > 1e-4
     assert np.max(np.abs(_np(dyn.point_jdotv["right_foot"](q, v)).ravel()
                          - bad.foot_jdotv(q, v, "right_foot"))) > 1e-4
+
+
+# ------------------------------------------------------------ the model's on-disk cache
+
+def _same_model(a, b, states=STATES[:8]):
+    for q, v in states:
+        assert np.array_equal(_np(a.M(q)), _np(b.M(q)))
+        assert np.array_equal(_np(a.h(q, v)), _np(b.h(q, v)))
+        for p in a.points:
+            assert np.array_equal(_np(a.point_pos[p](q)), _np(b.point_pos[p](q)))
+            assert np.array_equal(_np(a.point_jac[p](q)), _np(b.point_jac[p](q)))
+            assert np.array_equal(_np(a.point_jdotv[p](q, v)), _np(b.point_jdotv[p](q, v)))
+            for x, y in zip(a.impact_map[p](q, v), b.impact_map[p](q, v)):
+                assert np.array_equal(_np(x), _np(y))
+        assert np.array_equal(_np(a.com(q)), _np(b.com(q)))
+        assert a.energy(q, v) == b.energy(q, v)
+    assert a.total_mass == b.total_mass and np.array_equal(a.B, b.B) and a.nq == b.nq
+
+
+def test_the_on_disk_model_is_the_built_one(tmp_path, monkeypatch):
+    from gaitopt.models import dynamics as D
+    monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
+    urdf = biped_urdf(Robot())
+    D.planar_dynamics.cache_clear()
+    built = D.planar_dynamics(urdf, JOINTS, tuple(FEET.values()), 9.81)
+    files = list((tmp_path / "models").glob("planar_*.json"))
+    assert len(files) == 1
+    D.planar_dynamics.cache_clear()
+
+    def no_build(self):
+        raise AssertionError("rebuilt although the model was on disk")
+    monkeypatch.setattr(D.PlanarDynamics, "_build", no_build)
+    loaded = D.planar_dynamics(urdf, JOINTS, tuple(FEET.values()), 9.81)
+    monkeypatch.undo()
+    D.planar_dynamics.cache_clear()
+    assert "_kd" not in loaded.__dict__                 # ADAM not needed to load it
+    _same_model(built, loaded)
+    assert set(loaded.link_points) == set(built.link_points)   # ADAM on demand, for drawing
+    q = STATES[0][0]
+    for name, f in built.link_points.items():
+        assert np.array_equal(_np(f(q)), _np(loaded.link_points[name](q)))
+
+
+def test_a_damaged_model_file_is_rebuilt(tmp_path, monkeypatch):
+    from gaitopt.models import dynamics as D
+    monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
+    urdf = biped_urdf(Robot())
+    D.planar_dynamics.cache_clear()
+    D.planar_dynamics(urdf, JOINTS, tuple(FEET.values()), 9.81)
+    (path,) = (tmp_path / "models").glob("planar_*.json")
+    path.write_text('{"nq": 7, "functions": {"M": "garbage"')
+    D.planar_dynamics.cache_clear()
+    dyn = D.planar_dynamics(urdf, JOINTS, tuple(FEET.values()), 9.81)
+    D.planar_dynamics.cache_clear()
+    _same_model(dyn, PlanarDynamics(urdf, JOINTS, tuple(FEET.values()), 9.81))
+    assert D.PlanarDynamics.from_json(path.read_text(), urdf, JOINTS, tuple(FEET.values()), 9.81).nq == 7
+
+
+def test_another_model_gets_another_file(tmp_path, monkeypatch):
+    from gaitopt.models import dynamics as D
+    monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
+    D.planar_dynamics.cache_clear()
+    a = D.planar_dynamics(biped_urdf(Robot()), JOINTS, tuple(FEET.values()), 9.81)
+    b = D.planar_dynamics(biped_urdf(Robot()), JOINTS, tuple(FEET.values()), 3.71)   # Mars
+    D.planar_dynamics.cache_clear()
+    assert len(list((tmp_path / "models").glob("planar_*.json"))) == 2
+    q, v = STATES[1]
+    assert not np.allclose(_np(a.h(q, v)), _np(b.h(q, v)))

@@ -13,8 +13,12 @@ twist by a constant selection ``P`` (x→vx, z→vz, pitch→ωy) and the projec
 """
 from __future__ import annotations
 
+import hashlib
+import json
+import os
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
+from pathlib import Path
 
 import casadi as cs
 import numpy as np
@@ -53,16 +57,47 @@ class PlanarDynamics:
     gravity: float = 9.81
 
     def __post_init__(self):
-        from adam.casadi import KinDynComputations  # local: keep ADAM behind this module
-
         self.joints = tuple(self.joints)
         self.points = tuple(self.points)
-        self._kd = KinDynComputations(
-            self.urdf, list(self.joints), gravity=np.array([0, 0, -self.gravity, 0, 0, 0]),
-            f_opts=dict(cse=True))
         self.n_joints = len(self.joints)
         self.nq = 3 + self.n_joints
         self._build()
+
+    @cached_property
+    def _kd(self):
+        from adam.casadi import KinDynComputations  # local: keep ADAM behind this module
+        return KinDynComputations(
+            self.urdf, list(self.joints), gravity=np.array([0, 0, -self.gravity, 0, 0, 0]),
+            f_opts=dict(cse=True))
+
+    # ------------------------------------------------------------ on-disk form
+    FUNCTIONS = ("M", "h", "com", "kinetic", "potential")
+    PER_POINT = ("point_pos", "point_jac", "point_jdotv", "impact_map")
+
+    def to_json(self) -> str:
+        """The model's casadi Functions, serialised (casadi's own format), with its numbers."""
+        d = {"nq": self.nq, "n_joints": self.n_joints, "total_mass": self.total_mass,
+             "B": self.B.tolist(), "functions": {k: getattr(self, k).serialize() for k in self.FUNCTIONS},
+             "per_point": {k: {p: f.serialize() for p, f in getattr(self, k).items()} for k in self.PER_POINT}}
+        return json.dumps(d)
+
+    @classmethod
+    def from_json(cls, text: str, urdf: str, joints, points, gravity: float) -> "PlanarDynamics":
+        """The model :meth:`to_json` wrote, without ADAM (it is loaded only if ``link_points``
+        is asked for)."""
+        d = json.loads(text)
+        self = cls.__new__(cls)
+        self.urdf, self.joints, self.points, self.gravity = urdf, tuple(joints), tuple(points), float(gravity)
+        self.nq, self.n_joints, self.total_mass = int(d["nq"]), int(d["n_joints"]), float(d["total_mass"])
+        self.B = np.array(d["B"], float)
+        for k in cls.FUNCTIONS:
+            setattr(self, k, cs.Function.deserialize(d["functions"][k]))
+        for k in cls.PER_POINT:
+            setattr(self, k, {p: cs.Function.deserialize(f) for p, f in d["per_point"][k].items()})
+        self._q_sym, self._v_sym = cs.SX.sym("q", self.nq), cs.SX.sym("v", self.nq)
+        if set(self.point_pos) != set(self.points):
+            raise ValueError("cached model has other points")
+        return self
 
     # ------------------------------------------------------------------ build
     def _build(self) -> None:
@@ -159,5 +194,57 @@ def planar_dynamics(urdf: str, joints: tuple[str, ...], points: tuple[str, ...],
     """A shared PlanarDynamics per model (URDF text, joints, points, gravity): building one
     takes about 0.1 s, which a process that solves the same robot many times pays once.
     Its Functions are immutable; what is cached on it (``link_points``, the verifier's
-    right-hand sides) depends on the model only."""
-    return PlanarDynamics(urdf, tuple(joints), tuple(points), float(gravity))
+    right-hand sides) depends on the model only.
+
+    Also kept on disk (``$GAITOPT_CACHE/models``, the newest 64), keyed by the model, this
+    module's source and the casadi and ADAM versions: a new process then loads the Functions
+    (0.01 s) instead of importing ADAM (0.23 s, with scipy.spatial and mujoco) and building
+    (0.09 s), a tenth of a command-line solve.  A damaged or unreadable entry is rebuilt."""
+    joints, points, gravity = tuple(joints), tuple(points), float(gravity)
+    path = _cache_path(urdf, joints, points, gravity)
+    if path.exists():
+        try:
+            dyn = PlanarDynamics.from_json(path.read_text(), urdf, joints, points, gravity)
+            os.utime(path)
+            return dyn
+        except (OSError, ValueError, KeyError, TypeError, RuntimeError):
+            pass                                   # rebuilt (and rewritten) below
+    dyn = PlanarDynamics(urdf, joints, points, gravity)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(dyn.to_json())
+        os.replace(tmp, path)                      # atomic: a concurrent run reads all or nothing
+        _prune(path.parent)
+    except OSError:
+        pass                                       # a read-only cache costs speed, not results
+    return dyn
+
+
+KEEP = 64
+
+
+def _cache_path(urdf: str, joints, points, gravity: float):
+    """Where the model's on-disk form lives."""
+    root = os.environ.get("GAITOPT_CACHE")
+    from importlib import metadata
+    try:
+        adam_version = metadata.version("adam-robotics")
+    except metadata.PackageNotFoundError:          # pragma: no cover - ADAM is a dependency
+        adam_version = "?"
+    try:
+        code = Path(__file__).read_text()          # this module's source: a change rebuilds
+    except OSError:                                # pragma: no cover - e.g. a zipped install
+        from .. import __version__ as code
+    key = hashlib.sha256("\0".join([urdf, repr(joints), repr(points), repr(gravity), cs.__version__,
+                                     adam_version, code]).encode()).hexdigest()[:20]
+    return Path(root or Path.home() / ".cache" / "gaitopt") / "models" / f"planar_{key}.json"
+
+
+def _prune(folder: Path, keep: int = KEEP) -> None:
+    entries = sorted(folder.glob("planar_*.json"), key=lambda p: p.stat().st_mtime, reverse=True)
+    for old in entries[keep:]:
+        try:
+            old.unlink()
+        except OSError:
+            pass

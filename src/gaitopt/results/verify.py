@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import casadi as cs
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..problem.gait import GaitProblem
 from . import checks, feasibility
+from .integrate import dopri5
 from .sampling import knot_times, sample_phase
 
 DENSE = 24  # samples per interval for quadratures and defects
@@ -58,12 +58,13 @@ def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cac
             return np.asarray(f(y.reshape(shape), fixed, s)).ravel()
 
         t = tol / np.sqrt(n)
-        # first try the whole interval in one step (accepted only within tolerance, as any step):
-        # scipy's own first-step guess cost 2 evaluations and usually a step too many (2x in all)
-        sol = solve_ivp(rhs, (0.0, 1.0), x[:, act].ravel(), method="DOP853", rtol=t, atol=t, first_step=1.0)
-        if not sol.success:  # pragma: no cover - integrator failure is reported as a huge defect
+        # first try the whole interval in one step (accepted only within tolerance, as any step).
+        # Dormand–Prince 5(4) (integrate.py), not scipy's DOP853: the same interval and window
+        # defects to 6 digits, 0.09 s slower per verification, and no 0.53-s scipy.integrate import
+        yend, ok, _ = dopri5(rhs, 0.0, 1.0, x[:, act].ravel(), rtol=t, atol=t, first_step=1.0)
+        if not ok:  # pragma: no cover - integrator failure is reported as a huge defect
             return np.full(W, np.inf), np.full(W, np.inf)
-        y = sol.y[:, -1].reshape(shape)
+        y = yend.reshape(shape)
         err_q[act] = np.maximum(err_q[act], np.max(np.abs(y[:nq] - ph["q"][:, 2 * k + 2]), axis=0))
         err_v[act] = np.maximum(err_v[act], np.max(np.abs(y[nq:] - ph["v"][:, 2 * k + 2]), axis=0))
         x[:, act] = y
