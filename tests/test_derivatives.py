@@ -154,3 +154,16 @@ def test_the_library_cache_keeps_the_newest(tmp_path):
         os.utime(f, (1000 + i, 1000 + i))
     _prune(tmp_path, keep=2)
     assert sorted(p.name for p in tmp_path.glob("*.so")) == ["lib3.so", "lib4.so"]
+
+
+def test_the_verifier_compiled_gives_the_same_figures(default_solution):
+    """results/verify.py compiles its right-hand side when solver.jit is on: the same figures."""
+    from gaitopt.results.verify import verify
+
+    raw = {k: (dict(v) if hasattr(v, "keys") else v) for k, v in default_solution.raw.items()}
+    base = C.Config()
+    figs = [verify(GaitProblem(dataclasses.replace(base, solver=dataclasses.replace(base.solver, jit=j))), raw)
+            for j in (False, True)]
+    assert figs[0].keys() == figs[1].keys()
+    for k in figs[0]:
+        assert figs[1][k] == pytest.approx(figs[0][k], rel=1e-12, abs=1e-15), k

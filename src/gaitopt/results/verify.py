@@ -47,7 +47,7 @@ def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cac
         act = np.flatnonzero(length > j)
         k, n = k0[act] + j, len(act)
         if n not in fwd_cache:
-            fwd_cache[n] = _rhs_one(problem.dyn, contact).map(n)
+            fwd_cache[n] = _rhs_one(problem.dyn, contact, problem.config.solver.jit).map(n)
         f = fwd_cache[n]
         # the interval's torques (knots and centre) and length, one casadi matrix per step
         fixed = cs.DM(np.vstack([ph["tau"][:, 2 * k], ph["tau"][:, 2 * k + 1], ph["tau"][:, 2 * k + 2],
@@ -109,7 +109,7 @@ def phase_defects(problem: GaitProblem, ph: dict, contact, t0: float, duration: 
     return out
 
 
-def _rhs_one(dyn, contact):
+def _rhs_one(dyn, contact, compiled: bool = False):
     """dx/ds of a state x = [q; v] (mapped over stacked columns by the caller) at the normalised time ``s``
     of their intervals: h_k·[v; a(q, v, τ_k(s))], τ_k the interval's quadratic torque
     interpolant through its knots and centre (u0, um, u1), a from eq. (8) in flight and
@@ -117,8 +117,8 @@ def _rhs_one(dyn, contact):
     on M.  ``fixed`` stacks the interval's u0, um, u1 and h_k.  Built once per model and
     contact (kept on the model)."""
     cache = dyn.__dict__.setdefault("_verify_rhs", {})
-    if contact in cache:
-        return cache[contact]
+    if (contact, compiled) in cache:
+        return cache[contact, compiled]
     nq, nj = dyn.nq, dyn.n_joints
     x, fixed, s = cs.SX.sym("x", 2 * nq), cs.SX.sym("fixed", 3 * nj + 1), cs.SX.sym("s")
     u0, um, u1, hk = fixed[:nj], fixed[nj:2 * nj], fixed[2 * nj:3 * nj], fixed[3 * nj]
@@ -134,8 +134,13 @@ def _rhs_one(dyn, contact):
         a = Mir + cs.mtimes(MiJt, f)
     else:
         a = cs.solve(M, r)
-    cache[contact] = cs.Function("verify_rhs", [x, fixed, s], [hk * cs.vertcat(v, a)], dict(cse=True))
-    return cache[contact]
+    fn = cs.Function("verify_rhs", [x, fixed, s], [hk * cs.vertcat(v, a)], dict(cse=True))
+    if compiled:
+        # the verifier's 2 200 right-hand-side calls: 0.12 s in the SX virtual machine
+        from ..transcription.jit import compiled as compile_functions
+        fn = compile_functions([fn], "gaitopt_verify")[0]
+    cache[contact, compiled] = fn
+    return fn
 
 
 def verify(problem: GaitProblem, raw: dict) -> dict:
