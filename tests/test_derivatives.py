@@ -147,12 +147,12 @@ def test_a_failing_compile_warns_and_uses_the_sx_functions(tmp_path, monkeypatch
 def test_the_library_cache_keeps_the_newest(tmp_path):
     import os
 
-    from gaitopt.transcription.jit import _prune
+    from gaitopt.diskcache import prune
     for i in range(5):
         f = tmp_path / f"lib{i}.so"
         f.write_bytes(b"")
         os.utime(f, (1000 + i, 1000 + i))
-    _prune(tmp_path, keep=2)
+    prune(tmp_path, "*.so", keep=2)
     assert sorted(p.name for p in tmp_path.glob("*.so")) == ["lib3.so", "lib4.so"]
 
 

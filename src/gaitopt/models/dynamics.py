@@ -23,6 +23,8 @@ from pathlib import Path
 import casadi as cs
 import numpy as np
 
+from .. import diskcache
+
 _PLANE = (0, 2, 4)  # indices of vx, vz, ωy in ADAM's 6-D base twist
 
 
@@ -215,18 +217,16 @@ def planar_dynamics(urdf: str, joints: tuple[str, ...], points: tuple[str, ...],
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
         tmp.write_text(dyn.to_json())
         os.replace(tmp, path)                      # atomic: a concurrent run reads all or nothing
-        _prune(path.parent)
+        diskcache.prune(path.parent, "planar_*.json")
     except OSError:
         pass                                       # a read-only cache costs speed, not results
     return dyn
 
 
-KEEP = 64
 
 
 def _cache_path(urdf: str, joints, points, gravity: float):
     """Where the model's on-disk form lives."""
-    root = os.environ.get("GAITOPT_CACHE")
     from importlib import metadata
     try:
         adam_version = metadata.version("adam-robotics")
@@ -238,13 +238,4 @@ def _cache_path(urdf: str, joints, points, gravity: float):
         from .. import __version__ as code
     key = hashlib.sha256("\0".join([urdf, repr(joints), repr(points), repr(gravity), cs.__version__,
                                      adam_version, code]).encode()).hexdigest()[:20]
-    return Path(root or Path.home() / ".cache" / "gaitopt") / "models" / f"planar_{key}.json"
-
-
-def _prune(folder: Path, keep: int = KEEP) -> None:
-    entries = sorted(folder.glob("planar_*.json"), key=lambda p: p.stat().st_mtime, reverse=True)
-    for old in entries[keep:]:
-        try:
-            old.unlink()
-        except OSError:
-            pass
+    return diskcache.folder("models") / f"planar_{key}.json"

@@ -6,7 +6,7 @@ and the weights are parameters, not in the code).
 
 On by default (``solver.jit``; ``false`` keeps casadi's SX virtual machine).
 ``GAITOPT_CACHE`` (default ``~/.cache/gaitopt``) says where the libraries live;
-the newest ``KEEP`` are kept.  Without a compiler, or when compiling fails, a
+the newest ``diskcache.KEEP`` are kept.  Without a compiler, or when compiling fails, a
 warning says so and the SX functions are used: the numbers are the same either
 way, only the speed differs.
 
@@ -28,25 +28,17 @@ from pathlib import Path
 
 import casadi as cs
 
+from .. import diskcache
+
 CFLAGS = ("-O0", "-fPIC", "-shared")
-KEEP = 64          # compiled libraries kept in the cache (least recently used removed)
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("GAITOPT_CACHE") or Path.home() / ".cache" / "gaitopt") / "jit"
+    return diskcache.folder("jit")
 
 
 def compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
-
-
-def _prune(folder: Path, keep: int = KEEP) -> None:
-    libs = sorted(folder.glob("*.so"), key=lambda p: p.stat().st_mtime, reverse=True)
-    for old in libs[keep:]:
-        try:
-            old.unlink()
-        except OSError:
-            pass        # another process removed or is replacing it
 
 
 def compiled(functions: list[cs.Function], tag: str) -> list[cs.Function]:
@@ -68,7 +60,7 @@ def compiled(functions: list[cs.Function], tag: str) -> list[cs.Function]:
     lib = cache_dir() / f"{tag}_{key}.so"
     try:
         if lib.exists():
-            os.utime(lib)                       # recently used: kept by _prune
+            os.utime(lib)                       # recently used: kept by diskcache.prune
         else:
             lib.parent.mkdir(parents=True, exist_ok=True)
             with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
@@ -79,7 +71,7 @@ def compiled(functions: list[cs.Function], tag: str) -> list[cs.Function]:
                 if r.returncode != 0:
                     raise RuntimeError(r.stderr.strip()[:300] or f"{cc} exited with status {r.returncode}")
                 os.replace(out, lib)        # atomic: a concurrent run sees the whole library or none
-            _prune(lib.parent)
+            diskcache.prune(lib.parent, "*.so")
         return [cs.external(f.name(), str(lib)) for f in functions]
     except (OSError, RuntimeError) as exc:
         warnings.warn(f"solver.jit: compiling {tag} failed ({exc}); using casadi's SX functions "
