@@ -101,7 +101,9 @@ def test_1_signal_stops_ipopt_promptly_and_keeps_a_verified_result(tmp_path, mon
 def test_1_ctrl_c_on_the_real_cli(tmp_path):
     """A real SIGINT to a running `gaitopt solve`: exit 130 within seconds, not minutes."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    p = subprocess.Popen([sys.executable, "-m", "gaitopt.cli", "solve", "--out", str(tmp_path / "o")],
+    # a fine mesh, so that the solve outlasts the wait (the default one now finishes in 3.6 s)
+    p = subprocess.Popen([sys.executable, "-m", "gaitopt.cli", "solve", "--out", str(tmp_path / "o"),
+                          "--set", "solver.intervals_stance=200", "--set", "solver.intervals_flight=40"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
     time.sleep(3.5)                  # past the imports: the model or NLP is being built, or IPOPT runs
     p.send_signal(signal.SIGINT)

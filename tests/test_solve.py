@@ -120,8 +120,9 @@ def test_paper_preset_drives_net_work_to_the_impact_loss():
     assert sol.costs["positive-work"] > 10 * abs(sol.costs["net-work"])
 
 
-@pytest.mark.slow
 def test_infeasible_is_reported_and_written(tmp_path, capsys):
+    """2 N m torque limits: IPOPT's infeasibility heuristics (solvers/ipopt.py) declare it in
+    about 150 iterations (4 s); without them it took 432 iterations and 4.7 min."""
     args = ["solve", "--set", "robot.hip.torque_limit=2", "--set", "robot.knee.torque_limit=2",
             "--out", str(tmp_path)]
     assert main(args) == 1

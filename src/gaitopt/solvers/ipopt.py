@@ -129,6 +129,14 @@ def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level
             "mumps_mem_percent": 50,
         },
     }
+    if not warm:
+        # IPOPT's heuristics for an infeasible problem (restoration entered sooner, left only after
+        # more reduction of the violation): the slow test's infeasible case (2 N m torque limits)
+        # is declared infeasible after 154 iterations and 3.6 s instead of 432 and 4.7 min, in which
+        # MUMPS delayed up to 19 000 pivots; fifteen feasible problems (the twelve-problem grid,
+        # paper, Kelly, Bolt) take the same iterates to the bit.  Not for warm starts: S 0.50 ->
+        # 0.55 m took 66 iterations instead of 36
+        opts["ipopt"]["expect_infeasible_problem"] = "yes"
     if warm:
         # barrier 1e-3 and pushes 1e-3, not 1e-6 / 1e-9: with the iterate kept at its bounds the
         # default problem's slacks could not move off them, and a second speed (S 0.50 -> 0.55 m)
