@@ -223,8 +223,6 @@ def planar_dynamics(urdf: str, joints: tuple[str, ...], points: tuple[str, ...],
     return dyn
 
 
-
-
 def _cache_path(urdf: str, joints, points, gravity: float):
     """Where the model's on-disk form lives."""
     from importlib import metadata

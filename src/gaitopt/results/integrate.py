@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
-A = [
+A = [np.array(row) for row in (
     [],
     [1 / 5],
     [3 / 40, 9 / 40],
@@ -25,7 +25,7 @@ A = [
     [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729],
     [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
     [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
-]
+)]
 B5 = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
 B4 = np.array([5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40])
 E = B5 - B4
@@ -50,7 +50,7 @@ def dopri5(rhs: Callable[[float, np.ndarray], np.ndarray], t0: float, t1: float,
         hs = direction * h
         with np.errstate(all="ignore"):          # a blow-up is a rejected step, not a warning
             for i in range(1, 7):
-                k[i] = rhs(t + C[i] * hs, y + hs * (np.asarray(A[i]) @ k[:i]))
+                k[i] = rhs(t + C[i] * hs, y + hs * (A[i] @ k[:i]))
             calls += 6
             y_new = y + hs * (B5 @ k)         # = the argument of the 7th stage (FSAL)
             scale = atol + rtol * np.maximum(np.abs(y), np.abs(y_new))
@@ -62,7 +62,7 @@ def dopri5(rhs: Callable[[float, np.ndarray], np.ndarray], t0: float, t1: float,
             k[0] = k[6]
             h *= 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.2))
         else:
-            h *= max(0.2, 0.9 * err ** -0.2) if np.isfinite(err) else 0.2
+            h *= max(0.2, 0.9 * err ** -0.2)          # 0.2 for a non-finite error
             if h < 1e-14 * max(1.0, abs(t)):
                 return y, False, calls
     return y, False, calls

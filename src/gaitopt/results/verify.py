@@ -60,7 +60,8 @@ def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cac
         t = tol / np.sqrt(n)
         # first try the whole interval in one step (accepted only within tolerance, as any step).
         # Dormand–Prince 5(4) (integrate.py), not scipy's DOP853: the same interval and window
-        # defects to 6 digits, 0.09 s slower per verification, and no 0.53-s scipy.integrate import
+        # defects to 6 digits and no 0.53-s scipy.integrate import; its extra steps are paid for
+        # by the compiled right-hand side (_rhs_one)
         yend, ok, _ = dopri5(rhs, 0.0, 1.0, x[:, act].ravel(), rtol=t, atol=t, first_step=1.0)
         if not ok:  # pragma: no cover - integrator failure is reported as a huge defect
             return np.full(W, np.inf), np.full(W, np.inf)

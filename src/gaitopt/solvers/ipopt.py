@@ -137,7 +137,7 @@ def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level
         # paper, Kelly, Bolt) take the same iterates to the bit.  Not for warm starts: S 0.50 ->
         # 0.55 m took 66 iterations instead of 36
         opts["ipopt"]["expect_infeasible_problem"] = "yes"
-    if warm:
+    else:
         # barrier 1e-3 and pushes 1e-3, not 1e-6 / 1e-9: with the iterate kept at its bounds the
         # default problem's slacks could not move off them, and a second speed (S 0.50 -> 0.55 m)
         # took 225 iterations against 77 cold; now 35 (S 0.60: 81 against 121 cold; the paper

@@ -13,8 +13,8 @@ way, only the speed differs.
 ``-O0``, not ``-O1``, measured on the default problem (670 kB of C, 2 cores):
 the compile takes 0.95 s instead of 2.9 s, and the stance dynamics' Hessian over
 its 121 points 1.0 ms instead of 0.6–0.8 ms (6.2 ms in the SX virtual machine).
-A first solve of a new robot or constraint set then costs about what it costs
-without compiling; every later one is faster.
+A first solve of a new robot or constraint set pays that compile (CLI 5.1 s against
+4.4 s uncompiled); every later one is faster (3.8 s).
 """
 from __future__ import annotations
 
