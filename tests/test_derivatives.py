@@ -18,8 +18,10 @@ from gaitopt.transcription.collocation import build
 @pytest.fixture(scope="module")
 def nlp():
     base = C.Config()
+    # uncompiled: casadi's AD of the whole graph is the reference, and compiled pieces have no
+    # derivatives of their own (compiled == uncompiled is tested below)
     cfg = dataclasses.replace(base, solver=dataclasses.replace(base.solver, intervals_stance=6,
-                                                               intervals_flight=4))
+                                                               intervals_flight=4, jit=False))
     tr = build(GaitProblem(cfg))
     x, p = tr.x, tr.p
     pv = tr.parameter_values()
@@ -91,7 +93,8 @@ def test_structured_derivatives_equal_casadi_ad_of_the_whole_graph(nlp):
 
 
 def test_compiled_derivatives_give_the_same_numbers(tmp_path, monkeypatch):
-    """solver.jit: the pieces' derivatives compiled to C (cached on disk) equal the SX ones."""
+    """solver.jit: the pieces' functions and derivatives compiled to C (cached on disk) give
+    the same f, g, gradient, Jacobian and Hessian as the SX ones."""
     from gaitopt.transcription.jit import compiler
     if compiler() is None:
         pytest.skip("no C compiler")
@@ -105,8 +108,15 @@ def test_compiled_derivatives_give_the_same_numbers(tmp_path, monkeypatch):
     x0 = a.layout.guess * (1 + 0.05 * rng.standard_normal(a.layout.size))
     lam = rng.standard_normal(a.g.shape[0])
     pv = a.parameter_values()
-    for key, args in (("grad_f", (x0, pv)), ("jac_g", (x0, pv)), ("hess_lag", (x0, pv, 0.7, lam))):
-        ra, rb = a.derivatives[key](*args), b.derivatives[key](*args)
+    fa, fb = ({"f": cs.Function("f", [tr.x, tr.p], [tr.objective]), "g": cs.Function("g", [tr.x, tr.p], [tr.g]),
+               **tr.derivatives} for tr in (a, b))
+    # with jit, g calls the pieces' compiled twins (IPOPT's f and g evaluations run compiled code)
+    called = {f.name(): f.class_name() for f in fb["g"].find_functions()}
+    assert called["stance_dynamics"] == "External"
+    assert {f.name(): f.class_name() for f in fa["g"].find_functions()}["stance_dynamics"] == "SXFunction"
+    for key, args in (("f", (x0, pv)), ("g", (x0, pv)), ("grad_f", (x0, pv)), ("jac_g", (x0, pv)),
+                      ("hess_lag", (x0, pv, 0.7, lam))):
+        ra, rb = fa[key](*args), fb[key](*args)
         ra, rb = (ra[-1], rb[-1]) if isinstance(ra, (list, tuple)) else (ra, rb)
         assert np.allclose(np.array(cs.densify(ra)), np.array(cs.densify(rb)), rtol=1e-12, atol=1e-12), key
 

@@ -105,6 +105,11 @@ def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level
     opts = {
         "expand": False,        # the MX graph of mapped per-point Functions stays as it is
         "print_time": False,
+        # no multipliers of the parameters, hence no 'nlp_grad': casadi would build it by MX AD
+        # through f and g, which are calls of compiled functions without derivatives of their
+        # own (the NLP brings grad_f, jac_g and hess_lag; nothing reads lam_p)
+        "calc_lam_p": False,
+        "no_nlp_grad": True,
         "ipopt": {
             "max_iter": max_iter,
             "tol": tol,

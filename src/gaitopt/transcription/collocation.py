@@ -419,8 +419,9 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         # discretisation errors that a cost linear in τ otherwise exploits.
         impact_loss = 0.5 * (cs.mtimes([vT.T, MT, vT]) - cs.mtimes([v_plus.T, MT, v_plus]))
         st.add_objective(impact_loss / T)
+    derivatives = st.derivative_options(jit=cfg.solver.jit)     # first: it may re-express f and g
     return Transcription(problem, lay, cons, par, mesh, st.x, st.p, st.objective(), cons.vector(),
-                         reg_total, st.derivative_options(jit=cfg.solver.jit), objective_scale(problem, rs))
+                         reg_total, derivatives, objective_scale(problem, rs))
 
 
 def lifts_off(problem: GaitProblem, ph) -> bool:

@@ -45,7 +45,8 @@ class Piece:
     jac_rc: tuple              # local (row, col) of each Jacobian nonzero
     hess_rc: tuple             # local (row, col) of each selected Hessian nonzero
     z_mx: object = None        # gathered inputs (MX, n_z × m)
-    objective_mx: object = None
+    objective_mx: object = None   # None when the piece has no objective term
+    entries: tuple = ()        # positions of its row groups in Constraints._g
 
 
 @dataclass
@@ -121,18 +122,21 @@ class Structured:
         # the MX graph: gather, map, register the rows
         z_mx = cs.reshape(self.x[index.ravel(order="F").tolist()], index.shape[0], m)
         res = fn.map(m).call([z_mx, self.p, cs.DM(consts)])
-        rowmap, out = [], {}
+        rowmap, out, entries = [], {}, []
         for (group, _, lb, ub), val in zip(rows, res[:-1]):
-            start = self.cons.size
-            self._piece_entries.add(len(self.cons._g))
+            start, entry = self.cons.size, len(self.cons._g)
             self.cons.add(group, val, lb, ub)
+            if len(self.cons._g) > entry:           # an empty group adds no entry
+                entries.append(entry)
+                self._piece_entries.add(entry)
             k = val.shape[0]
             rowmap.append(start + np.arange(k)[:, None] + k * np.arange(m)[None, :])
             self._piece_rows.update(range(start, start + k * m))
             out[group] = val
         rows_idx = np.vstack(rowmap) if rowmap else np.zeros((0, m), int)
         pc = Piece(name, fn, jac, hess, grad, index, consts, rows_idx, (np.array(jr, int), np.array(jc, int)),
-                   (hr[keep], hc[keep]), z_mx, cs.sum2(res[-1]))
+                   (hr[keep], hc[keep]), z_mx, None if objective.is_zero() else cs.sum2(res[-1]),
+                   tuple(entries))
         self.pieces.append(pc)
         return out
 
@@ -142,7 +146,20 @@ class Structured:
 
     # ------------------------------------------------------------ assembly
     def objective(self):
-        return sum((pc.objective_mx for pc in self.pieces), cs.MX(0)) + self.generic_objective
+        # only pieces with an objective term: f then evaluates the cost pieces, not the dynamics
+        # (whose objective output is a constant zero that casadi cannot see through)
+        return sum((pc.objective_mx for pc in self.pieces if pc.objective_mx is not None), cs.MX(0)) \
+            + self.generic_objective
+
+    def _compiled_values(self, pc: Piece, fn: cs.Function) -> None:
+        """Re-express piece ``pc``'s rows and objective term through ``fn``, its compiled
+        twin, so that IPOPT's f and g run compiled code too (0.5 ms an evaluation each in
+        the SX virtual machine on the default problem, 0.04 and 0.4 ms compiled)."""
+        res = fn.map(pc.index.shape[1]).call([pc.z_mx, self.p, cs.DM(pc.consts)])
+        for entry, val in zip(pc.entries, [r for r in res[:-1] if r.numel()]):
+            self.cons._g[entry] = cs.vec(val)
+        if pc.objective_mx is not None:
+            pc.objective_mx = cs.sum2(res[-1])
 
     def _generic(self) -> tuple[np.ndarray, cs.MX]:
         """Rows of g outside pieces and their expressions (read from the MX rows
@@ -158,22 +175,28 @@ class Structured:
 
     def derivative_options(self, jit: bool = False) -> dict:
         """``grad_f``, ``jac_g`` and ``hess_lag`` Functions for nlpsol (casadi's
-        signatures).  ``jit``: the pieces' derivative functions compiled (jit.py)."""
+        signatures).  ``jit``: the pieces' functions and their derivatives compiled (jit.py);
+        the pieces' rows and objective terms in g and f are then calls of compiled functions,
+        which have no derivatives of their own (nlpsol is told not to build any: ipopt.py).
+        Call it before reading ``cons.vector()`` and ``objective()``."""
         x, p = self.x, self.p
         nx, ng = x.shape[0], self.cons.size
-        g = self.cons.vector()
-        gen, g_gen = self._generic()
         fns = {pc.name: (pc.jac, pc.hess, pc.grad) for pc in self.pieces}
         if jit:
             from .jit import compiled
-            flat = compiled([f for trio in fns.values() for f in trio], "gaitopt_pieces")
-            fns = {name: tuple(flat[3 * i:3 * i + 3]) for i, name in enumerate(fns)}
+            flat = compiled([f for pc in self.pieces for f in (pc.jac, pc.hess, pc.grad, pc.fn)], "gaitopt_pieces")
+            fns = {pc.name: tuple(flat[4 * i:4 * i + 3]) for i, pc in enumerate(self.pieces)}
+            for i, pc in enumerate(self.pieces):
+                if flat[4 * i + 3] is not pc.fn:         # compiled (not the fallback)
+                    self._compiled_values(pc, flat[4 * i + 3])
+        g = self.cons.vector()
+        gen, g_gen = self._generic()
         # ---- gradient of the objective
         f = self.objective()
         rows, vals = [], []
         for pc in self.pieces:
             m = pc.index.shape[1]
-            if m:
+            if m and pc.objective_mx is not None:
                 gz = fns[pc.name][2].map(m).call([pc.z_mx, p, cs.DM(pc.consts)])[0]
                 rows.append(pc.index.ravel(order="F"))
                 vals.append(cs.vec(gz))
@@ -199,7 +222,7 @@ class Structured:
             cols.append(np.array(c, int))
             vals.append(Jg.nz[:] if Jg.nnz() else cs.MX(0, 1))
         jac = _assemble(ng, nx, rows, cols, vals, duplicates=False)
-        jac_g = cs.Function("nlp_jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"])
+        jac_g = cs.Function("nlp_jac_g", [x, p], [cs.MX(ng, 1), jac], ["x", "p"], ["g", "jac_g_x"])
         # ---- Hessian of the Lagrangian (upper triangle)
         lam_f, lam_g = cs.MX.sym("lam_f"), cs.MX.sym("lam_g", ng)
         rows, cols, vals = [], [], []
