@@ -154,6 +154,43 @@ def test_a_failing_compile_warns_and_uses_the_sx_functions(tmp_path, monkeypatch
     assert tr.derivatives["hess_lag"].name() == "nlp_hess_l"
 
 
+def test_the_code_is_split_into_balanced_parts_each_function_once():
+    from gaitopt.transcription.jit import _parts
+    x = cs.SX.sym("x", 3)
+    fs = [cs.Function(f"f{i}", [x], [cs.sin(x) ** i + cs.cos(x) * i]) for i in range(7)]
+    parts = _parts(fs, 2)
+    assert sorted(i for p in parts for i in p) == list(range(7))
+    loads = [sum(fs[i].n_instructions() for i in p) for p in parts]
+    assert max(loads) - min(loads) <= max(f.n_instructions() for f in fs)
+    assert _parts(fs[:1], 4) == [[0]]                  # no empty parts
+
+
+def test_cached_libraries_are_reused_and_a_lost_part_is_rebuilt_alone(tmp_path, monkeypatch):
+    import subprocess
+
+    from gaitopt.transcription import jit
+    if jit.compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
+    monkeypatch.setattr(jit.os, "cpu_count", lambda: 2)
+    build(GaitProblem(_small(True)))
+    libs = sorted((tmp_path / "jit").glob("*.so"))
+    assert len(libs) == 2
+    calls = []
+    real = subprocess.Popen
+    monkeypatch.setattr(jit.subprocess, "Popen", lambda *a, **k: calls.append(a) or real(*a, **k))
+    build(GaitProblem(_small(True)))
+    assert calls == []                                 # both parts from the cache
+    libs[1].unlink()
+    tr = build(GaitProblem(_small(True)))
+    assert len(calls) == 1 and libs[1].exists()        # only the lost part compiled again
+    ref = build(GaitProblem(_small(False)))
+    x0, pv = ref.layout.guess, ref.parameter_values()
+    assert np.allclose(np.array(tr.derivatives["hess_lag"](x0, pv, 1.0, np.ones(ref.g.shape[0])).nonzeros()),
+                       np.array(ref.derivatives["hess_lag"](x0, pv, 1.0, np.ones(ref.g.shape[0])).nonzeros()),
+                       rtol=1e-12, atol=1e-12)
+
+
 def test_the_library_cache_keeps_the_newest(tmp_path):
     import os
 

@@ -10,11 +10,12 @@ the newest ``diskcache.KEEP`` are kept.  Without a compiler, or when compiling f
 warning says so and the SX functions are used: the numbers are the same either
 way, only the speed differs.
 
-``-O0``, not ``-O1``, measured on the default problem (670 kB of C, 2 cores):
-the compile takes 0.95 s instead of 2.9 s, and the stance dynamics' Hessian over
-its 121 points 1.0 ms instead of 0.6–0.8 ms (6.2 ms in the SX virtual machine).
-A first solve of a new robot or constraint set pays that compile (CLI 5.1 s against
-4.4 s uncompiled); every later one is faster (3.8 s).
+``-O0``, not ``-O1``, measured on the default problem (750 kB of C, 2 cores):
+the compile takes 1.15 s instead of 3.3 s (0.56 and 1.65 s in two parallel parts),
+and the stance dynamics' Hessian over its 121 points 1.0 ms instead of 0.6–0.8 ms
+(6.2 ms in the SX virtual machine); over a whole default solve ``-O1`` would save
+0.1 s of 2.9 (function evaluations 0.30 -> 0.19 s).  A first solve of a new robot or
+constraint set pays the compile; every later one loads the cached libraries.
 """
 from __future__ import annotations
 
@@ -41,38 +42,66 @@ def compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
 
 
+def _parts(functions: list[cs.Function], k: int) -> list[list[int]]:
+    """Indices of ``functions`` in ``k`` parts of about equal code (SX instructions; the
+    largest first, each to the lightest part), to be compiled side by side."""
+    parts, load = [[] for _ in range(k)], [0] * k
+    for i in sorted(range(len(functions)), key=lambda i: -functions[i].n_instructions()):
+        j = load.index(min(load))
+        parts[j].append(i)
+        load[j] += functions[i].n_instructions()
+    return [sorted(p) for p in parts if p]
+
+
 def compiled(functions: list[cs.Function], tag: str) -> list[cs.Function]:
     """The same functions, compiled (from the cache when this source was compiled
-    before); the functions themselves, with a warning, when they cannot be."""
+    before); the functions themselves, with a warning, when they cannot be.  The code is
+    split into one part per core (at most 4), compiled in parallel: 0.56 s instead of 1.15 s
+    for the default problem on 2 cores."""
     cc = compiler()
     if cc is None:
         warnings.warn("solver.jit: no C compiler (gcc or cc) on PATH; using casadi's SX functions "
                       "(same numbers, slower; install gcc or set solver.jit = false)", RuntimeWarning,
                       stacklevel=2)
         return functions
+    parts = _parts(functions, max(1, min(len(functions), os.cpu_count() or 1, 4)))
+    sources = []
     with tempfile.TemporaryDirectory() as tmp:
-        gen = cs.CodeGenerator(f"{tag}.c", {"with_header": False})
-        for f in functions:
-            gen.add(f)
-        path = gen.generate(tmp + os.sep)
-        source = Path(path).read_bytes()
-    key = hashlib.sha256(source + cs.__version__.encode() + " ".join(CFLAGS).encode()).hexdigest()[:20]
-    lib = cache_dir() / f"{tag}_{key}.so"
+        for k, part in enumerate(parts):
+            gen = cs.CodeGenerator(f"{tag}_{k}.c", {"with_header": False})
+            for i in part:
+                gen.add(functions[i])
+            sources.append(Path(gen.generate(tmp + os.sep)).read_bytes())
+    key = hashlib.sha256(b"".join(sources) + cs.__version__.encode() + " ".join(CFLAGS).encode()).hexdigest()[:20]
+    libs = [cache_dir() / f"{tag}_{key}_{k}of{len(parts)}.so" for k in range(len(parts))]
     try:
-        if lib.exists():
-            os.utime(lib)                       # recently used: kept by diskcache.prune
-        else:
-            lib.parent.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
-                src = Path(tmp) / f"{tag}.c"
-                src.write_bytes(source)
-                out = Path(tmp) / lib.name
-                r = subprocess.run([cc, *CFLAGS, str(src), "-o", str(out), "-lm"], capture_output=True, text=True)
-                if r.returncode != 0:
-                    raise RuntimeError(r.stderr.strip()[:300] or f"{cc} exited with status {r.returncode}")
-                os.replace(out, lib)        # atomic: a concurrent run sees the whole library or none
-            diskcache.prune(lib.parent, "*.so")
-        return [cs.external(f.name(), str(lib)) for f in functions]
+        missing = [k for k, lib in enumerate(libs) if not lib.exists()]
+        for k, lib in enumerate(libs):
+            if k not in missing:
+                os.utime(lib)                   # recently used: kept by diskcache.prune
+        if missing:
+            cache_dir().mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
+                jobs = []
+                for k in missing:
+                    src = Path(tmp) / f"{tag}_{k}.c"
+                    src.write_bytes(sources[k])
+                    out = Path(tmp) / libs[k].name
+                    jobs.append((k, out, subprocess.Popen([cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
+                                                          stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                                          text=True)))
+                errors = []
+                for k, out, job in jobs:
+                    _, err = job.communicate()
+                    if job.returncode != 0:
+                        errors.append(err.strip()[:300] or f"{cc} exited with status {job.returncode}")
+                    else:
+                        os.replace(out, libs[k])   # atomic: a concurrent run sees a whole library or none
+                if errors:
+                    raise RuntimeError(errors[0])
+            diskcache.prune(cache_dir(), "*.so")
+        where = {i: libs[k] for k, part in enumerate(parts) for i in part}
+        return [cs.external(f.name(), str(where[i])) for i, f in enumerate(functions)]
     except (OSError, RuntimeError) as exc:
         warnings.warn(f"solver.jit: compiling {tag} failed ({exc}); using casadi's SX functions "
                       "(same numbers, slower)", RuntimeWarning, stacklevel=2)

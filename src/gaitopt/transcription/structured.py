@@ -189,7 +189,6 @@ class Structured:
             for i, pc in enumerate(self.pieces):
                 if flat[4 * i + 3] is not pc.fn:         # compiled (not the fallback)
                     self._compiled_values(pc, flat[4 * i + 3])
-        g = self.cons.vector()
         gen, g_gen = self._generic()
         # ---- gradient of the objective
         f = self.objective()
