@@ -24,6 +24,11 @@ VARIANTS = {
     "current": {},
     "mumps-scaled": {"mumps_scaling": 77},          # MUMPS's automatic scaling (gaitopt's until the fourth session)
     "mumps-amf": {"mumps_pivot_order": 2},
+    # MUMPS's pivot threshold 1e-8 instead of IPOPT's 1e-6: fewer delayed pivots, which is what
+    # makes IPOPT's restoration phase slow (an infeasible gait, S 1.6 m, T 0.4 s: 515 iterations
+    # and 63 s -> 730 and 17 s).  Not adopted: on the grid 1915 iterations against 1960, but
+    # positive-work S 0.8 m, T 0.4 s lands at 203.1 W against 181.7 W (sixth session)
+    "pivtol-1e-8": {"mumps_pivtol": 1e-8},
     "mumps-noscale": {"mumps_scaling": 0, "mumps_permuting_scaling": 0},
     "nlpscale-none": {"nlp_scaling_method": "none"},
     "noscale+monotone": {"mumps_scaling": 0, "mumps_permuting_scaling": 0, "mu_strategy": "monotone",

@@ -63,6 +63,43 @@ def test_a_warm_start_from_one_of_its_solutions_is_the_same_whatever_came_betwee
     assert c.ok and c.iterations != a.iterations
 
 
+def test_a_warm_start_over_its_budget_is_solved_again_from_the_built_in_guess(solver, first, monkeypatch):
+    """A warm start that has not converged within api.WARM_BUDGET iterations is abandoned for a
+    cold solve: the same gait as asking for the cold solve, and the message and counts say so."""
+    import gaitopt.api as api
+    cold = solver.solve(step_length=0.56, guess="cold")
+    monkeypatch.setattr(api, "WARM_BUDGET", 2)
+    seen = []
+    retried = solver.solve(step_length=0.56, guess=first, progress=lambda it, f, v: seen.append(it))
+    assert retried.ok and cold.ok
+    assert "warm start from the previous solution stopped after 2 iterations (over-budget)" in retried.message
+    assert "solved again from the built-in guess" in retried.message
+    assert retried.iterations == 2 + cold.iterations
+    assert retried.objective == pytest.approx(cold.objective, rel=1e-12)
+    assert seen[0] == 0 and all(b > a for a, b in zip(seen, seen[1:]))   # one count across both
+    monkeypatch.setattr(api, "WARM_BUDGET", 10_000)
+    warm = solver.solve(step_length=0.56, guess=first)
+    assert warm.ok and "solved again" not in warm.message and warm.iterations < cold.iterations
+
+
+def test_the_budget_counts_iterations_and_their_pace():
+    from gaitopt.solvers.ipopt import _IterationCallback
+    cb = _IterationCallback(1, 1, None, np.zeros(1), np.zeros(1))
+    cb.reset(None, np.zeros(1), np.zeros(1), budget=10, first=0)
+    cb.stamps = [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]
+    cb.it = 5
+    assert not cb._spent()
+    cb.stamps.append(0.2)               # 0.2 s: more than 10 iterations at the median pace of 0.01 s
+    assert cb._spent()
+    cb.stamps, cb.it = [0.0, 0.01], 10  # called at the start and after nine iterations
+    assert not cb._spent()
+    cb.it = 11                          # ten iterations done
+    assert cb._spent()
+    cb.reset(None, np.zeros(1), np.zeros(1), budget=None, first=0)
+    cb.it = 10 ** 6
+    assert not cb._spent()
+
+
 def test_the_same_gait_as_gaitopt_solve(first):
     ref = gaitopt.solve(_paper())
     assert first.iterations == ref.iterations
@@ -120,3 +157,17 @@ def test_a_reused_nlp_starts_where_a_fresh_build_would():
     new = gaitopt.solve(R(cfg, gait=R(cfg.gait, step_length=0.55)))
     assert "transcription" not in reused.timings and "transcription" in new.timings
     assert reused.iterations == new.iterations and reused.objective == new.objective
+
+
+@pytest.mark.slow
+def test_a_warm_start_at_an_infeasible_speed_ends_infeasible_not_at_the_iteration_limit():
+    """4 m/s is beyond the built-in robot's torque limits.  Warm-started from the 1 m/s gait,
+    IPOPT (without its infeasibility heuristics) ran 3000 iterations on the default mesh; the
+    budget hands it to a cold solve, which says "infeasible"."""
+    base = C.Config()
+    s = gaitopt.Solver(R(base, solver=R(base.solver, intervals_stance=20, intervals_flight=4)))
+    a = s.solve()
+    assert a.ok
+    b = s.solve(step_length=1.6, step_period=0.4, guess=a)
+    assert b.status == "infeasible" and not b.ok
+    assert "solved again from the built-in guess" in b.message

@@ -29,10 +29,10 @@ def _message(res, s) -> str:
     return msg
 
 
-def _collocation_solution(problem: GaitProblem, tr, res, p) -> Solution:
+def _collocation_solution(problem: GaitProblem, tr, res, p, note: str = "") -> Solution:
     s = problem.config.solver
     worst = tr.cons.worst(res.g)
-    msg = _message(res, s)
+    msg = note + _message(res, s)
     if not res.success:
         msg += f"; worst violated constraint: {worst[0]} ({worst[1]:.3g})"
     reg = problem.config.cost.regularization * tr.regularization_value(res.x, p)
@@ -101,6 +101,18 @@ def _built(problem: GaitProblem):
     return tr, nlp, True
 
 
+# A warm start (primal and dual values of a previous solution) that has not converged within
+# this many iterations, or within the time that many take at its first iterations' pace, is
+# abandoned for a cold solve from the built-in guess.  Measured from the default problem's
+# solution (electrical and positive work, eight other (S, T) each): converging warm starts took
+# 36-395 iterations, those beyond ~150 no faster than cold (66-142 electrical, 104-620 positive
+# work) and sometimes to a dearer optimum (S 0.8 m, T 0.4 s: 497.5 W warm, 495.1 W cold); one
+# took 259 iterations and 94 s (IPOPT's restoration phase made MUMPS iterations 0.5-3 s each),
+# and an infeasible speed (S 1.6 m, T 0.4 s) ran 3000 iterations and 13.5 min, where the cold
+# solve said "infeasible" in 7 s.
+WARM_BUDGET = 200
+
+
 class Solver:
     """One built collocation NLP for a robot, gait schedule, limits and mesh,
     solved for many step lengths and periods (the NLP's parameters)::
@@ -114,7 +126,10 @@ class Solver:
     The transcription and IPOPT's set-up are paid once; a warm start reuses the
     previous solution's multipliers (IPOPT's warm-start mode), and so does a
     guess that is any solution this Solver returned (while it is alive).  Any other guess
-    ``Solution`` (another mesh: resampled onto this one) gives the primal values only."""
+    ``Solution`` (another mesh: resampled onto this one) gives the primal values only.
+    A warm start that fails, or has not converged within ``WARM_BUDGET`` iterations (or
+    their time), is solved again from the built-in guess; the Solution's message says so,
+    and its iterations and solve time count both attempts."""
 
     def __init__(self, config: Config | dict | str | Path | None = None, *, mesh: dict | None = None):
         from .solvers.ipopt import NlpSolver
@@ -178,8 +193,17 @@ class Solver:
             p = tr.parameter_values(problem)
             lay, cons = tr.layout, tr.cons
             res = self._nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, lam_x0=lam_x, lam_g0=lam_g,
-                                  progress=progress)
-            sol = _collocation_solution(problem, tr, res, p)
+                                  progress=progress, budget=WARM_BUDGET if lam_g is not None else None)
+            note = ""
+            if lam_g is not None and not res.success and res.status not in ("interrupted", "time-limit"):
+                note = (f"the warm start from the previous solution stopped after {res.iterations} "
+                        f"iterations ({res.status}); solved again from the built-in guess: ")
+                x0, _, _ = self._start(problem, "cold")
+                cold = self._nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, progress=progress,
+                                       first_iteration=res.iterations + 1)   # after the warm ones
+                res = dataclasses.replace(cold, iterations=res.iterations + cold.iterations,
+                                          solve_time=res.solve_time + cold.solve_time)
+            sol = _collocation_solution(problem, tr, res, p, note)
         sol = dataclasses.replace(sol, timings=MappingProxyType(dict(times)))
         self._last = (sol, res)
         key = id(sol)

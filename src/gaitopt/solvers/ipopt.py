@@ -52,14 +52,34 @@ class NlpResult:
 
 class _IterationCallback(cs.Callback):
     """Called by IPOPT every iteration: forwards it to ``progress`` (if any) and
-    asks IPOPT to stop (returns 1) when a stop was requested (solvers/stop.py)."""
+    asks IPOPT to stop (returns 1) when a stop was requested (solvers/stop.py), or when
+    the solve has used up its ``budget``: that many iterations, or the time that many
+    iterations take at the median pace of the ones so far (set per solve; see
+    :meth:`NlpSolver.solve`)."""
 
     def __init__(self, nx, ng, progress: Progress | None, lbg, ubg, n_p: int = 0):
         cs.Callback.__init__(self)
         self.nx, self.ng, self.n_p, self.progress = nx, ng, n_p, progress
         self.lbg, self.ubg = lbg, ubg
         self.it = 0
+        self.first = 0                  # the number the progress reports for the first iteration
+        self.budget: int | None = None
+        self.over_budget = False
+        self.stamps: list[float] = []
         self.construct("gaitopt_progress", {})
+
+    def reset(self, progress, lbg, ubg, budget: int | None, first: int) -> None:
+        self.progress, self.lbg, self.ubg = progress, np.asarray(lbg, float), np.asarray(ubg, float)
+        self.it, self.first, self.budget, self.over_budget = 0, first, budget, False
+        self.stamps = [time.perf_counter()]
+
+    def _spent(self) -> bool:
+        if self.budget is None:
+            return False
+        if self.it > self.budget:           # called at the start point too: it - 1 iterations done
+            return True
+        steps = np.diff(self.stamps)
+        return len(steps) >= 5 and self.stamps[-1] - self.stamps[0] > self.budget * float(np.median(steps))
 
     def get_n_in(self):
         return cs.nlpsol_n_out()
@@ -91,9 +111,12 @@ class _IterationCallback(cs.Callback):
             f = float(arg[names.index("f")])
             g = np.array(arg[names.index("g")]).ravel()
             viol = float(np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0.0))
-            self.progress(self.it, f, viol)
+            self.progress(self.first + self.it, f, viol)
         self.it += 1
-        return [1 if stop.reason() else 0]
+        self.stamps.append(time.perf_counter())
+        if self._spent():
+            self.over_budget = True
+        return [1 if stop.reason() or self.over_budget else 0]
 
 
 def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level: int = 0,
@@ -187,11 +210,15 @@ class NlpSolver:
         return self._solvers[warm]
 
     def solve(self, x0, lbx, ubx, lbg, ubg, p=None, *, lam_x0=None, lam_g0=None,
-              progress: Progress | None = None) -> NlpResult:
+              progress: Progress | None = None, budget: int | None = None,
+              first_iteration: int = 0) -> NlpResult:
+        """One solve.  ``budget``: stop after that many iterations, or after the time that
+        many take at the pace of the first ones (status ``over-budget``); ``first_iteration``:
+        the number ``progress`` gives the first iteration (a retry continues the count)."""
         warm = lam_g0 is not None
         solver = self._instance(warm)
         cb = self.callback
-        cb.progress, cb.lbg, cb.ubg, cb.it = progress, np.asarray(lbg, float), np.asarray(ubg, float), 0
+        cb.reset(progress, lbg, ubg, budget, first_iteration)
         args = dict(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         if p is not None:
             args["p"] = p
@@ -210,6 +237,8 @@ class NlpSolver:
         status = STATUS.get(raw, "error")
         if status != "optimal" and stop.reason():
             status = stop.reason()      # stopped on request: say so, not "error" or "user stop"
+        elif status != "optimal" and cb.over_budget:
+            status = "over-budget"
         return NlpResult(
             x=np.array(sol["x"]).ravel(), g=np.array(sol["g"]).ravel(), f=float(sol["f"]),
             status=status, success=(status == "optimal") and bool(st.get("success", False)),
