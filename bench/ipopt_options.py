@@ -29,6 +29,11 @@ VARIANTS = {
     # and 63 s -> 730 and 17 s).  Not adopted: on the grid 1915 iterations against 1960, but
     # positive-work S 0.8 m, T 0.4 s lands at 203.1 W against 181.7 W (sixth session)
     "pivtol-1e-8": {"mumps_pivtol": 1e-8},
+    # the adaptive barrier's largest centring factor (IPOPT's 100): 84 iterations instead of 97 on
+    # the default problem, and the six electrical grid problems at the same optima, but positive
+    # work moves between optima (+3.4 % and +11 % at 10; +3.7 % and +2.4 % at 30).  Not adopted
+    "sigma-max-10": {"sigma_max": 10},
+    "sigma-max-30": {"sigma_max": 30},
     "mumps-noscale": {"mumps_scaling": 0, "mumps_permuting_scaling": 0},
     "nlpscale-none": {"nlp_scaling_method": "none"},
     "noscale+monotone": {"mumps_scaling": 0, "mumps_permuting_scaling": 0, "mu_strategy": "monotone",

@@ -130,6 +130,12 @@ def main() -> None:
         lines.append(f"| S {S:.2f} m, warm from S 0.50 | {sol.status} | {sol.verified} | {sol.iterations} | "
                      f"{med:.2f} | {sol.timings['solver']:.2f} | {sol.costs['electrical']:.4g} |")
         print(lines[-1], flush=True)
+    # a far jump: past the warm-start budget (api.WARM_BUDGET), solved again from the built-in guess
+    sol, med, _ = timed(lambda: solver.solve(step_length=0.8, step_period=0.4, guess=first), 1)
+    note = " (over the warm budget: solved again cold; 1 run)" if "solved again" in sol.message else " (1 run)"
+    lines.append(f"| S 0.80 m, T 0.4 s, warm from S 0.50{note} | {sol.status} | {sol.verified} | "
+                 f"{sol.iterations} | {med:.2f} | {sol.timings['solver']:.2f} | {sol.costs['electrical']:.4g} |")
+    print(lines[-1], flush=True)
     paper = Solver(C.preset("paper"))
     pfirst = paper.solve()
     sol, med, _ = timed(lambda: paper.solve(step_length=0.55, guess=pfirst), n)
