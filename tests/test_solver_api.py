@@ -100,6 +100,45 @@ def test_the_budget_counts_iterations_and_their_pace():
     assert not cb._spent()
 
 
+def test_a_stalled_cold_solve_is_begun_again_on_the_robust_instance(monkeypatch):
+    """An iteration far slower than the median (MUMPS's delayed-pivot pathology) stops the cold
+    solve; it is begun again from the same start with MUMPS's pivot tolerance at 1e-8."""
+    from gaitopt.solvers import ipopt as I
+    cfg = _paper(12, 4)
+    ref = gaitopt.solve(cfg)
+    monkeypatch.setattr(I, "STALL_MIN_S", 0.0)
+    monkeypatch.setattr(I, "STALL_FACTOR", 0.0)      # every iteration after STALL_AFTER "stalls"
+    monkeypatch.setattr(I, "STALL_AFTER", 3)
+    import gaitopt.api as api
+    api._BUILT.__dict__.pop("cache", None)
+    seen = []
+    sol = gaitopt.solve(cfg, progress=lambda it, f, v: seen.append(it))
+    assert "linear solves stalled (iteration 3 took" in sol.message
+    assert "begun again with MUMPS's pivot tolerance at 1e-8" in sol.message
+    assert sol.status == ref.status == "optimal" and sol.iterations > 3   # (too coarse a mesh to verify)
+    assert sol.costs["net-work"] == pytest.approx(ref.costs["net-work"], rel=0.02, abs=0.005)
+    assert seen[0] == 0 and all(b > a for a, b in zip(seen, seen[1:]))
+    api._BUILT.__dict__.pop("cache", None)
+
+
+def test_a_stall_is_one_iteration_far_slower_than_the_median():
+    from gaitopt.solvers import ipopt as I
+    cb = I._IterationCallback(1, 1, None, np.zeros(1), np.zeros(1))
+    cb.reset(None, np.zeros(1), np.zeros(1), budget=None, first=0, watch=True)
+    cb.stamps = list(np.arange(I.STALL_AFTER + 2) * 0.03)        # steady: 30 ms each
+    assert cb._stall() is None
+    cb.stamps.append(cb.stamps[-1] + 0.5)                          # 0.5 s: slow, but under STALL_MIN_S
+    assert cb._stall() is None
+    cb.stamps.append(cb.stamps[-1] + 2.0)                          # 2 s: over 1 s and 40 × 30 ms
+    last, median = cb._stall()
+    assert last == pytest.approx(2.0) and median == pytest.approx(0.03)
+    cb.watch = False
+    assert cb._stall() is None
+    cb.reset(None, np.zeros(1), np.zeros(1), budget=None, first=0, watch=True)
+    cb.stamps = [0.0, 0.03, 5.0]                                   # too few iterations to judge
+    assert cb._stall() is None
+
+
 def test_the_same_gait_as_gaitopt_solve(first):
     ref = gaitopt.solve(_paper())
     assert first.iterations == ref.iterations

@@ -26,7 +26,7 @@ def _message(res, s) -> str:
         msg = "IPOPT stopped by a signal (Ctrl-C or SIGTERM)"
     elif res.status == "time-limit":
         msg = f"IPOPT stopped at the wall-clock limit solver.max_time = {s.max_time} s"
-    return msg
+    return res.note + msg
 
 
 def _collocation_solution(problem: GaitProblem, tr, res, p, note: str = "") -> Solution:

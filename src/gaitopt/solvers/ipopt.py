@@ -6,6 +6,7 @@ is reported as such and is *not* success.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -48,6 +49,7 @@ class NlpResult:
     ipopt_status: str
     lam_g: np.ndarray
     lam_x: np.ndarray | None = None
+    note: str = ""               # what was done besides one plain IPOPT run (a retry), if anything
 
 
 class _IterationCallback(cs.Callback):
@@ -55,7 +57,8 @@ class _IterationCallback(cs.Callback):
     asks IPOPT to stop (returns 1) when a stop was requested (solvers/stop.py), or when
     the solve has used up its ``budget``: that many iterations, or the time that many
     iterations take at the median pace of the ones so far (set per solve; see
-    :meth:`NlpSolver.solve`)."""
+    :meth:`NlpSolver.solve`); and, when ``watch`` is set, when one iteration took far longer
+    than the median one (``stalled``: the linear solver's pathology, see STALL_FACTOR)."""
 
     def __init__(self, nx, ng, progress: Progress | None, lbg, ubg, n_p: int = 0):
         cs.Callback.__init__(self)
@@ -65,13 +68,24 @@ class _IterationCallback(cs.Callback):
         self.first = 0                  # the number the progress reports for the first iteration
         self.budget: int | None = None
         self.over_budget = False
+        self.watch, self.stalled = False, None     # stalled: (seconds of that iteration, median)
         self.stamps: list[float] = []
         self.construct("gaitopt_progress", {})
 
-    def reset(self, progress, lbg, ubg, budget: int | None, first: int) -> None:
+    def reset(self, progress, lbg, ubg, budget: int | None, first: int, watch: bool = False) -> None:
         self.progress, self.lbg, self.ubg = progress, np.asarray(lbg, float), np.asarray(ubg, float)
         self.it, self.first, self.budget, self.over_budget = 0, first, budget, False
+        self.watch, self.stalled = watch, None
         self.stamps = [time.perf_counter()]
+
+    def _stall(self) -> tuple[float, float] | None:
+        """(the last iteration's seconds, the median's) if it took longer than STALL_MIN_S and
+        STALL_FACTOR times the median of the iterations so far (after STALL_AFTER of them)."""
+        steps = np.diff(self.stamps)
+        if not self.watch or len(steps) <= STALL_AFTER:
+            return None
+        last, median = float(steps[-1]), float(np.median(steps[:-1]))
+        return (last, median) if last > max(STALL_MIN_S, STALL_FACTOR * median) else None
 
     def _spent(self) -> bool:
         if self.budget is None:
@@ -116,15 +130,28 @@ class _IterationCallback(cs.Callback):
         self.stamps.append(time.perf_counter())
         if self._spent():
             self.over_budget = True
-        return [1 if stop.reason() or self.over_budget else 0]
+        self.stalled = self.stalled or self._stall()
+        return [1 if stop.reason() or self.over_budget or self.stalled else 0]
+
+
+# An iteration that takes longer than STALL_MIN_S and STALL_FACTOR times the median one (after
+# STALL_AFTER iterations) is MUMPS's pathology in IPOPT's restoration phase: thousands of delayed
+# pivots, fronts of thousands of rows.  An infeasible gait (S 1.6 m, T 0.4 s) spent 55 of its
+# 69 s in 20 iterations of 0.5-4 s each (the median: 24 ms); S 2.0 m, T 0.4 s on a 20 + 4 mesh
+# 65 s.  The solve is then begun again with MUMPS's pivot tolerance at 1e-8 (``robust``), which
+# keeps the fronts small: 17 s and 3 s.  Not the default: it moves feasible solves between local
+# optima (positive work at S 0.8 m, T 0.4 s: 203.1 W against 181.7 W); the benchmark problems'
+# iterations are never near the threshold (28-40 ms each, every one of them).
+STALL_FACTOR, STALL_MIN_S, STALL_AFTER = 40.0, 1.0, 10
 
 
 def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level: int = 0,
-                  warm: bool = False, objective_scale: float = 1.0) -> dict:
+                  warm: bool = False, objective_scale: float = 1.0, robust: bool = False) -> dict:
     """casadi nlpsol options for IPOPT (the one place they are written).  ``warm``: for a
     start from a previous solution's primal and dual values (small initial barrier
     parameter, iterate kept close to the given point).  ``objective_scale``: IPOPT's
-    ``obj_scaling_factor`` (the transcription's, from the robot's size)."""
+    ``obj_scaling_factor`` (the transcription's, from the robot's size).  ``robust``: a cold
+    solve with MUMPS's pivot tolerance at 1e-8 (see STALL_FACTOR)."""
     opts = {
         "expand": False,        # the MX graph of mapped per-point Functions stays as it is
         "print_time": False,
@@ -157,6 +184,8 @@ def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level
             "mumps_mem_percent": 50,
         },
     }
+    if robust:
+        opts["ipopt"]["mumps_pivtol"] = 1e-8
     if not warm:
         # IPOPT's heuristics for an infeasible problem (restoration entered sooner, left only after
         # more reduction of the violation): the slow test's infeasible case (2 N m torque limits)
@@ -186,7 +215,8 @@ class NlpSolver:
     """One IPOPT solver for a parametric NLP ``{x, p, f, g}``: built once (the
     casadi set-up, mostly derivative generation), solved many times with other
     parameters, bounds and starting points.  A start with multipliers
-    (``lam_x0``/``lam_g0``) uses a second, warm-start instance, built on first use."""
+    (``lam_x0``/``lam_g0``) uses a second, warm-start instance, and a cold solve whose linear
+    algebra stalls is begun again on a third, robust one; both are built on first use."""
 
     def __init__(self, nlp: dict, *, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level: int = 0,
                  derivatives: dict | None = None, objective_scale: float = 1.0):
@@ -197,28 +227,31 @@ class NlpSolver:
         self.nx, self.ng = nlp["x"].shape[0], nlp["g"].shape[0]
         n_p = nlp["p"].shape[0] if "p" in nlp else 0
         self.callback = _IterationCallback(self.nx, self.ng, None, np.zeros(self.ng), np.zeros(self.ng), n_p)
-        self._solvers: dict[bool, cs.Function] = {}
-        self._instance(False)
+        self._solvers: dict[str, cs.Function] = {}
+        self._instance("cold")
 
-    def _instance(self, warm: bool) -> cs.Function:
-        if warm not in self._solvers:
-            opts = ipopt_options(warm=warm, **self.kw)
+    def _instance(self, kind: str) -> cs.Function:
+        """``cold``, ``warm`` or ``robust`` (cold, MUMPS's pivot tolerance 1e-8)."""
+        if kind not in self._solvers:
+            opts = ipopt_options(warm=kind == "warm", robust=kind == "robust", **self.kw)
             opts["iteration_callback"] = self.callback
             opts.update(self.derivatives)
             with stage("nlp setup"):
-                self._solvers[warm] = cs.nlpsol("gaitopt_warm" if warm else "gaitopt", "ipopt", self.nlp, opts)
-        return self._solvers[warm]
+                self._solvers[kind] = cs.nlpsol(f"gaitopt_{kind}", "ipopt", self.nlp, opts)
+        return self._solvers[kind]
 
     def solve(self, x0, lbx, ubx, lbg, ubg, p=None, *, lam_x0=None, lam_g0=None,
               progress: Progress | None = None, budget: int | None = None,
-              first_iteration: int = 0) -> NlpResult:
+              first_iteration: int = 0, robust: bool = False) -> NlpResult:
         """One solve.  ``budget``: stop after that many iterations, or after the time that
         many take at the pace of the first ones (status ``over-budget``); ``first_iteration``:
-        the number ``progress`` gives the first iteration (a retry continues the count)."""
+        the number ``progress`` gives the first iteration (a retry continues the count).
+        A cold solve whose iteration stalls (STALL_FACTOR) is begun again from ``x0`` on the
+        robust instance; the result's ``note`` says so, and its counts include both runs."""
         warm = lam_g0 is not None
-        solver = self._instance(warm)
+        solver = self._instance("robust" if robust else "warm" if warm else "cold")
         cb = self.callback
-        cb.reset(progress, lbg, ubg, budget, first_iteration)
+        cb.reset(progress, lbg, ubg, budget, first_iteration, watch=not warm and not robust)
         args = dict(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         if p is not None:
             args["p"] = p
@@ -239,11 +272,21 @@ class NlpSolver:
             status = stop.reason()      # stopped on request: say so, not "error" or "user stop"
         elif status != "optimal" and cb.over_budget:
             status = "over-budget"
-        return NlpResult(
+        res = NlpResult(
             x=np.array(sol["x"]).ravel(), g=np.array(sol["g"]).ravel(), f=float(sol["f"]),
             status=status, success=(status == "optimal") and bool(st.get("success", False)),
             iterations=int(st.get("iter_count", -1)), solve_time=elapsed, ipopt_status=raw,
             lam_g=np.array(sol["lam_g"]).ravel(), lam_x=np.array(sol["lam_x"]).ravel())
+        stalled = cb.stalled
+        if stalled and not res.success and not stop.reason():
+            again = self.solve(x0, lbx, ubx, lbg, ubg, p, progress=progress, robust=True,
+                               first_iteration=first_iteration + res.iterations + 1)
+            note = (f"IPOPT's linear solves stalled (iteration {res.iterations} took {stalled[0]:.1f} s, "
+                    f"the median {1e3 * stalled[1]:.0f} ms); begun again with MUMPS's pivot tolerance "
+                    f"at 1e-8: ")
+            res = dataclasses.replace(again, iterations=res.iterations + again.iterations,
+                                      solve_time=res.solve_time + again.solve_time, note=note + again.note)
+        return res
 
 
 def solve_nlp(nlp: dict, x0, lbx, ubx, lbg, ubg, *, p=None, max_iter=3000, tol=1e-8,
