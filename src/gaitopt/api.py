@@ -108,8 +108,8 @@ def _built(problem: GaitProblem):
 # 36-395 iterations, those beyond ~150 no faster than cold (66-142 electrical, 104-620 positive
 # work) and sometimes to a dearer optimum (S 0.8 m, T 0.4 s: 497.5 W warm, 495.1 W cold); one
 # took 259 iterations and 94 s (IPOPT's restoration phase made MUMPS iterations 0.5-3 s each),
-# and an infeasible speed (S 1.6 m, T 0.4 s) ran 3000 iterations and 13.5 min, where the cold
-# solve said "infeasible" in 7 s.
+# and an infeasible speed (S 1.6 m, T 0.4 s) ran 3000 iterations and 13.5 min; with the budget
+# it ends "infeasible" after 41 s (the cold solve's stalled linear algebra: solvers/ipopt.py).
 WARM_BUDGET = 200
 
 

@@ -137,11 +137,12 @@ class _IterationCallback(cs.Callback):
 # An iteration that takes longer than STALL_MIN_S and STALL_FACTOR times the median one (after
 # STALL_AFTER iterations) is MUMPS's pathology in IPOPT's restoration phase: thousands of delayed
 # pivots, fronts of thousands of rows.  An infeasible gait (S 1.6 m, T 0.4 s) spent 55 of its
-# 69 s in 20 iterations of 0.5-4 s each (the median: 24 ms); S 2.0 m, T 0.4 s on a 20 + 4 mesh
-# 65 s.  The solve is then begun again with MUMPS's pivot tolerance at 1e-8 (``robust``), which
-# keeps the fronts small: 17 s and 3 s.  Not the default: it moves feasible solves between local
-# optima (positive work at S 0.8 m, T 0.4 s: 203.1 W against 181.7 W); the benchmark problems'
-# iterations are never near the threshold (28-40 ms each, every one of them).
+# 69 s in 20 iterations of 0.5-10 s each (the median: 24 ms); S 2.0 m, T 0.4 s on a 20 + 4 mesh
+# took 65 s.  The solve is then begun again with MUMPS's pivot tolerance at 1e-8 (``robust``),
+# which keeps the fronts small: 32 s and 10.5 s in all (the robust runs alone: 17 s and 3 s).
+# Not the default: it moves feasible solves between local optima (positive work at S 0.8 m,
+# T 0.4 s: 203.1 W against 181.7 W); the twelve grid problems never come near the threshold
+# and keep their iterates with the watch on.
 STALL_FACTOR, STALL_MIN_S, STALL_AFTER = 40.0, 1.0, 10
 
 

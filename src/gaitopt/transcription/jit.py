@@ -82,21 +82,26 @@ def compiled(functions: list[cs.Function], tag: str) -> list[cs.Function]:
         if missing:
             cache_dir().mkdir(parents=True, exist_ok=True)
             with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
-                jobs = []
-                for k in missing:
-                    src = Path(tmp) / f"{tag}_{k}.c"
-                    src.write_bytes(sources[k])
-                    out = Path(tmp) / libs[k].name
-                    jobs.append((k, out, subprocess.Popen([cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
-                                                          stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                                          text=True)))
-                errors = []
-                for k, out, job in jobs:
-                    _, err = job.communicate()
-                    if job.returncode != 0:
-                        errors.append(err.strip()[:300] or f"{cc} exited with status {job.returncode}")
-                    else:
-                        os.replace(out, libs[k])   # atomic: a concurrent run sees a whole library or none
+                jobs, errors = [], []
+                try:
+                    for k in missing:
+                        src = Path(tmp) / f"{tag}_{k}.c"
+                        src.write_bytes(sources[k])
+                        out = Path(tmp) / libs[k].name
+                        jobs.append((k, out, subprocess.Popen([cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
+                                                              stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                                              text=True)))
+                    for k, out, job in jobs:
+                        _, err = job.communicate()
+                        if job.returncode != 0:
+                            errors.append(err.strip()[:300] or f"{cc} exited with status {job.returncode}")
+                        else:
+                            os.replace(out, libs[k])   # atomic: a concurrent run sees a whole library or none
+                finally:                                # interrupted or failed to start: no compiler left behind
+                    for _, _, job in jobs:
+                        if job.poll() is None:
+                            job.kill()
+                            job.wait()
                 if errors:
                     raise RuntimeError(errors[0])
             diskcache.prune(cache_dir(), "*.so")
