@@ -210,3 +210,41 @@ def test_a_warm_start_at_an_infeasible_speed_ends_infeasible_not_at_the_iteratio
     b = s.solve(step_length=1.6, step_period=0.4, guess=a)
     assert b.status == "infeasible" and not b.ok
     assert "solved again from the built-in guess" in b.message
+
+
+def _coarse(**constraints):
+    base = C.Config()
+    return R(base, solver=R(base.solver, intervals_stance=20, intervals_flight=4),
+             constraints=R(base.constraints, **constraints))
+
+
+def test_settings_change_bounds_and_parameters_on_the_built_nlp():
+    """A torque limit (a bound) and the friction coefficient (an NLP parameter) changed per
+    solve give exactly what a Solver built with them gives."""
+    s = gaitopt.Solver(_coarse())
+    s.solve()
+    changed = s.solve(settings={"robot": {"knee": {"torque_limit": 200.0}}, "constraints": {"mu": 0.6}},
+                      guess="cold")
+    base = _coarse(mu=0.6)
+    fresh = gaitopt.Solver(R(base, robot=R(base.robot, knee=R(base.robot.knee, torque_limit=200.0)))).solve()
+    assert changed.status == fresh.status == "optimal"
+    assert changed.config.robot.knee.torque_limit == 200.0 and changed.config.constraints.mu == 0.6
+    assert changed.iterations == fresh.iterations
+    assert changed.objective == pytest.approx(fresh.objective, rel=1e-12)
+    assert max(abs(np.asarray(changed.raw["stance"]["tau"])[1])) <= 200.0 + 1e-6   # the knee's bound
+
+
+def test_settings_that_change_the_nlp_itself_are_refused_with_what_they_change():
+    from gaitopt.errors import ConfigError
+    s = gaitopt.Solver(_coarse())
+    for settings, what in (({"cost": {"name": "positive-work"}}, "objective and constraints"),
+                           ({"constraints": {"max_torque_rate": 2000.0}}, "constraint rows"),
+                           ({"robot": {"thigh": {"mass": 8.0}}}, "decision variables")):
+        with pytest.raises(ConfigError, match=what):
+            s.solve(settings=settings)
+    with pytest.raises(ConfigError, match="settings.solver"):
+        s.solve(settings={"solver": {"max_iter": 10}})
+    with pytest.raises(ConfigError, match="torque_limit"):
+        s.solve(settings={"robot": {"knee": {"torque_limit": -1.0}}})
+    with pytest.raises(ConfigError, match="settings"):
+        s.solve(settings=3)

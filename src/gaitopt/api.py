@@ -136,6 +136,8 @@ class Solver:
         from .transcription.collocation import build
 
         base_dir = Path(config).parent if isinstance(config, (str, os.PathLike)) else None
+        self._base_dir = base_dir
+        self._variants: dict[str, tuple] = {}       # settings (JSON) → (GaitProblem, Transcription)
         cfg = _config_of(config)
         _config.validate(cfg)
         if cfg.solver.name != "collocation":
@@ -159,12 +161,50 @@ class Solver:
     def mesh(self) -> dict:
         return self.transcription.mesh
 
-    def _start(self, problem: GaitProblem, guess):
-        """x0 (and multipliers for a warm start) for ``problem``."""
+    def _variant(self, settings: dict | None):
+        """The problem and transcription for ``settings`` laid over the Solver's config: the
+        same NLP functions (checked), other bounds or parameter values.  A change of the NLP
+        itself is a ConfigError that names what it changes."""
+        import json
+
+        from .transcription.collocation import build
+
+        if not settings:
+            return self.problem, self.transcription
+        base = self.problem.config
+        cfg = _config.with_settings(base, settings)
+        _config.validate(cfg)
+        if cfg.solver != base.solver:
+            raise ConfigError("settings.solver", "the solver's options are fixed when a Solver is built; "
+                              "make a new gaitopt.Solver for other ones")
+        key = json.dumps(_config.to_dict(cfg), sort_keys=True, default=repr)
+        if key not in self._variants:
+            problem = GaitProblem(cfg, self._base_dir)
+            # built uncompiled: only its bounds, parameters and layout are used, and a change that
+            # is refused below must not compile a library first
+            plain = GaitProblem(dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, jit=False)),
+                                self._base_dir)
+            with stage("transcription"):
+                tr = build(plain, mesh=self.transcription.mesh)
+            what = self.transcription.differs_from(tr, tr.parameter_values(problem))
+            if what is not None:
+                raise ConfigError("settings", f"{json.dumps(settings, default=repr)} changes {what} of the NLP, "
+                                  "which a built Solver keeps; only bounds and parameters can change "
+                                  "(torque, speed and joint limits, friction coefficient, swing height, Joule "
+                                  "coefficients, regularisation, step length and period): make a new "
+                                  "gaitopt.Solver for this one")
+            self._variants[key] = (problem, tr)
+            while len(self._variants) > 8:
+                self._variants.pop(next(iter(self._variants)))
+        return self._variants[key]
+
+    def _start(self, problem: GaitProblem, guess, tr=None):
+        """x0 (and multipliers for a warm start) for ``problem`` on ``tr`` (default: the
+        Solver's own transcription)."""
         from .transcription.guess import initial_guess
         from .transcription.warmstart import raw_on_mesh
 
-        tr = self.transcription
+        tr = tr or self.transcription
         if isinstance(guess, str):
             if guess != "cold":
                 raise ConfigError("guess", f"got {guess!r}; give a Solution, a raw dict, 'cold' or None")
@@ -182,14 +222,18 @@ class Solver:
         return tr.pack(raw_on_mesh(problem, raw, tr.mesh), problem), None, None
 
     def solve(self, step_length: float | None = None, step_period: float | None = None, *,
-              guess=None, progress: Progress | None = None) -> Solution:
+              guess=None, progress: Progress | None = None, settings: dict | None = None) -> Solution:
         """The optimal gait at ``step_length`` (m) and ``step_period`` (s) (unset: the
         config's).  ``guess``: None (the previous solve's solution with its multipliers,
-        or the built-in guess on the first solve), a Solution or raw dict, or "cold"."""
-        problem = self.problem.with_gait(step_length, step_period)
-        tr = self.transcription
+        or the built-in guess on the first solve), a Solution or raw dict, or "cold".
+        ``settings``: a table laid over the Solver's config for this solve, as in the TOML
+        file (``{"robot": {"knee": {"torque_limit": 200}}}``); it may change bounds and NLP
+        parameters only (limits, friction, swing height, Joule coefficients, regularisation),
+        which is checked: anything else is a ConfigError."""
+        base, tr = self._variant(settings)
+        problem = base.with_gait(step_length, step_period)
         with Stopper(problem.config.solver.max_time), timing.collect() as times:
-            x0, lam_x, lam_g = self._start(problem, guess)
+            x0, lam_x, lam_g = self._start(problem, guess, tr)
             p = tr.parameter_values(problem)
             lay, cons = tr.layout, tr.cons
             res = self._nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, lam_x0=lam_x, lam_g0=lam_g,
@@ -198,7 +242,7 @@ class Solver:
             if lam_g is not None and not res.success and res.status not in ("interrupted", "time-limit"):
                 note = (f"the warm start from the previous solution stopped after {res.iterations} "
                         f"iterations ({res.status}); solved again from the built-in guess: ")
-                x0, _, _ = self._start(problem, "cold")
+                x0, _, _ = self._start(problem, "cold", tr)
                 cold = self._nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, progress=progress,
                                        first_iteration=res.iterations + 1)   # after the warm ones
                 res = dataclasses.replace(cold, iterations=res.iterations + cold.iterations,

@@ -387,6 +387,19 @@ def _build_new(cls: Any, data: Any, path: str) -> Any:
     return cls(**{k: _coerce(f"{path}.{k}", v, hints[k]) for k, v in data.items()})
 
 
+def with_settings(cfg: Config, settings: dict) -> Config:
+    """``cfg`` with ``settings`` (a nested table as in the TOML file) laid over it, validated."""
+    if not isinstance(settings, dict):
+        raise ConfigError("settings", "expected a table of settings, e.g. {'robot': {'knee': {'torque_limit': 200}}}")
+
+    def merge(a: dict, b: dict) -> dict:
+        out = dict(a)
+        for k, v in b.items():
+            out[k] = merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+        return out
+    return from_dict(merge(to_dict(cfg), settings))
+
+
 def from_dict(data: dict) -> Config:
     """Build a validated Config from a plain dict (a parsed TOML file).  The
     ``preset`` key picks the base that the other keys override."""

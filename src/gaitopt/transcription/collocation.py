@@ -140,6 +140,38 @@ class Transcription:
     def nlp(self) -> dict:
         return {"x": self.x, "p": self.p, "f": self.objective, "g": self.g}
 
+    def differs_from(self, other: "Transcription", p: np.ndarray, seed: int = 0) -> str | None:
+        """What makes ``other`` a different NLP from this one (None: the same functions of x
+        and p, so one built IPOPT instance solves both, with ``other``'s bounds and
+        parameters).  Compared: the variables' layout, the constraint groups, and f, g, the
+        gradient, the Jacobian and the Lagrangian's Hessian at two random points near the
+        guess, at parameters ``p``.  Numerically, not by graph: the same dynamics loaded from
+        the model cache or built anew are equal functions but different graphs."""
+        la = [(b.name, b.shape, b.scale) for b in self.layout.blocks.values()]
+        lb = [(b.name, b.shape, b.scale) for b in other.layout.blocks.values()]
+        if la != lb:
+            return "the decision variables"
+        if self.cons.groups != other.cons.groups:
+            return "the constraint rows"
+        rng = np.random.default_rng(seed)
+        fg = [cs.Function("fg", [t.x, t.p], [t.objective, t.g]) for t in (self, other)]
+        for _ in range(2):
+            x = self.layout.guess * (1 + 0.01 * rng.standard_normal(self.layout.size)) \
+                + 0.01 * rng.standard_normal(self.layout.size)
+            lam = rng.standard_normal(self.cons.size)
+            pairs = [("the objective and constraints", fg[0](x, p), fg[1](x, p))]
+            for key, args in (("grad_f", (x, p)), ("jac_g", (x, p)), ("hess_lag", (x, p, 1.0, lam))):
+                pairs.append((f"the NLP's {key}", self.derivatives[key](*args), other.derivatives[key](*args)))
+            for what, ra, rb in pairs:
+                ra, rb = ([r] if isinstance(r, cs.DM) else list(r) for r in (ra, rb))
+                for u, v in zip(ra, rb):
+                    if u.sparsity() != v.sparsity():
+                        return what
+                    a, b = np.array(u.nonzeros()), np.array(v.nonzeros())
+                    if not np.allclose(a, b, rtol=1e-9, atol=1e-9 * max(1.0, float(np.abs(a).max(initial=0.0)))):
+                        return what
+        return None
+
     def parameter_values(self, problem: GaitProblem | None = None) -> np.ndarray:
         """p for ``problem`` (default: the one it was built for)."""
         return self.params.values(problem or self.problem)
