@@ -130,6 +130,11 @@ def main() -> None:
         lines.append(f"| S {S:.2f} m, warm from S 0.50 | {sol.status} | {sol.verified} | {sol.iterations} | "
                      f"{med:.2f} | {sol.timings['solver']:.2f} | {sol.costs['electrical']:.4g} |")
         print(lines[-1], flush=True)
+    # another actuator on the same NLP (a bound): knee torque limit 250 -> 200 N m, warm from the first
+    sol, med, _ = timed(lambda: solver.solve(guess=first, settings={"robot": {"knee": {"torque_limit": 200.0}}}), n)
+    lines.append(f"| knee torque limit 200 N m (settings=), warm from S 0.50 | {sol.status} | {sol.verified} | "
+                 f"{sol.iterations} | {med:.2f} | {sol.timings['solver']:.2f} | {sol.costs['electrical']:.4g} |")
+    print(lines[-1], flush=True)
     # a far jump: past the warm-start budget (api.WARM_BUDGET), solved again from the built-in guess
     sol, med, _ = timed(lambda: solver.solve(step_length=0.8, step_period=0.4, guess=first), 1)
     note = " (over the warm budget: solved again cold; 1 run)" if "solved again" in sol.message else " (1 run)"
