@@ -75,6 +75,33 @@ def test_any_config_is_a_config_or_one_line(d):
     C.validate(cfg)
 
 
+@pytest.fixture(scope="module")
+def coarse_solver():
+    import gaitopt
+    return gaitopt.Solver({"solver": {"intervals_stance": 8, "intervals_flight": 4}})
+
+
+class _Reached(Exception):
+    pass
+
+
+@settings(max_examples=60 * SCALE, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(configs())
+def test_any_settings_for_a_built_solver_are_accepted_or_one_line(coarse_solver, monkeypatch, d):
+    """Solver.solve(settings=...): refused with one line, or accepted and handed to IPOPT
+    (replaced here: the solve itself is not what is fuzzed)."""
+    def reached(*a, **k):
+        raise _Reached
+    monkeypatch.setattr(coarse_solver._nlp, "solve", reached)
+    try:
+        coarse_solver.solve(settings=d)
+    except ConfigError as exc:
+        assert "\n" not in str(exc) and len(str(exc)) <= 1000, str(exc)
+    except _Reached:
+        pass
+
+
 @given(st.lists(st.text(max_size=30), max_size=4))
 def test_any_set_option_parses_or_is_one_line(items):
     try:

@@ -11,7 +11,7 @@ from types import MappingProxyType
 from . import config as _config
 from . import timing
 from .config import Config
-from .errors import ConfigError
+from .errors import ConfigError, show
 from .methods import METHODS
 from .problem.gait import GaitProblem
 from .results.solution import Solution, build_solution
@@ -188,7 +188,7 @@ class Solver:
                 tr = build(plain, mesh=self.transcription.mesh)
             what = self.transcription.differs_from(tr, tr.parameter_values(problem))
             if what is not None:
-                raise ConfigError("settings", f"{json.dumps(settings, default=repr)} changes {what} of the NLP, "
+                raise ConfigError("settings", f"{show(settings)} changes {what} of the NLP, "
                                   "which a built Solver keeps; only bounds and parameters can change "
                                   "(torque, speed and joint limits, friction coefficient, swing height, Joule "
                                   "coefficients, regularisation, step length and period): make a new "
