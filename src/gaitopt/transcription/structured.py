@@ -221,6 +221,8 @@ class Structured:
             cols.append(np.array(c, int))
             vals.append(Jg.nz[:] if Jg.nnz() else cs.MX(0, 1))
         jac = _assemble(ng, nx, rows, cols, vals, duplicates=False)
+        # casadi's signature has g first; IPOPT's Jacobian callback discards it, so it is a
+        # structural zero here rather than a second evaluation of every row (0.4 ms a call)
         jac_g = cs.Function("nlp_jac_g", [x, p], [cs.MX(ng, 1), jac], ["x", "p"], ["g", "jac_g_x"])
         # ---- Hessian of the Lagrangian (upper triangle)
         lam_f, lam_g = cs.MX.sym("lam_f"), cs.MX.sym("lam_g", ng)
