@@ -15,7 +15,7 @@ from .errors import ConfigError, show
 from .methods import METHODS
 from .problem.gait import GaitProblem
 from .results.solution import Solution, build_solution
-from .solvers.ipopt import Progress, solve_nlp
+from .solvers.ipopt import Progress, after, solve_nlp
 from .solvers.stop import Stopper
 from .timing import stage
 
@@ -29,10 +29,10 @@ def _message(res, s) -> str:
     return res.note + msg
 
 
-def _collocation_solution(problem: GaitProblem, tr, res, p, note: str = "") -> Solution:
+def _collocation_solution(problem: GaitProblem, tr, res, p) -> Solution:
     s = problem.config.solver
     worst = tr.cons.worst(res.g)
-    msg = note + _message(res, s)
+    msg = _message(res, s)
     if not res.success:
         msg += f"; worst violated constraint: {worst[0]} ({worst[1]:.3g})"
     reg = problem.config.cost.regularization * tr.regularization_value(res.x, p)
@@ -204,7 +204,7 @@ class Solver:
         from .transcription.guess import initial_guess
         from .transcription.warmstart import raw_on_mesh
 
-        tr = tr or self.transcription
+        tr = self.transcription if tr is None else tr
         if isinstance(guess, str):
             if guess != "cold":
                 raise ConfigError("guess", f"got {guess!r}; give a Solution, a raw dict, 'cold' or None")
@@ -238,16 +238,14 @@ class Solver:
             lay, cons = tr.layout, tr.cons
             res = self._nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, lam_x0=lam_x, lam_g0=lam_g,
                                   progress=progress, budget=WARM_BUDGET if lam_g is not None else None)
-            note = ""
             if lam_g is not None and not res.success and res.status not in ("interrupted", "time-limit"):
-                note = (f"the warm start from the previous solution stopped after {res.iterations} "
-                        f"iterations ({res.status}); solved again from the built-in guess: ")
                 x0, _, _ = self._start(problem, "cold", tr)
                 cold = self._nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, progress=progress,
                                        first_iteration=res.iterations + 1)   # after the warm ones
-                res = dataclasses.replace(cold, iterations=res.iterations + cold.iterations,
-                                          solve_time=res.solve_time + cold.solve_time)
-            sol = _collocation_solution(problem, tr, res, p, note)
+                res = after(res, cold, f"the warm start from the previous solution stopped after "
+                                       f"{res.iterations} iterations ({res.status}); solved again from the "
+                                       "built-in guess: ")
+            sol = _collocation_solution(problem, tr, res, p)
         sol = dataclasses.replace(sol, timings=MappingProxyType(dict(times)))
         self._last = (sol, res)
         key = id(sol)

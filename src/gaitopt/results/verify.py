@@ -137,7 +137,7 @@ def _rhs_one(dyn, contact, compiled: bool = False):
         a = cs.solve(M, r)
     fn = cs.Function("verify_rhs", [x, fixed, s], [hk * cs.vertcat(v, a)], dict(cse=True))
     if compiled:
-        # the verifier's 2 200 right-hand-side calls: 0.12 s in the SX virtual machine
+        # the verifier's 2 200 right-hand-side calls: 0.19 s in the SX virtual machine, 0.12 s compiled
         from ..transcription.jit import compiled as compile_functions
         fn = compile_functions([fn], "gaitopt_verify")[0]
     cache[contact, compiled] = fn

@@ -52,6 +52,13 @@ class NlpResult:
     note: str = ""               # what was done besides one plain IPOPT run (a retry), if anything
 
 
+def after(first: NlpResult, second: NlpResult, note: str) -> NlpResult:
+    """``second``, a run begun after ``first`` was abandoned: the iterations and time of both,
+    and ``note`` (why, what was done) ahead of ``second``'s own."""
+    return dataclasses.replace(second, iterations=first.iterations + second.iterations,
+                               solve_time=first.solve_time + second.solve_time, note=note + second.note)
+
+
 class _IterationCallback(cs.Callback):
     """Called by IPOPT every iteration: forwards it to ``progress`` (if any) and
     asks IPOPT to stop (returns 1) when a stop was requested (solvers/stop.py), or when
@@ -81,9 +88,9 @@ class _IterationCallback(cs.Callback):
     def _stall(self) -> tuple[float, float] | None:
         """(the last iteration's seconds, the median's) if it took longer than STALL_MIN_S and
         STALL_FACTOR times the median of the iterations so far (after STALL_AFTER of them)."""
-        steps = np.diff(self.stamps)
-        if not self.watch or len(steps) <= STALL_AFTER:
+        if not self.watch or len(self.stamps) <= STALL_AFTER + 1:
             return None
+        steps = np.diff(self.stamps)
         last, median = float(steps[-1]), float(np.median(steps[:-1]))
         return (last, median) if last > max(STALL_MIN_S, STALL_FACTOR * median) else None
 
@@ -282,11 +289,9 @@ class NlpSolver:
         if stalled and not res.success and not stop.reason():
             again = self.solve(x0, lbx, ubx, lbg, ubg, p, progress=progress, robust=True,
                                first_iteration=first_iteration + res.iterations + 1)
-            note = (f"IPOPT's linear solves stalled (iteration {res.iterations} took {stalled[0]:.1f} s, "
-                    f"the median {1e3 * stalled[1]:.0f} ms); begun again with MUMPS's pivot tolerance "
-                    f"at 1e-8: ")
-            res = dataclasses.replace(again, iterations=res.iterations + again.iterations,
-                                      solve_time=res.solve_time + again.solve_time, note=note + again.note)
+            res = after(res, again, f"IPOPT's linear solves stalled (iteration {res.iterations} took "
+                                    f"{stalled[0]:.1f} s, the median {1e3 * stalled[1]:.0f} ms); begun again "
+                                    "with MUMPS's pivot tolerance at 1e-8: ")
         return res
 
 
