@@ -214,3 +214,67 @@ def test_the_verifier_compiled_gives_the_same_figures(default_solution):
     assert figs[0].keys() == figs[1].keys()
     for k in figs[0]:
         assert figs[1][k] == pytest.approx(figs[0][k], rel=1e-12, abs=1e-15), k
+
+
+def test_the_verifier_compile_begins_before_the_solve_and_verify_collects_it(tmp_path, monkeypatch):
+    """results.verify.prepare starts the verifier's compile in the background (it runs beside
+    IPOPT on a model's first solve); the right-hand side verify then uses is the compiled one."""
+    from gaitopt.results import verify as V
+    from gaitopt.transcription import jit
+    if jit.compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
+    problem = GaitProblem(_small(True))
+    monkeypatch.setitem(problem.dyn.__dict__, "_verify_rhs", {})
+    V.prepare(problem)
+    begun = problem.dyn.__dict__["_verify_rhs"]
+    assert len(begun) == 2 and all(isinstance(c, jit.Compile) for c in begun.values())   # stance, flight
+    for contact, _ in list(begun):
+        fn = V._rhs_one(problem.dyn, contact, True)
+        assert fn.class_name() == "External"
+        sx = V._rhs_one(problem.dyn, contact, False)
+        args = [np.linspace(0.1, 0.9, sx.size1_in(i)) for i in range(sx.n_in())]
+        assert np.allclose(np.array(fn(*args)), np.array(sx(*args)), rtol=1e-12, atol=1e-12)
+    assert len(list((tmp_path / "jit").glob("gaitopt_verify_*.so"))) == 2
+    assert [p for p in (tmp_path / "jit").iterdir() if p.is_dir()] == []    # no compile folder left
+
+
+def test_a_compile_never_collected_leaves_no_compiler_running_and_no_folder(tmp_path, monkeypatch):
+    import gc
+
+    from gaitopt.transcription import jit
+    monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
+    slow = tmp_path / "slowcc"
+    slow.write_text("#!/bin/sh\nsleep 30\n")
+    slow.chmod(0o755)
+    monkeypatch.setattr(jit, "compiler", lambda: str(slow))
+    x = cs.SX.sym("x", 2)
+    c = jit.Compile([cs.Function("f_never", [x], [cs.sin(x)])], "gaitopt_test")
+    jobs = [job for _, _, job in c._jobs]
+    assert jobs and all(job.poll() is None for job in jobs)
+    assert [p for p in (tmp_path / "jit").iterdir() if p.is_dir()]
+    del c
+    gc.collect()
+    assert all(job.poll() is not None for job in jobs)          # killed, not waited for
+    assert [p for p in (tmp_path / "jit").iterdir() if p.is_dir()] == []
+    assert not list((tmp_path / "jit").glob("*.so"))
+
+
+def test_an_interrupt_while_waiting_for_the_compiler_kills_it(tmp_path, monkeypatch):
+    from gaitopt.transcription import jit
+    monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
+    slow = tmp_path / "slowcc"
+    slow.write_text("#!/bin/sh\nsleep 30\n")
+    slow.chmod(0o755)
+    monkeypatch.setattr(jit, "compiler", lambda: str(slow))
+    x = cs.SX.sym("x", 2)
+    c = jit.Compile([cs.Function("f_interrupted", [x], [cs.cos(x)])], "gaitopt_test")
+    job = c._jobs[0][2]
+
+    def ctrl_c(*a, **k):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(job, "communicate", ctrl_c)
+    with pytest.raises(KeyboardInterrupt):
+        c.result()
+    assert job.poll() is not None
+    assert [p for p in (tmp_path / "jit").iterdir() if p.is_dir()] == []

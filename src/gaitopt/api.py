@@ -15,6 +15,7 @@ from .errors import ConfigError, show
 from .methods import METHODS
 from .problem.gait import GaitProblem
 from .results.solution import Solution, build_solution
+from .results.verify import prepare as prepare_verification
 from .solvers.ipopt import Progress, after, solve_nlp
 from .solvers.stop import Stopper
 from .timing import stage
@@ -59,6 +60,7 @@ def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
         nlp, x0 = None, tr.layout.guess
     lay, cons = tr.layout, tr.cons
     p = tr.parameter_values(problem)
+    prepare_verification(problem)            # a first run's verifier compile, beside IPOPT
     if nlp is None:
         res = solve_nlp(tr.nlp(), x0, lay.lb, lay.ub, cons.lb, cons.ub, p=p, max_iter=s.max_iter,
                         tol=s.tol, linear_solver=s.linear_solver, progress=progress, derivatives=tr.derivatives,
@@ -235,6 +237,7 @@ class Solver:
         with Stopper(problem.config.solver.max_time), timing.collect() as times:
             x0, lam_x, lam_g = self._start(problem, guess, tr)
             p = tr.parameter_values(problem)
+            prepare_verification(problem)
             lay, cons = tr.layout, tr.cons
             res = self._nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, lam_x0=lam_x, lam_g0=lam_g,
                                   progress=progress, budget=WARM_BUDGET if lam_g is not None else None)

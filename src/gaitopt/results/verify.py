@@ -110,16 +110,31 @@ def phase_defects(problem: GaitProblem, ph: dict, contact, t0: float, duration: 
     return out
 
 
-def _rhs_one(dyn, contact, compiled: bool = False):
+def prepare(problem: GaitProblem) -> None:
+    """Begins compiling the verifier's right-hand sides (``solver.jit``) in the background,
+    so that on a model's first solve the compiler runs beside IPOPT, which uses one core
+    (0.19 s of the default problem's first CLI run); :func:`verify` collects them."""
+    if problem.config.solver.jit:
+        for contact in dict.fromkeys(ph.contact for ph in problem.phases):
+            _rhs_one(problem.dyn, contact, True, wait=False)
+
+
+def _rhs_one(dyn, contact, compiled: bool = False, wait: bool = True):
     """dx/ds of a state x = [q; v] (mapped over stacked columns by the caller) at the normalised time ``s``
     of their intervals: h_k·[v; a(q, v, τ_k(s))], τ_k the interval's quadratic torque
     interpolant through its knots and centre (u0, um, u1), a from eq. (8) in flight and
     eq. (6) in stance, ``[M −Jᵀ; J 0][a; f] = [Bτ − h; −J̇v]`` solved by the Schur complement
     on M.  ``fixed`` stacks the interval's u0, um, u1 and h_k.  Built once per model and
-    contact (kept on the model)."""
+    contact (kept on the model).  ``wait`` false: a compile begun (jit.Compile) may be
+    returned instead (:func:`prepare`)."""
+    from ..transcription.jit import Compile
+
     cache = dyn.__dict__.setdefault("_verify_rhs", {})
     if (contact, compiled) in cache:
-        return cache[contact, compiled]
+        got = cache[contact, compiled]
+        if wait and isinstance(got, Compile):
+            got = cache[contact, compiled] = got.result()[0]
+        return got
     nq, nj = dyn.nq, dyn.n_joints
     x, fixed, s = cs.SX.sym("x", 2 * nq), cs.SX.sym("fixed", 3 * nj + 1), cs.SX.sym("s")
     u0, um, u1, hk = fixed[:nj], fixed[nj:2 * nj], fixed[2 * nj:3 * nj], fixed[3 * nj]
@@ -138,8 +153,8 @@ def _rhs_one(dyn, contact, compiled: bool = False):
     fn = cs.Function("verify_rhs", [x, fixed, s], [hk * cs.vertcat(v, a)], dict(cse=True))
     if compiled:
         # the verifier's 2 200 right-hand-side calls: 0.19 s in the SX virtual machine, 0.12 s compiled
-        from ..transcription.jit import compiled as compile_functions
-        fn = compile_functions([fn], "gaitopt_verify")[0]
+        cache[contact, compiled] = Compile([fn], "gaitopt_verify")
+        return _rhs_one(dyn, contact, compiled, wait)
     cache[contact, compiled] = fn
     return fn
 

@@ -25,6 +25,7 @@ import shutil
 import subprocess
 import tempfile
 import warnings
+import weakref
 from pathlib import Path
 
 import casadi as cs
@@ -58,56 +59,96 @@ def compiled(functions: list[cs.Function], tag: str) -> list[cs.Function]:
     before); the functions themselves, with a warning, when they cannot be.  The code is
     split into one part per core (at most 4), compiled in parallel: 0.56 s instead of 1.15 s
     for the default problem on 2 cores."""
-    cc = compiler()
-    if cc is None:
-        warnings.warn("solver.jit: no C compiler (gcc or cc) on PATH; using casadi's SX functions "
-                      "(same numbers, slower; install gcc or set solver.jit = false)", RuntimeWarning,
-                      stacklevel=2)
-        return functions
-    parts = _parts(functions, max(1, min(len(functions), os.cpu_count() or 1, 4)))
-    sources = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for k, part in enumerate(parts):
-            gen = cs.CodeGenerator(f"{tag}_{k}.c", {"with_header": False})
-            for i in part:
-                gen.add(functions[i])
-            sources.append(Path(gen.generate(tmp + os.sep)).read_bytes())
-    key = hashlib.sha256(b"".join(sources) + cs.__version__.encode() + " ".join(CFLAGS).encode()).hexdigest()[:20]
-    libs = [cache_dir() / f"{tag}_{key}_{k}of{len(parts)}.so" for k in range(len(parts))]
-    try:
-        missing = [k for k, lib in enumerate(libs) if not lib.exists()]
-        for k, lib in enumerate(libs):
-            if k not in missing:
-                os.utime(lib)                   # recently used: kept by diskcache.prune
-        if missing:
-            cache_dir().mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
-                jobs, errors = [], []
-                try:
-                    for k in missing:
-                        src = Path(tmp) / f"{tag}_{k}.c"
-                        src.write_bytes(sources[k])
-                        out = Path(tmp) / libs[k].name
-                        jobs.append((k, out, subprocess.Popen([cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
-                                                              stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                                              text=True)))
-                    for k, out, job in jobs:
-                        _, err = job.communicate()
-                        if job.returncode != 0:
-                            errors.append(err.strip()[:300] or f"{cc} exited with status {job.returncode}")
-                        else:
-                            os.replace(out, libs[k])   # atomic: a concurrent run sees a whole library or none
-                finally:                                # interrupted or failed to start: no compiler left behind
-                    for _, _, job in jobs:
-                        if job.poll() is None:
-                            job.kill()
-                            job.wait()
+    return Compile(functions, tag).result()
+
+
+class Compile:
+    """A compile begun now (the compiler runs in the background) and collected by
+    :meth:`result`, which waits for it: what runs meanwhile (a solve, on one core) hides it.
+    A compile never collected, or interrupted while collected, has its compiler processes
+    killed and its temporary folder removed."""
+
+    def __init__(self, functions: list[cs.Function], tag: str):
+        self.functions, self.tag = functions, tag
+        self._result: list[cs.Function] | None = None
+        self._problem: str | None = None             # why it falls back to the SX functions
+        self._left = {"jobs": [], "tmp": None}       # what _abandon cleans up
+        self._jobs = self._left["jobs"]
+        self._finish = weakref.finalize(self, _abandon, self._left)
+        cc = compiler()
+        if cc is None:
+            self._problem = "no compiler"
+            return
+        parts = _parts(functions, max(1, min(len(functions), os.cpu_count() or 1, 4)))
+        sources = []
+        with tempfile.TemporaryDirectory() as tmp:
+            for k, part in enumerate(parts):
+                gen = cs.CodeGenerator(f"{tag}_{k}.c", {"with_header": False})
+                for i in part:
+                    gen.add(functions[i])
+                sources.append(Path(gen.generate(tmp + os.sep)).read_bytes())
+        key = hashlib.sha256(b"".join(sources) + cs.__version__.encode() + " ".join(CFLAGS).encode()).hexdigest()[:20]
+        self._libs = [cache_dir() / f"{tag}_{key}_{k}of{len(parts)}.so" for k in range(len(parts))]
+        self._where = {i: self._libs[k] for k, part in enumerate(parts) for i in part}
+        try:
+            missing = [k for k, lib in enumerate(self._libs) if not lib.exists()]
+            for k, lib in enumerate(self._libs):
+                if k not in missing:
+                    os.utime(lib)                   # recently used: kept by diskcache.prune
+            if missing:
+                cache_dir().mkdir(parents=True, exist_ok=True)
+                tmp = self._left["tmp"] = tempfile.mkdtemp(dir=cache_dir())
+                for k in missing:
+                    src = Path(tmp) / f"{tag}_{k}.c"
+                    src.write_bytes(sources[k])
+                    out = Path(tmp) / self._libs[k].name
+                    self._jobs.append((k, out, subprocess.Popen([cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
+                                                                stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                                                text=True)))
+        except OSError as exc:                      # failed to start: no compiler left behind
+            self._problem = str(exc)
+            self._finish()
+
+    def result(self) -> list[cs.Function]:
+        """The compiled functions (waiting for the compiler if it still runs), or the
+        functions themselves with a warning when they could not be compiled."""
+        if self._result is not None:
+            return self._result
+        try:
+            if self._problem is None:
+                errors = []
+                for k, out, job in self._jobs:
+                    _, err = job.communicate()
+                    if job.returncode != 0:
+                        errors.append(err.strip()[:300] or f"{job.args[0]} exited with status {job.returncode}")
+                    else:
+                        os.replace(out, self._libs[k])   # atomic: a concurrent run sees a whole library or none
                 if errors:
                     raise RuntimeError(errors[0])
-            diskcache.prune(cache_dir(), "*.so")
-        where = {i: libs[k] for k, part in enumerate(parts) for i in part}
-        return [cs.external(f.name(), str(where[i])) for i, f in enumerate(functions)]
-    except (OSError, RuntimeError) as exc:
-        warnings.warn(f"solver.jit: compiling {tag} failed ({exc}); using casadi's SX functions "
-                      "(same numbers, slower)", RuntimeWarning, stacklevel=2)
-        return functions
+                if self._jobs:
+                    diskcache.prune(cache_dir(), "*.so")
+                self._result = [cs.external(f.name(), str(self._where[i])) for i, f in enumerate(self.functions)]
+        except (OSError, RuntimeError) as exc:
+            self._problem = str(exc)
+        finally:                                    # interrupted or failed: no compiler left behind
+            self._finish()
+        if self._result is None:
+            if self._problem == "no compiler":
+                warnings.warn("solver.jit: no C compiler (gcc or cc) on PATH; using casadi's SX functions "
+                              "(same numbers, slower; install gcc or set solver.jit = false)", RuntimeWarning,
+                              stacklevel=3)
+            else:
+                warnings.warn(f"solver.jit: compiling {self.tag} failed ({self._problem}); using casadi's SX "
+                              "functions (same numbers, slower)", RuntimeWarning, stacklevel=3)
+            self._result = self.functions
+        return self._result
+
+
+def _abandon(left: dict) -> None:
+    """Kills the compile's jobs still running and removes its temporary folder."""
+    for _, _, job in left["jobs"]:
+        if job.poll() is None:
+            job.kill()
+            job.wait()
+    if left["tmp"] is not None:
+        shutil.rmtree(left["tmp"], ignore_errors=True)
