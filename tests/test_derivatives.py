@@ -239,9 +239,8 @@ def test_the_verifier_compile_begins_before_the_solve_and_verify_collects_it(tmp
     assert [p for p in (tmp_path / "jit").iterdir() if p.is_dir()] == []    # no compile folder left
 
 
-def test_a_compile_never_collected_leaves_no_compiler_running_and_no_folder(tmp_path, monkeypatch):
-    import gc
-
+def _slow_compile(tmp_path, monkeypatch, name: str):
+    """A jit.Compile whose "compiler" sleeps for 30 s."""
     from gaitopt.transcription import jit
     monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
     slow = tmp_path / "slowcc"
@@ -249,7 +248,13 @@ def test_a_compile_never_collected_leaves_no_compiler_running_and_no_folder(tmp_
     slow.chmod(0o755)
     monkeypatch.setattr(jit, "compiler", lambda: str(slow))
     x = cs.SX.sym("x", 2)
-    c = jit.Compile([cs.Function("f_never", [x], [cs.sin(x)])], "gaitopt_test")
+    return jit.Compile([cs.Function(name, [x], [cs.sin(x)])], "gaitopt_test")
+
+
+def test_a_compile_never_collected_leaves_no_compiler_running_and_no_folder(tmp_path, monkeypatch):
+    import gc
+
+    c = _slow_compile(tmp_path, monkeypatch, "f_never")
     jobs = [job for _, _, job in c._jobs]
     assert jobs and all(job.poll() is None for job in jobs)
     assert [p for p in (tmp_path / "jit").iterdir() if p.is_dir()]
@@ -261,14 +266,7 @@ def test_a_compile_never_collected_leaves_no_compiler_running_and_no_folder(tmp_
 
 
 def test_an_interrupt_while_waiting_for_the_compiler_kills_it(tmp_path, monkeypatch):
-    from gaitopt.transcription import jit
-    monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
-    slow = tmp_path / "slowcc"
-    slow.write_text("#!/bin/sh\nsleep 30\n")
-    slow.chmod(0o755)
-    monkeypatch.setattr(jit, "compiler", lambda: str(slow))
-    x = cs.SX.sym("x", 2)
-    c = jit.Compile([cs.Function("f_interrupted", [x], [cs.cos(x)])], "gaitopt_test")
+    c = _slow_compile(tmp_path, monkeypatch, "f_interrupted")
     job = c._jobs[0][2]
 
     def ctrl_c(*a, **k):
