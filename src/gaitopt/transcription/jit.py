@@ -24,6 +24,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import threading
 import warnings
 import weakref
 from pathlib import Path
@@ -75,6 +76,7 @@ class Compile:
         self._left = {"jobs": [], "tmp": None}       # what _abandon cleans up
         self._jobs = self._left["jobs"]
         self._finish = weakref.finalize(self, _abandon, self._left)
+        self._lock = threading.Lock()                # one waiter per compile (models are shared)
         cc = compiler()
         if cc is None:
             self._problem = "no compiler"
@@ -112,6 +114,10 @@ class Compile:
     def result(self) -> list[cs.Function]:
         """The compiled functions (waiting for the compiler if it still runs), or the
         functions themselves with a warning when they could not be compiled."""
+        with self._lock:
+            return self._collect()
+
+    def _collect(self) -> list[cs.Function]:
         if self._result is not None:
             return self._result
         try:
