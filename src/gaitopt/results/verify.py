@@ -151,12 +151,10 @@ def _rhs_one(dyn, contact, compiled: bool = False, wait: bool = True):
     else:
         a = cs.solve(M, r)
     fn = cs.Function("verify_rhs", [x, fixed, s], [hk * cs.vertcat(v, a)], dict(cse=True))
-    if compiled:
-        # the verifier's 2 200 right-hand-side calls: 0.19 s in the SX virtual machine, 0.12 s compiled
-        cache[contact, compiled] = Compile([fn], "gaitopt_verify")
-        return _rhs_one(dyn, contact, compiled, wait)
-    cache[contact, compiled] = fn
-    return fn
+    # compiled: the verifier's 2 200 right-hand-side calls take 0.12 s instead of 0.19 s in the SX
+    # virtual machine
+    cache[contact, compiled] = Compile([fn], "gaitopt_verify") if compiled else fn
+    return _rhs_one(dyn, contact, compiled, wait)
 
 
 def verify(problem: GaitProblem, raw: dict) -> dict:
