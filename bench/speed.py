@@ -166,38 +166,50 @@ def _write(lines, a, sections) -> None:
                   f"`solver.jit` on with its library cached): {med:.2f} s.", ""]
 
     # compiled derivatives (solver.jit): CLI cold process with an empty and a filled library cache,
-    # and the warm-process solve
+    # and the warm-process solve; one row per compiler found (CC=...), the empty-cache runs interleaved
     if "jit" in sections:
+        import shutil
         exe = Path(sys.executable).with_name("gaitopt")
+        variants = [("false", None)] + [("true", cc) for cc in ("tcc", "gcc") if shutil.which(cc)]
         rows = []
         with tempfile.TemporaryDirectory() as tmp:
-            env = dict(os.environ, GAITOPT_CACHE=f"{tmp}/cache")
-            for jit in ("false", "true"):
-                def cli(i=[0], jit=jit, fresh=False):
-                    i[0] += 1
-                    if fresh:
-                        subprocess.run(["rm", "-rf", f"{tmp}/cache"], check=False)
-                    subprocess.run([str(exe), "solve", "--quiet", "--set", f"solver.jit={jit}", "--out",
-                                    f"{tmp}/run{i[0]}"], check=False, env=env,
-                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-                if jit == "true":
-                    _, cold, _ = timed(lambda: cli(fresh=True), n)
-                _, warm, _ = timed(cli, n)
+            def cli(jit, cc, fresh=False, i=[0]):
+                i[0] += 1
+                cache = f"{tmp}/cache_{jit}_{cc}"
+                if fresh:
+                    shutil.rmtree(cache, ignore_errors=True)
+                env = dict(os.environ, GAITOPT_CACHE=cache, **({"CC": cc} if cc else {}))
+                t0 = time.perf_counter()
+                subprocess.run([str(exe), "solve", "--quiet", "--set", f"solver.jit={jit}", "--out",
+                                f"{tmp}/run{i[0]}"], check=False, env=env,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                return time.perf_counter() - t0
+            cold = {v: [] for v in variants if v[1]}
+            for _ in range(n):                  # A/B: the compilers alternate, run by run
+                for v in cold:
+                    cold[v].append(cli(*v, fresh=True))
+            for jit, cc in variants:
+                _, warm, _ = timed(lambda: cli(jit, cc), n)
                 cfg = R(base, solver=R(base.solver, jit=jit == "true"))
-                saved = os.environ.get("GAITOPT_CACHE")
-                os.environ["GAITOPT_CACHE"] = f"{tmp}/cache"
+                saved = {k: os.environ.get(k) for k in ("GAITOPT_CACHE", "CC")}
+                os.environ["GAITOPT_CACHE"] = f"{tmp}/cache_{jit}_{cc}"
+                if cc:
+                    os.environ["CC"] = cc
                 sol, med, _ = timed(lambda cfg=cfg: gaitopt.solve(cfg), n)
-                if saved is None:       # later sections use the user's cache, not this deleted folder
-                    os.environ.pop("GAITOPT_CACHE")
-                else:
-                    os.environ["GAITOPT_CACHE"] = saved
-                rows.append(f"| {jit} | {f'{cold:.2f}' if jit == 'true' else '–'} | {warm:.2f} | {med:.2f} | "
+                for k, v in saved.items():  # later sections use the user's cache, not this deleted folder
+                    if v is None:
+                        os.environ.pop(k, None)
+                    else:
+                        os.environ[k] = v
+                first = f"{statistics.median(cold[jit, cc]):.2f}" if cc else "–"
+                rows.append(f"| {jit} | {cc or '–'} | {first} | {warm:.2f} | {med:.2f} | "
                             f"{sol.iterations} | {1e3 * per_iteration(sol):.1f} | {sol.costs['electrical']:.4g} |")
                 print(rows[-1], flush=True)
-        lines += ["", "Compiled derivatives (`solver.jit`, on by default since the fifth session), default "
-                  "problem:", "",
-                  "| jit | CLI cold, empty library cache [s] | CLI cold, cache filled [s] | warm process [s] | "
-                  "iterations | ms / iteration | cost |", "|---|---|---|---|---|---|---|"] + rows + [""]
+        lines += ["", "Compiled derivatives (`solver.jit`, on by default since the fifth session; tcc preferred "
+                  "since the eighth), default problem (empty-cache runs alternate between the compilers):", "",
+                  "| jit | compiler | CLI cold, empty library cache [s] | CLI cold, cache filled [s] | "
+                  "warm process [s] | iterations | ms / iteration | cost |",
+                  "|---|---|---|---|---|---|---|---|"] + rows + [""]
 
     # scaling
     if "scaling" in sections:

@@ -92,13 +92,15 @@ def test_structured_derivatives_equal_casadi_ad_of_the_whole_graph(nlp):
     assert np.allclose(H, Ha, rtol=1e-12, atol=1e-10 * np.abs(Ha).max())
 
 
-def test_compiled_derivatives_give_the_same_numbers(tmp_path, monkeypatch):
+@pytest.mark.parametrize("cc", ["tcc", "gcc"])
+def test_compiled_derivatives_give_the_same_numbers(tmp_path, monkeypatch, cc):
     """solver.jit: the pieces' functions and derivatives compiled to C (cached on disk) give
-    the same f, g, gradient, Jacobian and Hessian as the SX ones."""
-    from gaitopt.transcription.jit import compiler
-    if compiler() is None:
-        pytest.skip("no C compiler")
+    the same f, g, gradient, Jacobian and Hessian as the SX ones, with either compiler."""
+    import shutil
+    if shutil.which(cc) is None:
+        pytest.skip(f"no {cc}")
     monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
+    monkeypatch.setenv("CC", cc)
     base = C.Config()
     cfgs = [dataclasses.replace(base, solver=dataclasses.replace(base.solver, intervals_stance=6,
                                                                  intervals_flight=4, jit=j)) for j in (False, True)]
@@ -134,7 +136,7 @@ def test_jit_is_on_by_default():
 def test_without_a_compiler_jit_warns_and_uses_the_sx_functions(tmp_path, monkeypatch):
     from gaitopt.transcription import jit
     monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
-    monkeypatch.setattr(jit, "compiler", lambda: None)
+    monkeypatch.setattr(jit, "compilers", lambda: [])
     with pytest.warns(RuntimeWarning, match="no C compiler"):
         tr = build(GaitProblem(_small(True)))
     assert not (tmp_path / "jit").exists()
@@ -147,11 +149,43 @@ def test_without_a_compiler_jit_warns_and_uses_the_sx_functions(tmp_path, monkey
 def test_a_failing_compile_warns_and_uses_the_sx_functions(tmp_path, monkeypatch):
     from gaitopt.transcription import jit
     monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
-    monkeypatch.setattr(jit, "compiler", lambda: "false")       # a "compiler" that always fails
+    monkeypatch.setattr(jit, "compilers", lambda: ["false"])    # a "compiler" that always fails
     with pytest.warns(RuntimeWarning, match="compiling gaitopt_pieces failed"):
         tr = build(GaitProblem(_small(True)))
     assert not list((tmp_path / "jit").glob("*.so"))
     assert tr.derivatives["hess_lag"].name() == "nlp_hess_l"
+
+
+def test_a_compiler_that_fails_hands_the_code_to_the_next_without_a_warning(tmp_path, monkeypatch):
+    """tcc first (fastest to compile), gcc when tcc fails: compiled all the same, no warning."""
+    import warnings
+
+    from gaitopt.transcription import jit
+    real = jit.compiler()
+    if real is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
+    monkeypatch.setattr(jit, "compilers", lambda: ["false", real])
+    x = cs.SX.sym("x", 2)
+    f = cs.Function("f_fallback", [x], [cs.sin(x) * x[0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        (g,) = jit.compiled([f], "gaitopt_test")
+    assert g.class_name() == "External"
+    assert np.allclose(np.array(g([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-14)
+    assert len(list((tmp_path / "jit").glob("*.so"))) == 1
+    assert [p for p in (tmp_path / "jit").iterdir() if p.is_dir()] == []
+
+
+def test_the_compilers_tried_are_cc_alone_or_tcc_then_gcc(monkeypatch):
+    from gaitopt.transcription import jit
+    monkeypatch.setattr(jit.shutil, "which", lambda name: f"/usr/bin/{name}")
+    monkeypatch.delenv("CC", raising=False)
+    assert jit.compilers() == ["/usr/bin/tcc", "/usr/bin/gcc"]
+    monkeypatch.setenv("CC", "clang")
+    assert jit.compilers() == ["/usr/bin/clang"]
+    monkeypatch.setattr(jit.shutil, "which", lambda name: None)
+    assert jit.compilers() == [] and jit.compiler() is None
 
 
 def test_the_code_is_split_into_balanced_parts_each_function_once():
@@ -246,7 +280,7 @@ def _slow_compile(tmp_path, monkeypatch, name: str):
     slow = tmp_path / "slowcc"
     slow.write_text("#!/bin/sh\nsleep 30\n")
     slow.chmod(0o755)
-    monkeypatch.setattr(jit, "compiler", lambda: str(slow))
+    monkeypatch.setattr(jit, "compilers", lambda: [str(slow)])
     x = cs.SX.sym("x", 2)
     return jit.Compile([cs.Function(name, [x], [cs.sin(x)])], "gaitopt_test")
 

@@ -10,12 +10,19 @@ the newest ``diskcache.KEEP`` are kept.  Without a compiler, or when compiling f
 warning says so and the SX functions are used: the numbers are the same either
 way, only the speed differs.
 
-``-O0``, not ``-O1``, measured on the default problem (750 kB of C, 2 cores):
-the compile takes 1.15 s instead of 3.3 s (0.56 and 1.65 s in two parallel parts),
-and the stance dynamics' Hessian over its 121 points 1.0 ms instead of 0.6–0.8 ms
-(6.2 ms in the SX virtual machine); over a whole default solve ``-O1`` would save
-0.1 s of 2.9 (function evaluations 0.30 -> 0.19 s).  A first solve of a new robot or
-constraint set pays the compile; every later one loads the cached libraries.
+The compiler: ``$CC`` when set; otherwise tcc when it is installed, then gcc (or cc).
+tcc compiles the default problem's 750 kB of C in 0.02 s where gcc takes 0.56 s (two
+parallel parts on 2 cores), and its code is as fast as gcc's ``-O0``: the default solve
+took 97 iterations with either, the same iterates, 2.97 against 3.02 s warm (interleaved,
+median of 4).  A robot's first CLI run so goes from 4.3 to 3.8 s.  When tcc fails on some
+code, gcc compiles it instead (no warning: the numbers and the speed are the same).
+
+gcc at ``-O0``, not ``-O1``, measured on the default problem: the compile takes 1.15 s
+instead of 3.3 s (0.56 and 1.65 s in two parallel parts), and the stance dynamics' Hessian
+over its 121 points 1.0 ms instead of 0.6–0.8 ms (6.2 ms in the SX virtual machine); over a
+whole default solve ``-O1`` would save 0.1 s of 2.9 (function evaluations 0.30 -> 0.19 s).
+A first solve of a new robot or constraint set pays the compile; every later one loads the
+cached libraries.
 """
 from __future__ import annotations
 
@@ -40,8 +47,20 @@ def cache_dir() -> Path:
     return diskcache.folder("jit")
 
 
+def compilers() -> list[str]:
+    """The C compilers to try, in order: ``$CC`` alone when it is set; otherwise tcc
+    (fastest to compile), then gcc or cc, those that are on PATH."""
+    if os.environ.get("CC"):
+        found = [shutil.which(os.environ["CC"])]
+    else:
+        found = [shutil.which("tcc"), shutil.which("gcc") or shutil.which("cc")]
+    return [c for c in found if c]
+
+
 def compiler() -> str | None:
-    return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+    """The first compiler :class:`Compile` tries, or None when there is none."""
+    found = compilers()
+    return found[0] if found else None
 
 
 def _parts(functions: list[cs.Function], k: int) -> list[list[int]]:
@@ -77,20 +96,28 @@ class Compile:
         self._jobs = self._left["jobs"]
         self._finish = weakref.finalize(self, _abandon, self._left)
         self._lock = threading.Lock()                # one waiter per compile (models are shared)
-        cc = compiler()
-        if cc is None:
+        self._compilers = compilers()
+        if not self._compilers:
             self._problem = "no compiler"
             return
-        parts = _parts(functions, max(1, min(len(functions), os.cpu_count() or 1, 4)))
-        sources = []
+        self._parts = _parts(functions, max(1, min(len(functions), os.cpu_count() or 1, 4)))
+        self._sources = []
         with tempfile.TemporaryDirectory() as tmp:
-            for k, part in enumerate(parts):
+            for k, part in enumerate(self._parts):
                 gen = cs.CodeGenerator(f"{tag}_{k}.c", {"with_header": False})
                 for i in part:
                     gen.add(functions[i])
-                sources.append(Path(gen.generate(tmp + os.sep)).read_bytes())
-        key = hashlib.sha256(b"".join(sources) + cs.__version__.encode() + " ".join(CFLAGS).encode()).hexdigest()[:20]
-        self._libs = [cache_dir() / f"{tag}_{key}_{k}of{len(parts)}.so" for k in range(len(parts))]
+                self._sources.append(Path(gen.generate(tmp + os.sep)).read_bytes())
+        self._errors: list[str] = []
+        self._start(self._compilers.pop(0))
+
+    def _start(self, cc: str) -> None:
+        """Looks the parts up in the cache (keyed by the source, casadi's version, the
+        compiler's name and flags) and begins compiling those that are missing with ``cc``."""
+        parts, sources = self._parts, self._sources
+        key = hashlib.sha256(b"".join(sources) + cs.__version__.encode()
+                             + " ".join((Path(cc).name, *CFLAGS)).encode()).hexdigest()[:20]
+        self._libs = [cache_dir() / f"{self.tag}_{key}_{k}of{len(parts)}.so" for k in range(len(parts))]
         self._where = {i: self._libs[k] for k, part in enumerate(parts) for i in part}
         try:
             missing = [k for k, lib in enumerate(self._libs) if not lib.exists()]
@@ -101,7 +128,7 @@ class Compile:
                 cache_dir().mkdir(parents=True, exist_ok=True)
                 tmp = self._left["tmp"] = tempfile.mkdtemp(dir=cache_dir())
                 for k in missing:
-                    src = Path(tmp) / f"{tag}_{k}.c"
+                    src = Path(tmp) / f"{self.tag}_{k}.c"
                     src.write_bytes(sources[k])
                     out = Path(tmp) / self._libs[k].name
                     self._jobs.append((k, out, subprocess.Popen([cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
@@ -121,16 +148,24 @@ class Compile:
         if self._result is not None:
             return self._result
         try:
-            if self._problem is None:
+            while self._problem is None and self._result is None:
                 errors = []
                 for k, out, job in self._jobs:
                     _, err = job.communicate()
                     if job.returncode != 0:
-                        errors.append(err.strip()[:300] or f"{job.args[0]} exited with status {job.returncode}")
+                        errors.append(f"{Path(job.args[0]).name}: "
+                                      + (err.strip()[:300] or f"exited with status {job.returncode}"))
                     else:
                         os.replace(out, self._libs[k])   # atomic: a concurrent run sees a whole library or none
+                if errors and self._compilers:      # the next compiler (tcc failed: gcc)
+                    self._errors.append(errors[0])
+                    _abandon(self._left)
+                    self._jobs.clear()
+                    self._left["tmp"] = None
+                    self._start(self._compilers.pop(0))
+                    continue
                 if errors:
-                    raise RuntimeError(errors[0])
+                    raise RuntimeError("; ".join([*self._errors, errors[0]]))
                 if self._jobs:
                     diskcache.prune(cache_dir(), "*.so")
                 self._result = [cs.external(f.name(), str(self._where[i])) for i, f in enumerate(self.functions)]
@@ -140,8 +175,8 @@ class Compile:
             self._finish()
         if self._result is None:
             if self._problem == "no compiler":
-                warnings.warn("solver.jit: no C compiler (gcc or cc) on PATH; using casadi's SX functions "
-                              "(same numbers, slower; install gcc or set solver.jit = false)", RuntimeWarning,
+                warnings.warn("solver.jit: no C compiler (tcc, gcc or cc) on PATH; using casadi's SX functions "
+                              "(same numbers, slower; install tcc or gcc, or set solver.jit = false)", RuntimeWarning,
                               stacklevel=3)
             else:
                 warnings.warn(f"solver.jit: compiling {self.tag} failed ({self._problem}); using casadi's SX "
