@@ -177,6 +177,52 @@ def test_a_compiler_that_fails_hands_the_code_to_the_next_without_a_warning(tmp_
     assert [p for p in (tmp_path / "jit").iterdir() if p.is_dir()] == []
 
 
+def test_a_library_that_does_not_load_is_removed_and_the_next_compiler_used(tmp_path, monkeypatch):
+    """A "compiler" that exits 0 but writes no loadable library: its file leaves the cache, and
+    the next compiler's library is used, without a warning."""
+    import warnings
+
+    from gaitopt.transcription import jit
+    real = jit.compiler()
+    if real is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
+    junk = tmp_path / "junkcc"
+    junk.write_text('#!/bin/sh\nwhile [ "$1" != "-o" ]; do shift; done\necho junk > "$2"\n')
+    junk.chmod(0o755)
+    monkeypatch.setattr(jit, "compilers", lambda: [str(junk), real])
+    x = cs.SX.sym("x", 2)
+    f = cs.Function("f_junk", [x], [cs.cos(x) * x[1]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        (g,) = jit.compiled([f], "gaitopt_test")
+    assert g.class_name() == "External"
+    assert np.allclose(np.array(g([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-14)
+    libs = list((tmp_path / "jit").glob("*.so"))
+    assert len(libs) == 1 and b"junk" not in libs[0].read_bytes()[:8]
+
+
+def test_a_damaged_library_in_the_cache_is_compiled_again(tmp_path, monkeypatch):
+    import warnings
+
+    from gaitopt.transcription import jit
+    if jit.compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
+    x = cs.SX.sym("x", 2)
+    f = cs.Function("f_damaged", [x], [cs.exp(x) * x[0]])
+    jit.compiled([f], "gaitopt_test")           # its functions dropped: the library is unloaded
+    (lib,) = (tmp_path / "jit").glob("*.so")
+    lib.unlink()                                # a new file, not the mapped one rewritten
+    lib.write_bytes(b"not a library")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        (g,) = jit.compiled([f], "gaitopt_test")
+    assert g.class_name() == "External"
+    assert np.allclose(np.array(g([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-14)
+    assert lib.read_bytes()[:4] == b"\x7fELF"
+
+
 def test_the_compilers_tried_are_cc_alone_or_tcc_then_gcc(monkeypatch):
     from gaitopt.transcription import jit
     monkeypatch.setattr(jit.shutil, "which", lambda name: f"/usr/bin/{name}")

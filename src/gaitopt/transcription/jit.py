@@ -14,8 +14,9 @@ The compiler: ``$CC`` when set; otherwise tcc when it is installed, then gcc (or
 tcc compiles the default problem's 750 kB of C in 0.02 s where gcc takes 0.56 s (two
 parallel parts on 2 cores), and its code is as fast as gcc's ``-O0``: the default solve
 took 97 iterations with either, the same iterates, 2.97 against 3.02 s warm (interleaved,
-median of 4).  A robot's first CLI run so goes from 4.3 to 3.8 s.  When tcc fails on some
-code, gcc compiles it instead (no warning: the numbers and the speed are the same).
+median of 4).  A robot's first CLI run so goes from 4.59 to 3.89 s.  When tcc fails on some
+code, or its library does not load, gcc compiles it instead (no warning: the numbers and the
+speed are the same).
 
 gcc at ``-O0``, not ``-O1``, measured on the default problem: the compile takes 1.15 s
 instead of 3.3 s (0.56 and 1.65 s in two parallel parts), and the stance dynamics' Hessian
@@ -109,11 +110,13 @@ class Compile:
                     gen.add(functions[i])
                 self._sources.append(Path(gen.generate(tmp + os.sep)).read_bytes())
         self._errors: list[str] = []
+        self._compilers_used: list[str] = []
         self._start(self._compilers.pop(0))
 
     def _start(self, cc: str) -> None:
         """Looks the parts up in the cache (keyed by the source, casadi's version, the
         compiler's name and flags) and begins compiling those that are missing with ``cc``."""
+        self._compilers_used.append(cc)
         parts, sources = self._parts, self._sources
         key = hashlib.sha256(b"".join(sources) + cs.__version__.encode()
                              + " ".join((Path(cc).name, *CFLAGS)).encode()).hexdigest()[:20]
@@ -157,6 +160,8 @@ class Compile:
                                       + (err.strip()[:300] or f"exited with status {job.returncode}"))
                     else:
                         os.replace(out, self._libs[k])   # atomic: a concurrent run sees a whole library or none
+                if not errors:
+                    errors += self._load()
                 if errors and self._compilers:      # the next compiler (tcc failed: gcc)
                     self._errors.append(errors[0])
                     _abandon(self._left)
@@ -168,7 +173,6 @@ class Compile:
                     raise RuntimeError("; ".join([*self._errors, errors[0]]))
                 if self._jobs:
                     diskcache.prune(cache_dir(), "*.so")
-                self._result = [cs.external(f.name(), str(self._where[i])) for i, f in enumerate(self.functions)]
         except (OSError, RuntimeError) as exc:
             self._problem = str(exc)
         finally:                                    # interrupted or failed: no compiler left behind
@@ -183,6 +187,21 @@ class Compile:
                               "functions (same numbers, slower)", RuntimeWarning, stacklevel=3)
             self._result = self.functions
         return self._result
+
+    def _load(self) -> list[str]:
+        """Loads the compiled libraries into ``_result``; what went wrong, if anything.  A
+        library that does not load is removed; if it came from the cache (a damaged entry), the
+        same compiler makes it again before the next one is tried."""
+        try:
+            self._result = [cs.external(f.name(), str(self._where[i])) for i, f in enumerate(self.functions)]
+            return []
+        except RuntimeError as exc:
+            for lib in self._libs:
+                lib.unlink(missing_ok=True)
+            cc = self._compilers_used[-1]
+            if not self._jobs and self._compilers_used.count(cc) == 1:
+                self._compilers.insert(0, cc)
+            return [f"{Path(cc).name}'s library does not load ({str(exc).strip().splitlines()[-1][:200]})"]
 
 
 def _abandon(left: dict) -> None:
