@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import threading
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from pathlib import Path
@@ -26,6 +27,58 @@ import numpy as np
 from .. import diskcache
 
 _PLANE = (0, 2, 4)  # indices of vx, vz, ωy in ADAM's 6-D base twist
+
+
+class _DeferredRotation:
+    """Stands for ``scipy.spatial.transform.Rotation`` in ADAM's MuJoCo model factory: any
+    use (an attribute, a call) imports and uses the real class."""
+
+    @staticmethod
+    def _real():
+        from scipy.spatial.transform import Rotation
+        return Rotation
+
+    def __getattr__(self, name):
+        return getattr(self._real(), name)
+
+    def __call__(self, *args, **kwargs):
+        return self._real()(*args, **kwargs)
+
+
+_ADAM_IMPORT = threading.Lock()
+
+
+def _adam_kindyn():
+    """ADAM's ``KinDynComputations`` (casadi), imported without ``scipy.spatial``.
+
+    ADAM 0.5.0's package imports its MuJoCo model factory, whose module imports
+    ``scipy.spatial.transform.Rotation``.  That is 0.2 s of a robot's first run (0.24–0.27 s
+    against 0.05–0.06 s for the whole ADAM import, alternating runs), and gaitopt never
+    builds a model from MuJoCo.  While ADAM is imported, ``scipy.spatial`` and its
+    ``transform`` are stand-ins whose ``Rotation`` imports the real one when used (so the
+    factory still works).  They are removed right after, so any later import of
+    ``scipy.spatial`` gets the real package.  Nothing is stood in if it is imported already."""
+    import sys
+    import types
+
+    with _ADAM_IMPORT:
+        if "adam.casadi" in sys.modules or "scipy.spatial" in sys.modules:
+            from adam.casadi import KinDynComputations
+            return KinDynComputations
+        spatial, transform = types.ModuleType("scipy.spatial"), types.ModuleType("scipy.spatial.transform")
+        transform.Rotation = _DeferredRotation()
+        spatial.transform = transform
+        sys.modules.update({"scipy.spatial": spatial, "scipy.spatial.transform": transform})
+        try:
+            from adam.casadi import KinDynComputations
+        finally:
+            for name, stand_in in (("scipy.spatial.transform", transform), ("scipy.spatial", spatial)):
+                if sys.modules.get(name) is stand_in:
+                    del sys.modules[name]
+            scipy = sys.modules.get("scipy")
+            if scipy is not None and vars(scipy).get("spatial") is spatial:
+                delattr(scipy, "spatial")
+        return KinDynComputations
 
 
 def base_transform(q):
@@ -67,7 +120,7 @@ class PlanarDynamics:
 
     @cached_property
     def _kd(self):
-        from adam.casadi import KinDynComputations  # local: keep ADAM behind this module
+        KinDynComputations = _adam_kindyn()          # local: keep ADAM behind this module
         return KinDynComputations(
             self.urdf, list(self.joints), gravity=np.array([0, 0, -self.gravity, 0, 0, 0]),
             f_opts=dict(cse=True))
