@@ -156,10 +156,21 @@ def test_a_failing_compile_warns_and_uses_the_sx_functions(tmp_path, monkeypatch
     assert tr.derivatives["hess_lag"].name() == "nlp_hess_l"
 
 
-def test_a_compiler_that_fails_hands_the_code_to_the_next_without_a_warning(tmp_path, monkeypatch):
-    """tcc first (fastest to compile), gcc when tcc fails: compiled all the same, no warning."""
+def _compiled_quietly(f):
+    """``f`` through jit.compiled, which must warn about nothing: an External equal to ``f``."""
     import warnings
 
+    from gaitopt.transcription import jit
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        (g,) = jit.compiled([f], "gaitopt_test")
+    assert g.class_name() == "External"
+    assert np.allclose(np.array(g([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-14)
+    return g
+
+
+def test_a_compiler_that_fails_hands_the_code_to_the_next_without_a_warning(tmp_path, monkeypatch):
+    """tcc first (fastest to compile), gcc when tcc fails: compiled all the same, no warning."""
     from gaitopt.transcription import jit
     real = jit.compiler()
     if real is None:
@@ -168,11 +179,7 @@ def test_a_compiler_that_fails_hands_the_code_to_the_next_without_a_warning(tmp_
     monkeypatch.setattr(jit, "compilers", lambda: ["false", real])
     x = cs.SX.sym("x", 2)
     f = cs.Function("f_fallback", [x], [cs.sin(x) * x[0]])
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        (g,) = jit.compiled([f], "gaitopt_test")
-    assert g.class_name() == "External"
-    assert np.allclose(np.array(g([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-14)
+    _compiled_quietly(f)
     assert len(list((tmp_path / "jit").glob("*.so"))) == 1
     assert [p for p in (tmp_path / "jit").iterdir() if p.is_dir()] == []
 
@@ -180,8 +187,6 @@ def test_a_compiler_that_fails_hands_the_code_to_the_next_without_a_warning(tmp_
 def test_a_library_that_does_not_load_is_removed_and_the_next_compiler_used(tmp_path, monkeypatch):
     """A "compiler" that exits 0 but writes no loadable library: its file leaves the cache, and
     the next compiler's library is used, without a warning."""
-    import warnings
-
     from gaitopt.transcription import jit
     real = jit.compiler()
     if real is None:
@@ -193,18 +198,12 @@ def test_a_library_that_does_not_load_is_removed_and_the_next_compiler_used(tmp_
     monkeypatch.setattr(jit, "compilers", lambda: [str(junk), real])
     x = cs.SX.sym("x", 2)
     f = cs.Function("f_junk", [x], [cs.cos(x) * x[1]])
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        (g,) = jit.compiled([f], "gaitopt_test")
-    assert g.class_name() == "External"
-    assert np.allclose(np.array(g([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-14)
+    _compiled_quietly(f)
     libs = list((tmp_path / "jit").glob("*.so"))
     assert len(libs) == 1 and b"junk" not in libs[0].read_bytes()[:8]
 
 
 def test_a_damaged_library_in_the_cache_is_compiled_again(tmp_path, monkeypatch):
-    import warnings
-
     from gaitopt.transcription import jit
     if jit.compiler() is None:
         pytest.skip("no C compiler")
@@ -215,11 +214,7 @@ def test_a_damaged_library_in_the_cache_is_compiled_again(tmp_path, monkeypatch)
     (lib,) = (tmp_path / "jit").glob("*.so")
     lib.unlink()                                # a new file, not the mapped one rewritten
     lib.write_bytes(b"not a library")
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        (g,) = jit.compiled([f], "gaitopt_test")
-    assert g.class_name() == "External"
-    assert np.allclose(np.array(g([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-14)
+    _compiled_quietly(f)
     assert lib.read_bytes()[:4] == b"\x7fELF"
 
 

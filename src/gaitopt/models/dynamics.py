@@ -16,7 +16,10 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
 import threading
+import types
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from pathlib import Path
@@ -58,27 +61,31 @@ def _adam_kindyn():
     ``transform`` are stand-ins whose ``Rotation`` imports the real one when used (so the
     factory still works).  They are removed right after, so any later import of
     ``scipy.spatial`` gets the real package.  Nothing is stood in if it is imported already."""
-    import sys
-    import types
+    with _ADAM_IMPORT, _scipy_spatial_stood_in():
+        from adam.casadi import KinDynComputations
+    return KinDynComputations
 
-    with _ADAM_IMPORT:
-        if "adam.casadi" in sys.modules or "scipy.spatial" in sys.modules:
-            from adam.casadi import KinDynComputations
-            return KinDynComputations
-        spatial, transform = types.ModuleType("scipy.spatial"), types.ModuleType("scipy.spatial.transform")
-        transform.Rotation = _DeferredRotation()
-        spatial.transform = transform
-        sys.modules.update({"scipy.spatial": spatial, "scipy.spatial.transform": transform})
-        try:
-            from adam.casadi import KinDynComputations
-        finally:
-            for name, stand_in in (("scipy.spatial.transform", transform), ("scipy.spatial", spatial)):
-                if sys.modules.get(name) is stand_in:
-                    del sys.modules[name]
-            scipy = sys.modules.get("scipy")
-            if scipy is not None and vars(scipy).get("spatial") is spatial:
-                delattr(scipy, "spatial")
-        return KinDynComputations
+
+@contextmanager
+def _scipy_spatial_stood_in():
+    """``scipy.spatial`` (and ``.transform``) as stand-ins for the duration, unless ADAM or
+    ``scipy.spatial`` is imported already (then nothing is done)."""
+    if "adam.casadi" in sys.modules or "scipy.spatial" in sys.modules:
+        yield
+        return
+    spatial, transform = types.ModuleType("scipy.spatial"), types.ModuleType("scipy.spatial.transform")
+    transform.Rotation = _DeferredRotation()
+    spatial.transform = transform
+    sys.modules.update({"scipy.spatial": spatial, "scipy.spatial.transform": transform})
+    try:
+        yield
+    finally:
+        for name, stand_in in (("scipy.spatial.transform", transform), ("scipy.spatial", spatial)):
+            if sys.modules.get(name) is stand_in:
+                del sys.modules[name]
+        scipy = sys.modules.get("scipy")
+        if scipy is not None and vars(scipy).get("spatial") is spatial:
+            delattr(scipy, "spatial")
 
 
 def base_transform(q):

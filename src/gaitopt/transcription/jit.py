@@ -110,13 +110,12 @@ class Compile:
                     gen.add(functions[i])
                 self._sources.append(Path(gen.generate(tmp + os.sep)).read_bytes())
         self._errors: list[str] = []
-        self._compilers_used: list[str] = []
         self._start(self._compilers.pop(0))
 
     def _start(self, cc: str) -> None:
         """Looks the parts up in the cache (keyed by the source, casadi's version, the
         compiler's name and flags) and begins compiling those that are missing with ``cc``."""
-        self._compilers_used.append(cc)
+        self._cc = cc
         parts, sources = self._parts, self._sources
         key = hashlib.sha256(b"".join(sources) + cs.__version__.encode()
                              + " ".join((Path(cc).name, *CFLAGS)).encode()).hexdigest()[:20]
@@ -198,10 +197,9 @@ class Compile:
         except RuntimeError as exc:
             for lib in self._libs:
                 lib.unlink(missing_ok=True)
-            cc = self._compilers_used[-1]
-            if not self._jobs and self._compilers_used.count(cc) == 1:
-                self._compilers.insert(0, cc)
-            return [f"{Path(cc).name}'s library does not load ({str(exc).strip().splitlines()[-1][:200]})"]
+            if not self._jobs:                  # from the cache: compiled now, it is a new file
+                self._compilers.insert(0, self._cc)
+            return [f"{Path(self._cc).name}'s library does not load ({str(exc).strip().splitlines()[-1][:200]})"]
 
 
 def _abandon(left: dict) -> None:
