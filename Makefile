@@ -4,15 +4,31 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow test-all install figures figures-robots bench clean
+.PHONY: demo test test-slow test-all install system figures figures-robots bench clean
 
 $(STAMP): pyproject.toml
+	@$(MAKE) --no-print-directory system
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e ".[test]"
 	touch $(STAMP)
 
-install: $(STAMP)
+install: system $(STAMP)
+
+# Debian's tcc (with the C library's headers) for the compiled derivatives (solver.jit): it compiles a
+# robot's code in 0.02 s, gcc in 0.56 s, and a robot's first solve is 0.6 s faster with it.  Installed
+# with apt-get when missing and apt-get may run (root, or sudo without a password); otherwise one line
+# says how.  gaitopt works without it (gcc takes over; with no compiler at all it runs uncompiled).
+system:
+	@if command -v tcc >/dev/null 2>&1; then exit 0; fi; \
+	if command -v apt-get >/dev/null 2>&1 && { [ "$$(id -u)" -eq 0 ] || sudo -n true 2>/dev/null; }; then \
+	  S=""; [ "$$(id -u)" -eq 0 ] || S="sudo -n"; \
+	  echo "gaitopt: installing Debian's tcc and libc6-dev (the fast compiler for solver.jit)"; \
+	  log=$$( { $$S apt-get update -q && DEBIAN_FRONTEND=noninteractive $$S apt-get install -y -q tcc libc6-dev; } 2>&1 ) \
+	    || { echo "$$log" | tail -n 3; echo "gaitopt: apt-get could not install tcc; gcc is used instead (a first solve ~0.6 s slower)"; }; \
+	else \
+	  echo "gaitopt: tcc not found; 'sudo apt-get install tcc' makes a robot's first solve ~0.6 s faster (gcc is used meanwhile)"; \
+	fi
 
 demo: $(STAMP)
 	$(BIN)/gaitopt solve --out out/demo
