@@ -7,13 +7,14 @@ STAMP := $(VENV)/.installed
 .PHONY: demo test test-slow test-all install system figures figures-robots bench clean
 
 $(STAMP): pyproject.toml
-	@$(MAKE) --no-print-directory system
+	@[ -n "$(SKIP_SYSTEM)" ] || $(MAKE) --no-print-directory system
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e ".[test]"
 	touch $(STAMP)
 
-install: system $(STAMP)
+install: system
+	@$(MAKE) -s --no-print-directory $(STAMP) SKIP_SYSTEM=1
 
 # Debian's tcc (with the C library's headers) for the compiled derivatives (solver.jit): it compiles a
 # robot's code in 0.02 s, gcc in 0.56 s, and a robot's first solve is 0.6 s faster with it.  Installed
@@ -24,7 +25,7 @@ system:
 	if command -v apt-get >/dev/null 2>&1 && { [ "$$(id -u)" -eq 0 ] || sudo -n true 2>/dev/null; }; then \
 	  S=""; [ "$$(id -u)" -eq 0 ] || S="sudo -n"; \
 	  echo "gaitopt: installing Debian's tcc and libc6-dev (the fast compiler for solver.jit)"; \
-	  log=$$( { $$S apt-get update -q && DEBIAN_FRONTEND=noninteractive $$S apt-get install -y -q tcc libc6-dev; } 2>&1 ) \
+	  log=$$( { $$S apt-get update -q && $$S env DEBIAN_FRONTEND=noninteractive apt-get install -y -q tcc libc6-dev; } 2>&1 ) \
 	    || { echo "$$log" | tail -n 3; echo "gaitopt: apt-get could not install tcc; gcc is used instead (a first solve ~0.6 s slower)"; }; \
 	else \
 	  echo "gaitopt: tcc not found; 'sudo apt-get install tcc' makes a robot's first solve ~0.6 s faster (gcc is used meanwhile)"; \
