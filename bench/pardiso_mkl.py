@@ -2,6 +2,7 @@
 
     .venv/bin/pip install mkl          # 230 MB, not a dependency of gaitopt
     .venv/bin/python bench/pardiso_mkl.py [CONFIG.toml] [--mkl PATH/libmkl_rt.so.3] [--max-iter 400]
+                                          [--out bench/pardiso_mkl.md]
 
 casadi's IPOPT cannot use MKL's PARDISO directly (`pardisomkl` is not compiled in), but it can load
 a pardiso-project.org library at run time (`linear_solver = pardiso`, `pardisolib`).
@@ -30,6 +31,7 @@ import gaitopt
 from gaitopt import api
 from gaitopt import config as C
 from gaitopt.solvers import ipopt as I
+from speed import machine
 
 HERE = Path(__file__).resolve().parent
 
@@ -65,6 +67,7 @@ def main() -> None:
     ap.add_argument("config", nargs="?", default=None)
     ap.add_argument("--mkl", default=None, help="path to libmkl_rt.so.* (default: the venv's lib/)")
     ap.add_argument("--max-iter", type=int, default=400)
+    ap.add_argument("--out", default=None, help="also write the table (markdown) here")
     a = ap.parse_args()
     mkl = find_mkl(a.mkl)
     if mkl is None:
@@ -77,9 +80,12 @@ def main() -> None:
         lib = build_shim(Path(tmp))
         shim = ctypes.CDLL(str(lib))
         calls, secs = (ctypes.c_int * 34)(), (ctypes.c_double * 34)()
-        print(f"MKL: {mkl}")
-        print("| linear solver | status | iterations | cost | wall [s] | analyses | factorisations | solves |")
-        print("|---|---|---|---|---|---|---|---|")
+        lines = [f"Machine: {machine()}. MKL: {Path(mkl).name}. {a.config or 'The default problem'}: "
+                 f"one solve each from the built-in guess (the NLP's set-up included), at most "
+                 f"{a.max_iter} iterations:", "",
+                 "| linear solver | status | iterations | cost | wall [s] | analyses | factorisations | solves |",
+                 "|---|---|---|---|---|---|---|---|"]
+        print("\n".join(lines), flush=True)
         for name, extra, iparm in VARIANTS:
             opts_extra = dict(extra, pardisolib=str(lib)) if extra else {}
 
@@ -98,9 +104,12 @@ def main() -> None:
             shim.gaitopt_pardiso_stats(calls, secs)
             phases = ["–" if not extra else f"{calls[k] - c0} ({secs[k] - s0:.2f} s)"
                       for k, (c0, s0) in zip((11, 22, 33), before)]
-            print(f"| {name} | {sol.status} | {sol.iterations} | {sol.costs[sol.cost_name]:.4f} | {wall:.2f} | "
-                  + " | ".join(phases) + " |", flush=True)
+            lines.append(f"| {name} | {sol.status} | {sol.iterations} | {sol.costs[sol.cost_name]:.4f} | "
+                         f"{wall:.2f} | " + " | ".join(phases) + " |")
+            print(lines[-1], flush=True)
         I.ipopt_options = original
+    if a.out:
+        Path(a.out).write_text("\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
