@@ -1,10 +1,13 @@
 """IPOPT options measured over the benchmark problems: iterations and the cost reached.
 
-    .venv/bin/python bench/ipopt_options.py [VARIANT,...] [CASE,...|grid]
+    .venv/bin/python bench/ipopt_options.py [VARIANT,...] [CASE,...|grid|holdout]
 
 Each variant adds IPOPT options to gaitopt's own (solvers/ipopt.py:ipopt_options);
 one solve per variant and problem, printed as JSON lines, then a total per variant.
 ``grid``: the electrical and positive-work costs at six (S, T) each, default mesh.
+``holdout``: the electrical cost at ten other (S, T).  Nine sessions chose gaitopt's options on
+the grid, so on the grid today's options look best by construction (docs/ARCHITECTURE.md, tenth
+session); check a candidate on the holdout too, and do not choose on it.
 Iterations and costs do not depend on the machine's load; times do (compare them
 only within a run).  The path of these solves is sensitive (±50 % in iterations for a
 small change of the start), so decide on many problems, never on one.
@@ -34,6 +37,13 @@ VARIANTS = {
     # work moves between optima (+3.4 % and +11 % at 10; +3.7 % and +2.4 % at 30).  Not adopted
     "sigma-max-10": {"sigma_max": 10},
     "sigma-max-30": {"sigma_max": 30},
+    # the barrier parameter's ceiling (gaitopt's 10): 30 takes the default problem in 82 iterations
+    # instead of 97 and keeps the six electrical grid optima, but three positive-work problems land
+    # 3.4-12 % dearer; 20 is worse everywhere (tenth session).  Not adopted
+    "mu-max-30": {"mu_max": 30},
+    # the nearest miss: the default in 59 iterations (1.88 s solved and verified), but on the
+    # holdout 1060 iterations against 1029 and positive work dearer (tenth session).  Not adopted
+    "qf3+mu-max-30": {"quality_function_max_section_steps": 3, "mu_max": 30},
     "mumps-noscale": {"mumps_scaling": 0, "mumps_permuting_scaling": 0},
     "nlpscale-none": {"nlp_scaling_method": "none"},
     "noscale+monotone": {"mumps_scaling": 0, "mumps_permuting_scaling": 0, "mu_strategy": "monotone",
@@ -64,13 +74,22 @@ def grid() -> dict[str, C.Config]:
     return out
 
 
+def holdout() -> dict[str, C.Config]:
+    base = C.Config()
+    return {f"electrical S {S} T {T}": dataclasses.replace(
+                base, gait=dataclasses.replace(base.gait, step_length=S, step_period=T))
+            for S, T in ((0.35, 0.45), (0.45, 0.55), (0.55, 0.45), (0.65, 0.55), (0.75, 0.45),
+                         (0.45, 0.4), (0.6, 0.5), (0.5, 0.6), (0.9, 0.45), (0.4, 0.5))}
+
+
 def main(argv: list[str]) -> None:
     from gaitopt import api
 
     original = I.ipopt_options
-    all_cases = {**cases(), **grid()}
+    sets = {"grid": grid(), "holdout": holdout()}
+    all_cases = {**cases(), **grid(), **holdout()}
     variants = argv[0].split(",") if argv else list(VARIANTS)
-    names = (list(grid()) if argv[1] == "grid" else argv[1].split(",")) if len(argv) > 1 else list(cases())
+    names = (list(sets[argv[1]]) if argv[1] in sets else argv[1].split(",")) if len(argv) > 1 else list(cases())
     for v in variants:
         def options(**kw):
             o = original(**kw)
