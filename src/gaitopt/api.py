@@ -64,7 +64,7 @@ def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
     if nlp is None:
         res = solve_nlp(tr.nlp(), x0, lay.lb, lay.ub, cons.lb, cons.ub, p=p, max_iter=s.max_iter,
                         tol=s.tol, linear_solver=s.linear_solver, progress=progress, derivatives=tr.derivatives,
-                        objective_scale=tr.objective_scale)
+                        objective_scale=tr.objective_scale, hessian_shift=s.hessian_shift)
     else:
         res = nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, progress=progress)
     return _collocation_solution(problem, tr, res, p)
@@ -96,7 +96,8 @@ def _built(problem: GaitProblem):
         tr = build(problem)
     s = problem.config.solver
     nlp = NlpSolver(tr.nlp(), max_iter=s.max_iter, tol=s.tol, linear_solver=s.linear_solver,
-                    derivatives=tr.derivatives, objective_scale=tr.objective_scale)
+                    derivatives=tr.derivatives, objective_scale=tr.objective_scale,
+                    hessian_shift=s.hessian_shift)
     cache[key] = (tr, nlp)
     while len(cache) > 4:
         cache.pop(next(iter(cache)))
@@ -153,7 +154,8 @@ class Solver:
             s = cfg.solver
             self._nlp = NlpSolver(self.transcription.nlp(), max_iter=s.max_iter, tol=s.tol,
                                   linear_solver=s.linear_solver, derivatives=self.transcription.derivatives,
-                                  objective_scale=self.transcription.objective_scale)
+                                  objective_scale=self.transcription.objective_scale,
+                                  hessian_shift=s.hessian_shift)
         self.build_timings = MappingProxyType(dict(times))
         self._last = None       # (Solution, NlpResult) of the previous solve
         # id → (weak reference to a Solution of ours, its NlpResult), while the Solution lives

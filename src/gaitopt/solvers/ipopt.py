@@ -59,6 +59,50 @@ def after(first: NlpResult, second: NlpResult, note: str) -> NlpResult:
                                solve_time=first.solve_time + second.solve_time, note=note + second.note)
 
 
+# hessian_shift = "carry": each iteration's Hessian gets the previous iteration's total shift
+# (ours plus the one IPOPT added, its ``regularization_size``) divided by CARRY_DIVISOR, so IPOPT's
+# first, unshifted factorisation is refused less often.  Measured (tenth session, bench/carry_shift.md):
+# on ten electrical gaits no option was chosen on, 31 % less solve time and 31 % fewer
+# factorisations at the same optima; the default problem 8 %; but four of the six positive-work
+# grid gaits at dearer optima (up to 11 %), so it is not the default.  Below CARRY_FLOOR the
+# shift is dropped.
+CARRY_DIVISOR, CARRY_FLOOR = 2.0, 1e-9
+
+
+class _Shift(cs.Callback):
+    """The Hessian shift carried between iterations: a scalar, read by the shifted Hessian
+    (:func:`_shifted_hessian`) and set by the iteration callback."""
+
+    def __init__(self):
+        cs.Callback.__init__(self)
+        self.value = 0.0
+        self.construct("gaitopt_shift", {})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return cs.Sparsity.scalar()
+
+    def get_sparsity_out(self, i):
+        return cs.Sparsity.scalar()
+
+    def eval(self, arg):
+        return [self.value]
+
+
+def _shifted_hessian(hess: cs.Function, shift: _Shift) -> cs.Function:
+    """``hess`` (nlpsol's ``hess_lag``: x, p, lam_f, lam_g → the Lagrangian's upper triangle)
+    plus ``shift.value`` on the diagonal."""
+    args = [cs.MX.sym(hess.name_in(i), hess.sparsity_in(i)) for i in range(hess.n_in())]
+    nx = hess.sparsity_in(0).size1()
+    out = hess(*args) + cs.diag(cs.repmat(shift(args[2]), nx, 1))
+    return cs.Function(hess.name() + "_shifted", args, [cs.triu(out)], hess.name_in(), hess.name_out())
+
+
 class _IterationCallback(cs.Callback):
     """Called by IPOPT every iteration: forwards it to ``progress`` (if any) and
     asks IPOPT to stop (returns 1) when a stop was requested (solvers/stop.py), or when
@@ -77,6 +121,9 @@ class _IterationCallback(cs.Callback):
         self.over_budget = False
         self.watch, self.stalled = False, None     # stalled: (seconds of that iteration, median)
         self.stamps: list[float] = []
+        self.shift: _Shift | None = None            # hessian_shift = "carry": the carried shift
+        self.carried = 0                            # iterations of this solve that carried one
+        self.solver: cs.Function | None = None      # the instance solving (its stats: IPOPT's shift)
         self.construct("gaitopt_progress", {})
 
     def reset(self, progress, lbg, ubg, budget: int | None, first: int, watch: bool = False) -> None:
@@ -84,6 +131,8 @@ class _IterationCallback(cs.Callback):
         self.it, self.first, self.budget, self.over_budget = 0, first, budget, False
         self.watch, self.stalled = watch, None
         self.stamps = [time.perf_counter()]
+        if self.shift is not None:
+            self.shift.value, self.carried = 0.0, 0
 
     def _stall(self) -> tuple[float, float] | None:
         """(the last iteration's seconds, the median's) if it took longer than STALL_MIN_S and
@@ -138,7 +187,16 @@ class _IterationCallback(cs.Callback):
         if self._spent():
             self.over_budget = True
         self.stalled = self.stalled or self._stall()
+        if self.shift is not None and self.solver is not None:
+            self._carry()
         return [1 if stop.reason() or self.over_budget or self.stalled else 0]
+
+    def _carry(self) -> None:
+        """The next iteration's own shift: this one's total (ours + IPOPT's) / CARRY_DIVISOR."""
+        sizes = self.solver.stats().get("iterations", {}).get("regularization_size") or [0.0]
+        total = (self.shift.value + float(sizes[-1])) / CARRY_DIVISOR
+        self.shift.value = total if total > CARRY_FLOOR else 0.0
+        self.carried += self.shift.value > 0.0
 
 
 # An iteration that takes longer than STALL_MIN_S and STALL_FACTOR times the median one (after
@@ -224,10 +282,14 @@ class NlpSolver:
     casadi set-up, mostly derivative generation), solved many times with other
     parameters, bounds and starting points.  A start with multipliers
     (``lam_x0``/``lam_g0``) uses a second, warm-start instance, and a cold solve whose linear
-    algebra stalls is begun again on a third, robust one; both are built on first use."""
+    algebra stalls is begun again on a third, robust one; both are built on first use.
+    ``hessian_shift = "carry"``: every instance's Hessian carries the previous iteration's shift
+    (CARRY_DIVISOR), reset to zero at the start of each solve."""
 
     def __init__(self, nlp: dict, *, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level: int = 0,
-                 derivatives: dict | None = None, objective_scale: float = 1.0):
+                 derivatives: dict | None = None, objective_scale: float = 1.0, hessian_shift: str = "ipopt"):
+        if hessian_shift not in ("ipopt", "carry"):
+            raise ValueError(f"hessian_shift: {hessian_shift!r} is neither 'ipopt' nor 'carry'")
         self.nlp = nlp
         self.derivatives = dict(derivatives or {})     # nlpsol's jac_g / hess_lag, if the NLP brings them
         self.kw = dict(max_iter=max_iter, tol=tol, linear_solver=linear_solver, print_level=print_level,
@@ -235,6 +297,9 @@ class NlpSolver:
         self.nx, self.ng = nlp["x"].shape[0], nlp["g"].shape[0]
         n_p = nlp["p"].shape[0] if "p" in nlp else 0
         self.callback = _IterationCallback(self.nx, self.ng, None, np.zeros(self.ng), np.zeros(self.ng), n_p)
+        if hessian_shift == "carry" and "hess_lag" in self.derivatives:
+            self.callback.shift = _Shift()
+            self.derivatives["hess_lag"] = _shifted_hessian(self.derivatives["hess_lag"], self.callback.shift)
         self._solvers: dict[str, cs.Function] = {}
         self._instance("cold")
 
@@ -260,6 +325,7 @@ class NlpSolver:
         solver = self._instance("robust" if robust else "warm" if warm else "cold")
         cb = self.callback
         cb.reset(progress, lbg, ubg, budget, first_iteration, watch=not warm and not robust)
+        cb.solver = solver
         args = dict(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         if p is not None:
             args["p"] = p
@@ -298,8 +364,8 @@ class NlpSolver:
 def solve_nlp(nlp: dict, x0, lbx, ubx, lbg, ubg, *, p=None, max_iter=3000, tol=1e-8,
               linear_solver="mumps", progress: Progress | None = None,
               print_level: int = 0, derivatives: dict | None = None,
-              objective_scale: float = 1.0) -> NlpResult:
+              objective_scale: float = 1.0, hessian_shift: str = "ipopt") -> NlpResult:
     """Build and solve once (the deadline of solvers/stop.py is checked every iteration)."""
     solver = NlpSolver(nlp, max_iter=max_iter, tol=tol, linear_solver=linear_solver, print_level=print_level,
-                       derivatives=derivatives, objective_scale=objective_scale)
+                       derivatives=derivatives, objective_scale=objective_scale, hessian_shift=hessian_shift)
     return solver.solve(x0, lbx, ubx, lbg, ubg, p, progress=progress)
