@@ -37,7 +37,7 @@ from gaitopt.transcription.collocation import build
 
 def run_collocation(cfg):
     """As gaitopt.api.solve_collocation, with IPOPT's call counters (same options
-    as gaitopt.solvers.ipopt.solve_nlp)."""
+    as gaitopt.solvers.ipopt.NlpSolver)."""
     problem = GaitProblem(cfg)
     t0 = time.perf_counter()
     tr = build(problem)

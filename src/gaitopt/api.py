@@ -16,7 +16,7 @@ from .methods import METHODS
 from .problem.gait import GaitProblem
 from .results.solution import Solution, build_solution
 from .results.verify import prepare as prepare_verification
-from .solvers.ipopt import Progress, after, solve_nlp
+from .solvers.ipopt import NlpSolver, Progress, after
 from .solvers.stop import Stopper
 from .timing import stage
 
@@ -62,12 +62,17 @@ def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
     p = tr.parameter_values(problem)
     prepare_verification(problem)            # a first run's verifier compile, beside IPOPT
     if nlp is None:
-        res = solve_nlp(tr.nlp(), x0, lay.lb, lay.ub, cons.lb, cons.ub, p=p, max_iter=s.max_iter,
-                        tol=s.tol, linear_solver=s.linear_solver, progress=progress, derivatives=tr.derivatives,
-                        objective_scale=tr.objective_scale, hessian_shift=s.hessian_shift)
-    else:
-        res = nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, progress=progress)
+        nlp = _nlp_solver(tr, s)
+    res = nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, progress=progress)
     return _collocation_solution(problem, tr, res, p)
+
+
+def _nlp_solver(tr, s: _config.Solver):
+    """The IPOPT instance of transcription ``tr`` with the config's solver settings ``s`` (the
+    one place they are passed on)."""
+    return NlpSolver(tr.nlp(), max_iter=s.max_iter, tol=s.tol, linear_solver=s.linear_solver,
+                     derivatives=tr.derivatives, objective_scale=tr.objective_scale,
+                     hessian_shift=s.hessian_shift)
 
 
 _BUILT = threading.local()      # per thread: key → (Transcription, NlpSolver), the latest 4
@@ -82,7 +87,6 @@ def _built(problem: GaitProblem):
     import hashlib
     import json
 
-    from .solvers.ipopt import NlpSolver
     from .transcription.collocation import build
 
     d = _config.to_dict(problem.config)
@@ -94,10 +98,7 @@ def _built(problem: GaitProblem):
         return (*cache[key], False)
     with stage("transcription"):
         tr = build(problem)
-    s = problem.config.solver
-    nlp = NlpSolver(tr.nlp(), max_iter=s.max_iter, tol=s.tol, linear_solver=s.linear_solver,
-                    derivatives=tr.derivatives, objective_scale=tr.objective_scale,
-                    hessian_shift=s.hessian_shift)
+    nlp = _nlp_solver(tr, problem.config.solver)
     cache[key] = (tr, nlp)
     while len(cache) > 4:
         cache.pop(next(iter(cache)))
@@ -135,7 +136,6 @@ class Solver:
     and its iterations and solve time count both attempts."""
 
     def __init__(self, config: Config | dict | str | Path | None = None, *, mesh: dict | None = None):
-        from .solvers.ipopt import NlpSolver
         from .transcription.collocation import build
 
         base_dir = Path(config).parent if isinstance(config, (str, os.PathLike)) else None
@@ -151,11 +151,7 @@ class Solver:
                 self.problem = GaitProblem(cfg, base_dir)
             with stage("transcription"):
                 self.transcription = build(self.problem, mesh=mesh)
-            s = cfg.solver
-            self._nlp = NlpSolver(self.transcription.nlp(), max_iter=s.max_iter, tol=s.tol,
-                                  linear_solver=s.linear_solver, derivatives=self.transcription.derivatives,
-                                  objective_scale=self.transcription.objective_scale,
-                                  hessian_shift=s.hessian_shift)
+            self._nlp = _nlp_solver(self.transcription, cfg.solver)
         self.build_timings = MappingProxyType(dict(times))
         self._last = None       # (Solution, NlpResult) of the previous solve
         # id → (weak reference to a Solution of ours, its NlpResult), while the Solution lives

@@ -99,7 +99,7 @@ def _shifted_hessian(hess: cs.Function, shift: _Shift) -> cs.Function:
     plus ``shift.value`` on the diagonal."""
     args = [cs.MX.sym(hess.name_in(i), hess.sparsity_in(i)) for i in range(hess.n_in())]
     nx = hess.sparsity_in(0).size1()
-    out = hess(*args) + cs.diag(cs.repmat(shift(args[2]), nx, 1))
+    out = hess(*args) + cs.diag(cs.repmat(shift(args[2]), nx, 1))   # (a Callback needs an input: lam_f)
     return cs.Function(hess.name() + "_shifted", args, [cs.triu(out)], hess.name_in(), hess.name_out())
 
 
@@ -360,12 +360,3 @@ class NlpSolver:
                                     "with MUMPS's pivot tolerance at 1e-8: ")
         return res
 
-
-def solve_nlp(nlp: dict, x0, lbx, ubx, lbg, ubg, *, p=None, max_iter=3000, tol=1e-8,
-              linear_solver="mumps", progress: Progress | None = None,
-              print_level: int = 0, derivatives: dict | None = None,
-              objective_scale: float = 1.0, hessian_shift: str = "ipopt") -> NlpResult:
-    """Build and solve once (the deadline of solvers/stop.py is checked every iteration)."""
-    solver = NlpSolver(nlp, max_iter=max_iter, tol=tol, linear_solver=linear_solver, print_level=print_level,
-                       derivatives=derivatives, objective_scale=objective_scale, hessian_shift=hessian_shift)
-    return solver.solve(x0, lbx, ubx, lbg, ubg, p, progress=progress)

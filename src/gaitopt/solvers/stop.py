@@ -10,7 +10,7 @@ restores the default behaviour: Ctrl-C twice always gets you out.
 
 A second signal means "leave now": it raises KeyboardInterrupt (SystemExit(143)
 for SIGTERM) wherever Python runs (verification, say), and since casadi
-swallows exceptions raised inside IPOPT's callback, ``solve_nlp`` raises it
+swallows exceptions raised inside IPOPT's callback, ``NlpSolver.solve`` raises it
 again once IPOPT has returned (``hard``).
 ``last_signal()`` tells the CLI which signal it was (exit code 128 + n).
 
