@@ -1,12 +1,13 @@
 """IPOPT's inertia correction against the carried Hessian shift (`solver.hessian_shift`).
 
-    .venv/bin/python bench/carry_shift.py [--sets holdout,grid,examples] [--out bench/carry_shift.md]
+    .venv/bin/python bench/carry_shift.py [--sets holdout,holdout-pw,grid,examples] [--out bench/carry_shift.md]
 
 One cold solve per problem and strategy (`gaitopt.Solver`, built before the clock starts, so the
 wall time is the solve and its verification); per problem the iterations, the cost, the wall time and
 whether it verified, then totals per set.  ``holdout``: ten electrical gaits no option was chosen
-on (bench/ipopt_options.py); ``grid``: the twelve-problem grid (electrical and positive work);
-``examples``: the light runner and Bolt.
+on (bench/ipopt_options.py); ``holdout-pw``: the positive-work cost at the same ten gaits;
+``grid``: the twelve-problem grid (electrical and positive work); ``examples``: the light runner
+and Bolt.  The totals count the problems where "carry" lands more than 0.1 % cheaper or dearer.
 """
 from __future__ import annotations
 
@@ -26,13 +27,13 @@ MODES = ("ipopt", "carry")
 
 
 def sets() -> dict[str, dict[str, C.Config]]:
-    return {"holdout": holdout(), "grid": grid(),
+    return {"holdout": holdout(), "holdout-pw": holdout("positive-work"), "grid": grid(),
             "examples": {p.stem: C.load(p) for p in (EXAMPLES / "light_runner_2ms.toml", EXAMPLES / "bolt.toml")}}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--sets", default="holdout,grid,examples")
+    ap.add_argument("--sets", default="holdout,holdout-pw,grid,examples")
     ap.add_argument("--out", default=None, help="also write the tables (markdown) here")
     a = ap.parse_args()
     lines = [f"Machine: {machine()}. One cold solve per problem and strategy (`solver.hessian_shift`); "
@@ -45,6 +46,7 @@ def main() -> None:
                   "| carry: iterations | cost | wall [s] | cost change |",
                   "|---|---|---|---|---|---|---|---|"]
         totals = {m: [0, 0.0] for m in MODES}
+        cheaper = dearer = 0
         for label, cfg in problems.items():
             row = []
             costs = {}
@@ -60,10 +62,13 @@ def main() -> None:
                 flag = "" if sol.ok else f" ({sol.status}{'' if sol.verified else ', not verified'})"
                 row += [f"{sol.iterations}{flag}", f"{costs[mode]:.6g}", f"{wall:.2f}"]
             change = 100 * (costs["carry"] - costs["ipopt"]) / abs(costs["ipopt"])
+            cheaper += change < -0.1
+            dearer += change > 0.1
             lines.append(f"| {label} | " + " | ".join(row) + f" | {change:+.2f} % |")
             print(lines[-1], flush=True)
         lines.append(f"| **total** | {totals['ipopt'][0]} | | {totals['ipopt'][1]:.1f} | "
-                     f"{totals['carry'][0]} | | {totals['carry'][1]:.1f} | |")
+                     f"{totals['carry'][0]} | | {totals['carry'][1]:.1f} | "
+                     f"{cheaper} cheaper, {dearer} dearer |")
         lines.append("")
         print(lines[-2], flush=True)
     if a.out:

@@ -74,9 +74,10 @@ def grid() -> dict[str, C.Config]:
     return out
 
 
-def holdout() -> dict[str, C.Config]:
+def holdout(cost: str = "electrical") -> dict[str, C.Config]:
     base = C.Config()
-    return {f"electrical S {S} T {T}": dataclasses.replace(
+    base = dataclasses.replace(base, cost=dataclasses.replace(base.cost, name=cost))
+    return {f"{cost} S {S} T {T}": dataclasses.replace(
                 base, gait=dataclasses.replace(base.gait, step_length=S, step_period=T))
             for S, T in ((0.35, 0.45), (0.45, 0.55), (0.55, 0.45), (0.65, 0.55), (0.75, 0.45),
                          (0.45, 0.4), (0.6, 0.5), (0.5, 0.6), (0.9, 0.45), (0.4, 0.5))}

@@ -72,7 +72,16 @@ def _nlp_solver(tr, s: _config.Solver):
     one place they are passed on)."""
     return NlpSolver(tr.nlp(), max_iter=s.max_iter, tol=s.tol, linear_solver=s.linear_solver,
                      derivatives=tr.derivatives, objective_scale=tr.objective_scale,
-                     hessian_shift=s.hessian_shift)
+                     hessian_shift=s.hessian_shift,
+                     kkt_partition=_kkt_partition(tr) if s.kkt_split and s.linear_solver == "mumps" else None)
+
+
+def _kkt_partition(tr):
+    """``(lbx, ubx, lbg, ubg) -> partition`` of the KKT systems of ``tr`` (solvers/kkt_split.py)."""
+    from .solvers import kkt_split
+
+    points, (rows, cols) = tr.ring_points(), tr.jacobian_structure()
+    return lambda lbx, ubx, lbg, ubg: kkt_split.partition(points, rows, cols, lbx, ubx, lbg, ubg)
 
 
 _BUILT = threading.local()      # per thread: key → (Transcription, NlpSolver), the latest 4

@@ -243,8 +243,10 @@ class Solver:
     compiler, cached in ``$GAITOPT_CACHE`` (default ~/.cache/gaitopt): the first
     solve of a robot and constraint set pays the compile (about 1 s), later ones
     load the library; without a compiler, a warning and the uncompiled functions
-    (the same numbers, slower).  ``hessian_shift = "carry"``: fewer refused factorisations
-    (collocation; faster for the electrical cost, see solvers/ipopt.py:CARRY_DIVISOR)."""
+    (the same numbers, slower).  ``hessian_shift``: "carry" (default) starts each IPOPT
+    iteration's inertia correction at half the previous one's Hessian shift, "ipopt" unshifted
+    (IPOPT's own; see solvers/ipopt.py:CARRY_DIVISOR).  ``kkt_split`` (on by default): IPOPT's
+    KKT factorisations on two cores (solvers/kkt_split.py)."""
 
     name: Literal[METHOD_NAMES] = "collocation"       # the names of methods.py's METHODS
     intervals_stance: int | None = None
@@ -253,9 +255,12 @@ class Solver:
     max_time: float | None = None      # s of wall clock for the whole solve; unset: no limit ("time-limit")
     tol: float = 1e-8
     linear_solver: Literal["mumps", "spral"] = "mumps"
-    # IPOPT's inertia correction: "ipopt" tries each iteration's factorisation unshifted first;
-    # "carry" starts it at half the previous iteration's Hessian shift (solvers/ipopt.py)
-    hessian_shift: Literal["ipopt", "carry"] = "ipopt"
+    # IPOPT's inertia correction: "carry" starts it at half the previous iteration's Hessian shift
+    # (solvers/ipopt.py); "ipopt" tries each iteration's factorisation unshifted first
+    hessian_shift: Literal["ipopt", "carry"] = "carry"
+    # two cores for IPOPT's KKT factorisations (MUMPS; solvers/kkt_split.py): the time ring's two
+    # halves in parallel and a dense Schur complement; needs a C compiler and a second core
+    kkt_split: bool = True
     jit: bool = True                   # compile the NLP's derivative functions (C, cached on disk; collocation)
     verify_state_tol: float = 1e-3     # m / rad: per-interval re-integration defect (20x for rad/s)
     # m / rad: re-integration over windows of verify_window s, each from the solution's state at

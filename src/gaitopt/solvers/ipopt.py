@@ -7,6 +7,7 @@ is reported as such and is *not* success.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -15,7 +16,7 @@ import casadi as cs
 import numpy as np
 
 from ..timing import stage
-from . import stop
+from . import kkt_split, stop
 
 STATUS = {
     "Solve_Succeeded": "optimal",
@@ -61,11 +62,13 @@ def after(first: NlpResult, second: NlpResult, note: str) -> NlpResult:
 
 # hessian_shift = "carry": each iteration's Hessian gets the previous iteration's total shift
 # (ours plus the one IPOPT added, its ``regularization_size``) divided by CARRY_DIVISOR, so IPOPT's
-# first, unshifted factorisation is refused less often.  Measured (tenth session, bench/carry_shift.md):
-# on ten electrical gaits no option was chosen on, 31 % less solve time and 31 % fewer
-# factorisations at the same optima; the default problem 8 %; but four of the six positive-work
-# grid gaits at dearer optima (up to 11 %), so it is not the default.  Below CARRY_FLOOR the
-# shift is dropped.
+# first, unshifted factorisation is refused less often.  Measured (bench/carry_shift.md): on ten
+# electrical gaits no option was chosen on, 31 % less solve time and 31 % fewer factorisations at
+# the same optima; on the positive-work cost at the same ten gaits 59 % fewer iterations, and
+# cheaper optima at nine of them (dearer at one, +5.2 %); the default problem 8 %.  Four of the six
+# positive-work gaits of the twelve-problem grid, on which IPOPT's options were chosen over nine
+# sessions, land at dearer optima (up to 11 %).  The default since the eleventh session, with
+# solvers/kkt_split.py.  Below CARRY_FLOOR the shift is dropped.
 CARRY_DIVISOR, CARRY_FLOOR = 2.0, 1e-9
 
 
@@ -284,10 +287,12 @@ class NlpSolver:
     (``lam_x0``/``lam_g0``) uses a second, warm-start instance, and a cold solve whose linear
     algebra stalls is begun again on a third, robust one; both are built on first use.
     ``hessian_shift = "carry"``: every instance's Hessian carries the previous iteration's shift
-    (CARRY_DIVISOR), reset to zero at the start of each solve."""
+    (CARRY_DIVISOR), reset to zero at the start of each solve.  ``kkt_partition``: ``(lbx, ubx,
+    lbg, ubg) -> partition`` of the KKT system for solvers/kkt_split.py (None: factorised whole)."""
 
     def __init__(self, nlp: dict, *, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level: int = 0,
-                 derivatives: dict | None = None, objective_scale: float = 1.0, hessian_shift: str = "ipopt"):
+                 derivatives: dict | None = None, objective_scale: float = 1.0, hessian_shift: str = "carry",
+                 kkt_partition: Callable | None = None):
         if hessian_shift not in ("ipopt", "carry"):
             raise ValueError(f"hessian_shift: {hessian_shift!r} is neither 'ipopt' nor 'carry'")
         self.nlp = nlp
@@ -302,6 +307,26 @@ class NlpSolver:
             self.derivatives["hess_lag"] = _shifted_hessian(self.derivatives["hess_lag"], self.callback.shift)
         self._solvers: dict[str, cs.Function] = {}
         self._instance("cold")
+        # kkt_split: (lbx, ubx, lbg, ubg) -> the KKT partition (None: factorised whole)
+        self.kkt_partition = kkt_partition
+        self._partitions: dict[bytes, np.ndarray] = {}
+
+    def _split(self, lbx, ubx, lbg, ubg) -> None:
+        """Registers this solve's KKT partition with solvers/kkt_split.py (the whole system when
+        there is none, or when the split is off for this solver but on in the process)."""
+        if self.kkt_partition is None:
+            if kkt_split.installed():
+                kkt_split.register(kkt_split.whole(kkt_split.kkt_rows(lbx, ubx, lbg, ubg)))
+            return
+        if not kkt_split.enable():
+            return
+        key = hashlib.sha1(np.packbits(np.concatenate([np.asarray(lbx) == np.asarray(ubx),
+                                                        np.asarray(lbg) == np.asarray(ubg)])).tobytes()).digest()
+        if key not in self._partitions:
+            part = self.kkt_partition(lbx, ubx, lbg, ubg)
+            self._partitions[key] = part if part is not None else kkt_split.whole(
+                kkt_split.kkt_rows(lbx, ubx, lbg, ubg))
+        kkt_split.register(self._partitions[key])
 
     def _instance(self, kind: str) -> cs.Function:
         """``cold``, ``warm`` or ``robust`` (cold, MUMPS's pivot tolerance 1e-8)."""
@@ -335,6 +360,7 @@ class NlpSolver:
         stopper = stop.current()
         t0 = time.perf_counter()
         with stage("solver"):
+            self._split(lbx, ubx, lbg, ubg)
             sol = solver(**args)
         elapsed = time.perf_counter() - t0
         if stopper is not None and stopper.hard:

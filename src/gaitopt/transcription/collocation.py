@@ -172,6 +172,27 @@ class Transcription:
                         return what
         return None
 
+    def ring_points(self) -> np.ndarray:
+        """Each decision variable's mesh point along the step's time ring (the phases in
+        order, each one's points in order; the periodicity rows close the ring), −1 for the
+        variables of no point (α, the landing impulse): what solvers/kkt_split.py cuts."""
+        lay = self.layout
+        points = np.full(lay.size, -1, dtype=np.int64)
+        first = 0
+        for ph in self.problem.phases:
+            n = lay.blocks[f"{ph.name}.q"].shape[1]
+            for b in lay.blocks.values():
+                if b.name.startswith(ph.name + ".") and b.shape[1] == n:
+                    points[b.offset:b.offset + b.shape[0] * n] = first + np.repeat(np.arange(n), b.shape[0])
+            first += n
+        return points
+
+    def jacobian_structure(self) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, columns) of the constraint Jacobian's non-zeros."""
+        jac = self.derivatives["jac_g"]
+        rows, cols = jac.sparsity_out(jac.n_out() - 1).get_triplet()
+        return np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+
     def parameter_values(self, problem: GaitProblem | None = None) -> np.ndarray:
         """p for ``problem`` (default: the one it was built for)."""
         return self.params.values(problem or self.problem)

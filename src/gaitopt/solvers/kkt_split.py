@@ -1,0 +1,227 @@
+"""Two cores for IPOPT's linear algebra (``solver.kkt_split``, on by default): each KKT
+factorisation is done as two halves of the time ring in parallel plus a small dense Schur
+complement (``kkt_split.c``), with the exact inertia IPOPT needs.
+
+IPOPT and MUMPS use one core; a factorisation of the default problem's 10 611-row KKT system
+takes 12 ms, 60 % of an iteration.  Cut at two mesh points (their variables and the global
+ones, α and the landing impulse, are the separator: 123 rows), each half takes 6.4 ms on its
+own core and the Schur complement 0.14 ms (eleventh session, ``bench/kkt_split.md``).
+
+How: the C file is compiled once per casadi version and compiler (cached in
+``$GAITOPT_CACHE/kkt``), loaded, and replaces ``dmumps_c`` in libipopt's symbol table.
+IPOPT's own MUMPS instance still analyses every matrix and factorises it whenever the split
+cannot (a matrix without a registered partition, such as the restoration phase's; a half's
+error; a singular separator).  The second half runs in a second copy of MUMPS in its own link
+namespace (``dlmopen``), because MUMPS's module state is not thread safe.  Without a compiler,
+without a second core, or if anything here fails, IPOPT factorises as before: the split
+changes the speed and the rounding, never what is solved.
+
+The partition (:func:`partition`) comes from the transcription: every variable belongs to a
+mesh point (or is global), every constraint row to the points of its variables.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import subprocess
+import tempfile
+import threading
+from pathlib import Path
+
+import casadi as cs
+import numpy as np
+
+from .. import diskcache
+from ..transcription.jit import compilers
+
+SOURCE = Path(__file__).with_name("kkt_split.c")
+# below this many KKT rows the system is factorised whole.  The split was faster per iteration at
+# every size measured (eleventh session, carried shift): 4 + 4 intervals, 1 267 rows, 5.5 against
+# 7.5 ms; 20 + 4, 3 635 rows, 8.0 against 10.5 ms; 30 + 6, 5 379 rows, 12.6 against 17.3 ms
+MIN_ROWS = 1000
+_LOCK = threading.Lock()
+_STATE: dict = {"lib": None, "tried": False, "installed": False, "problem": None}
+
+
+def _casadi_dir() -> Path:
+    return Path(cs.__file__).parent
+
+
+def _mumps() -> Path | None:
+    """IPOPT's MUMPS library as loaded in this process (the path the loader used), else the one
+    casadi ships."""
+    try:
+        for line in Path("/proc/self/maps").read_text().splitlines():
+            path = line.split()[-1] if line.split() else ""
+            if "libcoinmumps.so" in Path(path).name:
+                return Path(path)
+    except OSError:
+        pass
+    found = sorted(_casadi_dir().glob("libcoinmumps.so.*"))
+    return found[0] if found else None
+
+
+def _headers() -> Path | None:
+    d = _casadi_dir() / "include" / "coin-or" / "mumps"
+    return d if (d / "dmumps_c.h").exists() else None
+
+
+def cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def _compile() -> ctypes.CDLL | None:
+    """The wrapper library, from the cache or compiled now (None, with ``_STATE['problem']``,
+    when it cannot be)."""
+    headers, ccs = _headers(), compilers()
+    if headers is None or _mumps() is None:
+        _STATE["problem"] = "casadi ships no MUMPS headers or library"
+        return None
+    if not ccs:
+        _STATE["problem"] = "no C compiler"
+        return None
+    source = SOURCE.read_bytes() + (headers / "dmumps_c.h").read_bytes()
+    where = diskcache.folder("kkt")
+    errors = []
+    for cc in ccs:
+        key = hashlib.sha256(source + cs.__version__.encode() + Path(cc).name.encode()).hexdigest()[:20]
+        lib = where / f"kkt_split_{key}.so"
+        if not lib.exists():
+            try:
+                where.mkdir(parents=True, exist_ok=True)
+                with tempfile.TemporaryDirectory(dir=where) as tmp:
+                    out = Path(tmp) / lib.name
+                    job = subprocess.run([cc, "-shared", "-fPIC", "-O2", f"-I{headers}", str(SOURCE), "-o", str(out),
+                                          "-ldl", "-lpthread"], capture_output=True, text=True, timeout=60)
+                    if job.returncode != 0:
+                        errors.append(f"{Path(cc).name}: {job.stderr.strip()[:200]}")
+                        continue
+                    os.replace(out, lib)
+                diskcache.prune(where, "*.so")
+            except (OSError, subprocess.SubprocessError) as exc:
+                errors.append(f"{Path(cc).name}: {exc}")
+                continue
+        try:
+            os.utime(lib)
+            return ctypes.CDLL(str(lib))
+        except OSError as exc:
+            lib.unlink(missing_ok=True)
+            errors.append(f"{Path(cc).name}'s library does not load ({exc})")
+    _STATE["problem"] = "; ".join(errors)
+    return None
+
+
+def enable() -> bool:
+    """Installs the split (once per process) if it can be: needs IPOPT's MUMPS loaded (an
+    ``nlpsol`` created), two cores and a compiler.  True when it is in place."""
+    with _LOCK:
+        if _STATE["installed"]:
+            return True
+        if _STATE["tried"] and _STATE["lib"] is None:
+            return False
+        if cores() < 2:
+            _STATE["tried"], _STATE["problem"] = True, "one core"
+            return False
+        if _STATE["lib"] is None:
+            _STATE["tried"] = True
+            _STATE["lib"] = _compile()
+            if _STATE["lib"] is None:
+                return False
+            lib = _STATE["lib"]
+            lib.gaitopt_kkt_split_install.argtypes = [ctypes.c_char_p]
+            lib.gaitopt_kkt_split_register.argtypes = [ctypes.c_int, ctypes.POINTER(ctypes.c_int)]
+        done = _STATE["lib"].gaitopt_kkt_split_install(str(_mumps()).encode())
+        _STATE["installed"] = done == 1
+        if not _STATE["installed"]:
+            _STATE["problem"] = f"install returned {done}"
+        return _STATE["installed"]
+
+
+def installed() -> bool:
+    return bool(_STATE["installed"])
+
+
+def status() -> str:
+    """One line: whether the split is in place, and why not."""
+    if _STATE["installed"]:
+        return "in place"
+    return _STATE["problem"] or "not tried"
+
+
+def kkt_rows(lbx, ubx, lbg, ubg) -> int:
+    """The dimension of IPOPT's KKT system: free variables, inequality slacks, equality rows and
+    inequality rows."""
+    lbg, ubg = np.asarray(lbg, float), np.asarray(ubg, float)
+    ineq = int(np.sum(lbg != ubg))
+    free = int(np.sum(np.asarray(lbx, float) != np.asarray(ubx, float)))
+    return free + 2 * ineq + (lbg.size - ineq)
+
+
+def whole(n: int) -> np.ndarray:
+    """The partition that leaves KKT systems of dimension ``n`` whole (all separator)."""
+    return np.full(int(n), 2, np.int32)
+
+
+def register(part: np.ndarray) -> None:
+    """The partition of the KKT systems of dimension ``len(part)`` from now on (see
+    :func:`whole`)."""
+    if not _STATE["installed"]:
+        return
+    part = np.ascontiguousarray(part, np.int32)
+    _STATE["lib"].gaitopt_kkt_split_register(len(part), part.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
+
+
+def fail_next(k: int) -> None:
+    """Tests: the next ``k`` factorisations that would be split are done whole instead (by
+    IPOPT's own MUMPS instance, as after a half's error)."""
+    if _STATE["installed"]:
+        _STATE["lib"].gaitopt_kkt_split_fail_next(int(k))
+
+
+def counts() -> tuple[int, int, int]:
+    """(factorisations seen, done by halves, solves by halves) in this process."""
+    if _STATE["lib"] is None:
+        return 0, 0, 0
+    out = (ctypes.c_int * 3)()
+    _STATE["lib"].gaitopt_kkt_split_counts(out)
+    return int(out[0]), int(out[1]), int(out[2])
+
+
+def partition(points: np.ndarray, jac_rows: np.ndarray, jac_cols: np.ndarray, lbx, ubx, lbg, ubg,
+              search: int = 8) -> np.ndarray | None:
+    """IPOPT's KKT rows [x (fixed variables removed), inequality slacks, equality rows,
+    inequality rows] as 0 / 1 (the two halves) or 2 (the separator), or None when no cut
+    keeps every constraint row within one half.  ``points``: each variable's mesh point along
+    the time ring (−1: global, in the separator); ``jac_rows``, ``jac_cols``: the constraint
+    Jacobian's structure.  The two cuts are tried near a quarter and three quarters of the
+    ring (± ``search`` points); the one with the most even halves and the smallest separator
+    wins."""
+    points = np.asarray(points)
+    T = int(points.max()) + 1 if points.size and points.max() >= 0 else 0
+    lbg, ubg = np.asarray(lbg, float), np.asarray(ubg, float)
+    ng = lbg.size
+    fixed = np.asarray(lbx, float) == np.asarray(ubx, float)
+    eq = lbg == ubg
+    if T < 8 or kkt_rows(lbx, ubx, lbg, ubg) < MIN_ROWS:
+        return None
+    best = None
+    for c0 in range(max(1, T // 4 - search), T // 4 + search + 1):
+        for c1 in range(max(c0 + 2, (3 * T) // 4 - search), min(T - 1, (3 * T) // 4 + search) + 1):
+            side = np.where(points < 0, 2, np.where((points == c0) | (points == c1), 2,
+                                                    np.where((points > c0) & (points < c1), 0, 1)))
+            s = side[jac_cols]
+            in0 = np.bincount(jac_rows[s == 0], minlength=ng) > 0
+            in1 = np.bincount(jac_rows[s == 1], minlength=ng) > 0
+            if np.any(in0 & in1):
+                continue
+            rows = np.where(in0, 0, np.where(in1, 1, 2))
+            part = np.concatenate([side[~fixed], rows[~eq], rows[eq], rows[~eq]]).astype(np.int32)
+            n0, n1, ns = np.bincount(part, minlength=3)
+            score = abs(int(n0) - int(n1)) + 4 * int(ns)
+            if best is None or score < best[0]:
+                best = (score, part)
+    return None if best is None else best[1]

@@ -1,0 +1,141 @@
+"""solver.kkt_split: IPOPT's KKT factorisations as two halves of the time ring in parallel."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import gaitopt
+from gaitopt import config as C
+from gaitopt.problem.gait import GaitProblem
+from gaitopt.solvers import kkt_split as K
+from gaitopt.transcription.collocation import build
+
+R = dataclasses.replace
+
+
+def _coarse(cost: str = "electrical", split: bool = True) -> C.Config:
+    cfg = C.Config()
+    return R(cfg, cost=R(cfg.cost, name=cost),
+             solver=R(cfg.solver, intervals_stance=30, intervals_flight=6, kkt_split=split))
+
+
+def _split_available() -> None:
+    if not K.enable():
+        pytest.skip(f"the split is not available here: {K.status()}")
+
+
+def test_the_partition_separates_the_kkt_system():
+    """Every non-zero of IPOPT's KKT system (the Lagrangian's Hessian, the constraint Jacobian,
+    the inequality slacks) lies within one half or touches the separator; the halves are even
+    and the separator small."""
+    tr = build(GaitProblem(C.resolved(_coarse())))
+    lay, cons = tr.layout, tr.cons
+    rows, cols = tr.jacobian_structure()
+    part = K.partition(tr.ring_points(), rows, cols, lay.lb, lay.ub, cons.lb, cons.ub)
+    n = K.kkt_rows(lay.lb, lay.ub, cons.lb, cons.ub)
+    assert part is not None and len(part) == n
+    count = np.bincount(part, minlength=3)
+    assert min(count[0], count[1]) > 0.4 * n and count[2] < 0.04 * n, count
+    free = lay.lb != lay.ub                     # none here: IPOPT would drop fixed variables
+    assert free.all()
+    eq = cons.lb == cons.ub
+    nx, ni = lay.size, int((~eq).sum())
+    # KKT index of constraint row r: equality rows after x and the slacks, inequality rows last
+    row_index = np.empty(cons.size, int)
+    row_index[eq] = nx + ni + np.arange(int(eq.sum()))
+    row_index[~eq] = nx + ni + int(eq.sum()) + np.arange(ni)
+    slack_index = nx + np.arange(ni)
+
+    def crossing(a, b):
+        pa, pb = part[a], part[b]
+        return int(np.sum(((pa == 0) & (pb == 1)) | ((pa == 1) & (pb == 0))))
+
+    hess = tr.derivatives["hess_lag"]
+    hr, hc = (np.asarray(v) for v in hess.sparsity_out(0).get_triplet())
+    assert crossing(hr, hc) == 0                             # Hessian
+    assert crossing(row_index[rows], cols) == 0             # Jacobian
+    assert crossing(slack_index, row_index[~eq]) == 0       # slacks and their rows
+
+
+def test_small_problems_are_factorised_whole(monkeypatch):
+    cfg = C.Config()
+    tr = build(GaitProblem(C.resolved(R(cfg, solver=R(cfg.solver, intervals_stance=8, intervals_flight=4)))))
+    lay, cons = tr.layout, tr.cons
+    rows, cols = tr.jacobian_structure()
+    n = K.kkt_rows(lay.lb, lay.ub, cons.lb, cons.ub)
+    assert K.partition(tr.ring_points(), rows, cols, lay.lb, lay.ub, cons.lb, cons.ub) is not None
+    monkeypatch.setattr(K, "MIN_ROWS", n + 1)
+    assert K.partition(tr.ring_points(), rows, cols, lay.lb, lay.ub, cons.lb, cons.ub) is None
+
+
+@pytest.mark.parametrize("cost, rel", [("torque-squared", 1e-6), ("electrical", 5e-3)])
+def test_a_split_solve_reaches_the_same_gait(cost, rel):
+    """The same problem, split and whole: the same optimum (the smooth torque-squared cost to
+    1e-6; the electrical cost, whose kinks make the path sensitive to rounding, to 0.5 %), both
+    verified, and the split did the factorisations."""
+    whole = gaitopt.Solver(_coarse(cost, split=False)).solve()
+    split_solver = gaitopt.Solver(_coarse(cost))
+    _split_available()
+    before = K.counts()
+    split = split_solver.solve()
+    after = K.counts()
+    assert whole.ok and split.ok, (whole.status, whole.failed_checks, split.status, split.failed_checks)
+    assert split.costs[split.cost_name] == pytest.approx(whole.costs[whole.cost_name], rel=rel)
+    factorised, by_halves = after[0] - before[0], after[1] - before[1]
+    assert factorised > split.iterations and by_halves == factorised
+    assert after[2] > before[2]                     # and the solves
+
+
+def test_a_factorisation_the_split_cannot_do_is_done_whole():
+    """Factorisations the split gives up on (forced here; a half's error or a singular
+    separator in use) go to IPOPT's own MUMPS instance, whose analysis is made then: the same
+    optimum as a solve done whole throughout."""
+    whole = gaitopt.Solver(_coarse("torque-squared", split=False)).solve()
+    split_solver = gaitopt.Solver(_coarse("torque-squared"))
+    _split_available()
+    before = K.counts()
+    K.fail_next(5)
+    try:
+        sol = split_solver.solve()
+    finally:
+        K.fail_next(0)
+    after = K.counts()
+    assert sol.ok and sol.costs[sol.cost_name] == pytest.approx(whole.costs[whole.cost_name], rel=1e-6)
+    assert (after[0] - before[0]) - (after[1] - before[1]) == 5
+
+
+def test_a_solver_without_the_split_is_not_split_in_a_process_that_splits():
+    split_solver = gaitopt.Solver(_coarse("torque-squared"))
+    _split_available()
+    split_solver.solve()
+    whole = gaitopt.Solver(_coarse("torque-squared", split=False))
+    before = K.counts()
+    sol = whole.solve()
+    after = K.counts()
+    assert sol.ok and after[0] > before[0] and after[1] == before[1]
+
+
+def test_without_a_compiler_the_solve_is_whole_and_the_same(tmp_path):
+    """No compiler (``CC`` names none): no split, no error, the same optimum."""
+    code = (
+        "import dataclasses as D, json, warnings\n"
+        "warnings.simplefilter('ignore')\n"
+        "import gaitopt\nfrom gaitopt import config as C\nfrom gaitopt.solvers import kkt_split as K\n"
+        "cfg = C.Config()\n"
+        "cfg = D.replace(cfg, cost=D.replace(cfg.cost, name='torque-squared'), solver=D.replace(cfg.solver, "
+        "intervals_stance=30, intervals_flight=6, jit=False))\n"
+        "s = gaitopt.Solver(cfg).solve()\n"
+        "print(json.dumps([s.ok, s.costs[s.cost_name], K.status(), K.counts()]))\n")
+    env = dict(os.environ, CC=str(tmp_path / "no-such-compiler"), GAITOPT_CACHE=str(tmp_path / "cache"))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    ok, cost, status, counts = json.loads(out.stdout.strip().splitlines()[-1])
+    assert ok and status in ("no C compiler", "one core") and counts == [0, 0, 0]
+    whole = gaitopt.Solver(_coarse("torque-squared", split=False)).solve()
+    assert cost == pytest.approx(whole.costs[whole.cost_name], rel=1e-6)
