@@ -78,6 +78,9 @@ def _compile() -> ctypes.CDLL | None:
     """The wrapper library, from the cache or compiled now (None, with ``_STATE['problem']``,
     when it cannot be)."""
     headers, ccs = _headers(), compilers()
+    if not SOURCE.exists():
+        _STATE["problem"] = f"{SOURCE.name} is not installed"
+        return None
     if headers is None or _mumps() is None:
         _STATE["problem"] = "casadi ships no MUMPS headers or library"
         return None
