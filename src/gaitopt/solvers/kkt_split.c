@@ -278,6 +278,14 @@ static int split_factor(Split *s, const DMUMPS_STRUC_C *id, int *neg) {
     h->id.cntl[0] = id->cntl[0];               /* IPOPT raises the pivot tolerance at times */
   }
   both(s, T_FACTOR);
+  for (int b = 0; b < 2; b++) {
+    /* MUMPS's workspace too small (-8, -9): twice the margin, as IPOPT does, at most 4 times */
+    Half *h = &s->h[b];
+    for (int k = 0; k < 4 && (h->id.infog[0] == -8 || h->id.infog[0] == -9); k++) {
+      h->id.icntl[13] *= 2;
+      run(h, T_FACTOR);
+    }
+  }
   if (s->h[0].id.infog[0] < 0 || s->h[1].id.infog[0] < 0) return -1;
   int ns = s->ns, count = s->h[0].id.infog[11] + s->h[1].id.infog[11];
   if (ns) {
