@@ -22,6 +22,8 @@ from pathlib import Path
 
 GAITOPT = [sys.executable, "-m", "gaitopt.cli"]
 SMALL = ["--set", "solver.intervals_stance=20", "--set", "solver.intervals_flight=5"]
+# a solve that outlasts the signals sent at 5-6 s (the default problem now finishes in about 2 s)
+LONG = ["--set", "solver.intervals_stance=240", "--set", "solver.intervals_flight=48"]
 ROOT = os.geteuid() == 0
 
 
@@ -141,13 +143,13 @@ def cases() -> list[Case]:
     cs.append(Case("failed or stopped solve over a verified result", "time limit",
                    ["solve", "-q", "--out", "good", *SMALL, "--set", "solver.max_time=0.2"], 1, setup=g, keep="good"))
     cs.append(Case("failed or stopped solve over a verified result", "Ctrl-C (SIGINT) at 6 s",
-                   ["solve", "-q", "--out", "good"], 130, setup=g, keep="good", signal_after=(signal.SIGINT, 6)))
+                   ["solve", "-q", "--out", "good", *LONG], 130, setup=g, keep="good", signal_after=(signal.SIGINT, 6)))
     cs.append(Case("failed or stopped solve over a verified result", "SIGTERM at 6 s",
-                   ["solve", "-q", "--out", "good"], 143, setup=g, keep="good", signal_after=(signal.SIGTERM, 6)))
+                   ["solve", "-q", "--out", "good", *LONG], 143, setup=g, keep="good", signal_after=(signal.SIGTERM, 6)))
     cs.append(Case("failed or stopped solve over a verified result", "Ctrl-C at 1 s (while importing)",
                    ["solve", "-q", "--out", "good"], 130, setup=g, keep="good", signal_after=(signal.SIGINT, 1)))
     cs.append(Case("failed or stopped solve over a verified result", "kill -9 at 5 s",
-                   ["solve", "-q", "--out", "good"], -9, setup=g, keep="good", signal_after=(signal.SIGKILL, 5)))
+                   ["solve", "-q", "--out", "good", *LONG], -9, setup=g, keep="good", signal_after=(signal.SIGKILL, 5)))
 
     def damaged(edit):
         def setup(w):
