@@ -99,7 +99,7 @@ static Split *splits;
 #define FENCE() __sync_synchronize()
 #endif
 #define SPIN_S 0.005
-enum { T_NONE, T_FACTOR, T_REDUCE, T_EXPAND, T_END };
+enum { T_NONE, T_ANALYSE, T_FACTOR, T_REDUCE, T_EXPAND, T_END };
 static pthread_mutex_t wlock = PTHREAD_MUTEX_INITIALIZER;
 static pthread_cond_t wcond = PTHREAD_COND_INITIALIZER;
 static volatile int wtask = T_NONE, wsleeping = 0;
@@ -114,7 +114,9 @@ static double seconds(void) {
 }
 
 static void run(Half *h, int task) {
-  if (task == T_FACTOR) {
+  if (task == T_ANALYSE) {
+    h->id.job = 1;
+  } else if (task == T_FACTOR) {
     h->id.job = 2;
   } else if (task == T_END) {
     h->id.job = -2;
@@ -247,18 +249,15 @@ static Split *split_new(DMUMPS_STRUC_C *id, const int *part) {
     h->id.size_schur = ns; h->id.listvar_schur = list; h->id.icntl[18] = 3;   /* centralised, complete */
     h->id.schur = h->schur; h->id.schur_lld = ns;
     h->id.nprow = 1; h->id.npcol = 1; h->id.mblock = 100; h->id.nblock = 100;
-    h->id.job = 1;
-    h->f(&h->id);
-    if (h->id.infog[0] < 0) {
-      free(loc);
-      h->id.job = -2; h->f(&h->id);
-      if (b == 1) { s->h[0].id.job = -2; s->h[0].f(&s->h[0].id); }
-      half_free(&s->h[0]); half_free(&s->h[1]);
-      free(s->sep); free(s);
-      return NULL;
-    }
   }
   free(loc);
+  both(s, T_ANALYSE);                          /* the two analyses in parallel */
+  if (s->h[0].id.infog[0] < 0 || s->h[1].id.infog[0] < 0) {
+    both(s, T_END);
+    half_free(&s->h[0]); half_free(&s->h[1]);
+    free(s->sep); free(s);
+    return NULL;
+  }
   s->S = malloc(sizeof(double) * (size_t)(ns ? ns : 1) * (ns ? ns : 1));
   s->ipiv = malloc(sizeof(int) * (ns ? ns : 1));
   s->lwork = 64 * (ns ? ns : 1);
