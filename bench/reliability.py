@@ -145,7 +145,8 @@ def cases() -> list[Case]:
     cs.append(Case("failed or stopped solve over a verified result", "Ctrl-C (SIGINT) at 6 s",
                    ["solve", "-q", "--out", "good", *LONG], 130, setup=g, keep="good", signal_after=(signal.SIGINT, 6)))
     cs.append(Case("failed or stopped solve over a verified result", "SIGTERM at 6 s",
-                   ["solve", "-q", "--out", "good", *LONG], 143, setup=g, keep="good", signal_after=(signal.SIGTERM, 6)))
+                   ["solve", "-q", "--out", "good", *LONG], 143, setup=g, keep="good",
+                   signal_after=(signal.SIGTERM, 6)))
     cs.append(Case("failed or stopped solve over a verified result", "Ctrl-C at 1 s (while importing)",
                    ["solve", "-q", "--out", "good"], 130, setup=g, keep="good", signal_after=(signal.SIGINT, 1)))
     cs.append(Case("failed or stopped solve over a verified result", "kill -9 at 5 s",

@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -30,18 +31,33 @@ def _split_available() -> None:
         pytest.skip(f"the split is not available here: {K.status()}")
 
 
-def test_the_partition_separates_the_kkt_system():
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _problem(case: str) -> GaitProblem:
+    if case.endswith(".toml"):
+        return GaitProblem(C.resolved(C.load(EXAMPLES / case)), EXAMPLES)
+    ns, nf, cost = case.split(",")
+    cfg = C.Config()
+    return GaitProblem(C.resolved(R(cfg, cost=R(cfg.cost, name=cost),
+                                    solver=R(cfg.solver, intervals_stance=int(ns), intervals_flight=int(nf)))))
+
+
+@pytest.mark.parametrize("case", ["30,6,electrical", "4,4,positive-work", "17,5,torque-squared",
+                                  "kelly_walker.toml", "bolt.toml", "paper.toml"])
+def test_the_partition_separates_the_kkt_system(case):
     """Every non-zero of IPOPT's KKT system (the Lagrangian's Hessian, the constraint Jacobian,
     the inequality slacks) lies within one half or touches the separator; the halves are even
-    and the separator small."""
-    tr = build(GaitProblem(C.resolved(_coarse())))
+    and the separator small: for other meshes, costs, robots and gait schedules (Kelly's walker
+    walks, one phase) too."""
+    tr = build(_problem(case))
     lay, cons = tr.layout, tr.cons
     rows, cols = tr.jacobian_structure()
     part = K.partition(tr.ring_points(), rows, cols, lay.lb, lay.ub, cons.lb, cons.ub)
     n = K.kkt_rows(lay.lb, lay.ub, cons.lb, cons.ub)
     assert part is not None and len(part) == n
     count = np.bincount(part, minlength=3)
-    assert min(count[0], count[1]) > 0.4 * n and count[2] < 0.04 * n, count
+    assert min(count[0], count[1]) > 0.35 * n and count[2] < 0.12 * n, count
     free = lay.lb != lay.ub                     # none here: IPOPT would drop fixed variables
     assert free.all()
     eq = cons.lb == cons.ub
