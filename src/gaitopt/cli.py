@@ -235,8 +235,12 @@ def cmd_solve(args) -> int:
         print(f"gaitopt: {out} holds a verified result, left as it was; this {sol.status} result went to "
               f"{where} (--keep-failed writes it to {out})", file=sys.stderr)
     if args.timings:
+        from .solvers import kkt_split
         from .timing import format_timings
-        print(format_timings({**sol.timings, "writing": t_write}), file=sys.stderr if args.quiet else sys.stdout)
+        out = sys.stderr if args.quiet else sys.stdout
+        print(format_timings({**sol.timings, "writing": t_write}), file=out)
+        if sol.solver == "collocation":
+            print(f"KKT factorisations (solver.kkt_split): {kkt_split.describe(cfg.solver.kkt_split)}", file=out)
     if getattr(args, "report", False) and sol.status != "interrupted":
         from .views import report
         path = report.write_report(where)

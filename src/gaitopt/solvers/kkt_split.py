@@ -169,6 +169,18 @@ def whole(n: int) -> np.ndarray:
     return np.full(int(n), 2, np.int32)
 
 
+def describe(wanted: bool) -> str:
+    """What this process's solves got, for ``--timings``: split (and how many), or why whole."""
+    if not wanted:
+        return "whole (solver.kkt_split = false)"
+    done = counts()
+    if _STATE["installed"] and done[1]:
+        return f"split over two cores ({done[1]} of {done[0]})"
+    if _STATE["installed"]:
+        return "whole (no partition for this problem)"
+    return f"whole ({status()})"
+
+
 def register(part: np.ndarray) -> None:
     """The partition of the KKT systems of dimension ``len(part)`` from now on (see
     :func:`whole`)."""
