@@ -155,3 +155,64 @@ def test_without_a_compiler_the_solve_is_whole_and_the_same(tmp_path):
     assert ok and status in ("no C compiler", "one core") and counts == [0, 0, 0]
     whole = gaitopt.Solver(_coarse("torque-squared", split=False)).solve()
     assert cost == pytest.approx(whole.costs[whole.cost_name], rel=1e-6)
+
+
+def _ring(n: int, width: int, seed: int):
+    """A random symmetric indefinite matrix shaped like a gait's KKT system: nodes on a ring, each
+    coupled to its neighbours within ``width``, and one hub coupled to all (α); and the partition
+    that cuts the ring at a quarter and three quarters (bands of ``width`` nodes) with the hub in
+    the separator."""
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(seed)
+    rows, cols, vals = [], [], []
+    for i in range(n):
+        for d in range(1, width + 1):
+            rows.append(i), cols.append((i + d) % n), vals.append(rng.standard_normal())
+    hub = n
+    for i in range(n):
+        if rng.random() < 0.5:
+            rows.append(i), cols.append(hub), vals.append(rng.standard_normal())
+    off = sp.coo_matrix((vals, (rows, cols)), shape=(n + 1, n + 1))
+    diag = rng.choice([-1.0, 1.0], n + 1) * (1.0 + 2 * rng.random(n + 1))
+    K = (off + off.T + sp.diags(diag)).tocsr()
+    part = np.ones(n + 1, np.int32)
+    a, b = n // 4, (3 * n) // 4
+    part[a + width:b] = 0
+    part[a:a + width] = 2
+    part[b:b + width] = 2
+    part[hub] = 2
+    return K, part
+
+
+def test_the_split_gives_the_exact_inertia_and_solution_of_random_ring_systems():
+    """Against numpy on random indefinite ring matrices: the number of negative eigenvalues
+    (what IPOPT's inertia correction reads) exactly, the solution to 1e-9; and a partition that
+    some entry crosses is refused."""
+    import casadi as cs
+    from hypothesis import given, settings, strategies as st
+
+    x = cs.MX.sym("x")
+    cs.nlpsol("load", "ipopt", {"x": x, "f": x ** 2}, {"print_time": False, "ipopt": {"print_level": 0}})
+    _split_available()
+
+    @settings(max_examples=30, deadline=None)
+    @given(n=st.integers(40, 240), width=st.integers(1, 4), seed=st.integers(0, 2 ** 31))
+    def check(n, width, seed):
+        K_, part = _ring(n, width, seed)
+        rhs = np.random.default_rng(seed + 1).standard_normal(n + 1)
+        dense = K_.toarray()
+        eig = np.linalg.eigvalsh(dense)
+        if np.min(np.abs(eig)) < 1e-6:
+            return                                  # (nearly) singular: no inertia to compare
+        out = K.selftest(K_, part, rhs)
+        assert out is not None
+        neg, sol = out
+        assert neg == int(np.sum(eig < 0))
+        np.testing.assert_allclose(sol, np.linalg.solve(dense, rhs), rtol=1e-9, atol=1e-9 * np.abs(sol).max())
+
+    check()
+    K_, part = _ring(60, 2, 7)
+    crossing = part.copy()
+    crossing[60 // 4:60 // 4 + 2] = 0                # the first cut's band into the inner half
+    assert K.selftest(K_, crossing, np.ones(61)) is None

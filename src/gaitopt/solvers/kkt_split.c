@@ -511,6 +511,33 @@ void gaitopt_kkt_split_fail_next(int k) {
   pthread_mutex_unlock(&split_lock);
 }
 
+/* Tests: split, factorise and solve the symmetric matrix given by its triplets (1-based, each
+ * entry once, either triangle) under ``part``, with IPOPT's default MUMPS settings.  Returns 0
+ * (inertia in *neg, the solution in rhs), -1 when not installed, -2 when the matrix does not
+ * split under ``part``, -3 when the split cannot factorise it. */
+int gaitopt_kkt_split_selftest(int n, int64_t nz, int *irn, int *jcn, double *a, const int *part,
+                               double *rhs, int *neg) {
+  if (!mumps_main) return -1;
+  DMUMPS_STRUC_C *id = calloc(1, sizeof *id);
+  id->job = -1; id->par = 1; id->sym = 2; id->comm_fortran = -987654;
+  mumps_main(id);
+  id->icntl[0] = -1; id->icntl[1] = -1; id->icntl[2] = -1; id->icntl[3] = 0;
+  id->n = n; id->nnz = nz; id->irn = irn; id->jcn = jcn; id->a = a;
+  pthread_mutex_lock(&split_lock);
+  Split *s = split_new(id, part);
+  int r = -2;
+  if (s) {
+    r = split_factor(s, id, neg) == 0 ? 0 : -3;
+    if (r == 0) split_solve(s, rhs);
+    split_free(s, 1);
+  }
+  pthread_mutex_unlock(&split_lock);
+  id->job = -2;
+  mumps_main(id);
+  free(id);
+  return r;
+}
+
 /* factorisations seen, done by halves, solves done by halves */
 void gaitopt_kkt_split_counts(int *out) {
   out[0] = factorisations; out[1] = split_factorisations; out[2] = split_solves;

@@ -197,6 +197,36 @@ def fail_next(k: int) -> None:
         _STATE["lib"].gaitopt_kkt_split_fail_next(int(k))
 
 
+def selftest(matrix, part: np.ndarray, rhs: np.ndarray) -> tuple[int, np.ndarray] | None:
+    """Tests: the split's inertia (negative eigenvalues) and solution of ``matrix`` x = ``rhs``
+    (a symmetric scipy sparse matrix) under ``part``; None when it does not split."""
+    if not _STATE["installed"]:
+        raise RuntimeError(f"the split is not in place: {status()}")
+    import scipy.sparse as sp
+
+    low = sp.tril(sp.coo_matrix(matrix)).tocoo()
+    irn = np.ascontiguousarray(low.row + 1, np.int32)
+    jcn = np.ascontiguousarray(low.col + 1, np.int32)
+    val = np.ascontiguousarray(low.data, np.float64)
+    part = np.ascontiguousarray(part, np.int32)
+    x = np.array(rhs, np.float64)
+    neg = ctypes.c_int(-1)
+    lib = _STATE["lib"]
+    p = ctypes.POINTER
+    lib.gaitopt_kkt_split_selftest.argtypes = [ctypes.c_int, ctypes.c_int64, p(ctypes.c_int), p(ctypes.c_int),
+                                               p(ctypes.c_double), p(ctypes.c_int), p(ctypes.c_double),
+                                               p(ctypes.c_int)]
+    r = lib.gaitopt_kkt_split_selftest(matrix.shape[0], len(val), irn.ctypes.data_as(p(ctypes.c_int)),
+                                       jcn.ctypes.data_as(p(ctypes.c_int)), val.ctypes.data_as(p(ctypes.c_double)),
+                                       part.ctypes.data_as(p(ctypes.c_int)), x.ctypes.data_as(p(ctypes.c_double)),
+                                       ctypes.byref(neg))
+    if r == -2:
+        return None
+    if r != 0:
+        raise RuntimeError(f"the split could not factorise the matrix ({r})")
+    return neg.value, x
+
+
 def counts() -> tuple[int, int, int]:
     """(factorisations seen, done by halves, solves by halves) in this process."""
     if _STATE["lib"] is None:
