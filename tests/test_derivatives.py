@@ -5,6 +5,7 @@ against central finite differences of g and f, Crocoddyl-style: tolerance
 from __future__ import annotations
 
 import dataclasses
+import warnings
 
 import casadi as cs
 import numpy as np
@@ -137,9 +138,14 @@ def test_without_a_compiler_jit_warns_and_uses_the_sx_functions(tmp_path, monkey
     from gaitopt.transcription import jit
     monkeypatch.setenv("GAITOPT_CACHE", str(tmp_path))
     monkeypatch.setattr(jit, "compilers", lambda: [])
+    monkeypatch.setattr(jit, "_NO_COMPILER_SAID", [])
     with pytest.warns(RuntimeWarning, match="no C compiler"):
         tr = build(GaitProblem(_small(True)))
     assert not (tmp_path / "jit").exists()
+    with warnings.catch_warnings():                 # said once per process, not per compile
+        warnings.simplefilter("error")
+        x = cs.SX.sym("x")
+        jit.compiled([cs.Function("f", [x], [2 * x])], "again")
     ref = build(GaitProblem(_small(False)))
     x0, pv = ref.layout.guess, ref.parameter_values()
     assert np.array_equal(np.array(tr.derivatives["jac_g"](x0, pv)[1].nonzeros()),

@@ -42,6 +42,7 @@ import casadi as cs
 from .. import diskcache
 
 CFLAGS = ("-O0", "-fPIC", "-shared")
+_NO_COMPILER_SAID: list = []      # the missing compiler has been reported (in this process)
 
 
 def cache_dir() -> Path:
@@ -178,9 +179,11 @@ class Compile:
             self._finish()
         if self._result is None:
             if self._problem == "no compiler":
-                warnings.warn("solver.jit: no C compiler (tcc, gcc or cc) on PATH; using casadi's SX functions "
-                              "(same numbers, slower; install tcc or gcc, or set solver.jit = false)", RuntimeWarning,
-                              stacklevel=3)
+                if not _NO_COMPILER_SAID:           # once per process, not once per compiled part
+                    _NO_COMPILER_SAID.append(True)
+                    warnings.warn("solver.jit: no C compiler (tcc, gcc or cc) on PATH; using casadi's SX "
+                                  "functions (same numbers, slower; install tcc or gcc, or set solver.jit = false)",
+                                  RuntimeWarning, stacklevel=3)
             else:
                 warnings.warn(f"solver.jit: compiling {self.tag} failed ({self._problem}); using casadi's SX "
                               "functions (same numbers, slower)", RuntimeWarning, stacklevel=3)
