@@ -4,14 +4,15 @@ complement (``kkt_split.c``), with the exact inertia IPOPT needs.
 
 IPOPT and MUMPS use one core; a factorisation of the default problem's 10 611-row KKT system
 takes 12 ms, 60 % of an iteration.  Cut at two mesh points (their variables and the global
-ones, α and the landing impulse, are the separator: 123 rows), each half takes 6.4 ms on its
-own core and the Schur complement 0.14 ms (eleventh session, ``bench/kkt_split.md``).
+ones, α and the landing impulse, are the separator: 123 rows), each half takes 6.2–6.4 ms on
+its own core and the Schur complement 0.14 ms (eleventh session; over 46 problems in
+``bench/strategies.md``).
 
 How: the C file is compiled once per casadi version and compiler (cached in
 ``$GAITOPT_CACHE/kkt``), loaded, and replaces ``dmumps_c`` in libipopt's symbol table.
-IPOPT's own MUMPS instance still analyses every matrix and factorises it whenever the split
-cannot (a matrix without a registered partition, such as the restoration phase's; a half's
-error; a singular separator).  The second half runs in a second copy of MUMPS in its own link
+IPOPT's own MUMPS instance factorises whatever the split cannot (a matrix without a registered
+partition, such as the restoration phase's; a half's error; a singular separator), and analyses
+a matrix only when it first has to.  The second half runs in a second copy of MUMPS in its own link
 namespace (``dlmopen``), because MUMPS's module state is not thread safe.  Without a compiler,
 without a second core, or if anything here fails, IPOPT factorises as before: the split
 changes the speed and the rounding, never what is solved.
