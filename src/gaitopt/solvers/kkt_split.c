@@ -484,14 +484,10 @@ int gaitopt_kkt_split_install(const char *mumps) {
   return g.done;
 }
 
-/* The partition of KKT systems of dimension n (part[i] in {0, 1, 2}); n = 0 clears them all. */
+/* The partition of KKT systems of dimension n (part[i] in {0, 1, 2}; all 2: factorised whole). */
 int gaitopt_kkt_split_register(int n, const int *part) {
+  if (n <= 0) return -1;
   pthread_mutex_lock(&parts_lock);
-  if (n == 0) {
-    for (int i = 0; i < MAX_PARTS; i++) { free(parts[i].part); parts[i].part = NULL; parts[i].n = 0; }
-    pthread_mutex_unlock(&parts_lock);
-    return 0;
-  }
   int slot = -1;
   for (int i = 0; i < MAX_PARTS; i++) if (parts[i].n == n) slot = i;
   for (int i = 0; i < MAX_PARTS && slot < 0; i++) if (!parts[i].part) slot = i;
