@@ -57,3 +57,32 @@ def test_first_same_as_last_and_backward_time():
 def test_reports_failure_instead_of_looping():
     y, ok, _ = dopri5(lambda t, y: y ** 2, 0.0, 2.0, np.array([1.0]), rtol=1e-8, atol=1e-8)   # blows up at t = 1
     assert not ok
+
+
+def test_one_call_step_takes_the_same_steps_as_the_stages():
+    """integrate.stepper (a whole step as one casadi call, with a fixed input) against the
+    stage-by-stage path on stacked forced pendula: the same number of steps, the same end
+    state to rounding, and both within tolerance of scipy."""
+    import casadi as cs
+
+    from gaitopt.results.integrate import stepper
+
+    rng = np.random.default_rng(5)
+    n = 4
+    gain = rng.uniform(0.5, 2.0, n)
+    y, t, w = cs.MX.sym("y", 2 * n), cs.MX.sym("t"), cs.MX.sym("w", n)
+    f = cs.Function("f", [y, t, w], [cs.vertcat(y[n:], -w * cs.sin(y[:n]) + 0.3 * cs.cos(3 * t))])
+
+    def rhs(t, y):
+        return np.concatenate([y[n:], -gain * np.sin(y[:n]) + 0.3 * np.cos(3 * t)])
+    step = stepper(f)
+    y0 = np.concatenate([rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)])
+    k0 = np.asarray(f(y0, 0.0, gain)).ravel()
+    assert np.allclose(k0, rhs(0.0, y0), rtol=0, atol=1e-15)
+    ref, ok_ref, calls_ref = dopri5(rhs, 0.0, 3.0, y0, rtol=1e-11, atol=1e-11, first_step=1.0)
+    ours, ok, calls = dopri5(rhs, 0.0, 3.0, y0, rtol=1e-11, atol=1e-11, first_step=1.0,
+                             step=lambda t, y, k, h: step(t, y, k, h, gain))
+    assert ok and ok_ref and calls == calls_ref
+    assert np.allclose(ours, ref, rtol=0, atol=1e-12)
+    exact = solve_ivp(rhs, (0.0, 3.0), y0, method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
+    assert np.allclose(ours, exact, rtol=0, atol=1e-9)

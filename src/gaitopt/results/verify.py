@@ -1,7 +1,7 @@
 """Independent checks of a solution, from its own numbers only.
 
 - re-integration under the solution's (interpolated) torques with an
-  adaptive 8th-order integrator (DOP853), stance with the foot pinned
+  adaptive Dormand–Prince 5(4) integrator (integrate.py), stance with the foot pinned
   (eq. 6), flight free (eq. 8); largest state defect at the knots of
   (a) each interval from its own knot and (b) windows of
   ``solver.verify_window`` seconds from their first knot (multiple shooting;
@@ -20,7 +20,7 @@ import numpy as np
 
 from ..problem.gait import GaitProblem
 from . import checks, feasibility
-from .integrate import dopri5
+from .integrate import dopri5, stepper
 from .sampling import knot_times, sample_phase
 
 DENSE = 24  # samples per interval for quadratures and defects
@@ -47,22 +47,27 @@ def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cac
         act = np.flatnonzero(length > j)
         k, n = k0[act] + j, len(act)
         if n not in fwd_cache:
-            fwd_cache[n] = _rhs_one(problem.dyn, contact, problem.config.solver.jit).map(n)
-        f = fwd_cache[n]
+            fwd_cache[n] = _stepper(problem.dyn, contact, problem.config.solver.jit, n)
+        f, step = fwd_cache[n]
         # the interval's torques (knots and centre) and length, one casadi matrix per step
-        fixed = cs.DM(np.vstack([ph["tau"][:, 2 * k], ph["tau"][:, 2 * k + 1], ph["tau"][:, 2 * k + 2],
-                                 h[k][None, :]]))
+        fixed_np = np.vstack([ph["tau"][:, 2 * k], ph["tau"][:, 2 * k + 1], ph["tau"][:, 2 * k + 2],
+                              h[k][None, :]])
+        fixed = cs.DM(fixed_np)
         shape = (2 * nq, n)
 
         def rhs(s, y, fixed=fixed, f=f, shape=shape):
             return np.asarray(f(y.reshape(shape), fixed, s)).ravel()
+
+        def one_step(s, y, k0, hs, fixed=fixed_np, step=step):
+            return step(s, y, k0, hs, fixed)
 
         t = tol / np.sqrt(n)
         # first try the whole interval in one step (accepted only within tolerance, as any step).
         # Dormand–Prince 5(4) (integrate.py), not scipy's DOP853: the same interval and window
         # defects to 6 digits and no 0.53-s scipy.integrate import; its extra steps are paid for
         # by the compiled right-hand side (_rhs_one)
-        yend, ok, _ = dopri5(rhs, 0.0, 1.0, x[:, act].ravel(), rtol=t, atol=t, first_step=1.0)
+        yend, ok, _ = dopri5(rhs, 0.0, 1.0, x[:, act].ravel(), rtol=t, atol=t, first_step=1.0,
+                             step=one_step)
         if not ok:  # pragma: no cover - integrator failure is reported as a huge defect
             return np.full(W, np.inf), np.full(W, np.inf)
         y = yend.reshape(shape)
@@ -70,6 +75,23 @@ def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cac
         err_v[act] = np.maximum(err_v[act], np.max(np.abs(y[nq:] - ph["v"][:, 2 * k + 2]), axis=0))
         x[:, act] = y
     return err_q, err_v
+
+
+def _stepper(dyn, contact, compiled: bool, n: int):
+    """The right-hand side of one state (:func:`_rhs_one`) mapped over ``n`` stacked states, and
+    a whole Dormand–Prince step of the stack as one call (``integrate.stepper``): ``(s, y, k0,
+    h, fixed) -> (y_new, e, k_last)``.  Built once per model, contact and ``n``."""
+    cache = dyn.__dict__.setdefault("_verify_step", {})
+    key = (contact, compiled, n)
+    if key not in cache:
+        one = _rhs_one(dyn, contact, compiled)
+        f = one.map(n)
+        rows = one.size1_in(0)
+        y, s, fixed = cs.MX.sym("y", rows * n), cs.MX.sym("s"), cs.MX.sym("fixed", one.size1_in(1), n)
+        # numpy's row-major stacking of the (rows, n) states, as in _shoot
+        stacked = cs.Function("stacked_rhs", [y, s, fixed], [cs.vec(f(cs.reshape(y, n, rows).T, fixed, s).T)])
+        cache[key] = (f, stepper(stacked))
+    return cache[key]
 
 
 def windows(knots: np.ndarray, window: float) -> list[tuple[int, int]]:
