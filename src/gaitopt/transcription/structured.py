@@ -31,6 +31,11 @@ import numpy as np
 
 from .layout import Constraints, Layout, Parameters
 
+# the pieces' functions with casadi's common-subexpression elimination: the same values (only
+# repeated nodes merged), about 10 % fewer instructions (the stance dynamics' Hessian 10 718 ->
+# 9 834 per point, its Jacobian 5 046 -> 4 277)
+CSE = {"cse": True}
+
 
 @dataclass
 class Piece:
@@ -104,10 +109,10 @@ class Structured:
         objective = cs.SX(0) if objective is None else cs.SX(objective)
         outs = [cs.vec(cs.SX(r[1])) for r in rows]
         allrows = cs.vertcat(*outs) if outs else cs.SX(0, 1)
-        fn = cs.Function(name, [z, p, c], outs + [objective])
+        fn = cs.Function(name, [z, p, c], outs + [objective], CSE)
         J = cs.jacobian(allrows, z)
         jr, jc = J.sparsity().get_triplet()
-        jac = cs.Function(f"{name}_jac", [z, p, c], [cs.vertcat(*J.nonzeros()) if J.nnz() else cs.SX(0, 1)])
+        jac = cs.Function(f"{name}_jac", [z, p, c], [cs.vertcat(*J.nonzeros()) if J.nnz() else cs.SX(0, 1)], CSE)
         lam, sigma = cs.SX.sym("lam", allrows.shape[0]), cs.SX.sym("sigma")
         H = cs.hessian(cs.dot(lam, allrows) + sigma * objective, z)[0]
         hr, hc = (np.array(v, int) for v in H.sparsity().get_triplet())
@@ -115,10 +120,10 @@ class Structured:
         keep = sel[:, 0] if m else np.zeros(len(hr), bool)
         if not np.all(sel == keep[:, None]):
             raise AssertionError(f"piece {name}: variable order differs between instances")
-        grad = cs.Function(f"{name}_grad", [z, p, c], [cs.gradient(objective, z)])
+        grad = cs.Function(f"{name}_grad", [z, p, c], [cs.gradient(objective, z)], CSE)
         hnz = H.nonzeros()
         hess = cs.Function(f"{name}_hess", [z, p, c, lam, sigma],
-                           [cs.vertcat(*[hnz[i] for i in np.flatnonzero(keep)]) if keep.any() else cs.SX(0, 1)])
+                           [cs.vertcat(*[hnz[i] for i in np.flatnonzero(keep)]) if keep.any() else cs.SX(0, 1)], CSE)
         # the MX graph: gather, map, register the rows
         z_mx = cs.reshape(self.x[index.ravel(order="F").tolist()], index.shape[0], m)
         res = fn.map(m).call([z_mx, self.p, cs.DM(consts)])
