@@ -17,18 +17,22 @@ install: system
 	@$(MAKE) -s --no-print-directory $(STAMP) SKIP_SYSTEM=1
 
 # Debian's tcc (with the C library's headers) for the compiled derivatives (solver.jit): it compiles a
-# robot's code in 0.02 s, gcc in 0.56 s, and a robot's first solve is 0.6 s faster with it.  Installed
-# with apt-get when missing and apt-get may run (root, or sudo without a password); otherwise one line
-# says how.  gaitopt works without it (gcc takes over; with no compiler at all it runs uncompiled).
+# robot's code in 0.02 s, gcc in 0.56 s, and a robot's first solve is 0.6 s faster with it.  And Debian's
+# OpenBLAS for the split KKT factorisations (solver.kkt_split): casadi's own is built for Core 2 (no
+# AVX), and the default solve is 0.1-0.2 s faster with it (solvers/kkt_split.py).  Installed with
+# apt-get when missing and apt-get may run (root, or sudo without a password); otherwise one line
+# says how.  gaitopt works without them (gcc and casadi's BLAS take over; with no compiler at all it
+# runs uncompiled).
+OPENBLAS := /usr/lib/$(shell uname -m)-linux-gnu/openblas-pthread/libopenblas.so.0
 system:
-	@if command -v tcc >/dev/null 2>&1; then exit 0; fi; \
+	@if command -v tcc >/dev/null 2>&1 && [ -e "$(OPENBLAS)" ]; then exit 0; fi; \
 	if command -v apt-get >/dev/null 2>&1 && { [ "$$(id -u)" -eq 0 ] || sudo -n true 2>/dev/null; }; then \
 	  S=""; [ "$$(id -u)" -eq 0 ] || S="sudo -n"; \
-	  echo "gaitopt: installing Debian's tcc and libc6-dev (the fast compiler for solver.jit)"; \
-	  log=$$( { $$S apt-get update -q && $$S env DEBIAN_FRONTEND=noninteractive apt-get install -y -q tcc libc6-dev; } 2>&1 ) \
-	    || { echo "$$log" | tail -n 3; echo "gaitopt: apt-get could not install tcc; gcc is used instead (a first solve ~0.6 s slower)"; }; \
+	  echo "gaitopt: installing Debian's tcc, libc6-dev and libopenblas0-pthread (solver.jit's fast compiler, a fast BLAS)"; \
+	  log=$$( { $$S apt-get update -q && $$S env DEBIAN_FRONTEND=noninteractive apt-get install -y -q tcc libc6-dev libopenblas0-pthread; } 2>&1 ) \
+	    || { echo "$$log" | tail -n 3; echo "gaitopt: apt-get could not install them; gcc and casadi's BLAS are used instead (slower)"; }; \
 	else \
-	  echo "gaitopt: tcc not found; 'sudo apt-get install tcc' makes a robot's first solve ~0.6 s faster (gcc is used meanwhile)"; \
+	  echo "gaitopt: 'sudo apt-get install tcc libopenblas0-pthread' makes solves faster (gcc and casadi's BLAS are used meanwhile)"; \
 	fi
 
 demo: $(STAMP)

@@ -4,6 +4,10 @@ from __future__ import annotations
 import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")  # headless before anything imports pyplot
+# no background optimised builds of the compiled derivatives (transcription/jit.py): each new robot
+# or constraint set in the suite would start a 2-5 s gcc beside the two test workers;
+# tests/test_jit_upgrade.py turns them on where it tests them
+os.environ.setdefault("GAITOPT_JIT_UPGRADE", "0")
 
 import pytest  # noqa: E402
 

@@ -216,3 +216,31 @@ def test_the_split_gives_the_exact_inertia_and_solution_of_random_ring_systems()
     crossing = part.copy()
     crossing[60 // 4:60 // 4 + 2] = 0                # the first cut's band into the inner half
     assert K.selftest(K_, crossing, np.ones(61)) is None
+
+
+@pytest.mark.skipif(K.fast_blas() is None, reason="no fast BLAS (Debian's libopenblas0-pthread)")
+def test_the_halves_with_the_fast_blas_and_with_casadis_reach_the_same_gait(tmp_path):
+    """The halves' MUMPS copies linked with the machine's OpenBLAS (the default when it is
+    installed) and with casadi's own (GAITOPT_KKT_BLAS=""): both split, the same optimum."""
+    code = (
+        "import dataclasses as D, json, warnings\n"
+        "warnings.simplefilter('ignore')\n"
+        "import gaitopt\nfrom gaitopt import config as C\nfrom gaitopt.solvers import kkt_split as K\n"
+        "cfg = C.Config()\n"
+        "cfg = D.replace(cfg, cost=D.replace(cfg.cost, name='torque-squared'), solver=D.replace(cfg.solver, "
+        "intervals_stance=30, intervals_flight=6))\n"
+        "s = gaitopt.Solver(cfg).solve()\n"
+        "print(json.dumps([s.ok, s.costs[s.cost_name], K.describe(True), K.counts()]))\n")
+    got = {}
+    for name, blas in (("fast", None), ("casadi", "")):
+        env = dict(os.environ, GAITOPT_CACHE=str(tmp_path / "cache"))
+        env.pop(K.BLAS_ENV, None)
+        if blas is not None:
+            env[K.BLAS_ENV] = blas
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stderr[-2000:]
+        got[name] = json.loads(out.stdout.strip().splitlines()[-1])
+    for name, (ok, cost, said, counts) in got.items():
+        assert ok and counts[1] > 0, (name, said)
+    assert str(K.fast_blas()) in got["fast"][2] and "casadi's BLAS" in got["casadi"][2]
+    assert got["fast"][1] == pytest.approx(got["casadi"][1], rel=1e-6)

@@ -102,6 +102,8 @@ def _built(problem: GaitProblem):
     d["gait"] = {k: v for k, v in d["gait"].items() if k not in ("step_length", "step_period")}
     key = hashlib.sha256((json.dumps(d, sort_keys=True, default=repr) + problem.urdf).encode()).hexdigest()
     cache = _BUILT.__dict__.setdefault("cache", {})
+    if key in cache and _upgraded(cache[key][0]):
+        del cache[key]        # built on tcc's code, whose optimised build is now in the cache: once more
     if key in cache:
         cache[key] = cache.pop(key)                     # most recently used last
         return (*cache[key], False)
@@ -112,6 +114,12 @@ def _built(problem: GaitProblem):
     while len(cache) > 4:
         cache.pop(next(iter(cache)))
     return tr, nlp, True
+
+
+def _upgraded(tr) -> bool:
+    """Whether ``tr``'s compiled derivatives (tcc's) now have an optimised build in the cache
+    (transcription/jit.py: OPT_FLAGS), which a build would load: about 0.2 s of a default solve."""
+    return tr.compiled is not None and tr.compiled.upgrade_landed()
 
 
 # A warm start (primal and dual values of a previous solution) that has not converged within

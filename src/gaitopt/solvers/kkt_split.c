@@ -35,7 +35,8 @@ typedef void (*sytrf_fn)(const char *, const int *, double *, const int *, int *
 typedef void (*sytrs_fn)(const char *, const int *, const int *, const double *, const int *, const int *,
                          double *, const int *, int *);
 
-static mumps_fn mumps_main, mumps_second;   /* IPOPT's copy of MUMPS, and the second namespace's */
+static mumps_fn mumps_main, mumps_second, mumps_first_half;
+static int fast_blas = 0;   /* both halves' MUMPS copies link the fast BLAS (gaitopt_kkt_split_install) */   /* IPOPT's copy of MUMPS, and the second namespace's */
 static sytrf_fn sytrf;
 static sytrs_fn sytrs;
 
@@ -222,7 +223,7 @@ static Split *split_new(DMUMPS_STRUC_C *id, const int *part) {
   int *loc = malloc(sizeof(int) * n);
   for (int b = 0; b < 2; b++) {
     Half *h = &s->h[b];
-    h->f = b ? mumps_second : mumps_main;
+    h->f = b ? mumps_second : (mumps_first_half ? mumps_first_half : mumps_main);
     h->glob = malloc(sizeof(int) * n);
     for (int i = 0; i < n; i++) loc[i] = 0;
     for (int i = 0; i < n; i++) if (part[i] == b) { h->glob[h->nb] = i; loc[i] = ++h->nb; }
@@ -462,7 +463,21 @@ static int patch_one(struct dl_phdr_info *info, size_t size, void *data) {
  * libcoinmumps (IPOPT's copy, already loaded).  Returns the number of slots patched (1), or a
  * negative number: -1 IPOPT's MUMPS not loaded, -2 no second namespace, -3 no LAPACK, -4 no
  * worker thread, 0 no slot found. */
-int gaitopt_kkt_split_install(const char *mumps) {
+static mumps_fn load_copy(const char *path, int fast) {
+  void *h = dlmopen(LM_ID_NEWLM, path, RTLD_NOW | RTLD_LOCAL);
+  if (!h) return NULL;
+  if (fast) {          /* one BLAS thread per copy: each half has its own core */
+    void (*threads)(int) = (void (*)(int))dlsym(h, "openblas_set_num_threads");
+    if (threads) threads(1);
+  }
+  return (mumps_fn)dlsym(h, "dmumps_c");
+}
+
+/* ``blas_mumps``: NULL, or a library whose dependencies are a fast BLAS and then libcoinmumps
+ * (kkt_split.py's shim): each half then runs in its own copy of MUMPS whose BLAS calls go to it
+ * (the first library of a new link namespace heads its symbol lookup); if either copy does not
+ * load, the second half's copy is the plain one and the first half IPOPT's own. */
+int gaitopt_kkt_split_install(const char *mumps, const char *blas_mumps) {
   if (mumps_main) return 1;
   void *h = dlopen(mumps, RTLD_NOW | RTLD_NOLOAD);
   if (!h) return -1;
@@ -471,9 +486,13 @@ int gaitopt_kkt_split_install(const char *mumps) {
   sytrs = (sytrs_fn)dlsym(h, "dsytrs_");
   if (!first) return -1;
   if (!sytrf || !sytrs) return -3;
-  void *h2 = dlmopen(LM_ID_NEWLM, mumps, RTLD_NOW | RTLD_LOCAL);
-  if (!h2) return -2;
-  mumps_second = (mumps_fn)dlsym(h2, "dmumps_c");
+  if (blas_mumps && *blas_mumps) {
+    mumps_first_half = load_copy(blas_mumps, 1);
+    mumps_second = mumps_first_half ? load_copy(blas_mumps, 1) : NULL;
+    fast_blas = mumps_second != NULL;
+    if (!fast_blas) mumps_first_half = NULL;
+  }
+  if (!mumps_second) mumps_second = load_copy(mumps, 0);
   if (!mumps_second) return -2;
   if (!start_worker()) return -4;
   pthread_atfork(NULL, NULL, forked);
@@ -483,6 +502,9 @@ int gaitopt_kkt_split_install(const char *mumps) {
   if (!g.done) mumps_main = NULL;
   return g.done;
 }
+
+/* 1 when both halves use the fast BLAS. */
+int gaitopt_kkt_split_fast_blas(void) { return fast_blas; }
 
 /* The partition of KKT systems of dimension n (part[i] in {0, 1, 2}; all 2: factorised whole). */
 int gaitopt_kkt_split_register(int n, const int *part) {

@@ -119,6 +119,56 @@ def _compile() -> ctypes.CDLL | None:
     return None
 
 
+# A BLAS faster than casadi's (its OpenBLAS is built for Core 2 only: no AVX): Debian's OpenBLAS,
+# which picks its kernels for the machine at load (``make system`` installs it).  Both halves'
+# MUMPS copies then call it: the default solve 2.03 -> 1.90 s on the 2-core AMD EPYC VM
+# (20.9 -> 18.9 ms per iteration).  GAITOPT_KKT_BLAS names another (an LP64 BLAS and LAPACK
+# library), or "" for casadi's own.
+FAST_BLAS = ("/usr/lib/x86_64-linux-gnu/openblas-pthread/libopenblas.so.0",
+             "/usr/lib/aarch64-linux-gnu/openblas-pthread/libopenblas.so.0")
+BLAS_ENV = "GAITOPT_KKT_BLAS"
+
+
+def fast_blas() -> Path | None:
+    """The BLAS the halves' MUMPS copies are linked with, or None (casadi's)."""
+    if BLAS_ENV in os.environ:
+        chosen = os.environ[BLAS_ENV]
+        return Path(chosen) if chosen and Path(chosen).exists() else None
+    return next((Path(p) for p in FAST_BLAS if Path(p).exists()), None)
+
+
+def _shim(mumps: Path) -> Path | None:
+    """A library that only depends on the fast BLAS and then on ``mumps`` (in that order), made
+    with gcc once per pair and cached: loaded into a new link namespace, its MUMPS copy's BLAS
+    calls resolve to the fast BLAS (the first library of a namespace heads its lookup).  None
+    when there is no fast BLAS or no gcc (tcc cannot link against libraries with dependencies
+    it cannot find)."""
+    import shutil
+
+    blas, gcc = fast_blas(), shutil.which("gcc") or shutil.which("cc")
+    if blas is None or gcc is None:
+        return None
+    key = hashlib.sha256(f"{blas}\0{mumps}\0{cs.__version__}".encode()).hexdigest()[:20]
+    where = diskcache.folder("kkt")
+    lib = where / f"mumps_blas_{key}.so"
+    if lib.exists():
+        return lib
+    try:
+        where.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=where) as tmp:
+            src, out = Path(tmp) / "shim.c", Path(tmp) / lib.name
+            src.write_text("int gaitopt_mumps_blas_shim;\n")
+            job = subprocess.run([gcc, "-shared", "-fPIC", str(src), "-o", str(out), "-Wl,--no-as-needed",
+                                  str(blas), str(mumps), f"-Wl,-rpath,{blas.parent}:{mumps.parent}"],
+                                 capture_output=True, text=True, timeout=60)
+            if job.returncode != 0:
+                return None
+            os.replace(out, lib)
+        return lib
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
 def enable() -> bool:
     """Installs the split (once per process) if it can be: needs IPOPT's MUMPS loaded (an
     ``nlpsol`` created), two cores and a compiler.  True when it is in place."""
@@ -136,9 +186,13 @@ def enable() -> bool:
             if _STATE["lib"] is None:
                 return False
             lib = _STATE["lib"]
-            lib.gaitopt_kkt_split_install.argtypes = [ctypes.c_char_p]
+            lib.gaitopt_kkt_split_install.argtypes = [ctypes.c_char_p, ctypes.c_char_p]
             lib.gaitopt_kkt_split_register.argtypes = [ctypes.c_int, ctypes.POINTER(ctypes.c_int)]
-        done = _STATE["lib"].gaitopt_kkt_split_install(str(_mumps()).encode())
+        mumps = _mumps()
+        shim = _shim(mumps) if mumps is not None else None
+        done = _STATE["lib"].gaitopt_kkt_split_install(str(mumps).encode(),
+                                                       str(shim).encode() if shim else None)
+        _STATE["fast_blas"] = done == 1 and bool(_STATE["lib"].gaitopt_kkt_split_fast_blas())
         _STATE["installed"] = done == 1
         if not _STATE["installed"]:
             _STATE["problem"] = f"install returned {done}"
@@ -176,7 +230,8 @@ def describe(wanted: bool) -> str:
         return "whole (solver.kkt_split = false)"
     done = counts()
     if _STATE["installed"] and done[1]:
-        return f"split over two cores ({done[1]} of {done[0]})"
+        blas = f", BLAS {fast_blas()}" if _STATE.get("fast_blas") else ", casadi's BLAS"
+        return f"split over two cores ({done[1]} of {done[0]}{blas})"
     if _STATE["installed"]:
         return "whole (no partition for this problem)"
     return f"whole ({status()})"

@@ -136,6 +136,7 @@ class Transcription:
     regularization: cs.MX
     derivatives: dict
     objective_scale: float = 1.0      # IPOPT's obj_scaling_factor (robot_scales: 1 for the built-in)
+    compiled: object = None           # the jit.Compile of the derivative functions (solver.jit), if any
 
     def nlp(self) -> dict:
         return {"x": self.x, "p": self.p, "f": self.objective, "g": self.g}
@@ -474,7 +475,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         st.add_objective(impact_loss / T)
     derivatives = st.derivative_options(jit=cfg.solver.jit)     # first: it may re-express f and g
     return Transcription(problem, lay, cons, par, mesh, st.x, st.p, st.objective(), cons.vector(),
-                         reg_total, derivatives, objective_scale(problem, rs))
+                         reg_total, derivatives, objective_scale(problem, rs), getattr(st, "compile", None))
 
 
 def lifts_off(problem: GaitProblem, ph) -> bool:

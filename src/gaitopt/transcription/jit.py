@@ -33,6 +33,7 @@ import shutil
 import subprocess
 import tempfile
 import threading
+import time
 import warnings
 import weakref
 from pathlib import Path
@@ -42,6 +43,15 @@ import casadi as cs
 from .. import diskcache
 
 CFLAGS = ("-O0", "-fPIC", "-shared")
+# The optimised build, made in the background after a tcc compile and used from the cache by every
+# later build (:meth:`Compile._upgrade`): gcc at -O1, whose code evaluates the default problem's
+# derivatives in half tcc's time (the stance dynamics' Hessian over 121 points 2.6 -> 1.2 ms), a
+# default solve 2.25 -> 2.02 s on the AMD EPYC VM with the same iterates to the bit; its compile
+# (2.2 s on 2 cores) is too slow for a first solve to wait for.  No FMA contraction: the same
+# arithmetic as tcc's code, so the same numbers.
+OPT_FLAGS = ("-O1", "-ffp-contract=off", "-fPIC", "-shared")
+UPGRADE_ENV = "GAITOPT_JIT_UPGRADE"     # "0": no background optimised builds (the test suite)
+_UPGRADES: dict[str, subprocess.Popen] = {}     # lock file → its background build (this process)
 _NO_COMPILER_SAID: list = []      # the missing compiler has been reported (in this process)
 
 
@@ -57,6 +67,17 @@ def compilers() -> list[str]:
     else:
         found = [shutil.which("tcc"), shutil.which("gcc") or shutil.which("cc")]
     return [c for c in found if c]
+
+
+def optimiser() -> str | None:
+    """The compiler of the optimised build (OPT_FLAGS): gcc (or cc) when tcc compiles first and
+    ``$CC`` is unset; None otherwise (``$CC`` is used as it is)."""
+    if os.environ.get("CC"):
+        return None
+    found = compilers()
+    if not found or not Path(found[0]).name.startswith("tcc"):
+        return None
+    return shutil.which("gcc") or shutil.which("cc")
 
 
 def compiler() -> str | None:
@@ -111,16 +132,37 @@ class Compile:
                     gen.add(functions[i])
                 self._sources.append(Path(gen.generate(tmp + os.sep)).read_bytes())
         self._errors: list[str] = []
-        self._start(self._compilers.pop(0))
+        # the optimised build when it is in the cache (made in the background after an earlier tcc
+        # compile); otherwise the first compiler, and the optimised build begun once it is done
+        opt = optimiser()
+        self._optimised_libs = self._paths(opt, OPT_FLAGS) if opt else []
+        self.optimised = bool(opt) and all(lib.exists() for lib in self._optimised_libs)
+        self._optimiser = opt
+        if self.optimised:
+            self._start(opt, OPT_FLAGS)
+        else:
+            self._start(self._compilers.pop(0))
 
-    def _start(self, cc: str) -> None:
-        """Looks the parts up in the cache (keyed by the source, casadi's version, the
-        compiler's name and flags) and begins compiling those that are missing with ``cc``."""
+    def _paths(self, cc: str, flags: tuple) -> list[Path]:
+        """The parts' libraries in the cache, keyed by the source, casadi's version, the
+        compiler's name and its flags."""
+        n = len(self._parts)
+        key = hashlib.sha256(b"".join(self._sources) + cs.__version__.encode()
+                             + " ".join((Path(cc).name, *flags)).encode()).hexdigest()[:20]
+        return [cache_dir() / f"{self.tag}_{key}_{k}of{n}.so" for k in range(n)]
+
+    def upgrade_landed(self) -> bool:
+        """Whether the optimised build of these functions is now in the cache (made in the
+        background after this compile): a build from now on would load it."""
+        return not self.optimised and bool(self._optimised_libs) and all(
+            lib.exists() for lib in self._optimised_libs)
+
+    def _start(self, cc: str, flags: tuple = CFLAGS) -> None:
+        """Looks the parts up in the cache and begins compiling those that are missing with
+        ``cc`` and ``flags``."""
         self._cc = cc
         parts, sources = self._parts, self._sources
-        key = hashlib.sha256(b"".join(sources) + cs.__version__.encode()
-                             + " ".join((Path(cc).name, *CFLAGS)).encode()).hexdigest()[:20]
-        self._libs = [cache_dir() / f"{self.tag}_{key}_{k}of{len(parts)}.so" for k in range(len(parts))]
+        self._libs = self._paths(cc, flags)
         self._where = {i: self._libs[k] for k, part in enumerate(parts) for i in part}
         try:
             missing = [k for k, lib in enumerate(self._libs) if not lib.exists()]
@@ -134,7 +176,7 @@ class Compile:
                     src = Path(tmp) / f"{self.tag}_{k}.c"
                     src.write_bytes(sources[k])
                     out = Path(tmp) / self._libs[k].name
-                    self._jobs.append((k, out, subprocess.Popen([cc, *CFLAGS, str(src), "-o", str(out), "-lm"],
+                    self._jobs.append((k, out, subprocess.Popen([cc, *flags, str(src), "-o", str(out), "-lm"],
                                                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                                                 text=True)))
         except OSError as exc:                      # failed to start: no compiler left behind
@@ -167,12 +209,15 @@ class Compile:
                     _abandon(self._left)
                     self._jobs.clear()
                     self._left["tmp"] = None
+                    self.optimised = False
                     self._start(self._compilers.pop(0))
                     continue
                 if errors:
                     raise RuntimeError("; ".join([*self._errors, errors[0]]))
                 if self._jobs:
                     diskcache.prune(cache_dir(), "*.so")
+                if self._optimiser and not self.optimised and Path(self._cc).name.startswith("tcc"):
+                    self._upgrade()
         except (OSError, RuntimeError) as exc:
             self._problem = str(exc)
         finally:                                    # interrupted or failed: no compiler left behind
@@ -190,6 +235,32 @@ class Compile:
             self._result = self.functions
         return self._result
 
+    def _upgrade(self) -> None:
+        """Begins the optimised build (``optimiser()``, OPT_FLAGS) of the parts still missing
+        from the cache, in the background at the lowest priority, each in a shell that moves
+        its library into the cache when it is complete (a build that is interrupted or fails
+        leaves nothing but its lock, which the next attempt takes over after UPGRADE_STALE_S).
+        It outlives this process if it must: the next run of the same robot and
+        constraints loads it.  One build per part at a time, across processes (a lock file)."""
+        if os.environ.get(UPGRADE_ENV, "1") == "0":
+            return
+        for k, lib in enumerate(self._optimised_libs):
+            lock = lib.with_name(lib.name + ".building")
+            if lib.exists() or not _take(lock):
+                continue
+            try:
+                tmp = tempfile.mkdtemp(dir=cache_dir(), prefix="upgrade-")
+                (Path(tmp) / "src.c").write_bytes(self._sources[k])
+                script = ('trap \'rm -rf "$T" "$L"\' EXIT; trap \'exit 1\' INT TERM HUP; '
+                          'nice -n 19 "$CC" "$@" "$T/src.c" -o "$T/lib.so" -lm >/dev/null 2>&1 '
+                          '&& mv -f "$T/lib.so" "$LIB"')
+                env = dict(os.environ, T=tmp, L=str(lock), LIB=str(lib), CC=self._optimiser)
+                _UPGRADES[str(lock)] = subprocess.Popen(
+                    ["sh", "-c", script, "gaitopt-optimise", *OPT_FLAGS], env=env, stdin=subprocess.DEVNULL,
+                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            except OSError:
+                lock.unlink(missing_ok=True)
+
     def _load(self) -> list[str]:
         """Loads the compiled libraries into ``_result``; what went wrong, if anything.  A
         library that does not load is removed; if it came from the cache (a damaged entry), the
@@ -203,6 +274,38 @@ class Compile:
             if not self._jobs:                  # from the cache: compiled now, it is a new file
                 self._compilers.insert(0, self._cc)
             return [f"{Path(self._cc).name}'s library does not load ({str(exc).strip().splitlines()[-1][:200]})"]
+
+
+UPGRADE_STALE_S = 300.0     # a lock older than this is a build that died without cleaning up
+
+
+def _take(lock: Path) -> bool:
+    """Creates ``lock`` (True), or finds it held by a build younger than UPGRADE_STALE_S (False)."""
+    for _ in range(2):
+        try:
+            os.close(os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+            return True
+        except FileExistsError:
+            try:
+                if time.time() - lock.stat().st_mtime < UPGRADE_STALE_S:
+                    return False
+                lock.unlink()
+            except OSError:
+                return False
+        except OSError:
+            return False
+    return False
+
+
+def wait_for_upgrades(timeout: float | None = None) -> bool:
+    """Waits for this process's background optimised builds; True when none is left running."""
+    deadline = None if timeout is None else time.monotonic() + timeout
+    for job in list(_UPGRADES.values()):
+        try:
+            job.wait(None if deadline is None else max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            return False
+    return True
 
 
 def _abandon(left: dict) -> None:

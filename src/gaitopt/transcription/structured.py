@@ -188,8 +188,10 @@ class Structured:
         nx, ng = x.shape[0], self.cons.size
         fns = {pc.name: (pc.jac, pc.hess, pc.grad) for pc in self.pieces}
         if jit:
-            from .jit import compiled
-            flat = compiled([f for pc in self.pieces for f in (pc.jac, pc.hess, pc.grad, pc.fn)], "gaitopt_pieces")
+            from .jit import Compile
+            self.compile = Compile([f for pc in self.pieces for f in (pc.jac, pc.hess, pc.grad, pc.fn)],
+                                   "gaitopt_pieces")
+            flat = self.compile.result()
             fns = {pc.name: tuple(flat[4 * i:4 * i + 3]) for i, pc in enumerate(self.pieces)}
             for i, pc in enumerate(self.pieces):
                 if flat[4 * i + 3] is not pc.fn:         # compiled (not the fallback)
