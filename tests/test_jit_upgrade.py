@@ -11,9 +11,7 @@ import numpy as np
 import pytest
 
 from gaitopt import config as C
-from gaitopt.problem.gait import GaitProblem
 from gaitopt.transcription import jit
-from gaitopt.transcription.collocation import build
 
 
 def _small():
@@ -32,36 +30,34 @@ def upgrades(tmp_path, monkeypatch):
     return tmp_path / "jit"
 
 
-def _values(tr, x0, lam):
-    pv = tr.parameter_values()
-    out = []
-    for key, args in (("grad_f", (x0, pv)), ("jac_g", (x0, pv)), ("hess_lag", (x0, pv, 0.7, lam))):
-        r = tr.derivatives[key](*args)
-        out.append(np.array(cs.densify(r[-1] if isinstance(r, (list, tuple)) else r)))
-    return out
+def _tiny(tag: str):
+    x = cs.SX.sym("x", 3)
+    return [cs.Function(f"{tag}_f", [x], [cs.sin(x) * x[0] + cs.exp(x[1]) / (1 + x[2] ** 2)]),
+            cs.Function(f"{tag}_g", [x], [cs.cos(x).T @ x * x])]
 
 
 def test_a_tcc_build_is_followed_by_an_optimised_one_that_later_builds_load(upgrades):
-    first = build(GaitProblem(_small()))
-    assert not first.compiled.optimised and os.path.basename(first.compiled._cc).startswith("tcc")
+    fs = _tiny("upgrade_a")
+    first = jit.Compile(fs, "gaitopt_test")
+    got = first.result()
+    assert not first.optimised and os.path.basename(first._cc).startswith("tcc")
     assert jit.wait_for_upgrades(120)
-    assert first.compiled.upgrade_landed()
+    assert first.upgrade_landed()
     # nothing of the background build is left: no lock, no temporary folder
     assert not list(upgrades.glob("*.building")) and not list(upgrades.glob("upgrade-*"))
-    second = build(GaitProblem(_small()))
-    assert second.compiled.optimised and not second.compiled.upgrade_landed()
-    assert {f.class_name() for f in second.derivatives["hess_lag"].find_functions()} >= {"External"}
-    rng = np.random.default_rng(2)
-    x0 = first.layout.guess * (1 + 0.05 * rng.standard_normal(first.layout.size))
-    lam = rng.standard_normal(first.g.shape[0])
-    for a, b in zip(_values(first, x0, lam), _values(second, x0, lam)):
-        assert np.array_equal(a, b)          # the same arithmetic: the same numbers to the bit
+    second = jit.Compile(fs, "gaitopt_test")
+    opt = second.result()
+    assert second.optimised and not second.upgrade_landed()
+    assert {f.class_name() for f in opt} == {"External"}
+    x0 = np.array([0.3, -1.2, 2.5])
+    for a, b in zip(got, opt):
+        assert np.array_equal(np.array(a(x0)), np.array(b(x0)))   # the same arithmetic, to the bit
 
 
 def test_a_build_in_progress_elsewhere_is_not_started_twice_and_a_stale_one_is_taken_over(upgrades, monkeypatch):
     monkeypatch.setenv(jit.UPGRADE_ENV, "0")
-    tr = build(GaitProblem(_small()))             # tcc only: no optimised build yet
-    job = tr.compiled
+    job = jit.Compile(_tiny("upgrade_b"), "gaitopt_test")
+    job.result()                                  # tcc only: no optimised build yet
     monkeypatch.setenv(jit.UPGRADE_ENV, "1")
     locks = [lib.with_name(lib.name + ".building") for lib in job._optimised_libs]
     for lock in locks:
@@ -83,9 +79,10 @@ def test_no_optimised_build_when_cc_is_set_or_they_are_turned_off(upgrades, monk
     monkeypatch.delenv("CC")
     monkeypatch.setenv(jit.UPGRADE_ENV, "0")
     before = len(jit._UPGRADES)
-    tr = build(GaitProblem(_small()))
+    job = jit.Compile(_tiny("upgrade_c"), "gaitopt_test")
+    job.result()
     assert len(jit._UPGRADES) == before and not list(upgrades.glob("*.building"))
-    assert not tr.compiled.upgrade_landed()
+    assert not job.upgrade_landed()
 
 
 def test_gaitopt_solve_moves_to_the_optimised_build_once_it_lands(upgrades):
@@ -98,4 +95,5 @@ def test_gaitopt_solve_moves_to_the_optimised_build_once_it_lands(upgrades):
     b = gaitopt.solve(cfg)
     built = [tr for tr, _ in api._BUILT.cache.values() if tr.compiled is not None and tr.compiled.optimised]
     assert built, "the built NLP was not rebuilt on the optimised code"
+    assert {f.class_name() for f in built[0].derivatives["hess_lag"].find_functions()} >= {"External"}
     assert b.iterations == a.iterations and b.costs == a.costs     # bitwise the same iterates
