@@ -27,6 +27,7 @@ cached libraries.
 """
 from __future__ import annotations
 
+import atexit
 import hashlib
 import os
 import shutil
@@ -43,15 +44,17 @@ import casadi as cs
 from .. import diskcache
 
 CFLAGS = ("-O0", "-fPIC", "-shared")
-# The optimised build, made in the background after a tcc compile and used from the cache by every
-# later build (:meth:`Compile._upgrade`): gcc at -O1, whose code evaluates the default problem's
-# derivatives in half tcc's time (the stance dynamics' Hessian over 121 points 2.6 -> 1.2 ms), a
-# default solve 2.25 -> 2.02 s on the AMD EPYC VM with the same iterates to the bit; its compile
-# (2.2 s on 2 cores) is too slow for a first solve to wait for.  No FMA contraction: the same
-# arithmetic as tcc's code, so the same numbers.
+# The optimised build of what tcc compiled, begun in the background when the process exits and used
+# from the cache by every later build (:func:`start_upgrades`): gcc at -O1, whose code evaluates the
+# default problem's derivatives in half tcc's time (the stance dynamics' Hessian over 121 points
+# 2.6 -> 1.2 ms), a default solve 2.25 -> 2.02 s on the AMD EPYC VM with the same iterates to the
+# bit.  Its compile (2.2 s on 2 cores) is too slow for a first solve to wait for, and run beside
+# one it slowed the solve by 2 s (the split KKT factorisation needs both cores), hence at exit.  No
+# FMA contraction: the same arithmetic as tcc's code, so the same numbers.
 OPT_FLAGS = ("-O1", "-ffp-contract=off", "-fPIC", "-shared")
 UPGRADE_ENV = "GAITOPT_JIT_UPGRADE"     # "0": no background optimised builds (the test suite)
 _UPGRADES: dict[str, subprocess.Popen] = {}     # lock file → its background build (this process)
+_PENDING: list[tuple] = []      # (compiler, libraries, sources) to build at exit (start_upgrades)
 _NO_COMPILER_SAID: list = []      # the missing compiler has been reported (in this process)
 
 
@@ -217,7 +220,7 @@ class Compile:
                 if self._jobs:
                     diskcache.prune(cache_dir(), "*.so")
                 if self._optimiser and not self.optimised and Path(self._cc).name.startswith("tcc"):
-                    self._upgrade()
+                    _queue((self._optimiser, list(self._optimised_libs), list(self._sources)))
         except (OSError, RuntimeError) as exc:
             self._problem = str(exc)
         finally:                                    # interrupted or failed: no compiler left behind
@@ -235,32 +238,6 @@ class Compile:
             self._result = self.functions
         return self._result
 
-    def _upgrade(self) -> None:
-        """Begins the optimised build (``optimiser()``, OPT_FLAGS) of the parts still missing
-        from the cache, in the background at the lowest priority, each in a shell that moves
-        its library into the cache when it is complete (a build that is interrupted or fails
-        leaves nothing but its lock, which the next attempt takes over after UPGRADE_STALE_S).
-        It outlives this process if it must: the next run of the same robot and
-        constraints loads it.  One build per part at a time, across processes (a lock file)."""
-        if os.environ.get(UPGRADE_ENV, "1") == "0":
-            return
-        for k, lib in enumerate(self._optimised_libs):
-            lock = lib.with_name(lib.name + ".building")
-            if lib.exists() or not _take(lock):
-                continue
-            try:
-                tmp = tempfile.mkdtemp(dir=cache_dir(), prefix="upgrade-")
-                (Path(tmp) / "src.c").write_bytes(self._sources[k])
-                script = ('trap \'rm -rf "$T" "$L"\' EXIT; trap \'exit 1\' INT TERM HUP; '
-                          'nice -n 19 "$CC" "$@" "$T/src.c" -o "$T/lib.so" -lm >/dev/null 2>&1 '
-                          '&& mv -f "$T/lib.so" "$LIB"')
-                env = dict(os.environ, T=tmp, L=str(lock), LIB=str(lib), CC=self._optimiser)
-                _UPGRADES[str(lock)] = subprocess.Popen(
-                    ["sh", "-c", script, "gaitopt-optimise", *OPT_FLAGS], env=env, stdin=subprocess.DEVNULL,
-                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            except OSError:
-                lock.unlink(missing_ok=True)
-
     def _load(self) -> list[str]:
         """Loads the compiled libraries into ``_result``; what went wrong, if anything.  A
         library that does not load is removed; if it came from the cache (a damaged entry), the
@@ -274,6 +251,52 @@ class Compile:
             if not self._jobs:                  # from the cache: compiled now, it is a new file
                 self._compilers.insert(0, self._cc)
             return [f"{Path(self._cc).name}'s library does not load ({str(exc).strip().splitlines()[-1][:200]})"]
+
+
+def _queue(job: tuple) -> None:
+    """An optimised build for :func:`start_upgrades` (at exit, the first time one is queued)."""
+    if os.environ.get(UPGRADE_ENV, "1") == "0":
+        return
+    if not _PENDING and not _UPGRADES:
+        atexit.register(_at_exit)
+    if all(job[1] != other[1] for other in _PENDING):
+        _PENDING.append(job)
+
+
+def _at_exit() -> None:
+    """Begins the queued optimised builds, unless the process was stopped by a signal (Ctrl-C,
+    SIGTERM: nothing is started after a user asked it to stop)."""
+    from ..solvers import stop
+
+    if stop.last_signal() is None:
+        start_upgrades()
+
+
+def start_upgrades() -> None:
+    """Begins the queued optimised builds (``optimiser()``, OPT_FLAGS) of the parts still
+    missing from the cache, each in a shell at the lowest priority, in its own session (it
+    outlives this process: the next run of the same robot and constraints loads it), which
+    moves the library into the cache when it is complete.  A build that fails or is killed
+    leaves nothing but its lock, which the next attempt takes over after UPGRADE_STALE_S; one
+    build per part at a time across processes (that lock)."""
+    while _PENDING:
+        cc, libs, sources = _PENDING.pop(0)
+        for lib, source in zip(libs, sources):
+            lock = lib.with_name(lib.name + ".building")
+            if lib.exists() or not _take(lock):
+                continue
+            try:
+                tmp = tempfile.mkdtemp(dir=cache_dir(), prefix="upgrade-")
+                (Path(tmp) / "src.c").write_bytes(source)
+                script = ('trap \'rm -rf "$T" "$L"\' EXIT; trap \'exit 1\' INT TERM HUP; '
+                          'nice -n 19 "$CC" "$@" "$T/src.c" -o "$T/lib.so" -lm >/dev/null 2>&1 '
+                          '&& mv -f "$T/lib.so" "$LIB"')
+                env = dict(os.environ, T=tmp, L=str(lock), LIB=str(lib), CC=cc)
+                _UPGRADES[str(lock)] = subprocess.Popen(
+                    ["sh", "-c", script, "gaitopt-optimise", *OPT_FLAGS], env=env, stdin=subprocess.DEVNULL,
+                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+            except OSError:
+                lock.unlink(missing_ok=True)
 
 
 UPGRADE_STALE_S = 300.0     # a lock older than this is a build that died without cleaning up
