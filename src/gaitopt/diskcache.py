@@ -6,7 +6,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-KEEP = 64          # entries kept per folder (the least recently used are removed)
+KEEP = 128         # entries kept per folder (the least recently used are removed): about 30 robots
+#                    and constraint sets, each with its tcc and optimised builds (40-500 kB each)
 
 
 def folder(kind: str) -> Path:
