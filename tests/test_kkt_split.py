@@ -137,21 +137,27 @@ def test_a_solver_without_the_split_is_not_split_in_a_process_that_splits():
     assert sol.ok and after[0] > before[0] and after[1] == before[1]
 
 
-def test_without_a_compiler_the_solve_is_whole_and_the_same(tmp_path):
-    """No compiler (``CC`` names none): no split, no error, the same optimum."""
+def _solve_elsewhere(env: dict, jit: bool = True) -> list:
+    """The 30 + 6 torque-squared gait solved in a fresh process with ``env``: [ok, cost,
+    kkt_split.status(), kkt_split.describe(True), kkt_split.counts()]."""
     code = (
         "import dataclasses as D, json, warnings\n"
         "warnings.simplefilter('ignore')\n"
         "import gaitopt\nfrom gaitopt import config as C\nfrom gaitopt.solvers import kkt_split as K\n"
         "cfg = C.Config()\n"
         "cfg = D.replace(cfg, cost=D.replace(cfg.cost, name='torque-squared'), solver=D.replace(cfg.solver, "
-        "intervals_stance=30, intervals_flight=6, jit=False))\n"
+        f"intervals_stance=30, intervals_flight=6, jit={jit}))\n"
         "s = gaitopt.Solver(cfg).solve()\n"
-        "print(json.dumps([s.ok, s.costs[s.cost_name], K.status(), K.counts()]))\n")
-    env = dict(os.environ, CC=str(tmp_path / "no-such-compiler"), GAITOPT_CACHE=str(tmp_path / "cache"))
+        "print(json.dumps([s.ok, s.costs[s.cost_name], K.status(), K.describe(True), K.counts()]))\n")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
-    ok, cost, status, counts = json.loads(out.stdout.strip().splitlines()[-1])
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_without_a_compiler_the_solve_is_whole_and_the_same(tmp_path):
+    """No compiler (``CC`` names none): no split, no error, the same optimum."""
+    env = dict(os.environ, CC=str(tmp_path / "no-such-compiler"), GAITOPT_CACHE=str(tmp_path / "cache"))
+    ok, cost, status, _, counts = _solve_elsewhere(env, jit=False)
     assert ok and status in ("no C compiler", "one core") and counts == [0, 0, 0]
     whole = gaitopt.Solver(_coarse("torque-squared", split=False)).solve()
     assert cost == pytest.approx(whole.costs[whole.cost_name], rel=1e-6)
@@ -222,24 +228,14 @@ def test_the_split_gives_the_exact_inertia_and_solution_of_random_ring_systems()
 def test_the_halves_with_the_fast_blas_and_with_casadis_reach_the_same_gait(tmp_path):
     """The halves' MUMPS copies linked with the machine's OpenBLAS (the default when it is
     installed) and with casadi's own (GAITOPT_KKT_BLAS=""): both split, the same optimum."""
-    code = (
-        "import dataclasses as D, json, warnings\n"
-        "warnings.simplefilter('ignore')\n"
-        "import gaitopt\nfrom gaitopt import config as C\nfrom gaitopt.solvers import kkt_split as K\n"
-        "cfg = C.Config()\n"
-        "cfg = D.replace(cfg, cost=D.replace(cfg.cost, name='torque-squared'), solver=D.replace(cfg.solver, "
-        "intervals_stance=30, intervals_flight=6))\n"
-        "s = gaitopt.Solver(cfg).solve()\n"
-        "print(json.dumps([s.ok, s.costs[s.cost_name], K.describe(True), K.counts()]))\n")
     got = {}
     for name, blas in (("fast", None), ("casadi", "")):
         env = dict(os.environ, GAITOPT_CACHE=str(tmp_path / "cache"))
         env.pop(K.BLAS_ENV, None)
         if blas is not None:
             env[K.BLAS_ENV] = blas
-        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
-        assert out.returncode == 0, out.stderr[-2000:]
-        got[name] = json.loads(out.stdout.strip().splitlines()[-1])
+        ok, cost, _, said, counts = _solve_elsewhere(env)
+        got[name] = [ok, cost, said, counts]
     for name, (ok, cost, said, counts) in got.items():
         assert ok and counts[1] > 0, (name, said)
     assert str(K.fast_blas()) in got["fast"][2] and "casadi's BLAS" in got["casadi"][2]
