@@ -241,9 +241,10 @@ class Solver:
     that reaches it stops with status ``time-limit``.  ``jit`` (on by default):
     compile the collocation NLP's derivative functions to C with the system
     compiler, cached in ``$GAITOPT_CACHE`` (default ~/.cache/gaitopt): the first
-    solve of a robot and constraint set pays the compile (about 1 s), later ones
-    load the library; without a compiler, a warning and the uncompiled functions
-    (the same numbers, slower).  ``hessian_shift``: "carry" (default) starts each IPOPT
+    solve of a robot and constraint set pays the compile (tcc: hundredths of a second), later
+    ones load the library (gcc's optimised build of it, made when the first process exits,
+    once it is there: transcription/jit.py); without a compiler, a warning and the uncompiled
+    functions (the same numbers, slower).  ``hessian_shift``: "carry" (default) starts each IPOPT
     iteration's inertia correction at half the previous one's Hessian shift, "ipopt" unshifted
     (IPOPT's own; see solvers/ipopt.py:CARRY_DIVISOR).  ``kkt_split`` (on by default): IPOPT's
     KKT factorisations on two cores (solvers/kkt_split.py)."""

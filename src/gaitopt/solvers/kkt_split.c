@@ -35,8 +35,10 @@ typedef void (*sytrf_fn)(const char *, const int *, double *, const int *, int *
 typedef void (*sytrs_fn)(const char *, const int *, const int *, const double *, const int *, const int *,
                          double *, const int *, int *);
 
+/* IPOPT's copy of MUMPS, the second half's (its own namespace), and the first half's when it has
+ * its own too (the fast BLAS: gaitopt_kkt_split_install) */
 static mumps_fn mumps_main, mumps_second, mumps_first_half;
-static int fast_blas = 0;   /* both halves' MUMPS copies link the fast BLAS (gaitopt_kkt_split_install) */   /* IPOPT's copy of MUMPS, and the second namespace's */
+static int fast_blas = 0;   /* both halves' MUMPS copies call the fast BLAS */
 static sytrf_fn sytrf;
 static sytrs_fn sytrs;
 

@@ -13,7 +13,9 @@ How: the C file is compiled once per casadi version and compiler (cached in
 IPOPT's own MUMPS instance factorises whatever the split cannot (a matrix without a registered
 partition, such as the restoration phase's; a half's error; a singular separator), and analyses
 a matrix only when it first has to.  The second half runs in a second copy of MUMPS in its own link
-namespace (``dlmopen``), because MUMPS's module state is not thread safe.  Without a compiler,
+namespace (``dlmopen``), because MUMPS's module state is not thread safe; where the machine has
+Debian's OpenBLAS (and gcc), each half gets such a copy whose BLAS calls go to it (:func:`fast_blas`:
+casadi's own OpenBLAS is built for Core 2).  Without a compiler,
 without a second core, or if anything here fails, IPOPT factorises as before: the split
 changes the speed and the rounding, never what is solved.
 

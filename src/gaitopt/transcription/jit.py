@@ -24,6 +24,10 @@ over its 121 points 1.0 ms instead of 0.6–0.8 ms (6.2 ms in the SX virtual mac
 whole default solve ``-O1`` would save 0.1 s of 2.9 (function evaluations 0.30 -> 0.19 s).
 A first solve of a new robot or constraint set pays the compile; every later one loads the
 cached libraries.
+
+When tcc compiled the code, gcc builds it again at ``-O1`` (OPT_FLAGS) in the background when the
+process exits, and later builds load that instead (:func:`start_upgrades`): the same numbers, the
+default problem's derivatives in half the time.
 """
 from __future__ import annotations
 
