@@ -14,12 +14,6 @@ from gaitopt import config as C
 from gaitopt.transcription import jit
 
 
-def _small():
-    base = C.Config()
-    return dataclasses.replace(base, solver=dataclasses.replace(base.solver, intervals_stance=6,
-                                                                intervals_flight=4))
-
-
 @pytest.fixture
 def upgrades(tmp_path, monkeypatch):
     monkeypatch.delenv("CC", raising=False)
@@ -94,7 +88,9 @@ def test_gaitopt_solve_moves_to_the_optimised_build_once_it_lands(upgrades):
     import gaitopt
     from gaitopt import api
 
-    cfg = _small()
+    base = C.preset("paper")        # the least code to build with gcc (no contact or limit rows)
+    cfg = dataclasses.replace(base, solver=dataclasses.replace(base.solver, intervals_stance=6,
+                                                               intervals_flight=4))
     a = gaitopt.solve(cfg)
     jit.start_upgrades()
     assert jit.wait_for_upgrades(120)

@@ -241,6 +241,7 @@ def test_a_multiplier_below_minus_one_is_a_limp_in_mujoco(plan, replayed):
     assert m["cycle_steps"] != 1 and passes(m)
 
 
+@pytest.mark.slow      # a Floquet analysis of its own (5-7 s); make test-slow and .ci/run run it
 def test_no_gain_that_stabilises_is_an_honest_exit_1(replayed, capsys):
     d, _ = replayed
     rc = main(["replay", str(d), "--steps", "2", "--gains", "0,0,0,0"])
@@ -284,6 +285,7 @@ def test_bad_input_is_one_line_exit_2(tmp_path, solved_dir, capsys):
     assert exc.value.code == 2 and capsys.readouterr().err.count("\n") == 1
 
 
+@pytest.mark.slow      # a Floquet analysis of its own (5-7 s); make test-slow and .ci/run run it
 def test_force_replays_an_unverified_solution(tmp_path, solved_dir, capsys):
     d = _unverified_copy(solved_dir, tmp_path / "unverified")
     rc = main(["replay", str(d), "--force", "--steps", "2", "--gains", "3000,1500,120,60"])
