@@ -61,9 +61,11 @@ figures-robots: $(STAMP)
 	cp out/bolt/snapshots.png docs/figures/bolt_snapshots.png
 	cp out/kelly-walk/joint_torques.png docs/figures/kelly_walk_joint_torques.png
 
-# two workers (pytest-xdist): the 2-core machines this runs on finish in about half the time
+# two workers (pytest-xdist): the 2-core machines this runs on finish in about half the time; each
+# test module on one worker (--dist loadscope), so its module fixtures (the MuJoCo replay, the
+# report) are made once: 104 against 108 s on the AMD EPYC VM, 180 against 200 s of CPU
 test: $(STAMP)
-	$(BIN)/python -m pytest -n 2
+	$(BIN)/python -m pytest -n 2 --dist loadscope
 
 # the slow tests only (multi-robot and full-mesh solves); test-all = test + test-slow
 test-slow: $(STAMP)
