@@ -27,6 +27,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import shutil
 import subprocess
 import tempfile
 import threading
@@ -145,8 +146,6 @@ def _shim(mumps: Path) -> Path | None:
     calls resolve to the fast BLAS (the first library of a namespace heads its lookup).  None
     when there is no fast BLAS or no gcc (tcc cannot link against libraries with dependencies
     it cannot find)."""
-    import shutil
-
     blas, gcc = fast_blas(), shutil.which("gcc") or shutil.which("cc")
     if blas is None or gcc is None:
         return None

@@ -258,11 +258,9 @@ class Compile:
 
 
 def _queue(job: tuple) -> None:
-    """An optimised build for :func:`start_upgrades` (at exit, the first time one is queued)."""
+    """An optimised build for :func:`start_upgrades` (at exit: ``_at_exit``)."""
     if os.environ.get(UPGRADE_ENV, "1") == "0":
         return
-    if not _PENDING and not _UPGRADES:
-        atexit.register(_at_exit)
     if all(job[1] != other[1] for other in _PENDING):
         _PENDING.append(job)
 
@@ -301,6 +299,9 @@ def start_upgrades() -> None:
                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
             except OSError:
                 lock.unlink(missing_ok=True)
+
+
+atexit.register(_at_exit)
 
 
 UPGRADE_STALE_S = 300.0     # a lock older than this is a build that died without cleaning up
