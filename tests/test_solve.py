@@ -184,7 +184,9 @@ def test_progress_reports_iterations():
     sol = gaitopt.solve(_cfg(solver={"max_iter": 4, "intervals_stance": 20, "intervals_flight": 5}),
                         progress=lambda it, obj, viol: seen.append((it, obj, viol)))
     assert sol.status == "max-iterations"
-    assert [s[0] for s in seen] == list(range(len(seen))) and len(seen) == 5   # iterations 0..4
+    # iterations 0..4 of its start (torque-squared's optimum, also capped at 4), then 5..9 of its own
+    assert [s[0] for s in seen] == list(range(len(seen))) and len(seen) == 10
+    assert sol.starts[0]["start_iterations"] == 4 and sol.iterations == 8
     assert all(np.isfinite(obj) and viol >= 0 for _, obj, viol in seen)
     # what was reported is the iterate itself: the last report is the returned point
     assert seen[-1][1] == pytest.approx(sol.objective, rel=1e-9)

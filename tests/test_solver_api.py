@@ -63,9 +63,9 @@ def test_a_warm_start_from_one_of_its_solutions_is_the_same_whatever_came_betwee
     assert c.ok and c.iterations != a.iterations
 
 
-def test_a_warm_start_over_its_budget_is_solved_again_from_the_built_in_guess(solver, first, monkeypatch):
+def test_a_warm_start_over_its_budget_is_solved_again_from_scratch(solver, first, monkeypatch):
     """A warm start that has not converged within api.WARM_BUDGET iterations is abandoned for a
-    cold solve: the same gait as asking for the cold solve, and the message and counts say so."""
+    solve from scratch: the same gait as asking for it, and the message and counts say so."""
     import gaitopt.api as api
     cold = solver.solve(step_length=0.56, guess="cold")
     monkeypatch.setattr(api, "WARM_BUDGET", 2)
@@ -73,7 +73,7 @@ def test_a_warm_start_over_its_budget_is_solved_again_from_the_built_in_guess(so
     retried = solver.solve(step_length=0.56, guess=first, progress=lambda it, f, v: seen.append(it))
     assert retried.ok and cold.ok
     assert "warm start from the previous solution stopped after 2 iterations (over-budget)" in retried.message
-    assert "solved again from the built-in guess" in retried.message
+    assert "solved again from scratch" in retried.message
     assert retried.iterations == 2 + cold.iterations
     assert retried.objective == pytest.approx(cold.objective, rel=1e-12)
     assert seen[0] == 0 and all(b > a for a, b in zip(seen, seen[1:]))   # one count across both

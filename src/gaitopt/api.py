@@ -18,6 +18,7 @@ from .results.solution import Solution, build_solution
 from .results.verify import prepare as prepare_verification
 from .solvers.ipopt import NlpSolver, Progress, after
 from .solvers.stop import Stopper
+from .starts import solve_from_starts
 from .timing import stage
 
 
@@ -30,7 +31,7 @@ def _message(res, s) -> str:
     return res.note + msg
 
 
-def _collocation_solution(problem: GaitProblem, tr, res, p) -> Solution:
+def _collocation_solution(problem: GaitProblem, tr, res, p, starts: tuple = ()) -> Solution:
     s = problem.config.solver
     worst = tr.cons.worst(res.g)
     msg = _message(res, s)
@@ -39,32 +40,41 @@ def _collocation_solution(problem: GaitProblem, tr, res, p) -> Solution:
     reg = problem.config.cost.regularization * tr.regularization_value(res.x, p)
     return build_solution(problem, tr.unpack(res.x), status=res.status, success=res.success,
                           solver="collocation", iterations=res.iterations, solve_time=res.solve_time,
-                          objective=res.f, worst_constraint=worst, message=msg, regularization=reg)
+                          objective=res.f, worst_constraint=worst, message=msg, regularization=reg,
+                          starts=starts)
 
 
 def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
                       guess: dict | None = None, mesh: dict | None = None) -> Solution:
-    """Hermite–Simpson collocation + IPOPT (exact Hessian), from the built-in guess
-    (or ``guess``, raw arrays on ``mesh``).  Without a guess and mesh the built NLP is
-    reused from an earlier solve of the same problem in this thread (:func:`_built`)."""
+    """Hermite–Simpson collocation + IPOPT (exact Hessian), from the config's starts
+    (starts.py: the built-in guess, other costs' optima), or from ``guess`` (raw arrays on
+    ``mesh``) alone.  Without a guess and mesh the built NLPs are reused from an earlier
+    solve of the same problem in this thread (:func:`_built`)."""
     from .transcription.collocation import build
-    from .transcription.guess import initial_guess
 
-    s = problem.config.solver
-    if guess is None and mesh is None:
-        tr, nlp, fresh = _built(problem)
-        x0 = tr.layout.guess if fresh else tr.pack(initial_guess(problem, mesh=tr.mesh), problem)
-    else:
-        with stage("transcription"):
-            tr = build(problem, guess, mesh)
-        nlp, x0 = None, tr.layout.guess
-    lay, cons = tr.layout, tr.cons
-    p = tr.parameter_values(problem)
     prepare_verification(problem)            # a first run's verifier compile, beside IPOPT
-    if nlp is None:
-        nlp = _nlp_solver(tr, s)
-    res = nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, progress=progress)
+    if guess is None and mesh is None:
+        tr, nlp, _ = _built(problem)
+        p = tr.parameter_values(problem)
+
+        def built(cost):
+            other = problem.with_cost(cost)
+            other_tr, other_nlp, _ = _built(other)
+            return other, other_tr, _runner(other_nlp, other_tr, other_tr.parameter_values(other), progress)
+        res, starts = solve_from_starts(problem, tr, _runner(nlp, tr, p, progress), built)
+        return _collocation_solution(problem, tr, res, p, starts)
+    with stage("transcription"):
+        tr = build(problem, guess, mesh)
+    p = tr.parameter_values(problem)
+    res = _runner(_nlp_solver(tr, problem.config.solver), tr, p, progress)(tr.layout.guess, 0)
     return _collocation_solution(problem, tr, res, p)
+
+
+def _runner(nlp, tr, p, progress):
+    """``(x0, first_iteration) -> NlpResult``: a cold solve of ``tr``'s NLP at parameters ``p``."""
+    lay, cons = tr.layout, tr.cons
+    return lambda x0, first: nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, progress=progress,
+                                       first_iteration=first)
 
 
 def _nlp_solver(tr, s: _config.Solver):
@@ -139,22 +149,22 @@ class Solver:
     solved for many step lengths and periods (the NLP's parameters)::
 
         solver = gaitopt.Solver("robot.toml")
-        a = solver.solve()                                  # cold, from the built-in guess
+        a = solver.solve()                                  # from scratch: the config's starts
         b = solver.solve(step_length=0.55, step_period=0.5) # warm: from a's primal and dual values
         c = solver.solve(step_length=0.6, guess=a)          # warm from a (its multipliers too)
-        d = solver.solve(step_length=0.6, guess="cold")     # the built-in guess at the new gait
+        d = solver.solve(step_length=0.6, guess="cold")     # from scratch at the new gait
 
     The transcription and IPOPT's set-up are paid once; a warm start reuses the
     previous solution's multipliers (IPOPT's warm-start mode), and so does a
     guess that is any solution this Solver returned (while it is alive).  Any other guess
     ``Solution`` (another mesh: resampled onto this one) gives the primal values only.
+    A solve from scratch starts as ``solver.starts`` says (starts.py: the built-in guess,
+    other costs' optima, solved with Solvers of their own on the same mesh, built on first use).
     A warm start that fails, or has not converged within ``WARM_BUDGET`` iterations (or
-    their time), is solved again from the built-in guess; the Solution's message says so,
+    their time), is solved again from scratch; the Solution's message says so,
     and its iterations and solve time count both attempts."""
 
     def __init__(self, config: Config | dict | str | Path | None = None, *, mesh: dict | None = None):
-        from .transcription.collocation import build
-
         base_dir = Path(config).parent if isinstance(config, (str, os.PathLike)) else None
         self._base_dir = base_dir
         self._variants: dict[str, tuple] = {}       # settings (JSON) → (GaitProblem, Transcription)
@@ -165,14 +175,44 @@ class Solver:
                               "(use gaitopt.solve for the adjoint method)")
         with timing.collect() as times:
             with stage("model"):
-                self.problem = GaitProblem(cfg, base_dir)
-            with stage("transcription"):
-                self.transcription = build(self.problem, mesh=mesh)
-            self._nlp = _nlp_solver(self.transcription, cfg.solver)
+                problem = GaitProblem(cfg, base_dir)
+            self._setup(problem, mesh)
         self.build_timings = MappingProxyType(dict(times))
+
+    def _setup(self, problem: GaitProblem, mesh: dict | None) -> None:
+        from .transcription.collocation import build
+
+        self.problem = problem
+        with stage("transcription"):
+            self.transcription = build(problem, mesh=mesh)
+        self._nlp = _nlp_solver(self.transcription, problem.config.solver)
         self._last = None       # (Solution, NlpResult) of the previous solve
         # id → (weak reference to a Solution of ours, its NlpResult), while the Solution lives
         self._made: dict[int, tuple] = {}
+        self._others: dict[str, Solver] = {}    # cost → the Solver of the optimum that starts a solve
+
+    def _other(self, cost: str) -> "Solver":
+        """The Solver of this one's problem with ``cost`` minimised, on the same mesh (built
+        on first use; a start of a solve from scratch: starts.py)."""
+        if cost not in self._others:
+            other = Solver.__new__(Solver)
+            other._base_dir, other._variants = self._base_dir, {}
+            other._setup(self.problem.with_cost(cost), self.mesh)
+            self._others[cost] = other
+        return self._others[cost]
+
+    def _from_starts(self, problem: GaitProblem, tr, p, settings, progress, first_iteration=0):
+        """A solve of ``problem`` (on ``tr``, parameters ``p``) from its config's starts."""
+        gait = problem.config.gait
+
+        def built(cost):
+            other = self._other(cost)
+            base, other_tr = other._variant(settings)
+            other_problem = base.with_gait(gait.step_length, gait.step_period)
+            return other_problem, other_tr, _runner(other._nlp, other_tr, other_tr.parameter_values(other_problem),
+                                                    progress)
+        return solve_from_starts(problem, tr, _runner(self._nlp, tr, p, progress), built,
+                                 first_iteration=first_iteration)
 
     @property
     def mesh(self) -> dict:
@@ -215,19 +255,13 @@ class Solver:
                 self._variants.pop(next(iter(self._variants)))
         return self._variants[key]
 
-    def _start(self, problem: GaitProblem, guess, tr=None):
-        """x0 (and multipliers for a warm start) for ``problem`` on ``tr`` (default: the
-        Solver's own transcription)."""
-        from .transcription.guess import initial_guess
+    def _start(self, problem: GaitProblem, guess, tr):
+        """x0 (and multipliers for a warm start) for ``problem`` on ``tr`` from ``guess``
+        (None: the previous solve's solution)."""
         from .transcription.warmstart import raw_on_mesh
 
-        tr = self.transcription if tr is None else tr
         if isinstance(guess, str):
-            if guess != "cold":
-                raise ConfigError("guess", f"got {guess!r}; give a Solution, a raw dict, 'cold' or None")
-            return tr.pack(initial_guess(problem, mesh=tr.mesh), problem), None, None
-        if guess is None and self._last is None:
-            return tr.pack(initial_guess(problem, mesh=tr.mesh), problem), None, None
+            raise ConfigError("guess", f"got {guess!r}; give a Solution, a raw dict, 'cold' or None")
         if guess is None:
             res = self._last[1]
             return res.x, res.lam_x, res.lam_g
@@ -242,7 +276,8 @@ class Solver:
               guess=None, progress: Progress | None = None, settings: dict | None = None) -> Solution:
         """The optimal gait at ``step_length`` (m) and ``step_period`` (s) (unset: the
         config's).  ``guess``: None (the previous solve's solution with its multipliers,
-        or the built-in guess on the first solve), a Solution or raw dict, or "cold".
+        or from scratch on the first solve), a Solution or raw dict, or "cold" (from scratch:
+        the config's ``solver.starts``).
         ``settings``: a table laid over the Solver's config for this solve, as in the TOML
         file (``{"robot": {"knee": {"torque_limit": 200}}}``); it may change bounds and NLP
         parameters only (limits, friction, swing height, Joule coefficients, regularisation),
@@ -250,20 +285,23 @@ class Solver:
         base, tr = self._variant(settings)
         problem = base.with_gait(step_length, step_period)
         with Stopper(problem.config.solver.max_time), timing.collect() as times:
-            x0, lam_x, lam_g = self._start(problem, guess, tr)
             p = tr.parameter_values(problem)
             prepare_verification(problem)
-            lay, cons = tr.layout, tr.cons
-            res = self._nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, lam_x0=lam_x, lam_g0=lam_g,
-                                  progress=progress, budget=WARM_BUDGET if lam_g is not None else None)
-            if lam_g is not None and not res.success and res.status not in ("interrupted", "time-limit"):
-                x0, _, _ = self._start(problem, "cold", tr)
-                cold = self._nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, progress=progress,
-                                       first_iteration=res.iterations + 1)   # after the warm ones
-                res = after(res, cold, f"the warm start from the previous solution stopped after "
-                                       f"{res.iterations} iterations ({res.status}); solved again from the "
-                                       "built-in guess: ")
-            sol = _collocation_solution(problem, tr, res, p)
+            starts = ()
+            if (isinstance(guess, str) and guess == "cold") or (guess is None and self._last is None):
+                res, starts = self._from_starts(problem, tr, p, settings, progress)
+            else:
+                x0, lam_x, lam_g = self._start(problem, guess, tr)
+                lay, cons = tr.layout, tr.cons
+                res = self._nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, lam_x0=lam_x, lam_g0=lam_g,
+                                      progress=progress, budget=WARM_BUDGET if lam_g is not None else None)
+                if lam_g is not None and not res.success and res.status not in ("interrupted", "time-limit"):
+                    cold, starts = self._from_starts(problem, tr, p, settings, progress,
+                                                     first_iteration=res.iterations + 1)  # after the warm ones
+                    res = after(res, cold, f"the warm start from the previous solution stopped after "
+                                           f"{res.iterations} iterations ({res.status}); solved again from "
+                                           "scratch: ")
+            sol = _collocation_solution(problem, tr, res, p, starts)
         sol = dataclasses.replace(sol, timings=MappingProxyType(dict(times)))
         self._last = (sol, res)
         key = id(sol)

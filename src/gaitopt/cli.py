@@ -68,6 +68,8 @@ def _load_config(args):
         over.setdefault("cost", {})["name"] = args.cost
     if args.solver:
         over.setdefault("solver", {})["name"] = args.solver
+    if getattr(args, "starts", None):
+        over.setdefault("solver", {})["starts"] = [v.strip() for v in args.starts.split(",")]
     if args.step_length is not None:
         over.setdefault("gait", {})["step_length"] = args.step_length
     if args.step_period is not None:
@@ -169,6 +171,8 @@ def print_summary(sol, out=None) -> None:
       f"support ratio alpha = {sol.alpha:.4f}{note}\n")
     w(f"cost minimised: {sol.cost_name} (objective {sol.objective:.6g}, incl. regularisation "
       f"{cfg.cost.regularization:g} W/(N m)^2)\n")
+    if sol.starts and (len(sol.starts) > 1 or sol.starts[0]["start"] != "guess"):
+        w("starts: " + "; ".join(_start_line(r, UNITS[sol.cost_name]) for r in sol.starts) + "\n")
     w("every cost over the step: " + ", ".join(
         f"{k} {val:.4g} {UNITS[k]}" for k, val in sol.costs.items()) + "\n\n")
     w(format_table(sol.actuator_types, sol.total_mean_power_W, paper=is_paper_case(cfg)) + "\n")
@@ -184,6 +188,13 @@ def print_summary(sol, out=None) -> None:
         w(f"VERIFICATION FAILED: {', '.join(sol.failed_checks)}\n")
     else:
         w("verification: all checks within tolerance\n")
+
+
+def _start_line(r, unit: str) -> str:
+    where = "built-in guess" if r["start"] == "guess" else f"from {r['start']}'s optimum"
+    its = f"{r['start_iterations']} + {r['iterations']}" if r["start_iterations"] else str(r["iterations"])
+    return (f"{where}: {r['cost']:.5g} {unit} ({r['status']}, {its} iterations)"
+            + (", kept" if r["kept"] else ""))
 
 
 def _exit_code(sol) -> int:
@@ -396,6 +407,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--cost", choices=list(COST_NAMES),
                    help="cost to minimise (overrides cost.name)")
     s.add_argument("--solver", choices=list(METHOD_NAMES), help="solution method (overrides solver.name)")
+    s.add_argument("--starts", metavar="A,B", help="where the solve starts, each solved and the cheapest "
+                   "converged kept: guess (the built-in guess) or cost names, whose optima start it "
+                   "(overrides solver.starts; default: the cost's own, e.g. torque-squared for electrical)")
     _add_problem_options(s)
     s.add_argument("--quiet", "-q", action="store_true", help="no progress and no summary")
     s.add_argument("--refine", action="store_true", help="adaptive mesh: refine where the error estimate is "

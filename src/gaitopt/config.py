@@ -20,7 +20,7 @@ from typing import Any, Literal
 from .errors import ConfigError, show
 
 from .methods import METHOD_NAMES, METHODS  # noqa: F401  (names used in the Literal annotations)
-from .problem.costs import COST_NAMES  # noqa: F401
+from .problem.costs import COST_NAMES
 
 PRESETS = ("default", "paper")
 
@@ -247,7 +247,10 @@ class Solver:
     functions (the same numbers, slower).  ``hessian_shift``: "carry" (default) starts each IPOPT
     iteration's inertia correction at half the previous one's Hessian shift, "ipopt" unshifted
     (IPOPT's own; see solvers/ipopt.py:CARRY_DIVISOR).  ``kkt_split`` (on by default): IPOPT's
-    KKT factorisations on two cores (solvers/kkt_split.py)."""
+    KKT factorisations on two cores (solvers/kkt_split.py).  ``starts`` (collocation): where a
+    solve from scratch starts, each solved and the cheapest converged kept: "guess" (the built-in
+    guess) or a cost's name (that cost's optimum at the same gait); unset: the cost's own
+    (problem/costs.py: CostSpec.starts; starts.py)."""
 
     name: Literal[METHOD_NAMES] = "collocation"       # the names of methods.py's METHODS
     intervals_stance: int | None = None
@@ -262,6 +265,8 @@ class Solver:
     # two cores for IPOPT's KKT factorisations (MUMPS; solvers/kkt_split.py): the time ring's two
     # halves in parallel and a dense Schur complement; needs a C compiler and a second core
     kkt_split: bool = True
+    # where a solve from scratch starts (starts.py): "guess" or cost names; unset: the cost's default
+    starts: list[str] | None = None
     jit: bool = True                   # compile the NLP's derivative functions (C, cached on disk; collocation)
     verify_state_tol: float = 1e-3     # m / rad: per-interval re-integration defect (20x for rad/s)
     # m / rad: re-integration over windows of verify_window s, each from the solution's state at
@@ -634,6 +639,8 @@ def validate(cfg: Config) -> None:
         if n is not None and n > MAX_INTERVALS:
             raise ConfigError(f"solver.{key}", f"got {n}; at most {MAX_INTERVALS} intervals per phase are "
                               "accepted (the default is 60 + 12)")
+    if s.starts is not None:
+        _check_starts(cfg)
     if not 1 <= s.max_iter <= MAX_ITER:
         raise ConfigError("solver.max_iter", f"got {s.max_iter}; must be between 1 and {MAX_ITER}")
     if s.max_time is not None:
@@ -642,6 +649,23 @@ def validate(cfg: Config) -> None:
     for key in ("verify_state_tol", "verify_open_loop_tol", "verify_power_tol", "verify_window",
                 "verify_cost_gap_tol"):
         _positive(f"solver.{key}", getattr(s, key))
+
+
+def _check_starts(cfg: Config) -> None:
+    s, allowed = cfg.solver, ("guess",) + tuple(c for c in COST_NAMES if c != cfg.cost.name)
+    if s.name != "collocation":
+        raise ConfigError("solver.starts", f"applies to the collocation method, not {s.name!r}: remove it")
+    if not s.starts:
+        raise ConfigError("solver.starts", "is empty; name at least one start: " + ", ".join(allowed))
+    for i, start in enumerate(s.starts):
+        if start == cfg.cost.name:
+            raise ConfigError(f"solver.starts[{i}]", f"{start!r} is the cost minimised (its optimum is the "
+                              f"answer); choose from: {', '.join(allowed)}")
+        if start not in allowed:
+            raise ConfigError(f"solver.starts[{i}]", f"unknown start {show(start)}; choose from: "
+                              f"{', '.join(allowed)}")
+    if len(set(s.starts)) != len(s.starts):
+        raise ConfigError("solver.starts", f"names a start twice ({', '.join(s.starts)}); each once")
 
 
 def warnings(cfg: Config) -> list[str]:

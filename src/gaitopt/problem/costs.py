@@ -53,14 +53,27 @@ def _torque_squared(tau, omega, power, joule, regeneration) -> CostTerms:
 @dataclass(frozen=True)
 class CostSpec:
     """One registered cost: its name, the unit of its mean over a step, whether
-    it is smooth (no max(·, 0); may depend on ``cost.regeneration``) and its
-    integrand ``terms(tau, omega, power, joule, regeneration) -> CostTerms``."""
+    it is smooth (no max(·, 0); may depend on ``cost.regeneration``), its
+    integrand ``terms(tau, omega, power, joule, regeneration) -> CostTerms`` and
+    where a solve from scratch starts by default (``starts(regeneration)``: "guess"
+    or other costs' names, whose optima start it; starts.py)."""
 
     name: str
     unit: str
     description: str
     terms: Callable
     smooth: Callable[[bool], bool]
+    starts: Callable[[bool], tuple] = lambda regeneration: ("guess",)
+
+
+# Default starts (starts.py), measured at 16 gaits of the default robot, the grid's six and the
+# holdout's ten (bench/starts.md).  Electrical from torque-squared's optimum instead of the guess:
+# two optima cheaper (-0.13 and -0.22 %), none dearer, in 13 % more iterations in all (1 500
+# against 1 328; the default problem 71 against 95).  Positive work, the most multimodal cost
+# (optima up to 11 % apart), from the guess and from torque-squared's optimum, the lower kept:
+# nine optima 0.1-9.7 % cheaper than the guess alone, none dearer, in 2.2 times the iterations.
+_KINKED_START = ("torque-squared",)
+_MULTIMODAL_STARTS = ("guess", "torque-squared")
 
 
 # the registry: read by config (allowed names), the CLI (choices, units), both solvers and the reports
@@ -68,9 +81,10 @@ REGISTRY: dict[str, CostSpec] = {c.name: c for c in (
     CostSpec("net-work", "W", "eq. (9): net actuator work, ideal regeneration (the paper's)", _net_work,
              lambda regeneration: True),
     CostSpec("positive-work", "W", "positive actuator work (no regeneration)", _positive_work,
-             lambda regeneration: False),
+             lambda regeneration: False, lambda regeneration: _MULTIMODAL_STARTS),
     CostSpec("electrical", "W", "motor electrical power with Joule losses; negative power wasted unless "
-             "cost.regeneration", _electrical, lambda regeneration: bool(regeneration)),
+             "cost.regeneration", _electrical, lambda regeneration: bool(regeneration),
+             lambda regeneration: ("guess",) if regeneration else _KINKED_START),
     CostSpec("torque-squared", "N^2 m^2", "mean sum of squared torques", _torque_squared,
              lambda regeneration: True),
 )}

@@ -68,6 +68,18 @@ class GaitProblem:
         other.config = dataclasses.replace(self.config, gait=gait)     # validated by Config
         return other
 
+    def with_cost(self, name: str) -> "GaitProblem":
+        """The same robot, gait, limits and mesh with cost ``name`` minimised, from the
+        cost's own default starts (the dynamics are shared, not rebuilt)."""
+        import copy
+        import dataclasses
+
+        c = self.config
+        other = copy.copy(self)
+        other.config = dataclasses.replace(c, cost=dataclasses.replace(c.cost, name=name),
+                                           solver=dataclasses.replace(c.solver, starts=None))
+        return other
+
     # ----------------------------------------------------------- geometry
     @property
     def nq(self) -> int:

@@ -62,6 +62,7 @@ class Solution:
     joint_types: Mapping = field(default_factory=lambda: MappingProxyType({}))
     timings: Mapping = field(default_factory=lambda: MappingProxyType({}))   # stage → s (timing.py)
     mesh_convergence: Mapping = field(default_factory=lambda: MappingProxyType({}))  # refine.py, if adaptive
+    starts: tuple = ()          # per start of the solve (starts.py): start, status, objective, iterations, kept
 
     @property
     def verified(self) -> bool:
@@ -125,10 +126,21 @@ def cost_gap(reported: float, objective: float, regularization: float, floor: fl
     return {"cost_quadrature_gap": gap, "cost_quadrature_gap_rel": float(rel)}
 
 
+def _mean_costs(problem: GaitProblem, fine: dict) -> dict:
+    omega, tau, t = fine["v"][problem.nb:], fine["tau"], fine["t"]
+    T = problem.config.gait.step_period
+    return {name: float(np.trapezoid(c.integrand(tau, omega), t) / T) for name, c in problem.costs.items()}
+
+
+def mean_costs(problem: GaitProblem, raw: dict) -> dict:
+    """Every cost of ``raw`` as its mean over the step (W; torque-squared (N m)²), as reported."""
+    return _mean_costs(problem, dense_samples(problem, raw, per=QUADRATURE_SAMPLES))
+
+
 def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: bool, solver: str,
                    iterations: int, solve_time: float, objective: float,
                    worst_constraint: tuple = ("none", 0.0), message: str = "",
-                   regularization: float | None = None) -> Solution:
+                   regularization: float | None = None, starts: tuple = ()) -> Solution:
     """The Solution of ``raw``.  ``objective``: the value the solver minimised;
     ``regularization``: the part of it that is the τ² regularisation (W), if
     the method knows it — then the verification reports how far the reported
@@ -139,7 +151,7 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
         smp = dense_samples(problem, raw)
         fine = dense_samples(problem, raw, per=QUADRATURE_SAMPLES)   # for integrals and peaks
         omega, tau, t = fine["v"][problem.nb:], fine["tau"], fine["t"]
-        costs = {name: float(np.trapezoid(c.integrand(tau, omega), t) / T) for name, c in problem.costs.items()}
+        costs = _mean_costs(problem, fine)
         per_joint = {j: joint_requirements(t, omega[i], tau[i], T) for i, j in enumerate(problem.joints)}
         types = by_type(per_joint, problem.mirror, dict(zip(problem.joints, problem.robot.actuator_types)))
     with stage("verification"):
@@ -168,7 +180,8 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
         base=tuple(problem.base.coordinates), contacts=tuple(problem.contacts),
         contact_mirror=_freeze(dict(problem.robot.contact_mirror)), landing_foot=problem.schedule.landing,
         phases=_freeze(phases), gait=problem.schedule.kind, locked=_freeze(dict(problem.robot.locked)),
-        joint_types=_freeze(dict(zip(problem.joints, problem.robot.actuator_types))))
+        joint_types=_freeze(dict(zip(problem.joints, problem.robot.actuator_types))),
+        starts=_freeze(tuple(starts)))
 
 
 def _plain(value):
@@ -201,6 +214,7 @@ def solution_dict(sol: Solution) -> dict:
         "solve_time_s": sol.solve_time_s,
         "timings_s": dict(sol.timings),
         **({"mesh_convergence": _plain(sol.mesh_convergence)} if sol.mesh_convergence else {}),
+        **({"starts": _plain(sol.starts)} if sol.starts else {}),
         "alpha": sol.alpha,
         "cost": {"name": sol.cost_name, "objective": sol.objective,
                  "regularization": sol.config.cost.regularization},

@@ -123,6 +123,21 @@ def verification_table(sol: dict) -> str:
     return '<table id="verification">' + "".join(rows) + "</table>"
 
 
+def _starts(rows: list) -> str:
+    """Each start of the solve (starts.py): where from, the cost it reached, its status and
+    iterations, and which was kept."""
+    out = []
+    for r in rows:
+        if not isinstance(r, dict):
+            continue
+        start = str(r.get("start", "?"))
+        where = "the built-in guess" if start == "guess" else f"{start}'s optimum"
+        out.append(f"{html.escape(where)}: {_fmt(r.get('cost', '–'))} ({_fmt(r.get('status', '?'))}, "
+                   f"{_fmt(r.get('start_iterations', 0))} + {_fmt(r.get('iterations', '?'))} iterations)"
+                   + ("<b> kept</b>" if r.get("kept") is True else ""))
+    return "; ".join(out)
+
+
 def summary(sol: dict) -> str:
     g = sol["config"]["gait"]
     status_cls = "ok" if sol.get("success") and sol.get("verified") else "bad"
@@ -146,6 +161,7 @@ def summary(sol: dict) -> str:
         ("gait", f"step length S = {_fmt(g['step_length'])} m, step period T = {_fmt(g['step_period'])} s, "
                  f"speed {_fmt(speed)} m/s, support ratio α = {_fmt(sol['alpha'])}{bound}"),
         ("cost minimised", f"{html.escape(str(cost.get('name', '?')))} (objective {_fmt(cost.get('objective', '–'))})"),
+        *([("starts", _starts(sol["starts"]))] if isinstance(sol.get("starts"), list) else []),
         ("every cost", costs),
         ("cost of transport", _fmt(sol.get("cost_of_transport", "–"))),
     ]
