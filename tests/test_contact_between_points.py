@@ -89,8 +89,9 @@ def test_forces_that_satisfy_the_rows_stay_in_the_cone_everywhere(small, seed):
 
 def test_a_gait_that_left_the_cone_near_liftoff_now_verifies():
     """Electrical, S 0.3 m, T 0.4 s: with rows at the points only the force's curve reached
-    |F_x|/F_z = 0.84 (μ 0.8) on the lift-off interval and the solution failed verification."""
-    sol = gaitopt.solve({"gait": {"step_length": 0.3, "step_period": 0.4}})
+    |F_x|/F_z = 0.84 (μ 0.8) on the lift-off interval and the solution failed verification
+    (from the built-in guess alone, as then)."""
+    sol = gaitopt.solve({"gait": {"step_length": 0.3, "step_period": 0.4}, "solver": {"starts": ["guess"]}})
     assert sol.status == "optimal" and sol.verified, sol.failed_checks
     assert sol.verification["max_friction_ratio"] <= sol.config.constraints.mu + 1e-6
 

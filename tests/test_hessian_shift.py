@@ -17,7 +17,8 @@ R = dataclasses.replace
 
 def _coarse(shift: str):
     cfg = C.Config()
-    return R(cfg, solver=R(cfg.solver, intervals_stance=30, intervals_flight=6, hessian_shift=shift))
+    return R(cfg, solver=R(cfg.solver, intervals_stance=30, intervals_flight=6, hessian_shift=shift,
+                           starts=["guess"]))      # the built-in guess alone: the shift is the subject
 
 
 def test_the_shifted_hessian_is_the_hessian_plus_the_shift_on_its_diagonal():

@@ -21,9 +21,10 @@ R = dataclasses.replace
 
 
 def _coarse(cost: str = "electrical", split: bool = True) -> C.Config:
+    """A coarse mesh, from the built-in guess alone (the factorisations are the subject)."""
     cfg = C.Config()
     return R(cfg, cost=R(cfg.cost, name=cost),
-             solver=R(cfg.solver, intervals_stance=30, intervals_flight=6, kkt_split=split))
+             solver=R(cfg.solver, intervals_stance=30, intervals_flight=6, kkt_split=split, starts=["guess"]))
 
 
 def _split_available() -> None:

@@ -137,17 +137,29 @@ def test_solver_starts_from_scratch_and_warm_starts_alone():
     assert c.actuator_types["knee"]["peak_torque_Nm"] <= 120.0 * (1 + 1e-6)
 
 
-def test_the_cli_prints_and_writes_the_starts(tmp_path, capsys):
+def test_the_starts_are_printed_written_and_reported(two, tmp_path, capsys, monkeypatch):
+    """The CLI's summary names each start and the kept one; solution.json lists them; the
+    report shows them; a bad --starts is one line naming the field."""
+    import gaitopt.api
+    from gaitopt.cli import print_summary
+    from gaitopt.views.report import summary
+
+    print_summary(two)
+    text = capsys.readouterr().out
+    assert "starts: built-in guess: " in text and "from torque-squared's optimum: " in text
+    assert text.count(", kept") == 1
+    monkeypatch.setattr(gaitopt.api, "solve", lambda cfg, progress=None: two)
     out = tmp_path / "out"
-    rc = main(["solve", "--starts", "guess,torque-squared", "--set", "solver.intervals_stance=20",
-               "--set", "solver.intervals_flight=5", "--out", str(out), "--quiet"])
-    assert rc == 0
+    assert main(["solve", "--starts", "guess,torque-squared", "--out", str(out), "--quiet"]) == 0
     data = json.loads((out / "solution.json").read_text())
     assert [r["start"] for r in data["starts"]] == ["guess", "torque-squared"]
     assert sum(r["kept"] for r in data["starts"]) == 1
-    rc = main(["solve", "--starts", "guess,nowhere", "--out", str(tmp_path / "bad")])
+    assert "torque-squared&#x27;s optimum" in summary(data) and "<b> kept</b>" in summary(data)
+    data["starts"] = ["junk", {"start": 3}]                   # a damaged file is shown, not fatal
+    assert "3&#x27;s optimum" in summary(data)
+    assert main(["solve", "--starts", "guess,nowhere", "--out", str(tmp_path / "bad")]) == 2
     err = capsys.readouterr().err
-    assert rc == 2 and "solver.starts[1]: unknown start 'nowhere'" in err and "Traceback" not in err
+    assert "solver.starts[1]: unknown start 'nowhere'" in err and "Traceback" not in err
 
 
 def test_a_stop_after_a_converged_start_keeps_it_but_says_stopped():

@@ -94,7 +94,7 @@ def _kkt_partition(tr):
     return lambda lbx, ubx, lbg, ubg: kkt_split.partition(points, rows, cols, lbx, ubx, lbg, ubg)
 
 
-_BUILT = threading.local()      # per thread: key → (Transcription, NlpSolver), the latest 4
+_BUILT = threading.local()      # per thread: key → (Transcription, NlpSolver), the latest 8 (problems and their starts)
 
 
 def _built(problem: GaitProblem):
@@ -121,7 +121,7 @@ def _built(problem: GaitProblem):
         tr = build(problem)
     nlp = _nlp_solver(tr, problem.config.solver)
     cache[key] = (tr, nlp)
-    while len(cache) > 4:
+    while len(cache) > 8:
         cache.pop(next(iter(cache)))
     return tr, nlp, True
 
