@@ -122,7 +122,7 @@ def test_a_time_limit_inside_a_start_ends_the_solve_with_what_it_has(tmp_path):
     assert sol.status == "time-limit" and not sol.success
     assert [r["start"] for r in sol.starts] == ["torque-squared"]
     assert sol.starts[0]["iterations"] == 0
-    assert "torque-squared's own solve: time-limit" in sol.message
+    assert "started from torque-squared's optimum (its solve: time-limit, " in sol.message
 
 
 def test_solver_starts_from_scratch_and_warm_starts_alone():

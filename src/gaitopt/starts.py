@@ -40,7 +40,7 @@ class _Attempt:
     res: NlpResult
     before: int          # iterations spent on the start's own problems (another cost's optimum)
     before_s: float
-    note: str            # how that problem ended, if not optimal
+    start_status: str    # how that problem's solve ended ("" for the guess)
 
 
 def solve_from_starts(problem, tr, run: Callable, built: Callable, *, first_iteration: int = 0,
@@ -61,7 +61,7 @@ def solve_from_starts(problem, tr, run: Callable, built: Callable, *, first_iter
     clock = [first_iteration] if _clock is None else _clock      # the next solve's first number
     spent, spent_s, tried = 0, 0.0, []
     for start in starts_of(problem.config):
-        before, before_s, note = 0, 0.0, ""
+        before, before_s, start_status = 0, 0.0, ""
         if start == GUESS:
             x0 = tr.pack(initial_guess(problem, mesh=tr.mesh), problem)
         else:
@@ -73,13 +73,12 @@ def solve_from_starts(problem, tr, run: Callable, built: Callable, *, first_iter
             raw, res = made[start]
             if fresh:
                 before, before_s = res.iterations, res.solve_time
-            if res.status != "optimal":
-                note = f" ({start}'s own solve: {res.status})"
+            start_status = res.status
             x0 = tr.pack(raw_on_mesh(problem, raw, tr.mesh), problem)
         # after a stop (a signal, the wall-clock limit) this ends at its start point, iteration 0
         res = run(x0, clock[0])
         clock[0] += res.iterations + 1
-        tried.append(_Attempt(start, res, before, before_s, note))
+        tried.append(_Attempt(start, res, before, before_s, start_status))
         spent, spent_s = spent + before + res.iterations, spent_s + before_s + res.solve_time
         if res.status in _FINAL or stop.reason():
             break
@@ -115,9 +114,12 @@ def _note(tried: list[_Attempt], best: _Attempt) -> str:
     """The Solution's message ahead of IPOPT's: where it started, and the other starts."""
     if len(tried) == 1:
         a = tried[0]
-        return "" if a.start == GUESS else f"started from {_name(a.start)}{a.note} (its solve: {a.before} iterations); "
+        return "" if a.start == GUESS else (f"started from {_name(a.start)} (its solve: {a.start_status}, "
+                                            f"{a.before} iterations); ")
     done = sum(a.res.success for a in tried)
     head = (f"kept the start from {_name(best.start)}: the lowest objective of the {done} of {len(tried)} "
             "starts that converged" if done else f"none of {len(tried)} starts converged; kept the first")
-    parts = [f"{_name(a.start)}{a.note}: {a.res.status}, objective {a.res.f:.6g}" for a in tried]
+    parts = [f"{_name(a.start)}"
+             + (f" (its own solve {a.start_status})" if a.start_status not in ("", "optimal") else "")
+             + f": {a.res.status}, objective {a.res.f:.6g}" for a in tried]
     return f"{head} ({'; '.join(parts)}); "
