@@ -209,7 +209,7 @@ def test_a_warm_start_at_an_infeasible_speed_ends_infeasible_not_at_the_iteratio
     assert a.ok
     b = s.solve(step_length=1.6, step_period=0.4, guess=a)
     assert b.status == "infeasible" and not b.ok
-    assert "solved again from the built-in guess" in b.message
+    assert "solved again from scratch" in b.message
 
 
 def _coarse(**constraints):
