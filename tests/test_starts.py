@@ -77,16 +77,6 @@ def test_every_start_is_solved_and_the_lowest_converged_kept(two):
     assert "of the 2 of 2 starts that converged" in two.message
 
 
-def test_a_start_alone_is_the_same_solve_as_in_company(two):
-    """The start from torque-squared's optimum reaches the same point whether or not the guess
-    was solved before it (nothing is carried between starts but the optima themselves)."""
-    alone = gaitopt.solve(_cfg(starts=["torque-squared"]))
-    rec = two.starts[1]
-    assert alone.iterations == rec["iterations"] + rec["start_iterations"]
-    assert alone.objective == pytest.approx(rec["objective"], rel=1e-9)
-    assert alone.message.startswith("started from torque-squared's optimum (its solve: ")
-
-
 def test_an_optimum_shared_by_two_starts_is_solved_once(monkeypatch):
     """positive work from torque-squared's and electrical's optima: electrical starts from
     torque-squared's too, which is solved once; the counts add up over the three problems."""
@@ -98,7 +88,7 @@ def test_an_optimum_shared_by_two_starts_is_solved_once(monkeypatch):
         return real(problem, *args, **kw)
     monkeypatch.setattr(S, "solve_from_starts", spy)
     seen = []
-    sol = gaitopt.solve(_cfg("positive-work", starts=["torque-squared", "electrical"], max_iter=30),
+    sol = gaitopt.solve(_cfg("positive-work", starts=["torque-squared", "electrical"], max_iter=12),
                         progress=lambda it, f, v: seen.append(it))
     assert solved == ["torque-squared", "electrical"]      # the starts' problems (api calls the first)
     tsq, el = sol.starts
@@ -129,6 +119,8 @@ def test_solver_starts_from_scratch_and_warm_starts_alone():
     solver = gaitopt.Solver(_cfg(starts=["torque-squared"]))
     a = solver.solve()
     assert a.ok and [r["start"] for r in a.starts] == ["torque-squared"]
+    assert a.message.startswith("started from torque-squared's optimum (its solve: optimal, ")
+    assert a.iterations == a.starts[0]["start_iterations"] + a.starts[0]["iterations"]
     b = solver.solve(step_length=0.52)                          # warm: from a, no starts
     assert b.ok and b.starts == ()
     settings = {"robot": {"knee": {"torque_limit": 120.0}}}

@@ -212,6 +212,16 @@ def test_animation_gif_frames_real_time(run, tmp_path, monkeypatch):
     assert paths[0].stat().st_size < 1.5e6
 
 
+def test_blitted_frames_are_the_whole_redraws(run):
+    """Drawing only what moves over a background drawn once gives every frame's pixels exactly
+    as redrawing the whole figure for it (the caption, the trail and the legend included)."""
+    fast = animate.render_frames(run, 2, 6.0, dpi=40)
+    whole = animate.render_frames(run, 2, 6.0, dpi=40, blit=False)
+    assert len(fast) == len(whole) > 3
+    for a, b in zip(fast, whole):
+        assert a.shape == b.shape and np.array_equal(a, b)
+
+
 def test_frame_times_cover_the_steps(run):
     t = animate.frame_times(run, 4, 25.0)
     assert t[0] == 0 and t[-1] < 4 * run.step_period and len(t) == int(4 * run.step_period * 25)

@@ -42,8 +42,10 @@ def ffmpeg_path() -> str | None:
 
 @style.styled
 def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.0, dpi: int = 100,
-                  model: StickModel | None = None) -> list[np.ndarray]:
-    """RGB frames (H×W×3 uint8) of ``count`` steps, one every speed/fps seconds."""
+                  model: StickModel | None = None, blit: bool = True) -> list[np.ndarray]:
+    """RGB frames (H×W×3 uint8) of ``count`` steps, one every speed/fps seconds.  ``blit``:
+    draw only what moves over a background drawn once (the same pixels as a whole redraw of
+    every frame, ``blit=False``, in about a third of the time)."""
     import matplotlib.pyplot as plt
 
     model = model or run.model
@@ -73,9 +75,21 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
     from matplotlib.lines import Line2D
 
     from .snapshots import FEET_MARKER
-    ax.legend(handles=[Line2D([], [], color="#888888", label="contact foot", **FEET_MARKER),
-                       Line2D([], [], color="#1b7837", lw=1.0, ls=(0, (3, 1.5)), label="centre of mass")],
-              loc="upper right", frameon=False, fontsize=8)
+    legend = ax.legend(handles=[Line2D([], [], color="#888888", label="contact foot", **FEET_MARKER),
+                                Line2D([], [], color="#1b7837", lw=1.0, ls=(0, (3, 1.5)),
+                                       label="centre of mass")],
+                       loc="upper right", frameon=False, fontsize=8)
+    # what changes from frame to frame is drawn over a background drawn once (blitting): the
+    # axes, ticks and labels were 80 % of the drawing, redrawn for every frame
+    moving = [trail, caption, legend]
+    for a in moving:
+        a.set_animated(True)
+    foot0 = stance_foot_of_step(run, states[0][1]) if run.is_pinned(states[0][2]) else None
+    for a in draw_figure(ax, model, states[0][0], stance=foot0, lw=3.0, zorder=4):
+        a.remove()                      # the first frame's layout, as when every frame was drawn whole
+    fig.canvas.draw()
+    fig.set_layout_engine("none")       # freeze the layout: same axes in every frame
+    background = fig.canvas.copy_from_bbox(fig.bbox)
     frames, drawn = [], []
     for i, (q, k, phase) in enumerate(states):
         for a in drawn:
@@ -85,9 +99,14 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
         trail.set_data(com[: i + 1, 0], com[: i + 1, 1])
         where = f"stance on {foot.replace('_', ' ')}" if foot else phase
         caption.set_text(f"t = {times[i]:5.3f} s   step {k + 1}/{count}   {where}")
-        fig.canvas.draw()
-        if i == 0:
-            fig.set_layout_engine("none")  # freeze the layout: same axes in every frame
+        if blit:
+            fig.canvas.restore_region(background)
+            for a in sorted(moving + drawn, key=lambda a: a.get_zorder()):
+                ax.draw_artist(a)
+        else:
+            for a in moving:
+                a.set_animated(False)
+            fig.canvas.draw()
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
     plt.close(fig)
     return frames
