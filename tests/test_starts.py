@@ -177,3 +177,14 @@ def test_a_stop_after_a_converged_start_keeps_it_but_says_stopped():
     assert made[0].success and res.status == "interrupted" and not res.success
     assert res.f == made[0].f and [r["kept"] for r in records] == [True, False]
     assert "stopped (interrupted) before its 2 starts were all solved" in res.note
+
+
+def test_the_config_command_names_the_starts_an_unset_key_resolves_to(tmp_path, capsys):
+    f = tmp_path / "pw.toml"
+    f.write_text('[cost]\nname = "positive-work"\n')
+    assert main(["config", str(f)]) == 0
+    out = capsys.readouterr().out
+    assert '# starts = ["guess", "torque-squared"]  (unset: derived from the other settings)' in out
+    printed = tmp_path / "printed.toml"
+    printed.write_text(out)
+    assert C.load(printed).solver.starts is None                 # a comment: it stays unset

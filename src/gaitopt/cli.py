@@ -269,7 +269,11 @@ def cmd_config(args) -> int:
     from .tomlio import dumps
 
     cfg = _load_config(args)
-    sys.stdout.write(dumps(cfg))
+    derived = {}
+    if cfg.solver.name == "collocation":
+        from .starts import starts_of
+        derived["solver.starts"] = list(starts_of(cfg))
+    sys.stdout.write(dumps(cfg, derived))
     sys.stdout.write(link_notes(cfg.robot))
     for w in [*warnings(cfg), *link_warnings(cfg.robot)]:
         print(f"gaitopt: warning: {w}", file=sys.stderr)

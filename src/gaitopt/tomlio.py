@@ -24,7 +24,7 @@ def _is_table_map(v: Any) -> bool:
     return isinstance(v, dict) and bool(v) and all(dataclasses.is_dataclass(x) for x in v.values())
 
 
-def _table(obj: Any, prefix: str, lines: list[str]) -> None:
+def _table(obj: Any, prefix: str, lines: list[str], derived: dict | None = None) -> None:
     scalars, subs = [], []
     for f in dataclasses.fields(obj):
         v = getattr(obj, f.name)
@@ -32,7 +32,10 @@ def _table(obj: Any, prefix: str, lines: list[str]) -> None:
     if prefix and scalars:
         lines.append(f"\n[{prefix}]")
     for name, v in scalars:
-        if v is None:
+        where = f"{prefix}.{name}" if prefix else name
+        if v is None and derived and where in derived:
+            lines.append(f"# {name} = {_value(derived[where])}  (unset: derived from the other settings)")
+        elif v is None:
             lines.append(f"# {name} = (unset: derived default)")
         else:
             lines.append(f"{name} = {_value(v)}")
@@ -40,12 +43,14 @@ def _table(obj: Any, prefix: str, lines: list[str]) -> None:
         where = f"{prefix}.{name}" if prefix else name
         if isinstance(v, dict):
             for key, sub in v.items():
-                _table(sub, f"{where}.{key}", lines)
+                _table(sub, f"{where}.{key}", lines, derived)
         else:
-            _table(v, where, lines)
+            _table(v, where, lines, derived)
 
 
-def dumps(cfg: Any) -> str:
+def dumps(cfg: Any, derived: dict | None = None) -> str:
+    """``cfg`` as TOML; ``derived`` (dotted key → value): what an unset key resolves to, shown
+    in its comment."""
     lines = ["# gaitopt configuration (SI units). Unknown keys are rejected."]
-    _table(cfg, "", lines)
+    _table(cfg, "", lines, derived)
     return "\n".join(lines) + "\n"
