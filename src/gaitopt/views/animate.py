@@ -84,9 +84,6 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
     moving = [trail, caption, legend]
     for a in moving:
         a.set_animated(True)
-    foot0 = stance_foot_of_step(run, states[0][1]) if run.is_pinned(states[0][2]) else None
-    for a in draw_figure(ax, model, states[0][0], stance=foot0, lw=3.0, zorder=4):
-        a.remove()                      # the first frame's layout, as when every frame was drawn whole
     fig.canvas.draw()
     fig.set_layout_engine("none")       # freeze the layout: same axes in every frame
     background = fig.canvas.copy_from_bbox(fig.bbox)
