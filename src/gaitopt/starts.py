@@ -84,7 +84,9 @@ def solve_from_starts(problem, tr, run: Callable, built: Callable, *, first_iter
             break
     best = _kept(tried)
     name = problem.config.cost.name
-    records = tuple(_record(a, a is best, mean_costs(problem, tr.unpack(a.res.x))[name]) for a in tried)
+    # the kept start's cost is the Solution's own (results/solution.py fills it in): not computed twice
+    records = tuple(_record(a, a is best, None if a is best else mean_costs(problem, tr.unpack(a.res.x))[name])
+                    for a in tried)
     res = best.res
     note = _note(tried, best)
     stopped = next((a.res.status for a in tried if a.res.status in _FINAL), None)
@@ -100,7 +102,7 @@ def _kept(tried: list[_Attempt]) -> _Attempt:
     return min(done, key=lambda a: a.res.f) if done else tried[0]
 
 
-def _record(a: _Attempt, kept: bool, cost: float) -> dict:
+def _record(a: _Attempt, kept: bool, cost: float | None) -> dict:
     return {"start": a.start, "status": a.res.status, "objective": float(a.res.f), "cost": cost,
             "iterations": int(a.res.iterations), "solve_time_s": float(a.res.solve_time),
             "start_iterations": int(a.before), "start_solve_time_s": float(a.before_s), "kept": kept}

@@ -144,7 +144,9 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
     """The Solution of ``raw``.  ``objective``: the value the solver minimised;
     ``regularization``: the part of it that is the τ² regularisation (W), if
     the method knows it — then the verification reports how far the reported
-    cost lies from the solver's own quadrature of it (``cost_quadrature_gap``)."""
+    cost lies from the solver's own quadrature of it (``cost_quadrature_gap``).
+    ``starts``: the solve's start records (starts.py); one without a cost is this
+    solution's own start, and gets its cost."""
     cfg = problem.config
     T = cfg.gait.step_period
     with stage("results"):
@@ -181,7 +183,8 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
         contact_mirror=_freeze(dict(problem.robot.contact_mirror)), landing_foot=problem.schedule.landing,
         phases=_freeze(phases), gait=problem.schedule.kind, locked=_freeze(dict(problem.robot.locked)),
         joint_types=_freeze(dict(zip(problem.joints, problem.robot.actuator_types))),
-        starts=_freeze(tuple(starts)))
+        starts=_freeze(tuple(dict(r, cost=costs[cfg.cost.name]) if r.get("cost") is None else r
+                             for r in starts)))
 
 
 def _plain(value):
