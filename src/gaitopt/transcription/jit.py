@@ -93,6 +93,20 @@ def compiler() -> str | None:
     return found[0] if found else None
 
 
+def _this_source() -> str:
+    """This module's source (part of an identity's key: it says how the code is generated)."""
+    if not _SOURCE:
+        try:
+            _SOURCE.append(hashlib.sha256(Path(__file__).read_bytes()).hexdigest())
+        except OSError:                             # pragma: no cover - e.g. a zipped install
+            from .. import __version__
+            _SOURCE.append(__version__)
+    return _SOURCE[0]
+
+
+_SOURCE: list[str] = []
+
+
 def _parts(functions: list[cs.Function], k: int) -> list[list[int]]:
     """Indices of ``functions`` in ``k`` parts of about equal code (SX instructions; the
     largest first, each to the lightest part), to be compiled side by side."""
@@ -118,8 +132,11 @@ class Compile:
     A compile never collected, or interrupted while collected, has its compiler processes
     killed and its temporary folder removed."""
 
-    def __init__(self, functions: list[cs.Function], tag: str):
-        self.functions, self.tag = functions, tag
+    def __init__(self, functions: list[cs.Function], tag: str, identity: str | None = None):
+        """``identity``: a string that determines the functions entirely (structured.py: the
+        pieces' keys), by which the libraries are then looked up; without it, by their C code.
+        With it, the code is generated only when a library must be compiled."""
+        self.functions, self.tag, self.identity = functions, tag, identity
         self._result: list[cs.Function] | None = None
         self._problem: str | None = None             # why it falls back to the SX functions
         self._left = {"jobs": [], "tmp": None}       # what _abandon cleans up
@@ -131,13 +148,7 @@ class Compile:
             self._problem = "no compiler"
             return
         self._parts = _parts(functions, max(1, min(len(functions), os.cpu_count() or 1, 4)))
-        self._sources = []
-        with tempfile.TemporaryDirectory() as tmp:
-            for k, part in enumerate(self._parts):
-                gen = cs.CodeGenerator(f"{tag}_{k}.c", {"with_header": False})
-                for i in part:
-                    gen.add(functions[i])
-                self._sources.append(Path(gen.generate(tmp + os.sep)).read_bytes())
+        self._code: list[bytes] | None = None
         self._errors: list[str] = []
         # the optimised build when it is in the cache (made in the background after an earlier tcc
         # compile); otherwise the first compiler, and the optimised build begun once it is done
@@ -150,11 +161,29 @@ class Compile:
         else:
             self._start(self._compilers.pop(0))
 
+    @property
+    def _sources(self) -> list[bytes]:
+        """The parts' C code (generated on first use)."""
+        if self._code is None:
+            code = []
+            with tempfile.TemporaryDirectory() as tmp:
+                for k, part in enumerate(self._parts):
+                    gen = cs.CodeGenerator(f"{self.tag}_{k}.c", {"with_header": False})
+                    for i in part:
+                        gen.add(self.functions[i])
+                    code.append(Path(gen.generate(tmp + os.sep)).read_bytes())
+            self._code = code
+        return self._code
+
     def _paths(self, cc: str, flags: tuple) -> list[Path]:
-        """The parts' libraries in the cache, keyed by the source, casadi's version, the
-        compiler's name and its flags."""
+        """The parts' libraries in the cache, keyed by the source (or the identity, with this
+        module's source and the parts' sizes), casadi's version, the compiler's name and its flags."""
         n = len(self._parts)
-        key = hashlib.sha256(b"".join(self._sources) + cs.__version__.encode()
+        if self.identity is None:
+            what = b"".join(self._sources)
+        else:
+            what = "\0".join([self.identity, _this_source(), repr(self._parts)]).encode()
+        key = hashlib.sha256(what + cs.__version__.encode()
                              + " ".join((Path(cc).name, *flags)).encode()).hexdigest()[:20]
         return [cache_dir() / f"{self.tag}_{key}_{k}of{n}.so" for k in range(n)]
 
@@ -168,7 +197,7 @@ class Compile:
         """Looks the parts up in the cache and begins compiling those that are missing with
         ``cc`` and ``flags``."""
         self._cc = cc
-        parts, sources = self._parts, self._sources
+        parts = self._parts
         self._libs = self._paths(cc, flags)
         self._where = {i: self._libs[k] for k, part in enumerate(parts) for i in part}
         try:
@@ -181,7 +210,7 @@ class Compile:
                 tmp = self._left["tmp"] = tempfile.mkdtemp(dir=cache_dir())
                 for k in missing:
                     src = Path(tmp) / f"{self.tag}_{k}.c"
-                    src.write_bytes(sources[k])
+                    src.write_bytes(self._sources[k])
                     out = Path(tmp) / self._libs[k].name
                     self._jobs.append((k, out, subprocess.Popen([cc, *flags, str(src), "-o", str(out), "-lm"],
                                                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -224,7 +253,7 @@ class Compile:
                 if self._jobs:
                     diskcache.prune(cache_dir(), "*.so")
                 if self._optimiser and not self.optimised and Path(self._cc).name.startswith("tcc"):
-                    _queue((self._optimiser, list(self._optimised_libs), list(self._sources)))
+                    _queue((self._optimiser, list(self._optimised_libs), lambda: list(self._sources)))
         except (OSError, RuntimeError) as exc:
             self._problem = str(exc)
         finally:                                    # interrupted or failed: no compiler left behind
@@ -262,7 +291,8 @@ def _queue(job: tuple) -> None:
     if os.environ.get(UPGRADE_ENV, "1") == "0":
         return
     if all(job[1] != other[1] for other in _PENDING):
-        _PENDING.append(job)
+        cc, libs, sources = job
+        _PENDING.append((cc, libs, sources() if callable(sources) else sources))
 
 
 def _at_exit() -> None:

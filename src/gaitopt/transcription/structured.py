@@ -29,6 +29,7 @@ from typing import Callable
 import casadi as cs
 import numpy as np
 
+from . import derivcache
 from .layout import Constraints, Layout, Parameters
 
 # the pieces' functions with casadi's common-subexpression elimination: the same values (only
@@ -52,6 +53,7 @@ class Piece:
     z_mx: object = None        # gathered inputs (MX, n_z × m)
     objective_mx: object = None   # None when the piece has no objective term
     entries: tuple = ()        # positions of its row groups in Constraints._g
+    key: str = ""              # what identifies its four functions (derivcache.py)
 
 
 @dataclass
@@ -110,20 +112,7 @@ class Structured:
         outs = [cs.vec(cs.SX(r[1])) for r in rows]
         allrows = cs.vertcat(*outs) if outs else cs.SX(0, 1)
         fn = cs.Function(name, [z, p, c], outs + [objective], CSE)
-        J = cs.jacobian(allrows, z)
-        jr, jc = J.sparsity().get_triplet()
-        jac = cs.Function(f"{name}_jac", [z, p, c], [cs.vertcat(*J.nonzeros()) if J.nnz() else cs.SX(0, 1)], CSE)
-        lam, sigma = cs.SX.sym("lam", allrows.shape[0]), cs.SX.sym("sigma")
-        H = cs.hessian(cs.dot(lam, allrows) + sigma * objective, z)[0]
-        hr, hc = (np.array(v, int) for v in H.sparsity().get_triplet())
-        sel = index[hr, :] <= index[hc, :]
-        keep = sel[:, 0] if m else np.zeros(len(hr), bool)
-        if not np.all(sel == keep[:, None]):
-            raise AssertionError(f"piece {name}: variable order differs between instances")
-        grad = cs.Function(f"{name}_grad", [z, p, c], [cs.gradient(objective, z)], CSE)
-        hnz = H.nonzeros()
-        hess = cs.Function(f"{name}_hess", [z, p, c, lam, sigma],
-                           [cs.vertcat(*[hnz[i] for i in np.flatnonzero(keep)]) if keep.any() else cs.SX(0, 1)], CSE)
+        jac, grad, hess, (jr, jc), (hr, hc), keep, key = _derivatives(fn, z, p, c, allrows, objective, index, m)
         # the MX graph: gather, map, register the rows
         z_mx = cs.reshape(self.x[index.ravel(order="F").tolist()], index.shape[0], m)
         res = fn.map(m).call([z_mx, self.p, cs.DM(consts)])
@@ -139,9 +128,9 @@ class Structured:
             self._piece_rows.update(range(start, start + k * m))
             out[group] = val
         rows_idx = np.vstack(rowmap) if rowmap else np.zeros((0, m), int)
-        pc = Piece(name, fn, jac, hess, grad, index, consts, rows_idx, (np.array(jr, int), np.array(jc, int)),
+        pc = Piece(name, fn, jac, hess, grad, index, consts, rows_idx, (jr, jc),
                    (hr[keep], hc[keep]), z_mx, None if objective.is_zero() else cs.sum2(res[-1]),
-                   tuple(entries))
+                   tuple(entries), key)
         self.pieces.append(pc)
         return out
 
@@ -189,8 +178,10 @@ class Structured:
         fns = {pc.name: (pc.jac, pc.hess, pc.grad) for pc in self.pieces}
         if jit:
             from .jit import Compile
+            # looked up by the pieces' keys (derivcache.py), so a build found in the cache generates
+            # no C code (0.15 s of the default problem's build)
             self.compile = Compile([f for pc in self.pieces for f in (pc.jac, pc.hess, pc.grad, pc.fn)],
-                                   "gaitopt_pieces")
+                                   "gaitopt_pieces", identity="\0".join(pc.key for pc in self.pieces))
             flat = self.compile.result()
             fns = {pc.name: tuple(flat[4 * i:4 * i + 3]) for i, pc in enumerate(self.pieces)}
             for i, pc in enumerate(self.pieces):
@@ -257,6 +248,49 @@ class Structured:
         hess_lag = cs.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hess],
                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
         return {"grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_lag}
+
+
+def _derivatives(fn, z, p, c, rows, objective, index, m):
+    """A piece's Jacobian, gradient and Hessian functions with their local nonzeros, from the
+    disk cache (derivcache.py) or derived here (and then stored): jac, grad, hess, (jr, jc),
+    (hr, hc) of the whole Hessian, ``keep`` (its upper triangle in the NLP's variable order,
+    which ``hess`` returns) and the key of the four functions."""
+    k = derivcache.key(fn)
+    entry = derivcache.load(k)
+    jac = grad = H = None
+    lam, sigma = cs.SX.sym("lam", rows.shape[0]), cs.SX.sym("sigma")
+    if entry is not None:
+        jac, grad = derivcache.function(entry["jac"]), derivcache.function(entry["grad"])
+    changed = jac is None or grad is None
+    if changed:
+        J = cs.jacobian(rows, z)
+        jr, jc = (np.array(v, int) for v in J.sparsity().get_triplet())
+        jac = cs.Function(f"{fn.name()}_jac", [z, p, c], [cs.vertcat(*J.nonzeros()) if J.nnz() else cs.SX(0, 1)],
+                          CSE)
+        grad = cs.Function(f"{fn.name()}_grad", [z, p, c], [cs.gradient(objective, z)], CSE)
+        H = cs.hessian(cs.dot(lam, rows) + sigma * objective, z)[0]
+        hr, hc = (np.array(v, int) for v in H.sparsity().get_triplet())
+        entry = {"jac": jac.serialize(), "grad": grad.serialize(), "jr": jr, "jc": jc, "hr": hr, "hc": hc,
+                 "hess": {}}
+    jr, jc, hr, hc = (np.asarray(entry[name], int) for name in ("jr", "jc", "hr", "hc"))
+    sel = index[hr, :] <= index[hc, :]
+    keep = sel[:, 0] if m else np.zeros(len(hr), bool)
+    if not np.all(sel == keep[:, None]):
+        raise AssertionError(f"piece {fn.name()}: variable order differs between instances")
+    chosen = derivcache.selection(keep)
+    hess = derivcache.function(entry["hess"][chosen]) if chosen in entry["hess"] else None
+    if hess is None:
+        if H is None:
+            H = cs.hessian(cs.dot(lam, rows) + sigma * objective, z)[0]
+        hnz = H.nonzeros()
+        hess = cs.Function(f"{fn.name()}_hess", [z, p, c, lam, sigma],
+                           [cs.vertcat(*[hnz[i] for i in np.flatnonzero(keep)]) if keep.any() else cs.SX(0, 1)],
+                           CSE)
+        entry["hess"][chosen] = hess.serialize()
+        changed = True
+    if changed:
+        derivcache.store(k, entry)
+    return jac, grad, hess, (jr, jc), (hr, hc), keep, f"{k}:{chosen}"
 
 
 def _assemble(nrow, ncol, rows, cols, vals, duplicates: bool):
