@@ -180,6 +180,27 @@ def test_casadi_controller_is_the_numpy_controller(plan):
             assert np.abs(sm.torque(q, v, t, ctrl) - expect).max() < 1e-8
 
 
+def test_the_compiled_step_map_is_casadis_to_the_bit(plan, monkeypatch):
+    """The rigid step map runs compiled code (its reference tables bound as inputs); without a
+    compiler it runs in casadi's virtual machine, with the same numbers."""
+    from gaitopt.replay import floquet
+
+    compiled = floquet.RigidStepMap(plan)
+    assert compiled._block_s.fn.class_name() == "External"
+    monkeypatch.setattr(floquet, "compiler", lambda: None)
+    plain = floquet.RigidStepMap(plan)
+    assert plain._block_s.fn.class_name() != "External"
+    par = compiled.params(Controller(compiled.ref, GAIN_SET[1], plan.tau_limit, "phase"))
+    q, v = compiled.full_state(compiled.plan_point())
+    y = np.concatenate([q, v, [0.01]])
+    for name, args in (("_block_s", (y, compiled.h, par)), ("_block_f", (y, compiled.h, par)),
+                       ("_rk_s", (y[:-1], 0.01, 3e-4, par)), ("_rk_f", (y[:-1], 0.01, 3e-4, par))):
+        a, b = ([o.copy() for o in getattr(m, name)(*args)] for m in (compiled, plain))
+        for u, w in zip(a, b):
+            np.testing.assert_array_equal(u, w)
+    assert np.abs(a[0] - y[:-1]).max() > 0           # (it moved)
+
+
 # ----------------------------------------------------------- default gait
 def test_default_gait_replays_and_is_stable(replayed):
     d, rep = replayed

@@ -45,11 +45,37 @@ import numpy as np
 
 from ..errors import GaitoptError
 from ..models.dynamics import PlanarDynamics
+from ..transcription.jit import Compile, compiler
 from .controller import GAIN_SET, Controller, Gains
 from .simulate import Plan, other_foot
 
 
 BLOCK = 16   # RK4 steps per casadi call
+
+
+class _Bound:
+    """A casadi Function called through its buffers: the arrays are bound once (the last
+    ``fixed`` inputs, the reference tables, are never copied again); a call copies the other
+    inputs in and returns the outputs' arrays (overwritten by the next call)."""
+
+    def __init__(self, fn: cs.Function, n_fixed: int, fixed: list[np.ndarray]):
+        self.fn = fn
+        self.ins = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self.outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        k = fn.n_in() - n_fixed
+        for a, v in zip(self.ins[k:], fixed):
+            a[:] = v
+        self._buf, self._run = fn.buffer()
+        for i, a in enumerate(self.ins):
+            self._buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(self.outs):
+            self._buf.set_res(i, memoryview(a))
+
+    def __call__(self, *args):
+        for a, v in zip(self.ins, args):
+            a[:] = v
+        self._run()
+        return self.outs
 
 
 class StepFailed(GaitoptError):
@@ -116,59 +142,83 @@ class RigidStepMap:
     # ---------------------------------------------------------- integration
     def _build_casadi(self, n: int) -> None:
         """RK4 steps of the closed loop (stance, flight) as casadi Functions:
-        (y, t, h, params) → (y⁺, guard(y⁺)).  params = [Kp (n), Kd (n),
+        (y, t, h, params, tables…) → (y⁺, guard(y⁺)).  params = [Kp (n), Kd (n),
         phase flag, PD flag, torque scale]; the controller is
-        :class:`.controller.Controller` written in casadi (same tables)."""
+        :class:`.controller.Controller` written in casadi (the same tables, read by casadi's
+        linear interpolant: their grids and values are inputs, bound once, so the compiled
+        code depends on the robot and the tables' sizes only, not on the gait).  Compiled
+        (transcription/jit.py: the same numbers as the virtual machine, to the bit) and called
+        through casadi's buffers: a block of BLOCK steps 1.7 -> 0.5 ms."""
         nq, ref = self.nq, self.ref
-        tp = cs.interpolant("ref_p", "linear", [ref._pg], ref.tab_p.ravel())
-        tt = cs.interpolant("ref_t", "linear", [ref._tg], ref.tab_t.ravel())
-        y, t, h = cs.SX.sym("y", 2 * nq), cs.SX.sym("t"), cs.SX.sym("h")
-        par = cs.SX.sym("par", 2 * n + 3)
+        rows_p, rows_t, cols = ref.tab_p.shape[0], ref.tab_t.shape[0], ref.tab_p.shape[1]
+        tp = cs.interpolant("ref_p", "linear", [rows_p], cols)
+        tt = cs.interpolant("ref_t", "linear", [rows_t], cols)
+        tabs = [cs.MX.sym("grid_p", rows_p), cs.MX.sym("tab_p", rows_p * cols),
+                cs.MX.sym("grid_t", rows_t), cs.MX.sym("tab_t", rows_t * cols), cs.MX.sym("ends", 4)]
+        self._tables = [np.asarray(ref._pg, float), ref.tab_p.ravel(), np.asarray(ref._tg, float),
+                        ref.tab_t.ravel(), np.array([ref.pe0, ref.pe1, ref.te0, ref.te1], float)]
+        gp, vp, gt, vt, ends = tabs
+        y, t, h = cs.MX.sym("y", 2 * nq), cs.MX.sym("t"), cs.MX.sym("h")
+        par = cs.MX.sym("par", 2 * n + 3)
         kp, kd, phase, pd, scale = par[:n], par[n:2 * n], par[2 * n], par[2 * n + 1], par[2 * n + 2]
         lim = np.where(np.isfinite(self.plan.tau_limit), self.plan.tau_limit, 1e12)
 
         def torque(yy, tc):
             q, v = yy[:nq], yy[nq:]
-            rp = tp(cs.fmin(cs.fmax(q[0], ref.pe0), ref.pe1))
-            rt = tt(cs.fmin(cs.fmax(tc, ref.te0), ref.te1))
+            rp = tp(cs.fmin(cs.fmax(q[0], ends[0]), ends[1]), gp, vp)
+            rt = tt(cs.fmin(cs.fmax(tc, ends[2]), ends[3]), gt, vt)
             row = phase * rp + (1 - phase) * rt
             q_ref, v_ref, ff, vx = row[:n], row[n:2 * n], row[2 * n:3 * n], row[3 * n]
             v_ref = v_ref * (phase * v[0] / vx + (1 - phase))
             u = (ff + pd * (kp * (q_ref - q[3:]) + kd * (v_ref - v[3:]))) * scale
             return cs.fmin(cs.fmax(u, -lim), lim)
 
-        def acc(yy, tc, stance):
-            q, v = yy[:nq], yy[nq:]
-            rhs = cs.mtimes(self.dyn.B, torque(yy, tc)) - self.dyn.h(q, v)
+        ys, us = cs.SX.sym("y", 2 * nq), cs.SX.sym("u", n)
+
+        def rhs_of(stance):
+            """(y, τ) → (ẏ, the pinned foot's normal force): the rigid model, SX."""
+            q, v = ys[:nq], ys[nq:]
+            rhs = cs.mtimes(self.dyn.B, us) - self.dyn.h(q, v)
             M = self.dyn.M(q)
             if stance:
                 J, jdv = self.dyn.point_jac[self.stance](q), self.dyn.point_jdotv[self.stance](q, v)
                 KKT = cs.vertcat(cs.horzcat(M, -J.T), cs.horzcat(J, cs.SX.zeros(2, 2)))
                 sol = cs.solve(KKT, cs.vertcat(rhs, -jdv))
-                return cs.vertcat(v, sol[:nq]), sol[nq + 1]
-            return cs.vertcat(v, cs.solve(M, rhs)), 0
+                return cs.Function("rhs_stance", [ys, us], [cs.vertcat(v, sol[:nq]), sol[nq + 1]])
+            return cs.Function("rhs_flight", [ys, us], [cs.vertcat(v, cs.solve(M, rhs)), cs.SX(0)])
 
-        self._torque = cs.Function("torque", [y, t, par], [torque(y, t)])
+        self._torque = cs.Function("torque", [y, t, par, *tabs], [torque(y, t)])
+        made = []
         for stance in (True, False):
-            k1 = acc(y, t, stance)[0]
-            k2 = acc(y + h / 2 * k1, t + h / 2, stance)[0]
-            k3 = acc(y + h / 2 * k2, t + h / 2, stance)[0]
-            k4 = acc(y + h * k3, t + h, stance)[0]
+            rhs = rhs_of(stance)
+
+            def acc(yy, tc, rhs=rhs):
+                return rhs(yy, torque(yy, tc))
+            k1 = acc(y, t)[0]
+            k2 = acc(y + h / 2 * k1, t + h / 2)[0]
+            k3 = acc(y + h / 2 * k2, t + h / 2)[0]
+            k4 = acc(y + h * k3, t + h)[0]
             y1 = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             if stance:
-                g = acc(y1, t + h, True)[1]
+                g = acc(y1, t + h)[1]
             else:
                 g = self.dyn.point_pos[self.swing](y1[:nq])[1]
-            f = cs.Function("rk4_stance" if stance else "rk4_flight", [y, t, h, par], [y1, g])
-            # BLOCK steps in one call: state and time accumulated, guard after each step
-            yt = cs.SX.sym("yt", 2 * nq + 1)
-            y1b, gb = f(yt[:-1], yt[-1], h, par)
-            blk = cs.Function("one", [yt, h, par], [cs.vertcat(y1b, yt[-1] + h), gb]).mapaccum(
-                "block", BLOCK, [0], [0])
-            if stance:
-                self._rk_s, self._block_s = f, blk
-            else:
-                self._rk_f, self._block_f = f, blk
+            f = cs.Function("rk4_stance" if stance else "rk4_flight", [y, t, h, par, *tabs], [y1, g])
+            # BLOCK steps in one call: state and time carried from step to step, the guard after each
+            yt = cs.MX.sym("yt", 2 * nq + 1)
+            cur, Ys, Gs = yt, [], []
+            for _ in range(BLOCK):
+                y1b, gb = f(cur[:-1], cur[-1], h, par, *tabs)
+                cur = cs.vertcat(y1b, cur[-1] + h)
+                Ys.append(cur)
+                Gs.append(gb)
+            blk = cs.Function("block_stance" if stance else "block_flight", [yt, h, par, *tabs],
+                              [cs.horzcat(*Ys), cs.horzcat(*Gs)])
+            made += [f, blk]
+        if compiler() is not None:
+            made = Compile(made, "gaitopt_floquet").result()
+        self._rk_s, self._block_s, self._rk_f, self._block_f = (_Bound(f, len(self._tables), self._tables)
+                                                                for f in made)
 
     @staticmethod
     def params(ctrl: Controller) -> np.ndarray:
@@ -178,11 +228,11 @@ class RigidStepMap:
 
     def torque(self, q, v, t, ctrl):
         """The casadi controller's torque (for checking it against Controller)."""
-        return np.array(self._torque(np.concatenate([q, v]), t, self.params(ctrl))).ravel()
+        return np.array(self._torque(np.concatenate([q, v]), t, self.params(ctrl), *self._tables)).ravel()
 
     def _rk4(self, y, t, h, par, stance):
         y1, g = (self._rk_s if stance else self._rk_f)(y, t, h, par)
-        return np.array(y1).ravel(), float(g)
+        return y1.copy(), float(g[0])
 
     def _locate(self, y, t, g0, g1, par, stance):
         """State at the fraction θ of a step where the guard is zero (secant/regula falsi)."""
@@ -210,7 +260,7 @@ class RigidStepMap:
         t_on = 0.5 * self.t_lo
         while True:
             Y, G = blk(np.concatenate([y, [t]]), self.h, par)
-            Y, G = np.array(Y), np.array(G).ravel()
+            Y, G = Y.reshape(-1, BLOCK, order="F").copy(), G.copy()
             for k in range(BLOCK):
                 yk, tk, gk = Y[:-1, k], Y[-1, k], G[k]
                 hit = (gk < 0 <= g0 and tk > t_on) if stance else (gk <= 0 < g0)
@@ -227,7 +277,7 @@ class RigidStepMap:
         y = np.concatenate([q, v])
         nq = self.nq
         # stance: lift-off when the pinned foot would have to pull (f_z < 0), from half the planned stance on
-        y, t = self._phase(y, 0.0, float(self._rk_s(y, 0.0, 0.0, par)[1]), par, True)
+        y, t = self._phase(y, 0.0, float(self._rk_s(y, 0.0, 0.0, par)[1][0]), par, True)
         # flight: touchdown of the swing foot
         y, t = self._phase(y, t, float(self.dyn.point_pos[self.swing](y[:nq])[1]), par, False)
         q, v = y[:nq], y[nq:]
