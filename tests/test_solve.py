@@ -123,10 +123,12 @@ def test_paper_preset_drives_net_work_to_the_impact_loss():
 def test_infeasible_is_reported_and_written(tmp_path, capsys):
     """2 N m torque limits: IPOPT's infeasibility heuristics (solvers/ipopt.py) declare it in
     about 150 iterations on the default mesh (without them: 432 iterations and 4.7 min); on the
-    20 + 5 mesh used here in 67 iterations and about 1 s (11 s on the default mesh)."""
+    20 + 5 mesh used here in 67 iterations and about 1 s (11 s on the default mesh).  From the
+    built-in guess alone: the default start (torque-squared's optimum, which is infeasible too:
+    128 more iterations) is not the subject here (tests/test_starts.py: no start converged)."""
     args = ["solve", "--set", "robot.hip.torque_limit=2", "--set", "robot.knee.torque_limit=2",
             "--set", "solver.intervals_stance=20", "--set", "solver.intervals_flight=5",
-            "--out", str(tmp_path)]
+            "--starts", "guess", "--out", str(tmp_path)]
     assert main(args) == 1
     out = capsys.readouterr().out
     assert "infeasible" in out and "worst violated constraint" in out

@@ -1,6 +1,7 @@
 """gaitopt's on-disk cache: one root (``$GAITOPT_CACHE``, default ``~/.cache/gaitopt``) with a
-folder per kind (``jit`` for compiled libraries, ``models`` for planar models), each keeping its
-newest entries.  Everything in it can be deleted at any time: it is rebuilt on use."""
+folder per kind (``jit`` for compiled libraries, ``models`` for planar models, ``pieces`` for the
+NLP pieces' derivatives), each keeping its newest entries.  Everything in it can be deleted at
+any time: it is rebuilt on use."""
 from __future__ import annotations
 
 import os
