@@ -67,10 +67,13 @@ def load(k: str) -> dict | None:
             return None
         for name in ("jr", "jc", "hr", "hc"):
             d[name] = np.asarray(d[name], int)
-        os.utime(p)                                  # recently used: kept by diskcache.prune
-        return d
     except (OSError, ValueError, KeyError, TypeError):
         return None
+    try:
+        os.utime(p)                                  # recently used: kept by diskcache.prune
+    except OSError:
+        pass                                         # a read-only cache is still read
+    return d
 
 
 def function(text: str) -> cs.Function | None:
