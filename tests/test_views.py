@@ -222,6 +222,26 @@ def test_blitted_frames_are_the_whole_redraws(run):
         assert a.shape == b.shape and np.array_equal(a, b)
 
 
+def test_the_gif_holds_the_frames_on_one_palette(run, tmp_path):
+    """One palette of the frames' most frequent exact colours: those pixels come back exactly
+    (the background, the links), the anti-aliasing as its nearest colour."""
+    frames = animate.render_frames(run, 2, 6.0, dpi=40)
+    palette = animate.gif_palette(frames)
+    assert palette.shape == (animate.GIF_COLOURS, 3) and [255, 255, 255] in palette.tolist()
+    idx = animate.indexed(frames[1], palette)
+    brute = ((frames[1].reshape(-1, 1, 3).astype(int) - palette[None].astype(int)) ** 2).sum(-1)
+    assert np.array_equal(brute[np.arange(brute.shape[0]), idx.ravel()], brute.min(1))   # the nearest
+    path = animate.save_gif(frames, tmp_path / "a.gif", 6.0)
+    with Image.open(path) as im:
+        assert im.n_frames == len(frames)
+        for k, f in enumerate(frames):
+            im.seek(k)
+            back = np.asarray(im.convert("RGB"))
+            exact = np.isin(animate._keys(f.reshape(-1, 3)), animate._keys(palette)).reshape(f.shape[:2])
+            assert exact.mean() > 0.9 and np.array_equal(back[exact], f[exact])
+            assert np.abs(back.astype(int) - f).mean() < 0.5
+
+
 def test_frame_times_cover_the_steps(run):
     t = animate.frame_times(run, 4, 25.0)
     assert t[0] == 0 and t[-1] < 4 * run.step_period and len(t) == int(4 * run.step_period * 25)
