@@ -235,8 +235,14 @@ def test_3_failed_result_goes_beside_a_verified_one(tmp_path, monkeypatch, capsy
 
 
 def test_3_stale_files_of_an_earlier_run_are_removed(tmp_path, monkeypatch, good):
+    from gaitopt.views import report
+
     out = tmp_path / "x"
     _fake_solve(monkeypatch, good)
+    # the report's content is not the subject (test_3_failed_result_goes_beside_a_verified_one
+    # writes a real one through `solve --report`; tests/test_report.py checks it): a page that names
+    # the run, written by write_report's own path, instead of 5-9 s of figures and animation
+    monkeypatch.setattr(report, "render", lambda run, *a, **k: f"<html>{run.solution['status']}</html>")
     assert main(["solve", "--out", str(out), "-q", "--report"]) == 0
     assert main(["plot", str(out), "--formats", "png", "--dpi", "20"]) == 0
     assert (out / "report.html").is_file() and (out / "joint_angles.png").is_file()
