@@ -267,7 +267,9 @@ def ipopt_options(*, max_iter=3000, tol=1e-8, linear_solver="mumps", print_level
         # barrier 1e-3 and pushes 1e-3, not 1e-6 / 1e-9: with the iterate kept at its bounds the
         # default problem's slacks could not move off them, and a second speed (S 0.50 -> 0.55 m)
         # took 225 iterations against 77 cold; now 35 (S 0.60: 81 against 121 cold; the paper
-        # preset 6 against 7 before), measured
+        # preset 6 against 7 before), measured.  (mu_init itself is read by the monotone strategy
+        # only: with the adaptive one, 1e-2 and 1e-4 gave the same iterates to the bit; the pushes
+        # are what matter)
         opts["ipopt"].update({
             "warm_start_init_point": "yes",
             "mu_init": 1e-3,
