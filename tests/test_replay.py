@@ -185,6 +185,8 @@ def test_the_compiled_step_map_is_casadis_to_the_bit(plan, monkeypatch):
     compiler it runs in casadi's virtual machine, with the same numbers."""
     from gaitopt.replay import floquet
 
+    if floquet.compiler() is None:
+        pytest.skip("no C compiler")
     compiled = floquet.RigidStepMap(plan)
     assert compiled._block_s.fn.class_name() == "External"
     monkeypatch.setattr(floquet, "compiler", lambda: None)
