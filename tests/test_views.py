@@ -223,11 +223,11 @@ def test_blitted_frames_are_the_whole_redraws(run):
 
 
 def test_the_gif_holds_the_frames_on_one_palette(run, tmp_path):
-    """One palette of the frames' most frequent exact colours: those pixels come back exactly
-    (the background, the links), the anti-aliasing as its nearest colour."""
+    """One palette for all frames, half of it their most frequent exact colours: those pixels come
+    back exactly (the background, the links), the others as their nearest colour."""
     frames = animate.render_frames(run, 2, 6.0, dpi=40)
     palette = animate.gif_palette(frames)
-    assert palette.shape == (animate.GIF_COLOURS, 3) and [255, 255, 255] in palette.tolist()
+    assert palette.shape[1] == 3 and len(palette) <= animate.GIF_COLOURS and [255, 255, 255] in palette.tolist()
     idx = animate.indexed(frames[1], palette)
     brute = ((frames[1].reshape(-1, 1, 3).astype(int) - palette[None].astype(int)) ** 2).sum(-1)
     assert np.array_equal(brute[np.arange(brute.shape[0]), idx.ravel()], brute.min(1))   # the nearest

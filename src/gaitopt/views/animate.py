@@ -109,16 +109,29 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
     return frames
 
 
-GIF_COLOURS = 64        # one palette for every frame: the most frequent exact colours
+GIF_COLOURS = 64        # one palette for every frame (gif_palette)
 
 
 def gif_palette(frames: list[np.ndarray], colours: int = GIF_COLOURS, every: int = 5) -> np.ndarray:
-    """``colours`` × 3 uint8: the most frequent exact colours of every ``every``-th frame (the
-    background, the ground, the links, the text; the rest is their anti-aliasing)."""
+    """``colours`` × 3 uint8 for every frame: half of them the most frequent exact colours of every
+    ``every``-th frame (the background, the ground, the links, the text), the other half a
+    median cut of the remaining pixels (the anti-aliasing, and thin lines such as the centre of
+    mass's trail, none of whose pixels need be exact)."""
+    from PIL import Image
+
     rgb = np.concatenate([f.reshape(-1, 3) for f in frames[::every]])
-    keys, counts = np.unique(_keys(rgb), return_counts=True)
-    top = keys[np.argsort(-counts, kind="stable")[:colours]]
-    return np.stack([(top >> 16) & 255, (top >> 8) & 255, top & 255], axis=1).astype(np.uint8)
+    keys, inverse, counts = np.unique(_keys(rgb), return_inverse=True, return_counts=True)
+    top = np.argsort(-counts, kind="stable")[:colours // 2]
+    exact = np.stack([(keys[top] >> 16) & 255, (keys[top] >> 8) & 255, keys[top] & 255], axis=1).astype(np.uint8)
+    rest = rgb[~np.isin(inverse.ravel(), top)]
+    if len(rest) == 0:
+        return exact
+    k = min(colours - len(exact), len(rest))
+    cut = Image.fromarray(rest[None, :, :]).quantize(colors=k, method=Image.Quantize.MEDIANCUT,
+                                                     dither=Image.Dither.NONE)
+    used = np.unique(np.asarray(cut))
+    more = np.array(cut.getpalette()[:3 * (int(used.max()) + 1)], np.uint8).reshape(-1, 3)[used]
+    return np.concatenate([exact, more])
 
 
 def _keys(rgb: np.ndarray) -> np.ndarray:
@@ -146,8 +159,8 @@ def indexed(frame: np.ndarray, palette: np.ndarray) -> np.ndarray:
 def save_gif(frames: list[np.ndarray], path: Path, fps: float) -> Path:
     """Looping GIF, each frame shown 1/fps s (GIF stores multiples of 10 ms), every frame on one
     palette (:func:`gif_palette`).  Per-frame median-cut palettes took 1.5–2.4 s for a report's 50
-    frames on the fourteenth session's VM (most of it quantising) and 450 kB; one palette 0.7 s
-    and 220 kB, as close to the frames (a mean error of 0.08 per channel, as theirs)."""
+    frames on the fourteenth session's VM (most of it quantising) and 450 kB; one palette 0.8 s
+    and 210 kB, as close to the frames (a mean error of 0.09 per channel against 0.095)."""
     from PIL import Image
 
     palette = gif_palette(frames)
