@@ -87,7 +87,7 @@ def test_the_pieces_cache_derives_nothing_it_has(tmp_path, monkeypatch):
     assert 0 < len(new) < first
 
 
-DAMAGES = ("not json", "truncated", "bad function", "missing hessian")
+DAMAGES = ("not json", "truncated", "bad function", "missing hessian", "foreign pattern")
 
 
 def test_a_damaged_entry_is_derived_again_and_rewritten(tmp_path, monkeypatch):
@@ -107,8 +107,12 @@ def test_a_damaged_entry_is_derived_again_and_rewritten(tmp_path, monkeypatch):
             if damage == "bad function":
                 d["jac"] = "not a casadi function"
                 d["hess"] = {k: "nor this" for k in d["hess"]}
-            else:
+            elif damage == "missing hessian":
                 d["hess"] = {}
+            elif i % 2:                               # another function's Hessian pattern
+                d["hess"], d["hr"], d["hc"] = {}, d["hr"][:-1], d["hc"][:-1]
+            else:                                     # ... beside its own Hessian
+                d["hr"], d["hc"] = d["hr"][:-1], d["hc"][:-1]
             p.write_text(json.dumps(d))
     again, loaded = spy.build(_cfg())
     assert spy.derived > 0

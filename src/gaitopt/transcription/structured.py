@@ -256,41 +256,57 @@ def _derivatives(fn, z, p, c, rows, objective, index, m):
     (hr, hc) of the whole Hessian, ``keep`` (its upper triangle in the NLP's variable order,
     which ``hess`` returns) and the key of the four functions."""
     k = derivcache.key(fn)
-    entry = derivcache.load(k)
-    jac = grad = H = None
     lam, sigma = cs.SX.sym("lam", rows.shape[0]), cs.SX.sym("sigma")
-    if entry is not None:
-        jac, grad = derivcache.function(entry["jac"]), derivcache.function(entry["grad"])
-    changed = jac is None or grad is None
-    if changed:
-        J = cs.jacobian(rows, z)
-        jr, jc = (np.array(v, int) for v in J.sparsity().get_triplet())
-        jac = cs.Function(f"{fn.name()}_jac", [z, p, c], [cs.vertcat(*J.nonzeros()) if J.nnz() else cs.SX(0, 1)],
-                          CSE)
-        grad = cs.Function(f"{fn.name()}_grad", [z, p, c], [cs.gradient(objective, z)], CSE)
-        H = cs.hessian(cs.dot(lam, rows) + sigma * objective, z)[0]
-        hr, hc = (np.array(v, int) for v in H.sparsity().get_triplet())
-        entry = {"jac": jac.serialize(), "grad": grad.serialize(), "jr": jr, "jc": jc, "hr": hr, "hc": hc,
-                 "hess": {}}
-    jr, jc, hr, hc = (np.asarray(entry[name], int) for name in ("jr", "jc", "hr", "hc"))
-    sel = index[hr, :] <= index[hc, :]
-    keep = sel[:, 0] if m else np.zeros(len(hr), bool)
-    if not np.all(sel == keep[:, None]):
-        raise AssertionError(f"piece {fn.name()}: variable order differs between instances")
-    chosen = derivcache.selection(keep)
-    hess = derivcache.function(entry["hess"][chosen]) if chosen in entry["hess"] else None
-    if hess is None:
-        if H is None:
+    for trusted in (True, False):               # the second time, everything derived here
+        entry = derivcache.load(k) if trusted else None
+        jac = grad = H = None
+        if entry is not None:
+            jac, grad = derivcache.function(entry["jac"]), derivcache.function(entry["grad"])
+        changed = jac is None or grad is None
+        if changed:
+            J = cs.jacobian(rows, z)
+            jr, jc = (np.array(v, int) for v in J.sparsity().get_triplet())
+            jac = cs.Function(f"{fn.name()}_jac", [z, p, c],
+                              [cs.vertcat(*J.nonzeros()) if J.nnz() else cs.SX(0, 1)], CSE)
+            grad = cs.Function(f"{fn.name()}_grad", [z, p, c], [cs.gradient(objective, z)], CSE)
             H = cs.hessian(cs.dot(lam, rows) + sigma * objective, z)[0]
-        hnz = H.nonzeros()
-        hess = cs.Function(f"{fn.name()}_hess", [z, p, c, lam, sigma],
-                           [cs.vertcat(*[hnz[i] for i in np.flatnonzero(keep)]) if keep.any() else cs.SX(0, 1)],
-                           CSE)
-        entry["hess"][chosen] = hess.serialize()
-        changed = True
-    if changed:
-        derivcache.store(k, entry)
-    return jac, grad, hess, (jr, jc), (hr, hc), keep, f"{k}:{chosen}"
+            hr, hc = (np.array(v, int) for v in H.sparsity().get_triplet())
+            entry = {"jac": jac.serialize(), "grad": grad.serialize(), "jr": jr, "jc": jc, "hr": hr, "hc": hc,
+                     "hess": {}}
+        jr, jc, hr, hc = (np.asarray(entry[name], int) for name in ("jr", "jc", "hr", "hc"))
+        n_z = index.shape[0]
+        if trusted and (any(len(v) and (v.min() < 0 or v.max() >= n_z) for v in (jc, hr, hc))
+                        or jac.nnz_out(0) != len(jr) or jac.nnz_in(0) != n_z or len(hr) != len(hc)):
+            derivcache.path(k).unlink(missing_ok=True)          # an entry not of this function
+            continue
+        sel = index[hr, :] <= index[hc, :]
+        keep = sel[:, 0] if m else np.zeros(len(hr), bool)
+        if not np.all(sel == keep[:, None]):
+            if trusted:
+                derivcache.path(k).unlink(missing_ok=True)
+                continue
+            raise AssertionError(f"piece {fn.name()}: variable order differs between instances")
+        chosen = derivcache.selection(keep)
+        hess = derivcache.function(entry["hess"][chosen]) if chosen in entry["hess"] else None
+        if hess is not None and hess.nnz_out(0) != int(keep.sum()):
+            derivcache.path(k).unlink(missing_ok=True)          # an entry not of this function
+            continue
+        if hess is None:
+            if H is None:
+                H = cs.hessian(cs.dot(lam, rows) + sigma * objective, z)[0]
+                if not all(np.array_equal(a, np.array(b, int)) for a, b in zip((hr, hc), H.sparsity().get_triplet())):
+                    derivcache.path(k).unlink(missing_ok=True)  # an entry not of this function
+                    continue
+            hnz = H.nonzeros()
+            hess = cs.Function(f"{fn.name()}_hess", [z, p, c, lam, sigma],
+                               [cs.vertcat(*[hnz[i] for i in np.flatnonzero(keep)]) if keep.any() else cs.SX(0, 1)],
+                               CSE)
+            entry["hess"][chosen] = hess.serialize()
+            changed = True
+        if changed:
+            derivcache.store(k, entry)
+        return jac, grad, hess, (jr, jc), (hr, hc), keep, f"{k}:{chosen}"
+    raise AssertionError(f"piece {fn.name()}: its derivatives could not be made")     # pragma: no cover
 
 
 def _assemble(nrow, ncol, rows, cols, vals, duplicates: bool):
