@@ -2,7 +2,9 @@
 Hessian, gradient), compiled once with the system C compiler and cached on
 disk, keyed by the hash of the generated source — so the key covers the robot,
 the constraints and the cost that shaped the functions, and nothing else (S, T
-and the weights are parameters, not in the code).
+and the weights are parameters, not in the code).  The NLP's pieces are keyed by
+their value functions' hashes instead (``identity``, derivcache.py): the same
+coverage, and a library found in the cache needs no code generated (0.15 s).
 
 On by default (``solver.jit``; ``false`` keeps casadi's SX virtual machine).
 ``GAITOPT_CACHE`` (default ``~/.cache/gaitopt``) says where the libraries live;
