@@ -203,6 +203,68 @@ def test_the_compiled_step_map_is_casadis_to_the_bit(plan, monkeypatch):
     assert np.abs(a[0] - y[:-1]).max() > 0           # (it moved)
 
 
+@pytest.mark.parametrize("case", ["phase", "clock, noise, push", "a fall", "heavy torso", "video"])
+def test_the_compiled_physics_loop_is_the_python_loop_to_the_bit(plan, case, monkeypatch, tmp_path):
+    """The replay's loop in C (replay/loop.c) logs the same rows, touchdowns and metrics as the
+    Python loop, to the bit: the controller's modes, noise, a push, a fall, a changed model, the
+    time limit and the video's pauses (short runs: the Python loop takes 90 us a step)."""
+    from gaitopt.replay import cloop
+
+    if cloop.library() is None:
+        pytest.skip(f"no compiled replay loop here: {cloop.problem()}")
+    kw = {"phase": dict(steps=1),
+          "clock, noise, push": dict(steps=3, mode="clock", angle_noise=0.01, seed=3, push=(0.1, 0.1, 100.0),
+                                     max_time=0.3),
+          "a fall": dict(steps=3, mode="open-loop", torque_scale=0.0),
+          "heavy torso": dict(steps=2, model_urdf=scale_link_mass(plan.urdf, "torso", 1.2), max_time=0.1),
+          "video": dict(steps=1, max_time=0.03, fps=100.0)}[case]
+    runs = {}
+    for loop in ("python", "c"):
+        monkeypatch.setenv(cloop.ENV, loop)
+        if case == "video":
+            kw["video"] = str(tmp_path / f"{loop}.gif")
+            if loop == "python":
+                try:
+                    runs[loop] = replay(plan, gains=GAIN_SET[1], **kw)
+                except Exception as exc:  # noqa: BLE001 - a GL failure: no offscreen backend (test_video_gif)
+                    pytest.skip(f"no offscreen OpenGL backend: {exc}")
+                continue
+        runs[loop] = replay(plan, gains=GAIN_SET[1], **kw)
+    a, b = runs["python"], runs["c"]
+    assert a.metrics["physics_loop"] == "python" and b.metrics["physics_loop"] == "compiled"
+    assert a.log.keys() == b.log.keys()
+    for key in a.log:
+        np.testing.assert_array_equal(a.log[key], b.log[key], err_msg=key)
+    assert a.touchdowns == b.touchdowns
+    drop = ("wall_time_s", "physics_loop", "video")
+    assert repr({k: v for k, v in a.metrics.items() if k not in drop}) == \
+        repr({k: v for k, v in b.metrics.items() if k not in drop})
+    m = b.metrics
+    if case == "phase":
+        assert m["steps_completed"] == 1 and not m["fell"]
+    if case == "a fall":
+        assert m["fell"] and m["fall_reason"] == "torso or knee on the ground"
+    if case == "clock, noise, push":
+        assert m["physics_steps"] == int(0.3 / 1e-4) + 1 and not m["fell"]      # t = 0 .. 0.3 s
+    if case == "video":
+        import imageio.v2 as imageio
+
+        fa, fb = imageio.mimread(kw["video"].replace("c.gif", "python.gif")), imageio.mimread(kw["video"])
+        assert len(fa) == len(fb) >= 3 and all(np.array_equal(x, y) for x, y in zip(fa, fb))
+
+
+def test_without_a_compiler_the_replay_runs_its_python_loop(plan, monkeypatch):
+    from gaitopt.replay import cloop
+    from gaitopt.transcription import jit
+
+    monkeypatch.setattr(cloop, "_STATE", {})
+    monkeypatch.setattr(jit, "compilers", lambda: [])
+    monkeypatch.delenv(cloop.ENV, raising=False)
+    assert cloop.library() is None and cloop.problem() == "no C compiler"
+    m = replay(plan, 1, GAIN_SET[1], max_time=0.05).metrics
+    assert m["physics_loop"] == "python" and m["physics_steps"] == 501
+
+
 # ----------------------------------------------------------- default gait
 def test_default_gait_replays_and_is_stable(replayed):
     d, rep = replayed
@@ -225,11 +287,27 @@ def test_default_gait_replays_and_is_stable(replayed):
     assert (d / "replay.json").stat().st_mode & 0o777 == 0o644 & ~umask
 
 
-def test_report_includes_the_replay(replayed):
+def test_report_includes_the_replay(replayed, monkeypatch, tmp_path):
+    """The report of a directory with replay.json has the replay's section (its own figure
+    included).  The report's other figures are tested in tests/test_report.py; here they are
+    one small figure each (7 s of matplotlib and GIF encoding saved)."""
+    import matplotlib.pyplot as plt
+
+    from gaitopt.views import animate, plots, snapshots
     from gaitopt.views.report import write_report
 
+    def small(*args, **kwargs):
+        return plt.figure(figsize=(1, 1))
+
+    def gif(run, out, *args, **kwargs):
+        path = tmp_path / "a.gif"
+        path.write_bytes(b"GIF89a")
+        return [path]
+    monkeypatch.setattr(plots, "build", small)
+    monkeypatch.setattr(snapshots, "snapshots_figure", small)
+    monkeypatch.setattr(animate, "write_animation", gif)
     d, _ = replayed
-    text = write_report(d).read_text()
+    text = write_report(d, tmp_path / "report.html").read_text()
     assert "Replay in MuJoCo" in text and "Floquet" in text
     assert 'alt="replay tracking"' in text
 

@@ -246,62 +246,86 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     T, p_mid, phase_mode = plan.T, ref.p_mid, mode == "phase"
     push_on = push is not None
     i = 0
+    from . import cloop
+
+    compiled = cloop.library() if n <= cloop.MAX_JOINTS else None
     wall0 = _time.perf_counter()
-    while i < nmax - 1:
-        t = data.time
-        if ident:
-            q, v = data.qpos.copy(), data.qvel.copy()
-        else:
-            q, v = data.qpos[qa], data.qvel[va]
-        p = q[0] - stance_x
-        if phase_mode:
-            tc, odd_c = t - t_step0, odd
-        else:   # the clock alone: the step index, the leg swap and the time in the step come from t
-            kc = int((t + 1e-9) // T)
-            tc, odd_c = t - kc * T, bool(kc % 2)
-        if angle_noise:
-            qm = q.copy()
-            qm[3:] += rng.normal(0.0, angle_noise, n)
-            tau, raw, q_ref = torque(qm, v, p, tc, odd_c)
-        else:
-            tau, raw, q_ref = torque(q, v, p, tc, odd_c)
-        data.ctrl[aa] = tau
-        if push_on:
-            data.xfrc_applied[torso_id, 0] = push[2] if push[0] <= t < push[0] + push[1] else 0.0
-        Lt[i], Lq[i], Lv[i], Ltau[i], Lraw[i], Lp[i], Lqr[i], Lstep[i] = t, q, v, tau, raw, p, q_ref, k
-        if vid:
-            vid.maybe(data, t)
-        mujoco.mj_step(model, data)
-        # after the step: kinematics and contact forces are those of time t (the start of the step),
-        # qpos/qvel those of t + dt
-        mujoco.mj_rnePostConstraint(model, data)
-        Lfw[i] = data.cfrc_ext[fbodies]
-        Lfp[i] = data.site_xpos[fsites]
-        Lfr[i] = data.site_xmat[rot_idx]
-        Lvn[i] = data.qvel if ident else data.qvel[va]
-        i += 1
-        # touchdown of the swing foot past mid-step: swap legs
-        if data.site_xpos[swing_site, 2] <= 0.0 and (data.qpos[qa[0]] - stance_x) > p_mid:
-            k += 1
-            odd = not odd
-            stance_x = float(data.site_xpos[swing_site, 0])
-            swing = feet[0] if swing == feet[1] else feet[1]
-            swing_site = site[swing]
-            # the contact began at the start of the step just taken (row i − 1)
-            t_step0 = float(Lt[i - 1])
-            touchdowns.append((t_step0, float(Lq[i - 1, 0]), i - 1))
-            if k >= steps:
+    if compiled is not None:
+        # the same loop in C (loop.c): the same numbers to the bit, a tenth of the time
+        noise = rng.normal(0.0, angle_noise, (nmax, n)) if angle_noise else None
+        loop = cloop.Loop(compiled, model, data, ctrl=ctrl, qa=qa, va=va, aa=aa, T=T, p_mid=p_mid,
+                          stall_time=STALL_STEPS * T, fall_height=FALL_HEIGHT, base_low=base_low, noise=noise,
+                          push=push, torso=torso_id, fsites=fsites, fbodies=fbodies, seg_sites=seg_sites,
+                          steps=steps, nmax=nmax, logs=L, stance_x=stance_x, td_cap=steps + 1)
+        while True:
+            code = loop.run(vid.next_t if vid else np.inf)
+            if code == "pause":
+                vid.maybe(data, data.time)
+            elif code != "chunk":
                 break
-        if i % 10 == 0:
-            if data.time - t_step0 > STALL_STEPS * T:
-                stalled = True
-                break
-            zb = data.qpos[qa[1]]
-            zmin = data.site_xpos[seg_sites, 2].min() if len(seg_sites) else np.inf
-            if zmin < FALL_HEIGHT or zb < base_low or not np.isfinite(zb):
-                fell = True
-                why = "base below half its planned lowest height" if zb < base_low else "torso or knee on the ground"
-                break
+        i = loop.i
+        touchdowns += loop.touchdowns()
+        stalled = code == "stalled"
+        fell = code.startswith("fell")
+        why = ("base below half its planned lowest height" if code == "fell-base" else
+               "torso or knee on the ground" if fell else "")
+    else:
+        while i < nmax - 1:
+            t = data.time
+            if ident:
+                q, v = data.qpos.copy(), data.qvel.copy()
+            else:
+                q, v = data.qpos[qa], data.qvel[va]
+            p = q[0] - stance_x
+            if phase_mode:
+                tc, odd_c = t - t_step0, odd
+            else:   # the clock alone: the step index, the leg swap and the time in the step come from t
+                kc = int((t + 1e-9) // T)
+                tc, odd_c = t - kc * T, bool(kc % 2)
+            if angle_noise:
+                qm = q.copy()
+                qm[3:] += rng.normal(0.0, angle_noise, n)
+                tau, raw, q_ref = torque(qm, v, p, tc, odd_c)
+            else:
+                tau, raw, q_ref = torque(q, v, p, tc, odd_c)
+            data.ctrl[aa] = tau
+            if push_on:
+                data.xfrc_applied[torso_id, 0] = push[2] if push[0] <= t < push[0] + push[1] else 0.0
+            Lt[i], Lq[i], Lv[i], Ltau[i], Lraw[i], Lp[i], Lqr[i], Lstep[i] = t, q, v, tau, raw, p, q_ref, k
+            if vid:
+                vid.maybe(data, t)
+            mujoco.mj_step(model, data)
+            # after the step: kinematics and contact forces are those of time t (the start of the step),
+            # qpos/qvel those of t + dt
+            mujoco.mj_rnePostConstraint(model, data)
+            Lfw[i] = data.cfrc_ext[fbodies]
+            Lfp[i] = data.site_xpos[fsites]
+            Lfr[i] = data.site_xmat[rot_idx]
+            Lvn[i] = data.qvel if ident else data.qvel[va]
+            i += 1
+            # touchdown of the swing foot past mid-step: swap legs
+            if data.site_xpos[swing_site, 2] <= 0.0 and (data.qpos[qa[0]] - stance_x) > p_mid:
+                k += 1
+                odd = not odd
+                stance_x = float(data.site_xpos[swing_site, 0])
+                swing = feet[0] if swing == feet[1] else feet[1]
+                swing_site = site[swing]
+                # the contact began at the start of the step just taken (row i − 1)
+                t_step0 = float(Lt[i - 1])
+                touchdowns.append((t_step0, float(Lq[i - 1, 0]), i - 1))
+                if k >= steps:
+                    break
+            if i % 10 == 0:
+                if data.time - t_step0 > STALL_STEPS * T:
+                    stalled = True
+                    break
+                zb = data.qpos[qa[1]]
+                zmin = data.site_xpos[seg_sites, 2].min() if len(seg_sites) else np.inf
+                if zmin < FALL_HEIGHT or zb < base_low or not np.isfinite(zb):
+                    fell = True
+                    why = ("base below half its planned lowest height" if zb < base_low
+                           else "torso or knee on the ground")
+                    break
     wall = _time.perf_counter() - wall0
     if vid:
         vid.write()
@@ -315,7 +339,8 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     m = _metrics(plan, ref, log, touchdowns, dt, contact, feet_idx, odd_first=False)
     m.update(steps_requested=steps, steps_completed=len(touchdowns) - 1, fell=fell, fall_reason=why,
              stalled=stalled, push=list(push) if push else None, angle_noise_rad=angle_noise,
-             physics_steps=i, wall_time_s=wall, simulated_time_s=float(data.time), controller=mode,
+             physics_steps=i, wall_time_s=wall, physics_loop="python" if compiled is None else "compiled",
+             simulated_time_s=float(data.time), controller=mode,
              gains=gains.__dict__, torque_scale=torque_scale, model_changed=model_urdf is not None,
              contact=dict(contact.__dict__, solimp=list(contact.solimp)), video=str(video) if video else None)
     return ReplayResult(m, log, touchdowns)

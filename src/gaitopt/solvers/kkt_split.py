@@ -37,7 +37,7 @@ import casadi as cs
 import numpy as np
 
 from .. import diskcache
-from ..transcription.jit import compilers
+from ..transcription.jit import c_library
 
 SOURCE = Path(__file__).with_name("kkt_split.c")
 # below this many KKT rows the system is factorised whole.  The split was faster per iteration at
@@ -81,45 +81,18 @@ def cores() -> int:
 def _compile() -> ctypes.CDLL | None:
     """The wrapper library, from the cache or compiled now (None, with ``_STATE['problem']``,
     when it cannot be)."""
-    headers, ccs = _headers(), compilers()
+    headers = _headers()
     if not SOURCE.exists():
         _STATE["problem"] = f"{SOURCE.name} is not installed"
         return None
     if headers is None or _mumps() is None:
         _STATE["problem"] = "casadi ships no MUMPS headers or library"
         return None
-    if not ccs:
-        _STATE["problem"] = "no C compiler"
-        return None
-    source = SOURCE.read_bytes() + (headers / "dmumps_c.h").read_bytes()
-    where = diskcache.folder("kkt")
-    errors = []
-    for cc in ccs:
-        key = hashlib.sha256(source + cs.__version__.encode() + Path(cc).name.encode()).hexdigest()[:20]
-        lib = where / f"kkt_split_{key}.so"
-        if not lib.exists():
-            try:
-                where.mkdir(parents=True, exist_ok=True)
-                with tempfile.TemporaryDirectory(dir=where) as tmp:
-                    out = Path(tmp) / lib.name
-                    job = subprocess.run([cc, "-shared", "-fPIC", "-O2", f"-I{headers}", str(SOURCE), "-o", str(out),
-                                          "-ldl", "-lpthread"], capture_output=True, text=True, timeout=60)
-                    if job.returncode != 0:
-                        errors.append(f"{Path(cc).name}: {job.stderr.strip()[:200]}")
-                        continue
-                    os.replace(out, lib)
-                diskcache.prune(where, "*.so")
-            except (OSError, subprocess.SubprocessError) as exc:
-                errors.append(f"{Path(cc).name}: {exc}")
-                continue
-        try:
-            os.utime(lib)
-            return ctypes.CDLL(str(lib))
-        except OSError as exc:
-            lib.unlink(missing_ok=True)
-            errors.append(f"{Path(cc).name}'s library does not load ({exc})")
-    _STATE["problem"] = "; ".join(errors)
-    return None
+    key = SOURCE.read_bytes() + (headers / "dmumps_c.h").read_bytes() + cs.__version__.encode()
+    lib, problem = c_library(SOURCE, "kkt", "kkt_split", key, flags=(f"-I{headers}",), libs=("-ldl", "-lpthread"))
+    if lib is None:
+        _STATE["problem"] = problem
+    return lib
 
 
 # A BLAS faster than casadi's (its OpenBLAS is built for Core 2 only: no AVX): Debian's OpenBLAS,

@@ -95,6 +95,48 @@ def compiler() -> str | None:
     return found[0] if found else None
 
 
+def c_library(source: Path, kind: str, stem: str, key: bytes, flags=(), libs=()):
+    """A hand-written C file (``source``) as a loaded ``ctypes.CDLL``, compiled once per
+    compiler and ``key`` (the bytes it depends on: its source, headers, library versions) and
+    cached in ``$GAITOPT_CACHE/<kind>`` as ``<stem>_<hash>.so``.  Each of :func:`compilers`
+    is tried in turn (``-O2``, plus ``flags`` before the source and ``libs`` after it).
+    Returns (library or None, what went wrong: "" when loaded)."""
+    import ctypes
+
+    ccs = compilers()
+    if not ccs:
+        return None, "no C compiler"
+    where = diskcache.folder(kind)
+    errors = []
+    for cc in ccs:
+        lib = where / f"{stem}_{hashlib.sha256(key + Path(cc).name.encode()).hexdigest()[:20]}.so"
+        if not lib.exists():
+            try:
+                where.mkdir(parents=True, exist_ok=True)
+                with tempfile.TemporaryDirectory(dir=where) as tmp:
+                    out = Path(tmp) / lib.name
+                    job = subprocess.run([cc, "-shared", "-fPIC", "-O2", *flags, str(source), "-o", str(out), *libs],
+                                         capture_output=True, text=True, timeout=60)
+                    if job.returncode != 0:
+                        errors.append(f"{Path(cc).name}: {job.stderr.strip()[:200]}")
+                        continue
+                    os.replace(out, lib)
+                diskcache.prune(where, "*.so")
+            except (OSError, subprocess.SubprocessError) as exc:
+                errors.append(f"{Path(cc).name}: {exc}")
+                continue
+        try:
+            try:
+                os.utime(lib)
+            except OSError:
+                pass                # a read-only cache is still used
+            return ctypes.CDLL(str(lib)), ""
+        except OSError as exc:
+            lib.unlink(missing_ok=True)
+            errors.append(f"{Path(cc).name}'s library does not load ({exc})")
+    return None, "; ".join(errors)
+
+
 def _this_source() -> str:
     """This module's source (part of an identity's key: it says how the code is generated)."""
     if not _SOURCE:
