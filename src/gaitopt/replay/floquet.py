@@ -44,7 +44,7 @@ import casadi as cs
 import numpy as np
 
 from ..errors import GaitoptError
-from ..models.dynamics import PlanarDynamics
+from ..models.dynamics import planar_dynamics
 from ..transcription.jit import Compile, compiler
 from .controller import GAIN_SET, Controller, Gains
 from .simulate import Plan, other_foot
@@ -107,7 +107,7 @@ class RigidStepMap:
     def __init__(self, plan: Plan, h: float = 5e-4):
         self.plan, self.h = plan, float(h)
         self.stance, self.swing = plan.stance_foot, plan.other or other_foot(plan.stance_foot)
-        self.dyn = PlanarDynamics(plan.urdf, tuple(plan.joints), (self.stance, self.swing), plan.gravity)
+        self.dyn = planar_dynamics(plan.urdf, tuple(plan.joints), (self.stance, self.swing), plan.gravity)
         self.ref = plan.reference()
         nq = self.nq = self.dyn.nq
         n = len(plan.joints)

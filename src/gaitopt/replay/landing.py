@@ -22,7 +22,7 @@ REBOUND_HEIGHT = 1e-4   # m: the foot sphere lifting this far off the floor afte
 def landing_check(plan: Plan, contact: Contact | None = None, window: float = 2e-3, hold: float = 0.01) -> dict:
     import mujoco
 
-    from ..models.dynamics import PlanarDynamics
+    from ..models.dynamics import planar_dynamics
 
     contact = contact or Contact(mu=plan.mu)
     tr, joints = plan.traj, plan.joints
@@ -30,7 +30,7 @@ def landing_check(plan: Plan, contact: Contact | None = None, window: float = 2e
     v = np.array([tr["v_base_x"][-1], tr["v_base_z"][-1], tr["v_base_pitch"][-1]] + [tr[f"v_{j}"][-1] for j in joints])
     tau = np.array([tr[f"tau_{j}"][0] for j in joints])[plan.reference().perm_odd]
     stance, land = plan.stance_foot, plan.other or other_foot(plan.stance_foot)
-    dyn = PlanarDynamics(plan.urdf, tuple(joints), (stance, land), plan.gravity)
+    dyn = planar_dynamics(plan.urdf, tuple(joints), (stance, land), plan.gravity)   # shared, cached on disk
     nq = dyn.nq
     v_plus, impulse = dyn.impact(q, v, land)
     # rigid: impact, then the pinned stance for the window (RK4)
