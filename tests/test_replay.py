@@ -180,6 +180,14 @@ def test_casadi_controller_is_the_numpy_controller(plan):
             assert np.abs(sm.torque(q, v, t, ctrl) - expect).max() < 1e-8
 
 
+def test_the_reference_read_at_many_phases_is_read_at_each(plan):
+    ref = plan.reference()
+    assert plan.reference() is ref                    # made once per plan
+    p = np.concatenate([np.linspace(ref.pe0 - 0.05, ref.pe1 + 0.05, 997), [ref.pe0, ref.pe1]])
+    np.testing.assert_array_equal(ref.at_phases(p), np.array([ref.at_phase(x) for x in p]))
+    assert np.isnan(ref.at_phases([np.nan])).all() and ref.at_phases([]).shape == (0, ref.tab_p.shape[1])
+
+
 def test_the_compiled_step_map_is_casadis_to_the_bit(plan, monkeypatch):
     """The rigid step map runs compiled code (its reference tables bound as inputs); without a
     compiler it runs in casadi's virtual machine, with the same numbers."""

@@ -39,7 +39,7 @@ def _trace(plan, ref, result, steps_shown: int = 2, every: int = 20) -> dict:
     sl = slice(td[a][2], td[done][2], every)
     t = log["t"][sl]
     p = log["p"][sl]
-    rows = np.array([ref.at_phase(x) for x in p])
+    rows = ref.at_phases(p)
     flight = p > ref.phase_of_time(plan.alpha * plan.T)
     fsum = log["f"][sl].sum(axis=1)
     return {"t": t - t[0], "joints": plan.joints, "q_sim": log["q"][sl, 3:], "q_plan": log["q_ref"][sl],

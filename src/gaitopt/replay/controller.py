@@ -177,6 +177,20 @@ class Reference:
     def at_phase(self, p: float) -> np.ndarray:
         return self._lookup(self.tab_p, (p - self.pe0) / self._dp, self._nm1)
 
+    def at_phases(self, p) -> np.ndarray:
+        """:meth:`at_phase` of each of ``p`` (rows; the same numbers, vectorised); a NaN phase
+        gives a row of NaN."""
+        u = (np.asarray(p, float).ravel() - self.pe0) / self._dp
+        tab, nm1 = self.tab_p, self._nm1
+        out = np.full((len(u), tab.shape[1]), np.nan)
+        lo, hi = u <= 0.0, u >= nm1
+        out[lo], out[hi] = tab[0], tab[nm1]
+        mid = ~(lo | hi | np.isnan(u))
+        i = u[mid].astype(np.int64)
+        f = (u[mid] - i)[:, None]
+        out[mid] = tab[i] * (1.0 - f) + tab[i + 1] * f
+        return out
+
     def at_time(self, t: float) -> np.ndarray:
         return self._lookup(self.tab_t, (t - self.te0) / self._dt, self._nm1)
 

@@ -112,7 +112,15 @@ class Plan:
                    other, types)
 
     def reference(self) -> Reference:
-        return Reference(self.traj, self.joints, self.mirror, self.S, self.T, types=self.joint_types or None)
+        """The reference tables of this plan, made once (0.1 s) and shared by the landing check,
+        the Floquet analysis, the replay and its trace (nothing writes to them)."""
+        key = (id(self.traj), tuple(self.joints), tuple(sorted(self.mirror.items())), self.S, self.T,
+               tuple(self.joint_types))
+        made = self.__dict__.get("_reference")
+        if made is None or made[0] != key:
+            made = self.__dict__["_reference"] = (key, Reference(self.traj, self.joints, self.mirror, self.S, self.T,
+                                                                 types=self.joint_types or None))
+        return made[1]
 
     def initial_state(self):
         tr = self.traj
@@ -409,7 +417,7 @@ def _metrics(plan: Plan, ref: Reference, log: dict, touchdowns: list, dt: float,
     t = log["t"][sl]
     tds = np.array([td[0] for td in touchdowns[a:done + 1]])
     since = t - tds[np.clip(np.searchsorted(tds, t, side="right") - 1, 0, len(tds) - 1)]
-    rows = np.array([ref.at_phase(p) for p in log["p"][sl]])
+    rows = ref.at_phases(log["p"][sl])
     pfx, pfz = rows[:, -2], rows[:, -1]
     flight_plan = log["p"][sl] > ref.phase_of_time(plan.alpha * plan.T)
     pfx = np.where(flight_plan, 0.0, pfx)
@@ -422,7 +430,7 @@ def _metrics(plan: Plan, ref: Reference, log: dict, touchdowns: list, dt: float,
     for k in range(a + 1, done + 1):
         i0 = touchdowns[k][2]
         w = slice(max(i0 - 1, 0), i0 + int(IMPACT_WINDOW / dt))
-        rr = np.array([ref.at_phase(p) for p in log["p"][w]])
+        rr = ref.at_phases(log["p"][w])
         imp.append(float(np.sum(log["f"][w].sum(axis=1)[:, 1] - rr[:, -1]) * dt))
     out["landing_impulse_excess_Ns"] = float(np.mean(imp)) if imp else nan
     out["landing_impulse_plan_Ns"] = plan.landing_impulse
