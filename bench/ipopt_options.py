@@ -46,6 +46,10 @@ VARIANTS = {
     "qf3+mu-max-30": {"quality_function_max_section_steps": 3, "mu_max": 30},
     "mumps-noscale": {"mumps_scaling": 0, "mumps_permuting_scaling": 0},
     "nlpscale-none": {"nlp_scaling_method": "none"},
+    # no residual check or iterative refinement after each KKT solve: on the default problem the
+    # torque-squared start takes its 28 iterations either way (back-solves 0.20 -> 0.125 s), but the
+    # electrical solve 52 instead of 43, and no faster per iteration (fifteenth session).  Not adopted
+    "fast-step": {"fast_step_computation": "yes"},
     "noscale+monotone": {"mumps_scaling": 0, "mumps_permuting_scaling": 0, "mu_strategy": "monotone",
                          "mu_init": 1e-2},
 }

@@ -221,6 +221,10 @@ def test_2_truncated_or_edited_files_are_refused(tmp_path, good, capsys):
 def test_3_failed_result_goes_beside_a_verified_one(tmp_path, monkeypatch, capsys, good, failed):
     out = tmp_path / "x"
     _fake_solve(monkeypatch, good)
+    # the report's content is not the subject (tests/test_report.py writes a real one as `solve
+    # --report` does and checks it; tests/test_replay.py one with the replay): a page that names the
+    # run, written by write_report's own path, instead of 6 s of figures and animation
+    monkeypatch.setattr(report, "render", lambda run, *a, **k: f"<html>{run.solution['status']}</html>")
     assert main(["solve", "--out", str(out), "-q", "--report"]) == 0
     assert (out / "report.html").is_file()
     before = _files(out)
@@ -239,9 +243,7 @@ def test_3_stale_files_of_an_earlier_run_are_removed(tmp_path, monkeypatch, good
 
     out = tmp_path / "x"
     _fake_solve(monkeypatch, good)
-    # the report's content is not the subject (test_3_failed_result_goes_beside_a_verified_one
-    # writes a real one through `solve --report`; tests/test_report.py checks it): a page that names
-    # the run, written by write_report's own path, instead of 5-9 s of figures and animation
+    # the report's content is not the subject (as in test_3_failed_result_goes_beside_a_verified_one)
     monkeypatch.setattr(report, "render", lambda run, *a, **k: f"<html>{run.solution['status']}</html>")
     assert main(["solve", "--out", str(out), "-q", "--report"]) == 0
     assert main(["plot", str(out), "--formats", "png", "--dpi", "20"]) == 0
