@@ -273,6 +273,26 @@ def test_without_a_compiler_the_replay_runs_its_python_loop(plan, monkeypatch):
     assert m["physics_loop"] == "python" and m["physics_steps"] == 501
 
 
+def test_the_floquet_analyses_side_by_side_are_the_same_as_one_after_the_other(plan):
+    """The gain sets' analyses run in threads, a step map each: the same report to the bit; a
+    failure in one is raised in the caller."""
+    from gaitopt.replay import floquet as F
+
+    a = F.floquet(plan, GAIN_SET[1:], open_loop=False, workers=1)
+    b = F.floquet(plan, GAIN_SET[1:], open_loop=False, workers=2)
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+    class Map:
+        def clone(self):
+            return Map()
+
+    def fails(m):
+        raise RuntimeError("a job's failure")
+    with pytest.raises(RuntimeError, match="a job's failure"):
+        F._side_by_side(Map(), [lambda m: 1, fails, lambda m: 3], 2, [1, 2, 3])
+    assert F._side_by_side(Map(), [lambda m: 1, lambda m: 2, lambda m: 3], 2, [1, 3, 2]) == [1, 2, 3]
+
+
 # ----------------------------------------------------------- default gait
 def test_default_gait_replays_and_is_stable(replayed):
     d, rep = replayed

@@ -58,11 +58,11 @@ class _Bound:
     ``fixed`` inputs, the reference tables, are never copied again); a call copies the other
     inputs in and returns the outputs' arrays (overwritten by the next call)."""
 
-    def __init__(self, fn: cs.Function, n_fixed: int, fixed: list[np.ndarray]):
+    def __init__(self, fn: cs.Function, fixed: list[np.ndarray]):
         self.fn = fn
         self.ins = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
         self.outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
-        k = fn.n_in() - n_fixed
+        k = fn.n_in() - len(fixed)
         for a, v in zip(self.ins[k:], fixed):
             a[:] = v
         self._buf, self._run = fn.buffer()
@@ -217,8 +217,17 @@ class RigidStepMap:
             made += [f, blk]
         if compiler() is not None:
             made = Compile(made, "gaitopt_floquet").result()
-        self._rk_s, self._block_s, self._rk_f, self._block_f = (_Bound(f, len(self._tables), self._tables)
-                                                                for f in made)
+        self._rk_s, self._block_s, self._rk_f, self._block_f = (_Bound(f, self._tables) for f in made)
+
+    def clone(self) -> "RigidStepMap":
+        """The same map with call buffers of its own, for another thread (a call overwrites its
+        buffers; casadi releases the GIL while it computes)."""
+        import copy
+
+        other = copy.copy(self)
+        other._rk_s, other._block_s, other._rk_f, other._block_f = (
+            _Bound(b.fn, self._tables) for b in (self._rk_s, self._block_s, self._rk_f, self._block_f))
+        return other
 
     @staticmethod
     def params(ctrl: Controller) -> np.ndarray:
@@ -329,9 +338,13 @@ class RigidStepMap:
                              float(np.linalg.norm(P - z)), it, float(T))
 
 
-def floquet(plan: Plan, gain_set=GAIN_SET, h: float = 5e-4, open_loop: bool = True) -> dict:
+def floquet(plan: Plan, gain_set=GAIN_SET, h: float = 5e-4, open_loop: bool = True,
+            workers: int | None = None) -> dict:
     """Multipliers for each gain set and open loop; the chosen gains (the
-    smallest spectral radius), and whether any of them stabilises the gait."""
+    smallest spectral radius), and whether any of them stabilises the gait.  The analyses are
+    independent: ``workers`` threads (default: one per core, at most one per analysis) make
+    them side by side, each with its own copy of the step map; the results are the same as one
+    after the other, to the bit."""
     sm = RigidStepMap(plan, h)
     q0, _ = plan.initial_state()
     diag = np.diag(np.array(sm.dyn.M(q0)))[3:]       # joint inertias at the plan's first state
@@ -341,15 +354,29 @@ def floquet(plan: Plan, gain_set=GAIN_SET, h: float = 5e-4, open_loop: bool = Tr
         rate = float(np.max(np.maximum(ctrl.kd / diag, np.sqrt(ctrl.kp / diag))))
         return min(h, 0.2 / rate) if rate > 0 else h
 
-    results = []
-    for g in gain_set:
-        ctrl = Controller(sm.ref, g, plan.tau_limit, "phase")
-        sm.h = step_for(ctrl)
+    def closed(m, g):
+        ctrl = Controller(m.ref, g, plan.tau_limit, "phase")
+        m.h = step_for(ctrl)
         try:
-            results.append(dict(sm.analyse(ctrl).as_dict(), h_s=sm.h))
+            return dict(m.analyse(ctrl).as_dict(), h_s=m.h)
         except StepFailed as exc:
-            results.append({"gains": g.__dict__, "label": g.label(), "spectral_radius": float("inf"),
-                            "stable": False, "error": str(exc)})
+            return {"gains": g.__dict__, "label": g.label(), "spectral_radius": float("inf"),
+                    "stable": False, "error": str(exc)}
+
+    def opened(m):
+        ctrl = Controller(m.ref, gain_set[0], plan.tau_limit, "open-loop")
+        m.h = h
+        try:
+            return m.analyse(ctrl).as_dict()
+        except StepFailed as exc:
+            return {"label": "open loop", "spectral_radius": float("inf"), "stable": False, "error": str(exc)}
+
+    jobs = [lambda m, g=g: closed(m, g) for g in gain_set] + ([opened] if open_loop else [])
+    # the work of an analysis is about its number of RK4 steps, 1/h: the longest begun first
+    work = [1.0 / step_for(Controller(sm.ref, g, plan.tau_limit, "phase")) for g in gain_set] + \
+        ([1.0 / h] if open_loop else [])
+    done = _side_by_side(sm, jobs, workers, work)
+    results = done[:len(gain_set)]
     best = int(np.argmin([r["spectral_radius"] for r in results]))
     out = {"closed_loop": results, "chosen": best, "chosen_gains": results[best]["gains"],
            "stabilised": bool(results[best]["stable"]), "h_s": h,
@@ -357,11 +384,41 @@ def floquet(plan: Plan, gain_set=GAIN_SET, h: float = 5e-4, open_loop: bool = Tr
                       "removed: base x (translation), base z (section: landing foot on the ground), "
                       "base x and z rates (pinned stance foot after the impact)"}
     if open_loop:
-        ctrl = Controller(sm.ref, gain_set[0], plan.tau_limit, "open-loop")
-        sm.h = h
-        try:
-            out["open_loop"] = sm.analyse(ctrl).as_dict()
-        except StepFailed as exc:
-            out["open_loop"] = {"label": "open loop", "spectral_radius": float("inf"), "stable": False,
-                                "error": str(exc)}
+        out["open_loop"] = done[-1]
+    return out
+
+
+def _side_by_side(sm: RigidStepMap, jobs: list, workers: int | None, work: list) -> list:
+    """``[job(map) for job in jobs]``, in threads with a map each (``sm`` and its clones),
+    the jobs of most ``work`` first."""
+    import threading
+
+    from ..solvers.kkt_split import cores
+
+    n = max(1, min(len(jobs), cores() if workers is None else int(workers)))
+    if n == 1:
+        return [job(sm) for job in jobs]
+    maps = [sm] + [sm.clone() for _ in range(n - 1)]
+    out, errors, lock = [None] * len(jobs), [], threading.Lock()
+    queue = sorted(range(len(jobs)), key=lambda k: -work[k])
+
+    def work(m):
+        while True:
+            with lock:
+                if not queue or errors:
+                    return
+                k = queue.pop(0)
+            try:
+                out[k] = jobs[k](m)
+            except BaseException as exc:  # noqa: BLE001 - handed to the calling thread
+                with lock:
+                    errors.append(exc)
+    threads = [threading.Thread(target=work, args=(m,), daemon=True, name=f"gaitopt-floquet-{i}")
+               for i, m in enumerate(maps)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    if errors:
+        raise errors[0]
     return out
