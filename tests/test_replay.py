@@ -244,7 +244,7 @@ def test_the_compiled_physics_loop_is_the_python_loop_to_the_bit(plan, case, mon
     for key in a.log:
         np.testing.assert_array_equal(a.log[key], b.log[key], err_msg=key)
     assert a.touchdowns == b.touchdowns
-    drop = ("wall_time_s", "physics_loop", "video")
+    drop = ("wall_time_s", "physics_loop", "physics_loop_why", "video")
     assert repr({k: v for k, v in a.metrics.items() if k not in drop}) == \
         repr({k: v for k, v in b.metrics.items() if k not in drop})
     m = b.metrics
@@ -270,7 +270,7 @@ def test_without_a_compiler_the_replay_runs_its_python_loop(plan, monkeypatch):
     monkeypatch.delenv(cloop.ENV, raising=False)
     assert cloop.library() is None and cloop.problem() == "no C compiler"
     m = replay(plan, 1, GAIN_SET[1], max_time=0.05).metrics
-    assert m["physics_loop"] == "python" and m["physics_steps"] == 501
+    assert m["physics_loop"] == "python" and m["physics_steps"] == 501 and m["physics_loop_why"] == "no C compiler"
 
 
 def test_the_floquet_analyses_side_by_side_are_the_same_as_one_after_the_other(plan):

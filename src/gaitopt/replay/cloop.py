@@ -68,6 +68,9 @@ def library():
 
 
 def problem() -> str:
+    """Why :func:`library` is None ("" when it is not, or before it was asked)."""
+    if os.environ.get(ENV, "").strip().lower() == "python":
+        return f"{ENV}=python"
     return _STATE.get("problem", "")
 
 

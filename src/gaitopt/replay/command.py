@@ -127,7 +127,8 @@ def summary_lines(rep: dict) -> list[str]:
              + (f", FELL ({m['fall_reason']})" if m["fell"] else "")
              + (", STALLED (no touchdown for 3 step periods)" if m.get("stalled") else "")
              + f"; {m['physics_steps']} physics steps in {m['wall_time_s']:.1f} s"
-             + (" (the Python loop)" if m.get("physics_loop") == "python" else ""),
+             + (f" (the Python loop: {m.get('physics_loop_why') or '?'})" if m.get("physics_loop") == "python"
+                else ""),
              f"gains: {rep['gains_mode']} -> Kp {rep['gains']['kp_hip']:g}/{rep['gains']['kp_knee']:g}, "
              f"Kd {rep['gains']['kd_hip']:g}/{rep['gains']['kd_knee']:g} (hip/knee)"
              + (f"; the set scaled by {rep['gain_scale']['scale']:.3g} for this robot's m l^2"

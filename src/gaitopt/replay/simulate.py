@@ -44,6 +44,8 @@ IMPACT_WINDOW = 3e-3      # s after a touchdown counted as the landing
 FALL_HEIGHT = 0.02        # m: a torso or knee point this low is on the ground
 CYCLE_TOL = 0.01          # settled step times within 1 % of T: a one-step (or two-step) cycle
 STALL_STEPS = 3           # no touchdown for this many step periods: the gait has stopped
+FELL_BASE = "base below half its planned lowest height"
+FELL_SEGMENT = "torso or knee on the ground"
 
 
 def other_foot(foot: str) -> str:
@@ -275,8 +277,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
         touchdowns += loop.touchdowns()
         stalled = code == "stalled"
         fell = code.startswith("fell")
-        why = ("base below half its planned lowest height" if code == "fell-base" else
-               "torso or knee on the ground" if fell else "")
+        why = FELL_BASE if code == "fell-base" else FELL_SEGMENT if fell else ""
     else:
         while i < nmax - 1:
             t = data.time
@@ -331,8 +332,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
                 zmin = data.site_xpos[seg_sites, 2].min() if len(seg_sites) else np.inf
                 if zmin < FALL_HEIGHT or zb < base_low or not np.isfinite(zb):
                     fell = True
-                    why = ("base below half its planned lowest height" if zb < base_low
-                           else "torso or knee on the ground")
+                    why = FELL_BASE if zb < base_low else FELL_SEGMENT
                     break
     wall = _time.perf_counter() - wall0
     if vid:
@@ -348,6 +348,8 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     m.update(steps_requested=steps, steps_completed=len(touchdowns) - 1, fell=fell, fall_reason=why,
              stalled=stalled, push=list(push) if push else None, angle_noise_rad=angle_noise,
              physics_steps=i, wall_time_s=wall, physics_loop="python" if compiled is None else "compiled",
+             physics_loop_why="" if compiled is not None else
+             (cloop.problem() or f"more than {cloop.MAX_JOINTS} joints"),
              simulated_time_s=float(data.time), controller=mode,
              gains=gains.__dict__, torque_scale=torque_scale, model_changed=model_urdf is not None,
              contact=dict(contact.__dict__, solimp=list(contact.solimp)), video=str(video) if video else None)
