@@ -63,9 +63,11 @@ figures-robots: $(STAMP)
 
 # two workers (pytest-xdist): the 2-core machines this runs on finish in about half the time; each
 # test module on one worker (--dist loadscope), so its module fixtures (the MuJoCo replay, the
-# report) are made once: 104 against 108 s on the AMD EPYC VM, 180 against 200 s of CPU
+# report) are made once: 104 against 108 s on the AMD EPYC VM, 180 against 200 s of CPU; the modules
+# in tests/conftest.py's order, heaviest first (--no-loadscope-reorder): the two workers then end
+# within 2 s of each other, against 10 s apart in xdist's order by number of tests
 test: $(STAMP)
-	$(BIN)/python -m pytest -n 2 --dist loadscope
+	$(BIN)/python -m pytest -n 2 --dist loadscope --no-loadscope-reorder
 
 # the slow tests only (multi-robot and full-mesh solves); test-all = test + test-slow
 test-slow: $(STAMP)
