@@ -80,6 +80,40 @@ def test_the_partition_separates_the_kkt_system(case):
     assert crossing(slack_index, row_index[~eq]) == 0       # slacks and their rows
 
 
+def _partition_one_by_one(points, jac_rows, jac_cols, lbx, ubx, lbg, ubg, search=8):
+    """The partition by the definition: every pair of cuts tried in turn (the first lowest score)."""
+    T = int(points.max()) + 1
+    ng, fixed, eq = len(lbg), lbx == ubx, lbg == ubg
+    best = None
+    for c0 in range(max(1, T // 4 - search), T // 4 + search + 1):
+        for c1 in range(max(c0 + 2, (3 * T) // 4 - search), min(T - 1, (3 * T) // 4 + search) + 1):
+            side = np.where(points < 0, 2, np.where((points == c0) | (points == c1), 2,
+                                                    np.where((points > c0) & (points < c1), 0, 1)))
+            s = side[jac_cols]
+            in0 = np.bincount(jac_rows[s == 0], minlength=ng) > 0
+            in1 = np.bincount(jac_rows[s == 1], minlength=ng) > 0
+            if np.any(in0 & in1):
+                continue
+            rows = np.where(in0, 0, np.where(in1, 1, 2))
+            part = np.concatenate([side[~fixed], rows[~eq], rows[eq], rows[~eq]]).astype(np.int32)
+            n0, n1, ns = np.bincount(part, minlength=3)
+            score = abs(int(n0) - int(n1)) + 4 * int(ns)
+            if best is None or score < best[0]:
+                best = (score, part)
+    return None if best is None else best[1]
+
+
+@pytest.mark.parametrize("case", ["30,6,electrical", "8,4,positive-work", "kelly_walker.toml", "bolt.toml"])
+def test_the_partition_is_the_one_found_by_trying_every_pair_of_cuts(case):
+    """partition() judges the two cuts' windows separately (and blocks of cuts at once): the same
+    partition as trying all 17 × 17 pairs one by one."""
+    tr = build(_problem(case))
+    lay, cons = tr.layout, tr.cons
+    rows, cols = tr.jacobian_structure()
+    args = (tr.ring_points(), rows, cols, lay.lb, lay.ub, cons.lb, cons.ub)
+    np.testing.assert_array_equal(K.partition(*args), _partition_one_by_one(*args))
+
+
 def test_small_problems_are_factorised_whole(monkeypatch):
     cfg = C.Config()
     tr = build(GaitProblem(C.resolved(R(cfg, solver=R(cfg.solver, intervals_stance=8, intervals_flight=4)))))

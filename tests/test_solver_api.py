@@ -248,3 +248,23 @@ def test_settings_that_change_the_nlp_itself_are_refused_with_what_they_change()
         s.solve(settings={"robot": {"knee": {"torque_limit": -1.0}}})
     with pytest.raises(ConfigError, match="settings"):
         s.solve(settings=3)
+
+
+def test_the_guess_torques_fitted_at_all_points_at_once_are_those_point_by_point():
+    """transcription/guess.py fits the guess's torques with M, h and J evaluated at every point
+    in one mapped call: the same numbers as one call per point (the start decides IPOPT's path)."""
+    from gaitopt.transcription.guess import _fit_torques
+
+    problem = GaitProblem(C.Config())
+    dyn, rng = problem.dyn, np.random.default_rng(3)
+    N = 9
+    q, v, a = (rng.normal(0.0, 0.5, (dyn.nq, N)) for _ in range(3))
+    contact = problem.contacts[0]
+    tau, f = _fit_torques(problem, q, v, a, contact)
+    for j in range(N):
+        lhs = np.array(dyn.M(q[:, j])) @ a[:, j] + np.array(dyn.h(q[:, j], v[:, j])).ravel()
+        A = np.hstack([dyn.B, np.array(dyn.point_jac[contact](q[:, j])).T])
+        sol = np.linalg.lstsq(A, lhs, rcond=None)[0]
+        lim = problem.tau_limit
+        np.testing.assert_array_equal(tau[:, j], np.clip(sol[:dyn.n_joints], -0.9 * lim, 0.9 * lim))
+        assert f[0, j] == sol[dyn.n_joints] and f[1, j] == max(sol[dyn.n_joints + 1], 1.0)

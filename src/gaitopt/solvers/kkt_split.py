@@ -44,6 +44,7 @@ SOURCE = Path(__file__).with_name("kkt_split.c")
 # every size measured (eleventh session, carried shift): 4 + 4 intervals, 1 267 rows, 5.5 against
 # 7.5 ms; 20 + 4, 3 635 rows, 8.0 against 10.5 ms; 30 + 6, 5 379 rows, 12.6 against 17.3 ms
 MIN_ROWS = 1000
+BLOCK_CUTS = 32        # candidate cuts judged per array operation in :func:`partition`
 _LOCK = threading.Lock()
 _STATE: dict = {"lib": None, "tried": False, "installed": False, "problem": None}
 
@@ -274,29 +275,118 @@ def partition(points: np.ndarray, jac_rows: np.ndarray, jac_cols: np.ndarray, lb
     the time ring (−1: global, in the separator); ``jac_rows``, ``jac_cols``: the constraint
     Jacobian's structure.  The two cuts are tried near a quarter and three quarters of the
     ring (± ``search`` points); the one with the most even halves and the smallest separator
-    wins."""
+    wins (the first such in the order c0, then c1)."""
     points = np.asarray(points)
     T = int(points.max()) + 1 if points.size and points.max() >= 0 else 0
     lbg, ubg = np.asarray(lbg, float), np.asarray(ubg, float)
-    ng = lbg.size
     fixed = np.asarray(lbx, float) == np.asarray(ubx, float)
     eq = lbg == ubg
     if T < 8 or kkt_rows(lbx, ubx, lbg, ubg) < MIN_ROWS:
         return None
-    best = None
-    for c0 in range(max(1, T // 4 - search), T // 4 + search + 1):
-        for c1 in range(max(c0 + 2, (3 * T) // 4 - search), min(T - 1, (3 * T) // 4 + search) + 1):
-            side = np.where(points < 0, 2, np.where((points == c0) | (points == c1), 2,
-                                                    np.where((points > c0) & (points < c1), 0, 1)))
-            s = side[jac_cols]
-            in0 = np.bincount(jac_rows[s == 0], minlength=ng) > 0
-            in1 = np.bincount(jac_rows[s == 1], minlength=ng) > 0
-            if np.any(in0 & in1):
-                continue
-            rows = np.where(in0, 0, np.where(in1, 1, 2))
-            part = np.concatenate([side[~fixed], rows[~eq], rows[eq], rows[~eq]]).astype(np.int32)
-            n0, n1, ns = np.bincount(part, minlength=3)
-            score = abs(int(n0) - int(n1)) + 4 * int(ns)
-            if best is None or score < best[0]:
-                best = (score, part)
-    return None if best is None else best[1]
+    c0s = np.arange(max(1, T // 4 - search), T // 4 + search + 1)
+    c1_lo, c1_hi = (3 * T) // 4 - search, min(T - 1, (3 * T) // 4 + search)
+    rings = _Rings(points, jac_rows, jac_cols, fixed, eq, T)
+    if c0s[-1] + 2 <= c1_lo:
+        best = rings.best_separable(c0s, np.arange(c1_lo, c1_hi + 1))
+    else:                                   # windows that overlap: every pair of cuts, one by one
+        best = rings.best_exhaustive([(c0, c1) for c0 in c0s for c1 in range(max(c0 + 2, c1_lo), c1_hi + 1)])
+    return None if best is None else rings.part(*best)
+
+
+class _Rings:
+    """What :func:`partition` needs of a KKT system, for judging cuts of its time ring: one entry
+    per (constraint row, mesh point) pair (a row is in a half when one of its non-zeros is), the
+    free variables per point and each row's weight in IPOPT's system (an inequality row is a
+    slack and a row: 2)."""
+
+    def __init__(self, points, jac_rows, jac_cols, fixed, eq, T):
+        self.points, self.fixed, self.eq, self.T, self.ng = points, fixed, eq, T, eq.size
+        pairs = np.unique(np.asarray(jac_rows, np.int64) * (T + 1) + (points[jac_cols].astype(np.int64) + 1))
+        self.pair_row, self.pair_point = pairs // (T + 1), pairs % (T + 1) - 1
+        free = points[~fixed]
+        self.per_point = np.bincount(free[free >= 0], minlength=T)
+        self.below = np.concatenate([[0], np.cumsum(self.per_point)])       # free variables at points < c
+        self.n_global = int(np.sum(free < 0))
+        self.weight = np.where(eq, 1, 2)
+
+    def sides(self, rows_mask, c0, c1):
+        """For the rows with pairs where ``rows_mask`` (per pair) holds, and the cuts (arrays c0,
+        c1): (row ids, in half 0, in half 1), the last two (rows × cuts)."""
+        row, pt = self.pair_row[rows_mask], self.pair_point[rows_mask][:, None]
+        first = np.flatnonzero(np.r_[True, row[1:] != row[:-1]]) if row.size else np.zeros(0, int)
+        if not first.size:
+            return row[:0], np.zeros((0, len(c0)), bool), np.zeros((0, len(c0)), bool)
+        off = (pt < 0) | (pt == c0) | (pt == c1)
+        inside = (pt > c0) & (pt < c1)
+        return (row[first], np.logical_or.reduceat(inside & ~off, first, axis=0),
+                np.logical_or.reduceat(~inside & ~off, first, axis=0))
+
+    def score(self, c0, c1, r0, r1):
+        """|n0 − n1| + 4 n_separator for cuts c0, c1 whose halves hold rows of weight r0, r1."""
+        v0 = self.below[c1] - self.below[c0 + 1]
+        v1 = self.below[self.T] - v0 - (self.per_point[c0] + self.per_point[c1])
+        vs = self.n_global + self.per_point[c0] + self.per_point[c1]
+        n0, n1, ns = v0 + r0, v1 + r1, vs + (int(self.weight.sum()) - r0 - r1)
+        return np.abs(n0 - n1) + 4 * ns
+
+    def best_exhaustive(self, cuts) -> tuple | None:
+        """(c0, c1) of the lowest score among ``cuts`` that keep every row within one half."""
+        best, everything = None, np.ones(self.pair_row.size, bool)
+        for k in range(0, len(cuts), BLOCK_CUTS):
+            c0, c1 = (np.array([c[j] for c in cuts[k:k + BLOCK_CUTS]], np.int64) for j in (0, 1))
+            rows, in0, in1 = self.sides(everything, c0, c1)
+            w = self.weight[rows]
+            score = self.score(c0, c1, w @ in0, w @ in1)
+            valid = ~np.any(in0 & in1, axis=0)
+            if valid.any():
+                j = int(np.flatnonzero(valid)[np.argmin(score[valid])])    # the first of the lowest
+                if best is None or score[j] < best[0]:
+                    best = (score[j], int(c0[j]), int(c1[j]))
+        return None if best is None else best[1:]
+
+    def best_separable(self, c0s, c1s) -> tuple | None:
+        """As :meth:`best_exhaustive` over every (c0 in c0s, c1 in c1s) with c0s entirely before
+        c1s: a row's sides depend on c0 only where it has a point in c0s' range, on c1 only where
+        it has one in c1s' range, and on neither elsewhere, so each window is judged alone
+        (17 + 17 cuts instead of 17 × 17).  A row with points in both ranges: judged exhaustively."""
+        pt = self.pair_point
+        w0_pair = (pt >= c0s[0]) & (pt <= c0s[-1])
+        w1_pair = (pt >= c1s[0]) & (pt <= c1s[-1])
+        in_w0 = np.zeros(self.ng, bool)
+        in_w1 = np.zeros(self.ng, bool)
+        in_w0[self.pair_row[w0_pair]] = True
+        in_w1[self.pair_row[w1_pair]] = True
+        if np.any(in_w0 & in_w1):
+            return self.best_exhaustive([(c0, c1) for c0 in c0s for c1 in c1s])
+        by_row0, by_row1 = in_w0[self.pair_row], in_w1[self.pair_row]
+        c1_any, c0_any = np.full(len(c0s), c1s[0]), np.full(len(c1s), c0s[0])   # (it does not matter which)
+
+        def judged(mask, c0, c1):
+            rows, in0, in1 = self.sides(mask, c0, c1)
+            w = self.weight[rows]
+            return w @ in0, w @ in1, np.any(in0 & in1, axis=0)
+        r0c, r1c, bad_c = judged(~by_row0 & ~by_row1, c0s[:1], c1s[:1])     # rows no cut moves
+        r0a, r1a, bad_a = judged(by_row0, c0s, c1_any)                        # rows near the first cut
+        r0b, r1b, bad_b = judged(by_row1, c0_any, c1s)                        # rows near the second
+        if bad_c[0]:
+            return None
+        C0, C1 = np.meshgrid(c0s, c1s, indexing="ij")                        # the order c0, then c1
+        score = self.score(C0, C1, r0c[0] + r0a[:, None] + r0b[None, :], r1c[0] + r1a[:, None] + r1b[None, :])
+        valid = ~(bad_a[:, None] | bad_b[None, :])
+        if not valid.any():
+            return None
+        j = int(np.flatnonzero(valid.ravel())[np.argmin(score.ravel()[valid.ravel()])])
+        return int(C0.ravel()[j]), int(C1.ravel()[j])
+
+    def part(self, c0: int, c1: int) -> np.ndarray:
+        points, eq = self.points, self.eq
+        side = np.where(points < 0, 2, np.where((points == c0) | (points == c1), 2,
+                                                np.where((points > c0) & (points < c1), 0, 1)))
+        s = np.where(self.pair_point < 0, 2, np.where((self.pair_point == c0) | (self.pair_point == c1), 2,
+                                                      np.where((self.pair_point > c0) & (self.pair_point < c1), 0, 1)))
+        in0 = np.bincount(self.pair_row[s == 0], minlength=self.ng) > 0
+        in1 = np.bincount(self.pair_row[s == 1], minlength=self.ng) > 0
+        rows = np.where(in0, 0, np.where(in1, 1, 2))
+        return np.concatenate([side[~self.fixed], rows[~eq], rows[eq], rows[~eq]]).astype(np.int32)
+
+

@@ -206,15 +206,19 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict |
 def _fit_torques(problem: GaitProblem, q, v, a, contact):
     """Least-squares τ (and contact force) for M a + h = B τ + Jᵀ f."""
     dyn = problem.dyn
-    n = dyn.n_joints
-    tau = np.zeros((n, q.shape[1]))
-    f = np.zeros((2, q.shape[1]))
-    for j in range(q.shape[1]):
-        lhs = np.array(dyn.M(q[:, j])) @ a[:, j] + np.array(dyn.h(q[:, j], v[:, j])).ravel()
+    n, nq, N = dyn.n_joints, q.shape[0], q.shape[1]
+    tau = np.zeros((n, N))
+    f = np.zeros((2, N))
+    # M, h and J at every point in one call each (mapped: the same numbers as point by point)
+    Ms = np.array(dyn.M.map(N)(q))
+    hs = np.array(dyn.h.map(N)(q, v))
+    Js = None if contact is None else np.array(dyn.point_jac[contact].map(N)(q))
+    for j in range(N):
+        lhs = np.ascontiguousarray(Ms[:, j * nq:(j + 1) * nq]) @ a[:, j] + hs[:, j]
         if contact is None:
             A = dyn.B
         else:
-            A = np.hstack([dyn.B, np.array(dyn.point_jac[contact](q[:, j])).T])
+            A = np.hstack([dyn.B, np.ascontiguousarray(Js[:, j * nq:(j + 1) * nq]).T])
         sol = np.linalg.lstsq(A, lhs, rcond=None)[0]
         tau[:, j] = sol[:n]
         if contact is not None:
