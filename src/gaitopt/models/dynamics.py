@@ -229,12 +229,13 @@ class PlanarDynamics:
         With ``contact`` the point is pinned: solves
         ``[M −Jᵀ; J 0][a; f] = [Bτ − h; −J̇v]``.  Returns (a, f) with f = 0
         in flight."""
-        M = np.array(self.M(q))
-        rhs = self.B @ np.asarray(tau, float) - np.array(self.h(q, v)).ravel()
         if contact is None:
+            M = np.array(self.M(q))
+            rhs = self.B @ np.asarray(tau, float) - np.array(self.h(q, v)).ravel()
             return np.linalg.solve(M, rhs), np.zeros(2)
-        J = np.array(self.point_jac[contact](q))
-        jdv = np.array(self.point_jdotv[contact](q, v)).ravel()
+        M, h, J, jdv = (np.array(o) for o in self._pinned_terms(contact)(q, v))
+        rhs = self.B @ np.asarray(tau, float) - h.ravel()
+        jdv = jdv.ravel()
         K = np.block([[M, -J.T], [J, np.zeros((2, 2))]])
         sol = np.linalg.solve(K, np.concatenate([rhs, -jdv]))
         return sol[: self.nq], sol[self.nq:]
@@ -245,6 +246,17 @@ class PlanarDynamics:
         M (v⁺ − v⁻) = Jᵀ Λ."""
         v_plus, lam = self.impact_map[contact](q, v_minus)
         return np.array(v_plus).ravel(), np.array(lam).ravel()
+
+    def _pinned_terms(self, contact: str):
+        """M, h, J and J̇v at (q, v) in one call (the same functions, called by one MX function:
+        the same numbers as four calls, a quarter of the Python-to-casadi crossings)."""
+        made = self.__dict__.setdefault("_pinned", {})
+        if contact not in made:
+            q, v = cs.MX.sym("q", self.nq), cs.MX.sym("v", self.nq)
+            made[contact] = cs.Function(f"pinned_{contact}", [q, v],
+                                        [self.M(q), self.h(q, v), self.point_jac[contact](q),
+                                         self.point_jdotv[contact](q, v)])
+        return made[contact]
 
     def energy(self, q, v) -> float:
         return float(self.kinetic(q, v)) + float(self.potential(q))
