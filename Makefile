@@ -66,15 +66,18 @@ figures-robots: $(STAMP)
 # report) are made once: 104 against 108 s on the AMD EPYC VM, 180 against 200 s of CPU; the modules
 # in tests/conftest.py's order, heaviest first (--no-loadscope-reorder): the two workers then end
 # within 2 s of each other, against 10 s apart in xdist's order by number of tests
+#   PYTHONDONTWRITEBYTECODE is cleared for the tests (some sandboxes set it): pytest keeps the test
+# modules (and its plugins) with their assertions rewritten as .pyc files only where bytecode may be
+# written, and each worker's collection then takes 6 s instead of 12.5 s from the second run on
 test: $(STAMP)
-	$(BIN)/python -m pytest -n 2 --dist loadscope --no-loadscope-reorder
+	PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest -n 2 --dist loadscope --no-loadscope-reorder
 
 # the slow tests only (multi-robot and full-mesh solves); test-all = test + test-slow
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -m slow
+	PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest -m slow
 
 test-all: $(STAMP)
-	$(BIN)/python -m pytest -m "slow or not slow"
+	PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest -m "slow or not slow"
 
 bench: $(STAMP)
 	$(BIN)/python bench/run.py
