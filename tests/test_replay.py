@@ -293,6 +293,42 @@ def test_the_floquet_analyses_side_by_side_are_the_same_as_one_after_the_other(p
     assert F._side_by_side(Map(), [lambda m: 1, lambda m: 2, lambda m: 3], 2, [1, 3, 2]) == [1, 2, 3]
 
 
+def test_an_interrupt_while_the_analyses_run_stops_them_taking_new_ones(monkeypatch):
+    """A Ctrl-C in the caller while it waits for the analyses' threads: raised there, and the
+    threads end after the analyses they are making instead of taking the rest."""
+    import threading
+    import time
+
+    from gaitopt.replay import floquet as F
+
+    class Map:
+        def clone(self):
+            return Map()
+
+    started, go = [], threading.Event()
+
+    def job(k):
+        def run(m):
+            started.append(k)
+            go.wait(5.0)
+            return k
+        return run
+
+    def join(self, timeout=None):                   # the caller's wait, interrupted once both run
+        while len(started) < 2:
+            time.sleep(0.001)
+        raise KeyboardInterrupt
+    monkeypatch.setattr(threading.Thread, "join", join)
+    with pytest.raises(KeyboardInterrupt):
+        F._side_by_side(Map(), [job(k) for k in range(6)], 2, [6, 5, 4, 3, 2, 1])
+    monkeypatch.undo()
+    go.set()
+    for t in threading.enumerate():
+        if t.name.startswith("gaitopt-floquet-"):
+            t.join(5.0)
+    assert sorted(started) == [0, 1]
+
+
 # ----------------------------------------------------------- default gait
 def test_default_gait_replays_and_is_stable(replayed):
     d, rep = replayed

@@ -417,8 +417,13 @@ def _side_by_side(sm: RigidStepMap, jobs: list, workers: int | None, work: list)
                for i, m in enumerate(maps)]
     for t in threads:
         t.start()
-    for t in threads:
-        t.join()
+    try:
+        for t in threads:
+            t.join()
+    except BaseException:          # a Ctrl-C while waiting: the threads take no further analysis
+        with lock:
+            queue.clear()
+        raise
     if errors:
         raise errors[0]
     return out
