@@ -80,7 +80,7 @@ def _load():
     from ..transcription.jit import c_library
 
     include = Path(mujoco.__file__).parent / "include"
-    headers = [include / "mujoco" / h for h in ("mjdata.h", "mjmodel.h", "mjtnum.h")]
+    headers = [include / "mujoco" / h for h in ("mjdata.h", "mjmodel.h", "mjtype.h")]
     mj = _mujoco_library()
     if not SOURCE.exists() or mj is None or not all(h.exists() for h in headers[:2]):
         return None, "MuJoCo's headers or library are not where the mujoco package should have them"

@@ -354,9 +354,11 @@ def floquet(plan: Plan, gain_set=GAIN_SET, h: float = 5e-4, open_loop: bool = Tr
         rate = float(np.max(np.maximum(ctrl.kd / diag, np.sqrt(ctrl.kp / diag))))
         return min(h, 0.2 / rate) if rate > 0 else h
 
-    def closed(m, g):
+    steps = [step_for(Controller(sm.ref, g, plan.tau_limit, "phase")) for g in gain_set]
+
+    def closed(m, g, hg):
         ctrl = Controller(m.ref, g, plan.tau_limit, "phase")
-        m.h = step_for(ctrl)
+        m.h = hg
         try:
             return dict(m.analyse(ctrl).as_dict(), h_s=m.h)
         except StepFailed as exc:
@@ -371,10 +373,9 @@ def floquet(plan: Plan, gain_set=GAIN_SET, h: float = 5e-4, open_loop: bool = Tr
         except StepFailed as exc:
             return {"label": "open loop", "spectral_radius": float("inf"), "stable": False, "error": str(exc)}
 
-    jobs = [lambda m, g=g: closed(m, g) for g in gain_set] + ([opened] if open_loop else [])
+    jobs = [lambda m, g=g, hg=hg: closed(m, g, hg) for g, hg in zip(gain_set, steps)] + ([opened] if open_loop else [])
     # the work of an analysis is about its number of RK4 steps, 1/h: the longest begun first
-    work = [1.0 / step_for(Controller(sm.ref, g, plan.tau_limit, "phase")) for g in gain_set] + \
-        ([1.0 / h] if open_loop else [])
+    work = [1.0 / hg for hg in steps] + ([1.0 / h] if open_loop else [])
     done = _side_by_side(sm, jobs, workers, work)
     results = done[:len(gain_set)]
     best = int(np.argmin([r["spectral_radius"] for r in results]))
@@ -402,7 +403,7 @@ def _side_by_side(sm: RigidStepMap, jobs: list, workers: int | None, work: list)
     out, errors, lock = [None] * len(jobs), [], threading.Lock()
     queue = sorted(range(len(jobs)), key=lambda k: -work[k])
 
-    def work(m):
+    def take_jobs(m):
         while True:
             with lock:
                 if not queue or errors:
@@ -413,7 +414,7 @@ def _side_by_side(sm: RigidStepMap, jobs: list, workers: int | None, work: list)
             except BaseException as exc:  # noqa: BLE001 - handed to the calling thread
                 with lock:
                     errors.append(exc)
-    threads = [threading.Thread(target=work, args=(m,), daemon=True, name=f"gaitopt-floquet-{i}")
+    threads = [threading.Thread(target=take_jobs, args=(m,), daemon=True, name=f"gaitopt-floquet-{i}")
                for i, m in enumerate(maps)]
     for t in threads:
         t.start()

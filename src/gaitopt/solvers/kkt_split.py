@@ -378,12 +378,14 @@ class _Rings:
         j = int(np.flatnonzero(valid.ravel())[np.argmin(score.ravel()[valid.ravel()])])
         return int(C0.ravel()[j]), int(C1.ravel()[j])
 
+    @staticmethod
+    def side(p, c0: int, c1: int) -> np.ndarray:
+        """Half 0 (strictly between the cuts), 1 (outside them) or 2 (a cut, or global) of points p."""
+        return np.where(p < 0, 2, np.where((p == c0) | (p == c1), 2, np.where((p > c0) & (p < c1), 0, 1)))
+
     def part(self, c0: int, c1: int) -> np.ndarray:
-        points, eq = self.points, self.eq
-        side = np.where(points < 0, 2, np.where((points == c0) | (points == c1), 2,
-                                                np.where((points > c0) & (points < c1), 0, 1)))
-        s = np.where(self.pair_point < 0, 2, np.where((self.pair_point == c0) | (self.pair_point == c1), 2,
-                                                      np.where((self.pair_point > c0) & (self.pair_point < c1), 0, 1)))
+        eq = self.eq
+        side, s = self.side(self.points, c0, c1), self.side(self.pair_point, c0, c1)
         in0 = np.bincount(self.pair_row[s == 0], minlength=self.ng) > 0
         in1 = np.bincount(self.pair_row[s == 1], minlength=self.ng) > 0
         rows = np.where(in0, 0, np.where(in1, 1, 2))
