@@ -167,3 +167,15 @@ def test_config_command_prints_each_links_meaning_and_values(tmp_path, capsys):
     printed = tmp_path / "printed.toml"
     printed.write_text(out)
     assert C.load(printed).robot.thigh.mass == 8.0
+
+
+def test_a_config_built_in_python_is_checked_field_by_field_every_time():
+    """config._hints keeps each class's resolved field types; the checks themselves still run on
+    every Config (a wrong type named by its field, twice in a row)."""
+    import dataclasses
+
+    base = C.Config()
+    for _ in range(2):
+        with pytest.raises(ConfigError, match="gait.step_length"):
+            dataclasses.replace(base, gait=dataclasses.replace(base.gait, step_length="long"))
+    assert C._hints(C.Gait) is C._hints(C.Gait)

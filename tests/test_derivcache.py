@@ -156,3 +156,19 @@ def test_a_compiled_build_found_in_the_cache_generates_no_code(tmp_path, monkeyp
     third = build(GaitProblem(_cfg(jit_on=True)))
     assert third.compiled.result() is not third.compiled.functions
     assert generated
+
+
+def test_a_function_read_once_is_kept_for_the_process_by_its_text(monkeypatch):
+    """derivcache.function: the same serialised text gives the same Function without reading it
+    again; another text (a rewritten entry) is read anew, and garbage is None, not a stale one."""
+    x = cs.SX.sym("x", 2)
+    a, b = (cs.Function("f", [x], [k * cs.sin(x)]).serialize() for k in (1, 2))
+    reads = []
+    orig = cs.Function.deserialize
+    monkeypatch.setattr(cs.Function, "deserialize", staticmethod(lambda t: reads.append(t) or orig(t)))
+    fa = derivcache.function(a)
+    assert derivcache.function(a) is fa and reads == [a]
+    fb = derivcache.function(b)
+    assert fb is not fa and reads == [a, b]
+    assert float(fb(cs.DM([1.0, 0.0]))[0]) == pytest.approx(2 * np.sin(1.0))
+    assert derivcache.function(a[: len(a) // 2]) is None and derivcache.function(None) is None

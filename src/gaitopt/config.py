@@ -10,6 +10,7 @@ COM at mid-length, I = mL²/12), Table II gait (S = 0.5 m, T = 0.5 s).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import tomllib
 import typing
@@ -365,8 +366,17 @@ def _coerce(path: str, value: Any, tp: Any) -> Any:
     raise TypeError(tp)  # pragma: no cover - programming error
 
 
+@functools.cache
+def _hints(cls: type) -> dict:
+    """The resolved field types of a config dataclass, once per class: with string annotations
+    (``from __future__ import annotations``) ``typing.get_type_hints`` compiles every one of
+    them again at each call, and a Config is validated at every ``replace`` (12 000 calls and
+    about 4 s of ``make test``)."""
+    return typing.get_type_hints(cls)
+
+
 def _build(cls: Any, data: dict, prefix: str, base: Any) -> Any:
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     names = [f.name for f in fields(cls)]
     for key in data:
         if key not in names:
@@ -391,7 +401,7 @@ def _build_new(cls: Any, data: Any, path: str) -> Any:
     """A new ``cls`` from a table that must give every field without a default."""
     if not isinstance(data, dict):
         raise ConfigError(path, f"expected a table [{path}], got {show(data)}")
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     names = [f.name for f in fields(cls)]
     for key in data:
         if key not in names:
@@ -540,7 +550,7 @@ def _bounded(path: str, value: float) -> None:
 
 def _check_types(obj: Any, prefix: str) -> None:
     """Every field of a dataclass tree has its declared type (a Config built in Python, not from TOML)."""
-    hints = typing.get_type_hints(type(obj))
+    hints = _hints(type(obj))
     for f in fields(obj):
         where = f"{prefix}.{f.name}" if prefix else f.name
         value = getattr(obj, f.name)

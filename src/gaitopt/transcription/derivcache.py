@@ -76,12 +76,28 @@ def load(k: str) -> dict | None:
     return d
 
 
+_READ: dict[bytes, cs.Function] = {}      # serialised form's digest → Function, this process's latest
+READ_KEEP = 256
+
+
 def function(text: str) -> cs.Function | None:
-    """A Function from its serialised form, or None when it cannot be read."""
-    try:
-        return cs.Function.deserialize(text)
-    except (RuntimeError, TypeError):
+    """A Function from its serialised form, or None when it cannot be read.  The Functions read
+    are kept for the process (by the digest of their text, so a changed entry is read anew):
+    a second build of a problem read 33 of them again, 0.075 of its 0.3 s (casadi Functions are
+    immutable, and calls from several threads each take their own work memory)."""
+    if not isinstance(text, str):
         return None
+    digest = hashlib.sha256(text.encode()).digest()
+    fn = _READ.pop(digest, None)
+    if fn is None:
+        try:
+            fn = cs.Function.deserialize(text)
+        except (RuntimeError, TypeError):
+            return None
+    _READ[digest] = fn                          # most recently used last
+    while len(_READ) > READ_KEEP:
+        _READ.pop(next(iter(_READ)))
+    return fn
 
 
 def store(k: str, entry: dict) -> None:

@@ -102,11 +102,16 @@ def save(fig, stem, formats=("png", "svg"), dpi: int = 150) -> list:
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = []
     with plt.rc_context(RC):
-        for fmt in formats:
+        for i, fmt in enumerate(formats):
             p = stem.with_suffix("." + fmt)
             with atomic_file(p) as tmp:
                 fig.savefig(tmp, dpi=dpi, format=fmt, metadata={"Software": "gaitopt"} if fmt == "png" else None)
             paths.append(p)
+            if i == 0:
+                # the constrained layout is done: the other formats keep it instead of running it
+                # again (with a layout engine every savefig draws the figure twice); the six joint
+                # plots' SVGs 1.6 -> 1.1 s
+                fig.set_layout_engine("none")
     plt.close(fig)
     return paths
 
