@@ -212,12 +212,27 @@ def test_animation_gif_frames_real_time(run, tmp_path, monkeypatch):
     assert paths[0].stat().st_size < 1.5e6
 
 
-def test_blitted_frames_are_the_whole_redraws(run):
+@pytest.mark.parametrize("loc", ["upper right", "lower center"])
+def test_blitted_frames_are_the_whole_redraws(run, monkeypatch, loc):
     """Drawing only what moves over a background drawn once gives every frame's pixels exactly
-    as redrawing the whole figure for it (the caption, the trail and the legend included)."""
-    fast = animate.render_frames(run, 2, 6.0, dpi=40)
-    whole = animate.render_frames(run, 2, 6.0, dpi=40, blit=False)
+    as redrawing the whole figure for it (the caption, the trail and the legend included), and
+    the stick figure's lines moved from frame to frame are those drawn anew.  The legend is in
+    the background where nothing that moves comes near it (its place, upper right: every frame
+    of this gait) and drawn in its turn where something does (moved to the lower centre, which
+    the runner crosses: some frames)."""
+    from matplotlib.axes import Axes
+    from matplotlib.transforms import Bbox
+
+    legend = Axes.legend
+    monkeypatch.setattr(Axes, "legend", lambda self, *a, **k: legend(self, *a, **{**k, "loc": loc}))
+    checks = []
+    overlaps = Bbox.overlaps
+    monkeypatch.setattr(Bbox, "overlaps", lambda self, other: checks.append(overlaps(self, other)) or checks[-1])
+    fast = animate.render_frames(run, 2, 6.0, dpi=60)
+    near = sum(checks)
+    whole = animate.render_frames(run, 2, 6.0, dpi=60, blit=False)
     assert len(fast) == len(whole) > 3
+    assert near == 0 if loc == "upper right" else 0 < near < len(fast)
     for a, b in zip(fast, whole):
         assert a.shape == b.shape and np.array_equal(a, b)
 

@@ -15,7 +15,7 @@ from ..fileio import atomic_file
 from . import style
 from .data import Run, stance_foot_of_step, state_at
 from .kinematics import StickModel
-from .snapshots import draw_figure, draw_ground
+from .snapshots import draw_ground, figure_lines
 
 
 def frame_times(run: Run, count: int, fps: float, speed: float = 1.0) -> np.ndarray:
@@ -80,33 +80,48 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
                                        label="centre of mass")],
                        loc="upper right", frameon=False, fontsize=8)
     # what changes from frame to frame is drawn over a background drawn once (blitting): the
-    # axes, ticks and labels were 80 % of the drawing, redrawn for every frame
-    moving = [trail, caption, legend]
-    for a in moving:
+    # axes, ticks and labels were 80 % of the drawing, redrawn for every frame.  The legend is
+    # in a second background, used where nothing that moves comes near it (its text was a
+    # quarter of a blitted frame's drawing), and drawn in its turn where something does
+    moving = [trail, caption]
+    for a in moving + [legend]:
         a.set_animated(True)
     fig.canvas.draw()
     fig.set_layout_engine("none")       # freeze the layout: same axes in every frame
     background = fig.canvas.copy_from_bbox(fig.bbox)
-    frames, drawn = [], []
+    legend.draw(fig.canvas.get_renderer())
+    with_legend = fig.canvas.copy_from_bbox(fig.bbox)
+    legend_box = legend.get_window_extent().padded(LEGEND_MARGIN_PT * fig.dpi / 72.0)
+    frames, drawn, kinds = [], [], None
     for i, (q, k, phase) in enumerate(states):
-        for a in drawn:
-            a.remove()
         foot = stance_foot_of_step(run, k) if run.is_pinned(phase) else None
-        drawn = draw_figure(ax, model, q, stance=foot, lw=3.0, zorder=4)
+        lines = figure_lines(model, q, stance=foot, lw=3.0, zorder=4)
+        if kinds == [kw for _, _, kw in lines]:          # the same links and markers: moved
+            for a, (xs, ys, _) in zip(drawn, lines):
+                a.set_data(xs, ys)
+        else:
+            for a in drawn:
+                a.remove()
+            drawn = [ax.plot(xs, ys, **kw)[0] for xs, ys, kw in lines]
+            kinds = [kw for _, _, kw in lines]
         trail.set_data(com[: i + 1, 0], com[: i + 1, 1])
         where = f"stance on {foot.replace('_', ' ')}" if foot else phase
         caption.set_text(f"t = {times[i]:5.3f} s   step {k + 1}/{count}   {where}")
         if blit:
-            fig.canvas.restore_region(background)
-            for a in sorted(moving + drawn, key=lambda a: a.get_zorder()):
+            near = any(a.get_window_extent().overlaps(legend_box) for a in moving + drawn)
+            fig.canvas.restore_region(background if near else with_legend)
+            for a in sorted(moving + drawn + ([legend] if near else []), key=lambda a: a.get_zorder()):
                 ax.draw_artist(a)
         else:
-            for a in moving:
+            for a in moving + [legend]:
                 a.set_animated(False)
             fig.canvas.draw()
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
     plt.close(fig)
     return frames
+
+
+LEGEND_MARGIN_PT = 3.5   # a link's half width (3 pt lines) and anti-aliased edge beyond its data extent
 
 
 GIF_COLOURS = 64        # one palette for every frame (gif_palette)

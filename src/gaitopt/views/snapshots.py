@@ -18,22 +18,33 @@ from .kinematics import StickModel
 FEET_MARKER = dict(marker="^", markersize=8, markeredgecolor="k", markeredgewidth=0.8, linestyle="none")
 
 
-def draw_figure(ax, model: StickModel, q, *, stance: str | None, dx: float = 0.0, alpha: float = 1.0,
-                lw: float = 2.2, zorder: int = 3) -> list:
-    """Draw one stick figure for ``q`` shifted by ``dx`` in x; returns the artists."""
-    artists = []
+def figure_lines(model: StickModel, q, *, stance: str | None, dx: float = 0.0, alpha: float = 1.0,
+                 lw: float = 2.2, zorder: int = 3) -> list[tuple[list, list, dict]]:
+    """The lines of one stick figure for ``q`` shifted by ``dx`` in x: (xs, ys, matplotlib
+    keywords) for each link, the base point and the stance foot's marker."""
+    lines = []
     for child, a, b in model.segments(q):
         if np.allclose(a, b):
             continue
         colour = style.TORSO_COLOUR if child == model.base else style.leg_colour(child)
-        artists += ax.plot([a[0] + dx, b[0] + dx], [a[1], b[1]], color=colour, lw=lw, alpha=alpha,
-                           solid_capstyle="round", zorder=zorder)
+        lines.append(([a[0] + dx, b[0] + dx], [a[1], b[1]],
+                      dict(color=colour, lw=lw, alpha=alpha, solid_capstyle="round", zorder=zorder)))
     p = model.points(q)
-    artists += ax.plot([p[model.base][0] + dx], [p[model.base][1]], "o", color=style.TORSO_COLOUR,
-                       markersize=3.5, alpha=alpha, zorder=zorder + 1)
+    lines.append(([p[model.base][0] + dx], [p[model.base][1]],
+                  dict(marker="o", linestyle="none", color=style.TORSO_COLOUR, markersize=3.5, alpha=alpha,
+                       zorder=zorder + 1)))
     if stance and stance in p:
-        artists += ax.plot([p[stance][0] + dx], [p[stance][1]], color=style.leg_colour(stance),
-                           alpha=alpha, zorder=zorder + 2, **FEET_MARKER)
+        lines.append(([p[stance][0] + dx], [p[stance][1]],
+                      dict(color=style.leg_colour(stance), alpha=alpha, zorder=zorder + 2, **FEET_MARKER)))
+    return lines
+
+
+def draw_figure(ax, model: StickModel, q, *, stance: str | None, dx: float = 0.0, alpha: float = 1.0,
+                lw: float = 2.2, zorder: int = 3) -> list:
+    """Draw one stick figure for ``q`` shifted by ``dx`` in x; returns the artists."""
+    artists = []
+    for xs, ys, kw in figure_lines(model, q, stance=stance, dx=dx, alpha=alpha, lw=lw, zorder=zorder):
+        artists += ax.plot(xs, ys, **kw)
     return artists
 
 
