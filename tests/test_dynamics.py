@@ -210,10 +210,34 @@ def test_the_on_disk_model_is_the_built_one(tmp_path, monkeypatch):
     D.planar_dynamics.cache_clear()
     assert "_kd" not in loaded.__dict__                 # ADAM not needed to load it
     _same_model(built, loaded)
-    assert set(loaded.link_points) == set(built.link_points)   # ADAM on demand, for drawing
-    q = STATES[0][0]
-    for name, f in built.link_points.items():
-        assert np.array_equal(_np(f(q)), _np(loaded.link_points[name](q)))
+    assert set(loaded.link_points) == set(built.link_points)   # the drawing frames too
+    for q, _ in STATES[:4]:
+        for name, f in built.link_points.items():
+            assert np.array_equal(_np(f(q)), _np(loaded.link_points[name](q)))
+    assert "_kd" not in loaded.__dict__                 # still without ADAM: the views draw from it
+
+
+def test_the_views_draw_from_the_model_the_solve_cached(solved_dir, default_solution, monkeypatch):
+    """A view of a solve's directory takes the robot model that solve built (the same object in
+    its process, from disk in another): no ADAM build, and the same points as a model built here."""
+    from gaitopt.models import dynamics as D
+    from gaitopt.problem.gait import GaitProblem
+    from gaitopt.views import data
+    from gaitopt.views.kinematics import StickModel
+
+    solver_model = GaitProblem(default_solution.config).dyn
+    monkeypatch.setattr(D.PlanarDynamics, "_build", lambda self: (_ for _ in ()).throw(AssertionError("built")))
+    run = data.load_run(solved_dir)
+    assert run.model.dyn is solver_model
+    monkeypatch.undo()
+    fresh = StickModel.__new__(StickModel)
+    fresh.urdf, fresh.joints, fresh.feet = run.urdf, tuple(run.joints), tuple(run.contacts)
+    fresh.dyn = PlanarDynamics(run.urdf, fresh.joints, fresh.feet)
+    fresh.base, fresh.edges, fresh.top = run.model.base, run.model.edges, run.model.top
+    fresh._fns = fresh.dyn.link_points
+    for q, _ in STATES[:4]:
+        a, b = run.model.points(q), fresh.points(q)
+        assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
 
 
 def test_a_damaged_model_file_is_rebuilt(tmp_path, monkeypatch):

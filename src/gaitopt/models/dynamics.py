@@ -137,16 +137,18 @@ class PlanarDynamics:
     PER_POINT = ("point_pos", "point_jac", "point_jdotv", "impact_map")
 
     def to_json(self) -> str:
-        """The model's casadi Functions, serialised (casadi's own format), with its numbers."""
+        """The model's casadi Functions, serialised (casadi's own format), with its numbers and
+        its links' drawing frames (``link_points``: the views draw from the cached model without
+        ADAM, 0.5 s less per view command)."""
         d = {"nq": self.nq, "n_joints": self.n_joints, "total_mass": self.total_mass,
              "B": self.B.tolist(), "functions": {k: getattr(self, k).serialize() for k in self.FUNCTIONS},
-             "per_point": {k: {p: f.serialize() for p, f in getattr(self, k).items()} for k in self.PER_POINT}}
+             "per_point": {k: {p: f.serialize() for p, f in getattr(self, k).items()} for k in self.PER_POINT},
+             "link_points": {name: f.serialize() for name, f in self.link_points.items()}}
         return json.dumps(d)
 
     @classmethod
     def from_json(cls, text: str, urdf: str, joints, points, gravity: float) -> "PlanarDynamics":
-        """The model :meth:`to_json` wrote, without ADAM (it is loaded only if ``link_points``
-        is asked for)."""
+        """The model :meth:`to_json` wrote, without ADAM."""
         d = json.loads(text)
         self = cls.__new__(cls)
         self.urdf, self.joints, self.points, self.gravity = urdf, tuple(joints), tuple(points), float(gravity)
@@ -156,6 +158,7 @@ class PlanarDynamics:
             setattr(self, k, cs.Function.deserialize(d["functions"][k]))
         for k in cls.PER_POINT:
             setattr(self, k, {p: cs.Function.deserialize(f) for p, f in d["per_point"][k].items()})
+        self.__dict__["link_points"] = {name: cs.Function.deserialize(f) for name, f in d["link_points"].items()}
         self._q_sym, self._v_sym = cs.SX.sym("q", self.nq), cs.SX.sym("v", self.nq)
         if set(self.point_pos) != set(self.points):
             raise ValueError("cached model has other points")

@@ -9,6 +9,7 @@ the base shifted forward by the step length.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -37,10 +38,19 @@ class Run:
         from .kinematics import StickModel
 
         try:
-            return StickModel(self.urdf, self.joints, self.contacts)
+            return StickModel(self.urdf, self.joints, self.contacts, self._gravity())
         except Exception as exc:  # noqa: BLE001 - any failure of a foreign URDF is bad input
             raise ConfigError("DIR", f"{str(self.directory / 'robot.urdf')!r} cannot be used as the robot "
                               f"of this solution ({type(exc).__name__}: {str(exc)[:120]})") from None
+
+    def _gravity(self) -> float:
+        """The solve's gravity (its cached model is then the one drawn from), else 9.81: the
+        drawing does not depend on it."""
+        cfg = self.solution.get("config")
+        robot = cfg.get("robot") if isinstance(cfg, dict) else None
+        g = robot.get("gravity") if isinstance(robot, dict) else None
+        ok = isinstance(g, (int, float)) and not isinstance(g, bool) and math.isfinite(g) and g > 0
+        return float(g) if ok else 9.81
 
     @property
     def joints(self) -> list[str]:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..models.dynamics import PlanarDynamics
+from ..models.dynamics import PlanarDynamics, planar_dynamics
 
 def _floats(text: str | None, n: int = 3) -> list[float]:
     return [float(x) for x in (text or " ".join(["0"] * n)).split()]
@@ -59,12 +59,14 @@ class StickModel:
     urdf: str
     joints: tuple[str, ...]
     feet: tuple[str, ...] = ()
+    gravity: float = 9.81       # the solve's (only to share its cached model: drawing needs none)
     dyn: PlanarDynamics = field(init=False, repr=False)
 
     def __post_init__(self):
         self.joints = tuple(self.joints)
         self.feet = tuple(self.feet)
-        self.dyn = PlanarDynamics(self.urdf, self.joints, points=self.feet)
+        # the model the solve built and cached on disk, if it is this one: 0.05 s, not ADAM's 0.5 s
+        self.dyn = planar_dynamics(self.urdf, self.joints, self.feet, self.gravity)
         self.base, self.edges = _tree(self.urdf)
         self.top = torso_top_offset(self.urdf, self.base)
         self._fns = self.dyn.link_points
