@@ -316,10 +316,9 @@ class _Rings:
         first = np.flatnonzero(np.r_[True, row[1:] != row[:-1]]) if row.size else np.zeros(0, int)
         if not first.size:
             return row[:0], np.zeros((0, len(c0)), bool), np.zeros((0, len(c0)), bool)
-        off = (pt < 0) | (pt == c0) | (pt == c1)
-        inside = (pt > c0) & (pt < c1)
-        return (row[first], np.logical_or.reduceat(inside & ~off, first, axis=0),
-                np.logical_or.reduceat(~inside & ~off, first, axis=0))
+        side = self.side(pt, c0, c1)                # (pairs × cuts), the one rule of :meth:`side`
+        return (row[first], np.logical_or.reduceat(side == 0, first, axis=0),
+                np.logical_or.reduceat(side == 1, first, axis=0))
 
     def score(self, c0, c1, r0, r1):
         """|n0 − n1| + 4 n_separator for cuts c0, c1 whose halves hold rows of weight r0, r1."""
