@@ -43,38 +43,45 @@ def point_times(ph: dict, t0: float, duration: float) -> np.ndarray:
 
 
 def _quad(y0, ym, y1, s):
-    """Quadratic through (0, y0), (1/2, ym), (1, y1) at s ∈ [0, 1]."""
-    return (y0[:, None] * (2 * s - 1) * (s - 1) + ym[:, None] * 4 * s * (1 - s)
-            + y1[:, None] * s * (2 * s - 1))
+    """Quadratic through (0, y0), (1/2, ym), (1, y1) at s ∈ [0, 1] (y's trailing axis against s's)."""
+    return (y0[..., None] * (2 * s - 1) * (s - 1) + ym[..., None] * 4 * s * (1 - s)
+            + y1[..., None] * s * (2 * s - 1))
 
 
 def _cubic(x0, d0, dm, d1, s, h):
-    """x0 + ∫₀^{sh} quad(d) dt."""
-    return x0[:, None] + h * (d0[:, None] * (s - 1.5 * s**2 + 2 / 3 * s**3)
-                              + dm[:, None] * (2 * s**2 - 4 / 3 * s**3)
-                              + d1[:, None] * (-0.5 * s**2 + 2 / 3 * s**3))
+    """x0 + ∫₀^{sh} quad(d) dt (h: one interval length per trailing entry of the x's)."""
+    h = np.asarray(h, float)[..., None]
+    return x0[..., None] + h * (d0[..., None] * (s - 1.5 * s**2 + 2 / 3 * s**3)
+                                + dm[..., None] * (2 * s**2 - 4 / 3 * s**3)
+                                + d1[..., None] * (-0.5 * s**2 + 2 / 3 * s**3))
 
 
 def sample_phase(ph: dict, t0: float, duration: float, per_interval: int) -> dict:
     """Samples at ``per_interval`` evenly spaced points per interval (of each
     interval's own length) plus the phase's final point.  ``ph`` holds arrays
-    on the 2N+1 collocation points (and optionally its ``mesh``)."""
+    on the 2N+1 collocation points (and optionally its ``mesh``).  Every interval at once:
+    each sample is the same arithmetic as one interval's alone."""
     tk = knot_times(ph, t0, duration)
-    N = len(tk) - 1
     s = np.arange(per_interval) / per_interval
-    cols = {k: [] for k in ("t", "q", "v", "a", "tau", "f")}
-    for k in range(N):
-        h = tk[k + 1] - tk[k]
-        i0, im, i1 = 2 * k, 2 * k + 1, 2 * k + 2
-        cols["t"].append(tk[k] + s * h)
-        cols["q"].append(_cubic(ph["q"][:, i0], ph["v"][:, i0], ph["v"][:, im], ph["v"][:, i1], s, h))
-        cols["v"].append(_cubic(ph["v"][:, i0], ph["a"][:, i0], ph["a"][:, im], ph["a"][:, i1], s, h))
-        for key in ("a", "tau", "f"):
-            cols[key].append(_quad(ph[key][:, i0], ph[key][:, im], ph[key][:, i1], s))
-    cols["t"].append(np.array([t0 + duration]))
+    h = np.diff(tk)
+
+    def flat(a):                      # (rows, N, per) -> (rows, N·per), interval by interval
+        return a.reshape(a.shape[0], -1)
+
+    def ends(key):                    # the knots, centres and next knots of every interval
+        y = np.asarray(ph[key], float)
+        return y[:, 0:-1:2], y[:, 1::2], y[:, 2::2]
+
+    q0, _, _ = ends("q")
+    v0, vm, v1 = ends("v")
+    a0, am, a1 = ends("a")
+    out = {"t": np.concatenate([(tk[:-1, None] + s * h[:, None]).ravel(), [t0 + duration]]),
+           "q": flat(_cubic(q0, v0, vm, v1, s, h)), "v": flat(_cubic(v0, a0, am, a1, s, h))}
+    for key in ("a", "tau", "f"):
+        out[key] = flat(_quad(*ends(key), s))
     for key in ("q", "v", "a", "tau", "f"):
-        cols[key].append(ph[key][:, -1:])
-    return {k: (np.concatenate(v) if k == "t" else np.hstack(v)) for k, v in cols.items()}
+        out[key] = np.hstack([out[key], np.asarray(ph[key], float)[:, -1:]])
+    return out
 
 
 def controls(ph: dict, t0: float, duration: float):
