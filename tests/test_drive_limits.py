@@ -192,3 +192,48 @@ def _simpson(mesh, y):
     """Σ over intervals of Δmesh_k (y_k + 4 y_m + y_{k+1})/6 (per interval)."""
     dm = np.diff(mesh)
     return dm * (y[0:-1:2] + 4 * y[1::2] + y[2::2]) / 6
+
+
+# ------------------------------------------------------------------ screening (api.py: _screened)
+
+def _screen_off(cfg: dict) -> dict:
+    return {**cfg, "solver": {**cfg["solver"], "screen_drive_limits": False}}
+
+
+def test_screen_checks_the_nlp_rows_themselves(limited):
+    """drive_limit_excess, which decides whether a screened solution stands, is the largest
+    |row| of the NLP's own drive rows at that solution (the rows' points, not a resampling)."""
+    pb = GaitProblem(limited.config)
+    tr = build(pb)
+    nlp = tr.nlp()
+    g = np.array(cs.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(
+        tr.pack(limited.raw, pb), tr.parameter_values(pb))).ravel()
+    rows = np.concatenate([np.arange(a, b) for name, a, b in tr.cons.groups if ".drive_" in name])
+    assert rows.size > 0
+    excess = actuation.drive_limit_excess(pb, limited.raw, pb.config.gait.step_period)
+    assert excess == pytest.approx(float(np.max(np.abs(g[rows]))), rel=1e-9)
+    assert 0.98 <= excess <= 1 + 1e-6
+
+
+def test_a_broken_screen_is_solved_with_the_rows(limited):
+    """30 V on the knees breaks the screened optimum (42 V): the rows are added and solved from
+    it, to the optimum a solve with the rows throughout reaches, and the counts add up."""
+    assert "a drive limit broken" in limited.message and limited.success
+    assert limited.iterations == sum(r["iterations"] + r["start_iterations"] for r in limited.starts)
+    whole = gaitopt.solve(_screen_off(_config({"voltage": KNEE_VOLTAGE})))
+    assert whole.success and "drive limit" not in whole.message
+    assert limited.costs["electrical"] == pytest.approx(whole.costs["electrical"], rel=1e-4)
+
+
+def test_an_inactive_screen_is_the_answer(free):
+    """A 60 V knee supply, never reached (42 V): the screened solution stands, says so, and is
+    a local optimum of the problem with the rows; the voltage verified within the supply.  A
+    solve with the rows throughout takes another path, here to an optimum 0.06 % cheaper
+    (160.99 W against 161.08 W): as close as two starts' optima."""
+    cfg = _config({"voltage": 60.0})
+    sol = gaitopt.solve(cfg)
+    assert sol.success and "drive limits checked on the solution: inactive" in sol.message
+    assert sol.objective == pytest.approx(free.objective, rel=1e-10)       # the NLP without the rows
+    assert 0.6 < sol.verification["max_voltage_ratio"] < 0.8
+    whole = gaitopt.solve(_screen_off(cfg))
+    assert whole.success and whole.costs["electrical"] == pytest.approx(sol.costs["electrical"], rel=2e-3)

@@ -3,6 +3,7 @@ costs' optima, each solved, the lowest converged objective kept, every start rec
 import dataclasses
 import json
 
+import numpy as np
 import pytest
 
 import gaitopt
@@ -188,3 +189,19 @@ def test_the_config_command_names_the_starts_an_unset_key_resolves_to(tmp_path, 
     printed = tmp_path / "printed.toml"
     printed.write_text(out)
     assert C.load(printed).solver.starts is None                 # a comment: it stays unset
+
+
+def test_a_start_is_solved_on_two_thirds_of_the_mesh():
+    """starts.START_SHARE: ⌈2/3 N⌉ intervals per phase, never under the 4 a phase needs nor over N."""
+    from gaitopt.problem.gait import GaitProblem
+    from gaitopt.starts import start_problem
+
+    pb = GaitProblem(C.from_dict({"solver": {"intervals_stance": 60, "intervals_flight": 5}}))
+    other = start_problem(pb, "torque-squared")
+    assert [ph.intervals for ph in other.phases] == [40, 4]
+    assert (other.config.solver.intervals_stance, other.config.solver.intervals_flight) == (40, 4)
+    assert other.config.cost.name == "torque-squared" and pb.config.cost.name == "electrical"
+    assert [ph.intervals for ph in pb.phases] == [60, 5]
+    # from a mesh of the problem's (a Solver's, refine.py's): its intervals
+    mesh = {"stance": np.linspace(0, 1, 31), "flight": np.linspace(0, 1, 13)}
+    assert [ph.intervals for ph in start_problem(pb, "torque-squared", mesh).phases] == [20, 8]

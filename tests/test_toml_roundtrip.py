@@ -193,7 +193,8 @@ def configs(draw):
         max_iter=draw(st.integers(1, C.MAX_ITER)), max_time=draw(_optional(_limited("max_time"))),
         tol=draw(_limited("tol")), linear_solver=draw(st.sampled_from(["mumps", "spral"])),
         hessian_shift=draw(st.sampled_from(["ipopt", "carry"])), kkt_split=draw(st.booleans()),
-        starts=starts, jit=draw(st.booleans()), verify_state_tol=draw(POSITIVE),
+        starts=starts, jit=draw(st.booleans()), screen_drive_limits=draw(st.booleans()),
+        verify_state_tol=draw(POSITIVE),
         verify_open_loop_tol=draw(POSITIVE), verify_window=draw(POSITIVE),
         verify_power_tol=draw(POSITIVE), verify_cost_gap_tol=draw(POSITIVE))))
 

@@ -18,7 +18,7 @@ from .results.solution import Solution, build_solution
 from .results.verify import prepare as prepare_verification
 from .solvers.ipopt import NlpSolver, Progress, after
 from .stop import Stopper
-from .starts import solve_from_starts
+from .starts import solve_from_starts, start_problem
 from .timing import stage
 
 
@@ -103,20 +103,83 @@ def solve_collocation(problem: GaitProblem, progress: Progress | None = None,
     if guess is None and mesh is None and problem.config.design.optimize:
         return _solve_design(problem, progress)
     if guess is None and mesh is None:
-        tr, nlp, _ = _built(problem)
-        p = tr.parameter_values(problem)
-
-        def built(cost):
-            other = problem.with_cost(cost)
-            other_tr, other_nlp, _ = _built(other)
-            return other, other_tr, _runner(other_nlp, other_tr, other_tr.parameter_values(other), progress)
-        res, starts = solve_from_starts(problem, tr, _runner(nlp, tr, p, progress), built)
+        screened = _screened(problem)
+        tr, res, p, starts = _from_scratch(screened or problem, progress)
+        if screened is not None and res.status not in ("interrupted", "time-limit"):
+            tr, res, p, starts = _drive_limits_checked(problem, tr, res, p, starts, progress)
         return _collocation_solution(problem, tr, res, p, starts)
     with stage("transcription"):
         tr = build(problem, guess, mesh)
     p = tr.parameter_values(problem)
     res = _runner(_nlp_solver(tr, problem.config.solver), tr, p, progress)(tr.layout.guess, 0)
     return _collocation_solution(problem, tr, res, p)
+
+
+def _from_scratch(problem: GaitProblem, progress: Progress | None):
+    """``problem`` solved from its config's starts on its cached NLP (:func:`_built`):
+    (transcription, NlpResult, parameter values, start records)."""
+    tr, nlp, _ = _built(problem)
+    p = tr.parameter_values(problem)
+
+    def built(cost):
+        other = start_problem(problem, cost)
+        other_tr, other_nlp, _ = _built(other)
+        return other, other_tr, _runner(other_nlp, other_tr, other_tr.parameter_values(other), progress)
+    res, starts = solve_from_starts(problem, tr, _runner(nlp, tr, p, progress), built)
+    return tr, res, p, starts
+
+
+# a screened solution keeps the drive limits where every ratio is within 1 + this (the rows'
+# bounds relaxed as IPOPT's bound_relax_factor and constraint tolerance relax any other row)
+SCREEN_TOL = 1e-6
+
+
+def _screened(problem: GaitProblem) -> GaitProblem | None:
+    """``problem`` without its drive limits' rows (``solver.screen_drive_limits``), or None where
+    it has none to leave out.  Why: the rows (three per interval and joint for a voltage) are a
+    third of the NLP's inequality rows and about 25 % of a default solve's time, and at most
+    gaits no drive is near its voltage or current (the default: 40 % of the supply)."""
+    from .transcription.actuation import drive_limit_list
+
+    if not problem.config.solver.screen_drive_limits or not drive_limit_list(problem):
+        return None
+    import copy
+
+    out = copy.copy(problem)
+    c = problem.config
+    out.config = dataclasses.replace(c, constraints=dataclasses.replace(c.constraints, drive_limits=False))
+    return out
+
+
+def _drive_limits_checked(problem: GaitProblem, tr, res, p, starts: tuple, progress: Progress | None):
+    """The screened solve's result ``res`` (on ``tr``; ``starts`` its start records) for
+    ``problem``, whose drive limits are checked at the rows' points
+    (transcription/actuation.py: drive_limit_excess): kept where every one holds; where one
+    breaks, the NLP with the rows solved from that solution (its iterations and time added to
+    the result and to the kept start's record).  A screened solve that did not converge is
+    returned as it is, its message saying the rows were left out: with them the NLP is only
+    tighter.  Returns (transcription, result, p, starts)."""
+    from .transcription.actuation import drive_limit_excess
+    from .transcription.warmstart import raw_on_mesh
+
+    raw = tr.unpack(res.x)
+    worst = drive_limit_excess(problem, raw, problem.config.gait.step_period)
+    if not res.success or worst <= 1.0 + SCREEN_TOL:
+        note = (f"drive limits checked on the solution: inactive (largest ratio {worst:.3g}); " if res.success
+                else f"solved without the drive limits' rows (solver.screen_drive_limits; largest ratio "
+                     f"{worst:.3g}); ")
+        return tr, dataclasses.replace(res, note=res.note + note), p, starts
+    full_tr, nlp, _ = _built(problem)
+    full_p = full_tr.parameter_values(problem)
+    x0 = full_tr.pack(raw_on_mesh(problem, raw, full_tr.mesh), problem)
+    full = _runner(nlp, full_tr, full_p, progress)(x0, res.iterations + len(starts) + sum(
+        r["start_iterations"] > 0 for r in starts))
+    note = (f"solved without the drive limits' rows first ({res.iterations} iterations; a drive limit broken, "
+            f"largest ratio {worst:.4g}), then with them from that solution: ")
+    starts = tuple(dict(r, iterations=r["iterations"] + full.iterations,
+                        solve_time_s=r["solve_time_s"] + full.solve_time, status=full.status) if r["kept"] else r
+                   for r in starts)
+    return full_tr, after(res, full, note), full_p, starts
 
 
 def _solve_design(problem: GaitProblem, progress: Progress | None) -> Solution:
@@ -144,7 +207,7 @@ def _solve_design(problem: GaitProblem, progress: Progress | None) -> Solution:
     run = _runner(nlp, tr, p, progress)
 
     def built(cost):
-        other = problem.with_cost(cost)
+        other = start_problem(problem, cost)
         other_tr, other_nlp, _ = _built(other)
         return other, other_tr, _runner(other_nlp, other_tr, other_tr.parameter_values(other), progress)
     res, starts = solve_from_starts(problem, tr, run, built, first_iteration=fixed.iterations + 1)
@@ -271,7 +334,8 @@ class Solver:
     guess that is any solution this Solver returned (while it is alive).  Any other guess
     ``Solution`` (another mesh: resampled onto this one) gives the primal values only.
     A solve from scratch starts as ``solver.starts`` says (starts.py: the built-in guess,
-    other costs' optima, solved with Solvers of their own on the same mesh, built on first use).
+    other costs' optima, solved with Solvers of their own on a coarser mesh, START_SHARE of
+    the intervals, built on first use).
     A warm start that fails, or has not converged within ``WARM_BUDGET`` iterations (or
     their time), is solved again from scratch; the Solution's message says so,
     and its iterations and solve time count both attempts."""
@@ -304,12 +368,13 @@ class Solver:
         self._others: dict[str, Solver] = {}    # cost → the Solver of the optimum that starts a solve
 
     def _other(self, cost: str) -> "Solver":
-        """The Solver of this one's problem with ``cost`` minimised, on the same mesh (built
-        on first use; a start of a solve from scratch: starts.py)."""
+        """The Solver of this one's problem with ``cost`` minimised, on the coarser uniform mesh
+        of a start from this one's mesh (built on first use; a start of a solve from scratch:
+        starts.py)."""
         if cost not in self._others:
             other = Solver.__new__(Solver)
             other._base_dir, other._variants = self._base_dir, {}
-            other._setup(self.problem.with_cost(cost), self.mesh)
+            other._setup(start_problem(self.problem, cost, self.mesh), None)
             self._others[cost] = other
         return self._others[cost]
 

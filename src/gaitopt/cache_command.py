@@ -60,17 +60,20 @@ def build(config=None, *, log: Callable[[str], None] | None = None) -> tuple[lis
 
 
 def _with_starts(problem) -> list:
-    """``problem`` and, in turn, the problems of the costs whose optima start it (starts.py)."""
-    from .starts import GUESS, starts_of
+    """``problem`` and, in turn, the problems of the costs whose optima start it (starts.py),
+    each also without its drive limits' rows where a solve screens them (api.py: _screened)."""
+    from .api import _screened
+    from .starts import GUESS, start_problem, starts_of
 
-    found = {problem.config.cost.name: problem}
-    todo = [problem]
+    top = _screened(problem) or problem
+    found = {problem.config.cost.name: top}
+    todo = [top]
     while todo:
         for start in starts_of(todo.pop(0).config):
             if start != GUESS and start not in found:
-                found[start] = problem.with_cost(start)
+                found[start] = start_problem(top, start)
                 todo.append(found[start])
-    return list(found.values())
+    return list(found.values()) + ([problem] if top is not problem else [])
 
 
 def clear() -> tuple[Path, int]:

@@ -323,6 +323,7 @@ class Constraints:
     Drives.  ``drive_limits``: each joint's drive (:class:`Drive`) keeps its terminal voltage
     within ±``voltage`` and its current within ±``peak_current``, where those are set
     (transcription/actuation.py states where the rows sit and what holds between points).
+    A solve from scratch leaves these rows out of the NLP at first (``solver.screen_drive_limits``).
 
     The adjoint-cg method enforces none of them and refuses them when on."""
 
@@ -370,7 +371,10 @@ class Solver:
     several threads at once.  ``starts`` (collocation): where a
     solve from scratch starts, each solved and the cheapest converged kept: "guess" (the built-in
     guess) or a cost's name (that cost's optimum at the same gait); unset: the cost's own
-    (costs.py: CostSpec.starts; starts.py)."""
+    (costs.py: CostSpec.starts; starts.py).  ``screen_drive_limits`` (on by default): a
+    collocation solve from scratch is made without the drive limits' rows first; if its solution
+    keeps every one of them (checked at the rows' own points) it is the answer, the limits inactive
+    there and their multipliers zero, else the NLP with the rows is solved from it."""
 
     name: Literal[METHOD_NAMES] = "collocation"       # the names of methods.py's METHODS
     intervals_stance: int | None = None   # intervals of the stance phase; unset: the method's default
@@ -389,6 +393,10 @@ class Solver:
     # where a solve from scratch starts (starts.py): "guess" or cost names; unset: the cost's default
     starts: list[str] | None = None
     jit: bool = True                   # compile the NLP's derivative functions (C, cached on disk; collocation)
+    # a collocation solve from scratch leaves the drive limits' rows (constraints.drive_limits) out,
+    # checks them on the solution at the same points, and solves again with them only if one breaks
+    # (api.py: _screened); false: the rows are in the NLP throughout
+    screen_drive_limits: bool = True
     verify_state_tol: float = 1e-3     # m / rad: per-interval re-integration defect (20x for rad/s)
     # m / rad: re-integration over windows of verify_window s, each from the solution's state at
     # its start (multiple shooting; 20x for rad/s).  Until 0.2 it bounded the whole-phase open-loop

@@ -2,8 +2,9 @@
 costs.py, ``CostSpec.starts``), and which of its starts is kept.
 
 A start is the built-in guess (``"guess"``: transcription/guess.py) or the optimum of another
-cost at the same robot, gait, limits and mesh (a cost's name): that problem is solved first,
-from its own default starts, and its primal values start this one (the cost slacks restarted
+cost at the same robot, gait and limits (a cost's name) on a coarser uniform mesh
+(:data:`START_SHARE` of the intervals): that problem is solved first, from its own default
+starts, and its primal values, interpolated onto this problem's mesh, start this one (the cost slacks restarted
 above this cost's positive parts).  Every start is solved to the end; the kept one is the
 lowest objective among those that converged (the first start if none did), and the Solution
 lists them all (``Solution.starts``).  Its iterations and solve time count every solve made.
@@ -23,6 +24,28 @@ from .results.solution import mean_costs
 from .solvers.ipopt import NlpResult
 
 GUESS = "guess"
+# a start that is another cost's optimum is solved on a uniform mesh of this share of the
+# problem's intervals per phase (rounded up), then interpolated onto the problem's mesh: the
+# default problem's start takes 33 iterations on 40 + 8 intervals instead of 37 on 60 + 12, each
+# about half the cost, to the same optimum (169.819 W; 2 m/s, positive work, the slow gait and a
+# 30 kg torso too), where 30 + 6 intervals cost the main solve 66 iterations instead of 46
+START_SHARE = 2 / 3
+
+
+def start_problem(problem, cost: str, mesh: dict | None = None):
+    """``problem`` with ``cost`` minimised on the coarser uniform mesh a start is solved on:
+    START_SHARE of the intervals of ``mesh`` (phase name → knot positions; unset: the config's)
+    in the stance and in the flight phase."""
+    import math
+
+    def coarser(n: int) -> int:      # at least 4 intervals, the least a phase may have (config.py)
+        return min(n, max(4, math.ceil(START_SHARE * n)))
+
+    s = problem.config.solver
+    n = [s.intervals_stance, s.intervals_flight]
+    for ph in reversed(problem.phases) if mesh else ():
+        n[0 if ph.contact else 1] = len(mesh[ph.name]) - 1
+    return problem.with_cost(cost, (coarser(n[0]), coarser(n[1])))
 # a start that ended so (a signal, the wall-clock limit) ends the solve: no further start is made
 _FINAL = ("interrupted", "time-limit")
 

@@ -72,16 +72,22 @@ class GaitProblem:
         other.config = dataclasses.replace(self.config, gait=gait)     # validated by Config
         return other
 
-    def with_cost(self, name: str) -> "GaitProblem":
+    def with_cost(self, name: str, intervals: tuple[int, int] | None = None) -> "GaitProblem":
         """The same robot, gait, limits and mesh with cost ``name`` minimised, from the
-        cost's own default starts (the dynamics are shared, not rebuilt)."""
+        cost's own default starts (the dynamics are shared, not rebuilt).  ``intervals``:
+        (stance, flight) intervals per phase instead of the config's."""
         import copy
         import dataclasses
 
         c = self.config
         other = copy.copy(self)
-        other.config = dataclasses.replace(c, cost=dataclasses.replace(c.cost, name=name),
-                                           solver=dataclasses.replace(c.solver, starts=None))
+        solver = dataclasses.replace(c.solver, starts=None)
+        if intervals is not None:
+            solver = dataclasses.replace(solver, intervals_stance=int(intervals[0]),
+                                         intervals_flight=int(intervals[1]))
+            other.schedule = schedule(c.gait.kind, (self.stance_foot, self.swing_foot), tuple(intervals))
+            other.phases = other.schedule.phases
+        other.config = dataclasses.replace(c, cost=dataclasses.replace(c.cost, name=name), solver=solver)
         return other
 
     # ----------------------------------------------------------- geometry

@@ -152,26 +152,53 @@ def drive_rows(problem, cons, ip: int, blocks, hrow, gear=None) -> None:
     ratio stays within 1 + :func:`coulomb_allowance` (2 R c/(k_t G V) for the voltage), and
     within 1/400 of that allowance on an interval whose ω control points all lie beyond 3 ω_c
     on one side (tanh saturated there)."""
+    for i, kind, ratio in _drive_ratios(problem, ip, blocks, hrow, gear):
+        cons.add(f"{problem.phases[ip].name}.drive_{kind}", ratio, -1.0, 1.0)
+
+
+def _hcat(*parts):
+    if any(isinstance(x, (cs.SX, cs.MX)) for x in parts):
+        return cs.horzcat(*parts)
+    return np.hstack([np.asarray(x, float).reshape(1, -1) for x in parts])
+
+
+def _drive_ratios(problem, ip: int, blocks, hrow, gear=None):
+    """(joint, kind, row of :func:`drive_ratio` at the points of :func:`drive_rows`) for each
+    drive limit of phase ``ip``: casadi rows in the NLP, numbers from a solution's arrays."""
     limits = drive_limit_list(problem)
     if not limits:
         return
     _, V, A, U, _ = blocks
     P = U.shape[1]
     nb = problem.nb
-    name = problem.phases[ip].name
     first = 2 if ip > 0 and continuity_required(problem) else 0
     drives = problem.joint_drives
     for i, kind in limits:
         d = drives[i]
-        u, w, acc = U[i, :], V[nb + i, :], A[nb + i, :]
+        u, w, acc = U[i:i + 1, :], V[nb + i:nb + i + 1, :], A[nb + i:nb + i + 1, :]
         tau, om = u[:, first:P:2], w[:, first:P:2]                       # the knots
         if kind == "voltage" or d.viscous_friction:
             u0, u1, w0, w1 = u[:, 0:P - 1:2], u[:, 2:P:2], w[:, 0:P - 1:2], w[:, 2:P:2]
             a0, a1 = acc[:, 0:P - 1:2], acc[:, 2:P:2]
             taus, oms = bezier_points(u0, u1, w0, w1, a0, a1, hrow)
-            tau, om = cs.horzcat(tau, *taus[1:3]), cs.horzcat(om, *oms[1:3])
-        cons.add(f"{name}.drive_{kind}", drive_ratio(d, kind, tau, om, None if gear is None else gear[i]),
-                 -1.0, 1.0)
+            tau, om = _hcat(tau, *taus[1:3]), _hcat(om, *oms[1:3])
+        yield i, kind, drive_ratio(d, kind, tau, om, None if gear is None else gear[i])
+
+
+def drive_limit_excess(problem, raw: dict, step_period: float) -> float:
+    """The largest |:func:`drive_ratio`| of ``raw`` (a solution's arrays: transcription.unpack)
+    at the points where :func:`drive_rows` bounds it, over every phase and drive limit of
+    ``problem`` (0 where it has none): at most 1 where the rows hold.  With the drives' fixed
+    gear ratios (not for design variables)."""
+    worst = 0.0
+    alpha = raw["alpha"]
+    for ip, ph in enumerate(problem.phases):
+        d = raw[ph.name]
+        blocks = (d["q"], np.asarray(d["v"], float), np.asarray(d["a"], float), np.asarray(d["tau"], float), None)
+        hrow = (float(ph.fraction(alpha)) * step_period * np.diff(np.asarray(d["mesh"], float)))[None, :]
+        for _, _, ratio in _drive_ratios(problem, ip, blocks, hrow):
+            worst = max(worst, float(np.max(np.abs(ratio))))
+    return worst
 
 
 def continuity_required(problem) -> bool:
