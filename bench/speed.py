@@ -25,8 +25,10 @@ solved once untimed first, so the timed runs are IPOPT and the verification; the
 per process), `gaitopt.Solver` solving a second speed from the first speed's solution (primal and
 dual values), and `gaitopt solve` as a user runs it, in a new process (imports, model, NLP set-up,
 IPOPT, verification, writing the result; solver.jit's compiled library cached by an untimed run).
-One row solves the default problem with `solver.kkt_split` switched from its default, for
-comparison (run last: the split patches IPOPT's linear solver for the rest of the process).
+Two rows show what the drive models cost in solve time: the default robot with ideal drives,
+and the default with the drive limits' rows in the NLP throughout (not screened). One row solves
+the default problem with `solver.kkt_split` switched from its default, for comparison (run last:
+the split patches IPOPT's linear solver for the rest of the process).
 """.strip()
 QUICK = "the positive-work problem left out"
 
@@ -52,6 +54,12 @@ def run(repeats: int = 3, quick: bool = False) -> str:
              "paper preset (net-work cost)": C.preset("paper"),
              "electrical cost, 2 m/s (S 0.8 m, T 0.4 s)": R(base, gait=R(base.gait, step_length=0.8,
                                                                           step_period=0.4))}
+    r = base.robot
+    ideal = {name: C.Drive() for name in r.drives}
+    cases["default with ideal drives (no rotor inertia, slew, voltage or current limit; no losses)"] = R(
+        base, robot=R(r, drives=ideal))
+    cases["default with `solver.screen_drive_limits = false` (the drive limits' rows throughout)"] = R(
+        base, solver=R(base.solver, screen_drive_limits=False))
     if quick:
         cases.pop("positive-work cost, 1 m/s")
     rows = []
