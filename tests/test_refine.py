@@ -92,6 +92,23 @@ def test_the_band_is_three_times_the_larger_of_the_last_two_changes_off_systemat
     assert uncertainty([1.0], [10], 0.5)["uncertainty"] == np.inf                        # one mesh
 
 
+def test_without_an_observed_order_the_band_is_at_least_the_stop_tests_tolerance():
+    # the default gait's knee peak torque (36, 45, 57, 114 intervals): 3 x the last changes is
+    # +-1.14 N m, and a uniform 184 + 44 mesh gives 114.63; 3 % of the figure holds it
+    vals, n = [117.40, 115.97, 115.59, 115.90], [36, 45, 57, 114]
+    assert uncertainty(vals, n, 1.0)["uncertainty"] == pytest.approx(3 * 0.38)
+    u = uncertainty(vals, n, 1.0, rtol=0.03)
+    assert u["uncertainty"] == pytest.approx(0.03 * 115.90) and "tolerance (3%)" in u["method"]
+    assert abs(114.63 - 115.90) <= u["uncertainty"]
+    # a larger change still sets it; the floor still applies
+    assert uncertainty([100.0, 110.0], [10, 20], 1.0, rtol=0.03)["uncertainty"] == pytest.approx(30.0)
+    assert uncertainty([1.0, 1.0], [10, 20], 0.5, rtol=0.03)["uncertainty"] == 0.5
+    # a demonstrated order (three halvings) is not floored: its GCI stands
+    phi = [10 + 40 / k for k in (50, 100, 200)]
+    gci = uncertainty(phi, [50, 100, 200], 0.0, systematic=True, rtol=0.03)
+    assert gci["order"] == pytest.approx(1.0) and gci["uncertainty"] < 0.03 * phi[-1]
+
+
 def test_three_halvings_give_roaches_gci_at_the_observed_order_at_most_second():
     n = [50, 100, 200]
     for p, credited in ((1.0, 1.0), (2.0, 2.0), (3.0, 2.0)):
@@ -142,10 +159,7 @@ def test_a_peak_torque_at_its_limit_is_found_at_its_bound():
 
 def _rate_limited():
     """The issue's problem: the built-in robot as it was then (ideal drives, hip and knee torque
-    limits 150 and 250 N m) with constraints.max_torque_rate 3000 N m/s.  (On today's default,
-    whose drives have that slew, rotor inertia and ratings, the knee's peak torque went 117.40,
-    115.98, 115.59 and 115.90 N m on 36, 45, 57 and 114 intervals: 115.90 +- 1.14 N m, while a
-    uniform 184 + 44 mesh says 114.67 and 368 + 88 says 116.82.)"""
+    limits 150 and 250 N m) with constraints.max_torque_rate 3000 N m/s."""
     base = C.preset("default")
     r = base.robot
     robot = R(r, drives={"hip": C.Drive(), "knee": C.Drive()}, hip=R(r.hip, torque_limit=150.0),
@@ -154,11 +168,13 @@ def _rate_limited():
 
 
 @pytest.mark.slow
-def test_every_band_contains_the_figure_of_a_twice_finer_uniform_mesh():
-    # the issue: the error-driven meshes said hip peak torque 142.2 +- 3.5 N m, a uniform 240 + 48
-    # mesh says 148.0.  Measured now: converged on 36, 45, 57 and 114 (halved) intervals, hip
-    # 144.0 +- 5.3 N m; uniform 180 + 48: 148.5 (240 + 48: 148.0)
-    cfg = _rate_limited()
+@pytest.mark.parametrize("case", ["rate-limited", "default"])
+def test_every_band_contains_the_figure_of_a_twice_finer_uniform_mesh(case):
+    # rate-limited, the issue's: the error-driven meshes said hip peak torque 142.2 +- 3.5 N m, a
+    # uniform 240 + 48 mesh says 148.0.  Measured now: converged on 36, 45, 57 and 114 (halved)
+    # intervals, hip 144.0 +- 5.3 N m; uniform 180 + 48: 148.5 (240 + 48: 148.0).  default: the
+    # knee's peak torque 115.90 N m on 114 intervals, 114.63 on 184 + 44 (refine.py)
+    cfg = _rate_limited() if case == "rate-limited" else C.preset("default")
     a = solve_adaptive(cfg)
     assert a.converged, a.message
     assert a.rounds[-1]["refinement"] == "halved"

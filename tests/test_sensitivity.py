@@ -129,6 +129,30 @@ def test_every_limit_enters_the_nlp_where_its_derivative_says(sources):
         assert lim.d_f == pytest.approx((f1 - f0) / step, rel=1e-5, abs=1e-9), lim.limit
 
 
+def test_the_gear_ratios_bounds_are_limits_where_the_ratio_is_a_design_variable():
+    """design.optimize = gear_ratio: each drive's gear_ratio_min and gear_ratio_max (set, or the
+    G/4 and 4 G they default to) bound the design variable, as the parts say."""
+    cfg = C.with_settings(_every_limit_on("type, drive"), {"design": {"optimize": ["gear_ratio"]},
+                                                           "robot": {"drives": {"knee": {"gear_ratio_max": 120.0}}}})
+    problem = GaitProblem(cfg)
+    tr = build(problem)
+    p = tr.parameter_values(problem)
+    found = {lim.limit: lim for lim in limits(problem, tr, tr.layout.guess, p)}
+    gear = {k: v for k, v in found.items() if ".gear_ratio_" in k}
+    assert set(gear) == {f"robot.drives.{d}.gear_ratio_{m}" for d in ("hip", "knee") for m in ("min", "max")}
+    assert gear["robot.drives.knee.gear_ratio_max"].value == 120.0
+    assert gear["robot.drives.hip.gear_ratio_max"].value == pytest.approx(200.0)          # 4 x 50
+    for lim in gear.values():
+        step = 1e-3 * lim.value
+        moved = GaitProblem(C.with_settings(cfg, _nested(lim.limit, lim.value + step)))
+        other = build(moved)
+        got = _dense(tr, lim)
+        for key in ("lbx", "ubx"):
+            want = _difference(getattr(tr.layout, key[:2]), getattr(other.layout, key[:2]), step)
+            np.testing.assert_allclose(got[key], want, rtol=1e-6, atol=1e-9, err_msg=f"{lim.limit}: {key}")
+        assert np.count_nonzero(got["lbx"]) + np.count_nonzero(got["ubx"]) == 1
+
+
 # ------------------------------------------------------------------ multipliers against re-solves
 
 # The default problem on a coarse mesh.  Its built-in drives' torque-rate limits (3000 N m/s)

@@ -54,7 +54,14 @@ really stopped.
   two of them agreeing says little (above); a three-mesh order through them
   (p = 1.5) gave the hip's peak torque 144.0 ± 1.2 N m, against 148.5 on a
   uniform 180 + 48 mesh.  A figure at its bound on one of the three meshes has no order
-  either (Fs = 3).  Never less than the figure's resolution (``FLOORS``:
+  either (Fs = 3).  A band without an observed order is never less than the stop test's
+  ``rtol`` × |figure|: two meshes that agree to rtol establish no more, and peak figures wander
+  by about 1 % between finer meshes without converging.  Measured on the default gait (drives
+  with a 3000 N m/s slew): refined on 36, 45, 57 and 114 intervals, the knee's peak torque went
+  117.40, 115.97, 115.59, 115.90 N m (3 × the last changes: ± 1.14), and uniform meshes of
+  120 + 24, 184 + 44 and 240 + 48 intervals gave 115.80, 114.63 and 115.06 N m; the hip's
+  138.75 (± 1.38) against 140.53 at 240 + 48, the peak normal force 1259.7 (± 8.9) against
+  1242.1 at 184 + 44.  Never less than the figure's resolution (``FLOORS``:
   1 N m, 0.1 rad/s, 5 W of peak power, 1 N, 0.01 N s, 0.5 W of cost).  The
   reported figure and the written solution are the last (finest) mesh's.
 - **Figures at their bound.** A peak torque at the joint's torque limit (or at
@@ -244,13 +251,14 @@ def observed_order(e21: float, e32: float, r21: float, r32: float) -> float:
 
 
 def uncertainty(values: list[float], intervals: list[int], floor: float, pinned: list[bool] | None = None,
-                systematic: bool = False) -> dict:
+                systematic: bool = False, rtol: float = 0.0) -> dict:
     """The band of the last of ``values`` (one per mesh, coarsest first; ``intervals`` their
     total intervals).  When the last three meshes are ``systematic`` (each the previous one with
     every interval halved) and none of the three figures is ``pinned`` (at its bound): the
     three-mesh GCI, Fs 1.25 at the observed order, if the changes are monotone at an order of at
     least ORDER_MIN (credited up to ORDER_MAX).  Otherwise Fs 3 × the largest of the last two
-    changes.  Never less than ``floor``."""
+    changes, and at least ``rtol`` × |figure| (the tolerance the meshes were found to agree to:
+    without an observed order that is all they establish).  Never less than ``floor``."""
     pinned = pinned or [False] * len(values)
     if len(values) < 2:
         return {"uncertainty": math.inf, "method": "one mesh", "order": None}
@@ -263,7 +271,11 @@ def uncertainty(values: list[float], intervals: list[int], floor: float, pinned:
             band = FS_THREE * abs(e21) / (r21 ** min(p, ORDER_MAX) - 1)
             return {"uncertainty": max(band, floor), "method": f"GCI of three halvings, order {min(p, 99):.2g}",
                     "order": min(p, 99.0)}
-    return {"uncertainty": max(FS_TWO * max(changes), floor),
+    band = FS_TWO * max(changes)
+    if rtol * abs(values[-1]) > max(band, floor):
+        return {"uncertainty": rtol * abs(values[-1]), "method": f"the stop test's tolerance ({rtol:.0%})",
+                "order": None}
+    return {"uncertainty": max(band, floor),
             "method": f"3 x the largest of the last {len(changes)} change{'s' if len(changes) > 1 else ''}",
             "order": None}
 
@@ -297,9 +309,9 @@ def _relative(v: float, old: float, kind: str) -> float:
     return d / max(abs(v), FLOORS[kind]) if d > FLOORS[kind] * 1e-3 else 0.0
 
 
-def _estimate(history: list) -> dict:
+def _estimate(history: list, rtol: float = 0.0) -> dict:
     """Every figure of the last mesh with its band: ``history`` per mesh (intervals, how it was
-    refined, figures, at_bound)."""
+    refined, figures, at_bound); ``rtol`` the stop test's (:func:`uncertainty`)."""
     _, _, figs, bound = history[-1]
     systematic = len(history) >= 3 and all(h[1] == "halved" for h in history[-2:])
     out = {}
@@ -311,7 +323,7 @@ def _estimate(history: list) -> dict:
                       "at_bound": bound[k], "method": "at its bound", "order": None}
             continue
         est = uncertainty([p[1] for p in past], [p[0] for p in past], FLOORS[kind], [p[2] for p in past],
-                          systematic=systematic and len(past) == len(history))
+                          systematic=systematic and len(past) == len(history), rtol=rtol)
         out[k] = {"value": v, "uncertainty": est["uncertainty"], "relative": rel, "unit": unit,
                   "at_bound": None, "method": est["method"], "order": est["order"]}
     return out
@@ -394,7 +406,7 @@ def solve_adaptive(config=None, *, start: tuple[int, int] | None = None, rtol: f
                 " (the figures had settled; the halving check did not run)" if settled else "")
             break
         mesh, how = new, nxt
-    changes = _estimate(history) if history else {}
+    changes = _estimate(history, rtol) if history else {}
     result = Adaptive(sol, tuple(rounds), MappingProxyType(changes), converged, rtol, message, tuple(meshes))
     if sol is not None:
         from .results.solution import _freeze

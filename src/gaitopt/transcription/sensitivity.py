@@ -25,7 +25,8 @@ URDF robot): per actuator type ``torque_limit``, ``speed_limit``, ``lower``, ``u
 where its ``constraints`` switch is on) and the torque-rate limit (the type's, its drive's or
 ``constraints.max_torque_rate``, where it is set); ``gait.alpha_min``, ``gait.alpha_max`` (a
 free support ratio); ``constraints.pitch_min``, ``pitch_max``, ``touchdown_forward_speed``,
-``touchdown_down_speed``, ``max_normal_force_rate`` (where their rows are on); and the NLP
+``touchdown_down_speed``, ``max_normal_force_rate`` (where their rows are on); each drive's
+``gear_ratio_min`` and ``gear_ratio_max`` where the gear ratio is a design variable; and the NLP
 parameters ``constraints.mu`` and ``swing_height`` (their ∂f/∂p and ∂g/∂p by a central
 difference of f and g: both enter linearly).  Where each one is in the NLP is read from the
 layout's block names and the constraint groups' names (``collocation.build``,
@@ -39,9 +40,10 @@ from dataclasses import dataclass, field
 import casadi as cs
 import numpy as np
 
-from ..config import LIMITS
+from ..config import LIMITS, drive_ratio_bounds
 from . import actuation
 from .collocation import point_fractions
+from .design import GEAR
 
 # the units of the limits that config.LIMITS does not name
 UNITS = {"lower": "rad", "upper": "rad", "alpha_min": "", "alpha_max": "", "pitch_min": "rad",
@@ -179,6 +181,20 @@ def limits(problem, tr, x, p) -> list[Limit]:
         g = problem.config.gait
         add("gait.alpha_min", "alpha_min", g.alpha_min, [_bound_part(lay, "alpha", 0, 1.0, 0.0)])
         add("gait.alpha_max", "alpha_max", g.alpha_max, [_bound_part(lay, "alpha", 0, 0.0, 1.0)])
+
+    # the gear ratios' bounds, where they are design variables (design.optimize: gear_ratio)
+    des = getattr(tr, "design", None)
+    if des is not None and GEAR in lay.blocks:
+        lo, hi = des.bounds[GEAR]
+        drives, acts = problem.robot.drive_table, problem.robot.actuator_table
+        for r, grp in enumerate(des.gear_types):
+            for k, key, value, lower, upper in ((0, "gear_ratio_min", lo[r], 1.0, 0.0),
+                                                (1, "gear_ratio_max", hi[r], 0.0, 1.0)):
+                # the type whose drive sets the group's bound (the tightest of the group's)
+                t = next(t for t in grp if drive_ratio_bounds(drives[t])[k] == value)
+                if acts[t].drive is not None:
+                    add(f"robot.drives.{acts[t].drive}.{key}", key, float(value),
+                        [_bound_part(lay, GEAR, r, lower, upper)])
 
     # rows with the limit as a bound
     for path, key, group, lower, upper in (
