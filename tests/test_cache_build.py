@@ -161,7 +161,7 @@ def test_a_process_leaves_no_process_behind(cache, then):
     time.sleep(2.0)                               # a build begun at exit would be under way by now
     assert all(os.path.exists(p) == (then == "build") for p in optimised)
     assert sorted(p.name for p in cache.iterdir()) == held
-    assert not [p for p in cache.iterdir() if not p.name.endswith(".so")]   # no lock or temporary folder
+    assert not [p for p in cache.iterdir() if not p.name.endswith((".so", ".so.sha256"))]  # no temporary folder
 
 
 def test_the_cache_command_line(cache, capsys):

@@ -220,7 +220,11 @@ def test_a_damaged_library_in_the_cache_is_compiled_again(tmp_path, monkeypatch)
     (lib,) = (tmp_path / "jit").glob("*.so")
     lib.unlink()                                # a new file, not the mapped one rewritten
     lib.write_bytes(b"not a library")
-    _compiled_quietly(f)
+    from gaitopt.diskcache import CacheRepaired
+    with pytest.warns(CacheRepaired, match="was damaged"):   # found by its seal, never loaded
+        (g,) = jit.compiled([f], "gaitopt_test")
+    assert g.class_name() == "External"
+    assert np.allclose(np.array(g([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-14)
     assert lib.read_bytes()[:4] == b"\x7fELF"
 
 

@@ -114,7 +114,9 @@ def test_a_damaged_entry_is_derived_again_and_rewritten(tmp_path, monkeypatch):
             else:                                     # ... beside its own Hessian
                 d["hr"], d["hc"] = d["hr"][:-1], d["hc"][:-1]
             p.write_text(json.dumps(d))
-    again, loaded = spy.build(_cfg())
+    from gaitopt.diskcache import CacheRepaired
+    with pytest.warns(CacheRepaired, match="was damaged"):     # each found by its checksum
+        again, loaded = spy.build(_cfg())
     assert spy.derived > 0
     assert [m[0] for m in loaded] == [m[0] for m in made]
     for p in entries:                                 # rewritten whole

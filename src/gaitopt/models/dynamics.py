@@ -344,7 +344,7 @@ def planar_dynamics(urdf: str, joints: tuple[str, ...], points: tuple[str, ...],
 def _shared_dynamics(urdf: str, joints: tuple[str, ...], points: tuple[str, ...], gravity: float,
                      armature: tuple[float, ...], springs: tuple = ()) -> PlanarDynamics:
     path = _cache_path(urdf, joints, points, gravity)
-    if path.exists():
+    if diskcache.intact(path):
         try:
             dyn = PlanarDynamics.from_json(path.read_text(), urdf, joints, points, gravity, armature, springs)
             os.utime(path)
@@ -353,10 +353,7 @@ def _shared_dynamics(urdf: str, joints: tuple[str, ...], points: tuple[str, ...]
             pass                                   # rebuilt (and rewritten) below
     dyn = PlanarDynamics(urdf, joints, points, gravity, armature, springs)
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(dyn.to_json())
-        os.replace(tmp, path)                      # atomic: a concurrent run reads all or nothing
+        diskcache.write(path, dyn.to_json().encode())   # atomic and sealed: a concurrent run reads all or nothing
         diskcache.prune(path.parent, "planar_*.json")
     except OSError:
         pass                                       # a read-only cache costs speed, not results

@@ -41,7 +41,6 @@ import hashlib
 import os
 import shutil
 import subprocess
-import tempfile
 import threading
 from pathlib import Path
 
@@ -138,22 +137,25 @@ def _shim(mumps: Path) -> Path | None:
     key = hashlib.sha256(f"{blas}\0{mumps}\0{cs.__version__}".encode()).hexdigest()[:20]
     where = diskcache.folder("kkt")
     lib = where / f"mumps_blas_{key}.so"
-    if lib.exists():
+    if diskcache.intact(lib):
         return lib
+    tmp = None
     try:
-        where.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=where) as tmp:
-            src, out = Path(tmp) / "shim.c", Path(tmp) / lib.name
-            src.write_text("int gaitopt_mumps_blas_shim;\n")
-            job = subprocess.run([gcc, "-shared", "-fPIC", str(src), "-o", str(out), "-Wl,--no-as-needed",
-                                  str(blas), str(mumps), f"-Wl,-rpath,{blas.parent}:{mumps.parent}"],
-                                 capture_output=True, text=True, timeout=60)
-            if job.returncode != 0:
-                return None
-            os.replace(out, lib)
+        tmp = diskcache.workdir(where)
+        src, out = tmp / "shim.c", tmp / lib.name
+        src.write_text("int gaitopt_mumps_blas_shim;\n")
+        job = subprocess.run([gcc, "-shared", "-fPIC", str(src), "-o", str(out), "-Wl,--no-as-needed",
+                              str(blas), str(mumps), f"-Wl,-rpath,{blas.parent}:{mumps.parent}"],
+                             capture_output=True, text=True, timeout=60)
+        if job.returncode != 0:
+            return None
+        diskcache.place(out, lib)
         return lib
     except (OSError, subprocess.SubprocessError):
         return None
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def enable() -> bool:

@@ -7,8 +7,8 @@ of the default problem's 0.7-s build, and the C code the compiled pieces are loo
 disk under the hash of its serialised form (casadi's own format, which holds the whole
 expression: the robot, the constraint, the cost), casadi's version, and the source of this
 module and of structured.py (which derive them).  A build of a problem seen before loads them
-(0.05 s) instead.  An entry that cannot be read is derived again and rewritten; the folder can
-be deleted at any time.
+(0.05 s) instead.  An entry that cannot be read, or whose checksum does not match
+(diskcache.intact), is derived again and rewritten; the folder can be deleted at any time.
 
 The Hessian is stored per selection of its nonzeros (the upper triangle in the NLP's variable
 order, which the layout fixes): one entry holds every selection asked for.
@@ -61,6 +61,8 @@ def load(k: str) -> dict | None:
     """The entry of key ``k`` as it is stored (serialised Functions, lists of ints), or None
     (not there, or unreadable)."""
     p = path(k)
+    if not diskcache.intact(p):
+        return None
     try:
         d = json.loads(p.read_text())
         if not all(isinstance(d[name], str) for name in ("jac", "grad")) or not isinstance(d["hess"], dict):
@@ -108,10 +110,7 @@ def store(k: str, entry: dict) -> None:
     for name in ("jr", "jc", "hr", "hc"):
         d[name] = np.asarray(d[name], int).tolist()
     try:
-        p.parent.mkdir(parents=True, exist_ok=True)
-        tmp = p.with_name(f".{p.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(d))
-        os.replace(tmp, p)                           # atomic: a concurrent build reads all or nothing
+        diskcache.write(p, json.dumps(d).encode())   # atomic and sealed: a concurrent build reads all or nothing
         diskcache.prune(p.parent, "piece_*.json", keep=KEEP)
     except OSError:
         pass

@@ -112,21 +112,24 @@ def c_library(source: Path, kind: str, stem: str, key: bytes, flags=(), libs=())
     errors = []
     for cc in ccs:
         lib = where / f"{stem}_{hashlib.sha256(key + Path(cc).name.encode()).hexdigest()[:20]}.so"
-        if not lib.exists():
+        if not diskcache.intact(lib):
+            tmp = None
             try:
-                where.mkdir(parents=True, exist_ok=True)
-                with tempfile.TemporaryDirectory(dir=where) as tmp:
-                    out = Path(tmp) / lib.name
-                    job = subprocess.run([cc, "-shared", "-fPIC", "-O2", *flags, str(source), "-o", str(out), *libs],
-                                         capture_output=True, text=True, timeout=60)
-                    if job.returncode != 0:
-                        errors.append(f"{Path(cc).name}: {job.stderr.strip()[:200]}")
-                        continue
-                    os.replace(out, lib)
+                tmp = diskcache.workdir(where)
+                out = tmp / lib.name
+                job = subprocess.run([cc, "-shared", "-fPIC", "-O2", *flags, str(source), "-o", str(out), *libs],
+                                     capture_output=True, text=True, timeout=60)
+                if job.returncode != 0:
+                    errors.append(f"{Path(cc).name}: {job.stderr.strip()[:200]}")
+                    continue
+                diskcache.place(out, lib)
                 diskcache.prune(where, "*.so")
             except (OSError, subprocess.SubprocessError) as exc:
                 errors.append(f"{Path(cc).name}: {exc}")
                 continue
+            finally:
+                if tmp is not None:
+                    shutil.rmtree(tmp, ignore_errors=True)
         try:
             try:
                 os.utime(lib)
@@ -134,7 +137,7 @@ def c_library(source: Path, kind: str, stem: str, key: bytes, flags=(), libs=())
                 pass                # a read-only cache is still used
             return ctypes.CDLL(str(lib)), ""
         except OSError as exc:
-            lib.unlink(missing_ok=True)
+            diskcache.remove(lib)
             errors.append(f"{Path(cc).name}'s library does not load ({exc})")
     return None, "; ".join(errors)
 
@@ -200,7 +203,7 @@ class Compile:
         # first compiler
         opt = optimiser()
         self._optimised_libs = self._paths(opt, OPT_FLAGS) if opt else []
-        self.optimised = bool(opt) and all(lib.exists() for lib in self._optimised_libs)
+        self.optimised = bool(opt) and all(diskcache.intact(lib) for lib in self._optimised_libs)
         self._optimiser = opt
         if self.optimised:
             self._start(opt, OPT_FLAGS)
@@ -241,7 +244,7 @@ class Compile:
         compile did not load it (``gaitopt cache build`` made it since): a build from now on
         would load it."""
         return not self.optimised and bool(self._optimised_libs) and all(
-            lib.exists() for lib in self._optimised_libs)
+            diskcache.intact(lib) for lib in self._optimised_libs)
 
     def _start(self, cc: str, flags: tuple = CFLAGS) -> None:
         """Looks the parts up in the cache and begins compiling those that are missing with
@@ -251,13 +254,12 @@ class Compile:
         self._libs = self._paths(cc, flags)
         self._where = {i: self._libs[k] for k, part in enumerate(parts) for i in part}
         try:
-            missing = [k for k, lib in enumerate(self._libs) if not lib.exists()]
+            missing = [k for k, lib in enumerate(self._libs) if not diskcache.intact(lib)]
             for k, lib in enumerate(self._libs):
                 if k not in missing:
                     os.utime(lib)                   # recently used: kept by diskcache.prune
             if missing:
-                cache_dir().mkdir(parents=True, exist_ok=True)
-                tmp = self._left["tmp"] = tempfile.mkdtemp(dir=cache_dir())
+                tmp = self._left["tmp"] = diskcache.workdir(cache_dir())
                 for k in missing:
                     src = Path(tmp) / f"{self.tag}_{k}.c"
                     src.write_bytes(self._sources[k])
@@ -287,7 +289,7 @@ class Compile:
                         errors.append(f"{Path(job.args[0]).name}: "
                                       + (err.strip()[:300] or f"exited with status {job.returncode}"))
                     else:
-                        os.replace(out, self._libs[k])   # atomic: a concurrent run sees a whole library or none
+                        diskcache.place(out, self._libs[k])   # atomic: a concurrent run sees a whole library or none
                 if not errors:
                     errors += self._load()
                 if errors and self._compilers:      # the next compiler (tcc failed: gcc)
@@ -328,7 +330,7 @@ class Compile:
             return []
         except RuntimeError as exc:
             for lib in self._libs:
-                lib.unlink(missing_ok=True)
+                diskcache.remove(lib)
             if not self._jobs:                  # from the cache: compiled now, it is a new file
                 self._compilers.insert(0, self._cc)
             return [f"{Path(self._cc).name}'s library does not load ({str(exc).strip().splitlines()[-1][:200]})"]
@@ -363,21 +365,20 @@ def build_optimised(compiles: list[Compile], done: Callable[[Path, str], None] |
         if not job._optimiser:
             continue
         for k, lib in enumerate(job._optimised_libs):
-            if not lib.exists() and lib not in seen:
+            if not diskcache.intact(lib) and lib not in seen:
                 seen.add(lib)
                 todo.append((job, k, lib))
     if not todo:
         return []
     errors: list[str] = []
     running: list[tuple] = []                   # (library, process, its stderr file, start time)
-    cache_dir().mkdir(parents=True, exist_ok=True)
-    tmp = tempfile.mkdtemp(dir=cache_dir(), prefix="build-")
+    tmp = diskcache.workdir(cache_dir())
     try:
         def finish(lib, proc, err, t0) -> None:
             proc.wait()
             out = Path(tmp) / lib.name
             if proc.returncode == 0 and out.exists():
-                os.replace(out, lib)
+                diskcache.place(out, lib)
                 if done is not None:
                     done(lib, f"{Path(proc.args[0]).name} {' '.join(OPT_FLAGS)}, {time.perf_counter() - t0:.1f} s")
             else:
