@@ -20,7 +20,8 @@ SOURCE = Path(__file__).with_name("loop.c")
 ENV = "GAITOPT_REPLAY_LOOP"
 CHUNK = 20000            # physics steps per call: Python sees a Ctrl-C at least this often
 MAX_JOINTS = 61          # loop.c's stack buffer for the measured joint angles
-CODES = {0: "chunk", 1: "pause", 2: "end", 3: "steps", 4: "stalled", 5: "fell-base", 6: "fell-segment"}
+CODES = {0: "chunk", 1: "pause", 2: "end", 3: "steps", 4: "stalled", 5: "fell-base", 6: "fell-segment",
+         7: "fell-pitch"}
 _STATE: dict = {}
 
 _P = ctypes.POINTER
@@ -33,7 +34,8 @@ class _Fixed(ctypes.Structure):
                 ("tab", _P(_d) * 2), ("ncol", _i), ("nm1", _i), ("x0", _d), ("dx", _d),
                 ("kp", _P(_d)), ("kd", _P(_d)), ("lo", _P(_d)), ("hi", _P(_d)),
                 ("torque_scale", _d), ("T", _d), ("p_mid", _d), ("stall_time", _d), ("fall_height", _d),
-                ("base_low", _d), ("noise", _P(_d)), ("push_on", _i), ("torso", _i),
+                ("base_low", _d), ("pitch_lo", _d), ("pitch_hi", _d), ("min_step", _d),
+                ("noise", _P(_d)), ("push_on", _i), ("torso", _i),
                 ("push_t0", _d), ("push_t1", _d), ("push_f", _d), ("fsite", _i * 2), ("fbody", _i * 2),
                 ("seg", _P(_i)), ("nseg", _i), ("steps", _i), ("nmax", _i), ("step", _FN), ("rne_post", _FN)]
 
@@ -110,8 +112,8 @@ class Loop:
     name (CODES).  ``arrays`` keeps every array the C side points to alive."""
 
     def __init__(self, lib, model, data, *, ctrl, qa, va, aa, T, p_mid, stall_time, fall_height, base_low,
-                 noise, push, torso, fsites, fbodies, seg_sites, steps, nmax, logs: dict, stance_x: float,
-                 td_cap: int):
+                 pitch_lo, pitch_hi, min_step, noise, push, torso, fsites, fbodies, seg_sites, steps, nmax,
+                 logs: dict, stance_x: float, td_cap: int):
         run, step, rne = lib
         self._run, self.model, self.data = run, model, data
         n = len(aa)
@@ -128,6 +130,7 @@ class Loop:
         F = _Fixed(n=n, mode=mode, ncol=tabs[0].shape[1], nm1=int(ctrl._nm1), x0=float(ctrl._x0), dx=float(ctrl._dx),
                    torque_scale=float(ctrl.torque_scale), T=float(T), p_mid=float(p_mid),
                    stall_time=float(stall_time), fall_height=float(fall_height), base_low=float(base_low),
+                   pitch_lo=float(pitch_lo), pitch_hi=float(pitch_hi), min_step=float(min_step),
                    push_on=int(push is not None), torso=int(torso), steps=int(steps), nmax=int(nmax),
                    nseg=len(seg_sites), step=step, rne_post=rne)
         for name, a in (("qa", qa), ("va", va), ("aa", aa), ("seg", seg_sites)):

@@ -1,11 +1,13 @@
-"""``gaitopt replay DIR``: replay a solved gait in MuJoCo and say whether it is stable.
+"""``gaitopt replay DIR``: replay a solved gait in MuJoCo and say whether it runs the plan.
 
 Library entry point: :func:`replay_dir` (returns the dict written to
-DIR/replay.json).  Exit codes of the command: 0 the gait is stabilised (the
-chosen gains' Floquet multipliers inside the unit circle) and ran every step;
-1 not stabilised by phase-based PD, or it fell; 2 bad input (no solution in
-DIR, an unconverged or unverified one without ``--force``, a robot that
-cannot be exported to MuJoCo).
+DIR/replay.json).  Exit codes of the command: 0 the replay follows the plan (every check of
+:mod:`.verdict` passes: every step run, the settled step time, speed, posture, energy per
+metre, tracking, friction, slip, torque saturation and joint limits within their tolerances
+of the plan, and the rigid model's multipliers inside the unit circle); 1 it left the plan
+(the reasons name what left it); 2 bad input (no solution in DIR, an unconverged or
+unverified one without ``--force``, a robot that cannot be exported to MuJoCo, options out of
+range).
 """
 from __future__ import annotations
 
@@ -60,7 +62,8 @@ def parse_gains(text: str):
 
 def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool = False, gains="auto",
                contact=None, floquet_h: float = 5e-4, write: bool = True, log=print, fps: float = 30.0,
-               push=None, angle_noise: float = 0.0) -> dict:
+               push=None, angle_noise: float = 0.0, control_rate: float | None = None,
+               latency: float = 0.0) -> dict:
     """Replay DIR's solution; returns (and writes to DIR/replay.json) the report."""
     from ..views.data import load_run
     from .controller import GAIN_SET, Gains
@@ -94,20 +97,31 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     land = landing_check(plan, contact)
     fl = floquet(plan, gain_set, h=floquet_h)
     chosen = gain_set[fl["chosen"]]
-    res = replay(plan, steps, chosen, contact, video=video, fps=fps, push=push, angle_noise=angle_noise)
+    res = replay(plan, steps, chosen, contact, video=video, fps=fps, push=push, angle_noise=angle_noise,
+                 control_rate=control_rate, latency=latency)
     m = res.metrics
+    from .verdict import verdict
+
+    judged = verdict(plan, m, fl["closed_loop"][fl["chosen"]]["spectral_radius"])
     out = {
         "format": "gaitopt-replay/1",
         "directory": str(run.directory),
         "forced": bool(force and not good),
         "plan": {"step_length_m": plan.S, "step_period_s": plan.T, "speed_m_s": plan.S / plan.T,
-                 "alpha": plan.alpha, "mu": plan.mu, "energy_per_metre_J_m": plan.energy_per_metre_plan()},
+                 "alpha": plan.alpha, "mu": plan.mu, "energy_per_metre_J_m": plan.energy_per_metre_plan(),
+                 "max_friction_ratio": plan.friction_use_plan(),
+                 "joint_limits_rad": {j: list(lim) for j, lim in zip(plan.joints, plan.joint_limits)},
+                 "torque_limits_N_m": {j: float(t) for j, t in zip(plan.joints, plan.tau_limit)}},
         "gains_mode": "auto" if gains == "auto" else "given",
         "gain_scale": {"scale": scale, "total_mass_kg": mass, "leg_length_m": leg,
                        "applied": gains == "auto" and abs(scale - 1) > 1e-9},
         "gains": chosen.__dict__,
+        "passed": judged["passed"],
+        "verdict": judged["verdict"],
+        "reasons": judged["reasons"],
+        "checks": judged["checks"],
+        "tolerances": judged["tolerances"],
         "stabilised": fl["stabilised"],
-        "verdict": ("stabilised by phase-based PD" if fl["stabilised"] else "not stabilised by phase-based PD"),
         "ran_all_steps": (not m["fell"]) and (not m["stalled"]) and m["steps_completed"] >= steps,
         "metrics": m,
         "floquet": fl,
@@ -159,7 +173,17 @@ def summary_lines(rep: dict) -> list[str]:
         lines.append(f"landing vs the rigid impact map: velocity error {100 * lc['velocity_error_rel']:.2g} % of the "
                      f"jump, impulse {lc['impulse_Ns']:.4g} N s (rigid {lc['impulse_rigid_Ns']:.4g}, "
                      f"{100 * lc['impulse_rel_error']:+.2g} %), {'REBOUND' if lc['rebound'] else 'no rebound'}")
-    lines.append(f"verdict: {rep['verdict']}" + ("" if rep["ran_all_steps"] else "; did not run every step"))
+    if m.get("settled_steps", 0):
+        lines.append(f"torso pitch RMS error vs plan {1e3 * m['pitch_rms_error_rad']:.3g} mrad (largest "
+                     f"{1e3 * m['pitch_max_error_rad']:.3g}); torque at the drive's limit "
+                     f"{100 * m['torque_clipping_fraction_settled']:.2g} % of the settled time")
+    lines.append(f"joints past their URDF range in MuJoCo: {1e3 * m.get('joint_limit_excess_rad', 0.0):.3g} mrad "
+                 "at most")
+    if rep.get("passed"):
+        lines.append(f"verdict: {rep['verdict']} (every check within its tolerance: docs/replay.md)")
+    else:
+        lines.append(f"verdict: LEFT THE PLAN ({len(rep['reasons'])} of {len(rep['checks'])} checks failed)")
+        lines += [f"  - {r}" for r in rep["reasons"]]
     return lines
 
 
@@ -196,14 +220,32 @@ def cmd_replay(args) -> int:
             push = ()
         if len(push) != 3 or not (push[0] >= 0 and push[1] > 0 and np.isfinite(push[2])):
             raise ConfigError("--push", f"got {args.push!r}; expected T0,DURATION,FORCE (s, s, N)")
+        period = _step_period(args.dir)
+        if period is not None and not push[0] < args.steps * period:
+            raise ConfigError("--push", f"starts at {push[0]:g} s, after the {args.steps} steps of the replay end "
+                              f"({args.steps} × {period:g} s = {args.steps * period:g} s); push within the run")
     if not (np.isfinite(args.angle_noise) and args.angle_noise >= 0):
         raise ConfigError("--angle-noise", f"got {args.angle_noise}; must be >= 0 rad")
+    from .simulate import control_steps
+
+    control_steps(args.control_rate, args.latency, args.timestep)     # bad rates: exit 2 before any work
     rep = replay_dir(args.dir, steps=args.steps, video=args.video, force=args.force, gains=gains, contact=contact,
-                     fps=args.fps, push=push, angle_noise=args.angle_noise)
+                     fps=args.fps, push=push, angle_noise=args.angle_noise, control_rate=args.control_rate,
+                     latency=args.latency)
     for line in summary_lines(rep):
         print(line)
     print(f"wrote {Path(args.dir) / REPLAY_FILE}" + (f", {args.video}" if args.video else ""))
-    return 0 if (rep["stabilised"] and rep["ran_all_steps"]) else 1
+    return 0 if rep["passed"] else 1
+
+
+def _step_period(directory) -> float | None:
+    """The solution's step period (s), or None when DIR has none (replay_dir says why)."""
+    from ..views.data import load_run
+
+    try:
+        return float(load_run(directory).step_period)
+    except (ConfigError, KeyError, TypeError, ValueError, OSError):
+        return None
 
 
 def register(sub) -> None:
@@ -218,7 +260,9 @@ def register(sub) -> None:
         "linearise the closed-loop step-to-step map of gaitopt's rigid model and report its Floquet "
         "multipliers; with --gains auto the gains with the smallest spectral radius are used. Writes "
         "DIR/replay.json (gaitopt report includes it).",
-        epilog="Exit codes: 0 stabilised and ran every step, 1 not stabilised by phase-based PD or fell, "
+        epilog="Exit codes: 0 the replay follows the plan (every step run; settled step time, speed, posture, "
+        "energy per metre, tracking, friction, slip, torque saturation and joint limits within their tolerances; "
+        "the rigid model's multipliers inside the unit circle), 1 it left the plan (the reasons say what left it), "
         "2 bad input.")
     p.add_argument("dir", metavar="DIR", help="output directory of `gaitopt solve`")
     p.add_argument("--steps", type=positive_int("--steps", 1000), default=20, help="steps to run (default: 20)")
@@ -250,6 +294,11 @@ def register(sub) -> None:
                    default=None, help="friction coefficient (default: the solution's mu)")
     p.add_argument("--push", metavar="T0,DURATION,FORCE", help="push the torso horizontally with FORCE N from T0 s "
                    "for DURATION s (e.g. 3,0.1,100; negative pushes backward)")
+    p.add_argument("--control-rate", type=positive_float("--control-rate", 1e-3, 1e9), default=None, metavar="HZ",
+                   help="compute the torque at HZ and hold it between updates (zero-order hold; default: every "
+                   "physics step; at most the physics rate 1/--timestep)")
+    p.add_argument("--latency", type=positive_float("--latency", 0, 1), default=0.0, metavar="S",
+                   help="apply each torque command S seconds after the state it was computed from (default: 0)")
     p.add_argument("--angle-noise", type=positive_float("--angle-noise", 0, 1), default=0.0, metavar="RAD",
                    help="standard deviation of the noise on the joint angles the controller measures (default: 0)")
     p.set_defaults(func=cmd_replay)

@@ -24,6 +24,8 @@ typedef struct {                /* fixed for a replay (ctypes mirror: replay/clo
     double x0, dx;              /* the table's first abscissa and spacing (phase or time) */
     const double *kp, *kd, *lo, *hi;   /* gains times the torque scale; torque limits */
     double torque_scale, T, p_mid, stall_time, fall_height, base_low;
+    double pitch_lo, pitch_hi;  /* the torso's pitch outside [pitch_lo, pitch_hi]: fallen */
+    double min_step;            /* s: a touchdown sooner than this after the last is chatter */
     const double *noise;        /* nmax x n joint-angle noise, or NULL */
     int push_on, torso;
     double push_t0, push_t1, push_f;
@@ -46,7 +48,8 @@ typedef struct {                /* the log rows (ctypes mirror: _Logs); nmax row
     int64_t *td_i;
 } Logs;
 
-enum { CHUNK_DONE = 0, PAUSE = 1, END = 2, STEPS = 3, STALLED = 4, FELL_BASE = 5, FELL_SEGMENT = 6 };
+enum { CHUNK_DONE = 0, PAUSE = 1, END = 2, STEPS = 3, STALLED = 4, FELL_BASE = 5, FELL_SEGMENT = 6,
+       FELL_PITCH = 7 };
 
 static double np_maximum(double a, double b) { return (isnan(a) || a >= b) ? a : b; }
 static double np_minimum(double a, double b) { return (isnan(a) || a <= b) ? a : b; }
@@ -156,7 +159,8 @@ int gaitopt_replay_run(const mjModel *m, mjData *d, const Fixed *F, State *S, Lo
         for (int a = 0; a < nn; a++) L->vn[i * nn + a] = d->qvel[F->va[a]];
         S->i = ++i;
         int sw = F->fsite[S->swing];
-        if (d->site_xpos[3 * sw + 2] <= 0.0 && (d->qpos[F->qa[0]] - S->stance_x) > F->p_mid) {
+        if (d->site_xpos[3 * sw + 2] <= 0.0 && (d->qpos[F->qa[0]] - S->stance_x) > F->p_mid
+            && L->t[i - 1] - S->t_step0 >= F->min_step) {
             S->k += 1;
             S->odd = !S->odd;
             S->stance_x = d->site_xpos[3 * sw];
@@ -178,6 +182,8 @@ int gaitopt_replay_run(const mjModel *m, mjData *d, const Fixed *F, State *S, Lo
             }
             if (zmin < F->fall_height || zb < F->base_low || !isfinite(zb))
                 return zb < F->base_low ? FELL_BASE : FELL_SEGMENT;
+            double pb = d->qpos[F->qa[2]];
+            if (!(F->pitch_lo <= pb && pb <= F->pitch_hi)) return FELL_PITCH;
         }
     }
 }

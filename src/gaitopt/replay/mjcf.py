@@ -89,6 +89,8 @@ class _Joint:
     rpy: tuple
     axis: tuple
     effort: float
+    lower: float = -np.inf      # rad, the URDF's <limit lower> (revolute joints; continuous: none)
+    upper: float = np.inf
 
 
 def _floats(text: str | None, n: int, default: float = 0.0) -> tuple:
@@ -188,7 +190,9 @@ def parse_urdf(urdf: str):
             el.get("name"), kind, el.find("parent").get("link"), el.find("child").get("link"),
             _floats(o.get("xyz") if o is not None else None, 3), _floats(o.get("rpy") if o is not None else None, 3),
             _floats(ax.get("xyz") if ax is not None else None, 3, 0.0) if ax is not None else (1.0, 0.0, 0.0),
-            float(lim.get("effort", "inf")) if lim is not None else float("inf")))
+            float(lim.get("effort", "inf")) if lim is not None else float("inf"),
+            *((float(lim.get("lower", "-inf")), float(lim.get("upper", "inf")))
+              if lim is not None and kind == "revolute" else (-np.inf, np.inf))))
         if kind not in ("revolute", "continuous", "fixed"):
             raise ConfigError("robot.urdf", f"joint {el.get('name')!r} is {kind!r}; the replay supports "
                               "revolute, continuous and fixed joints")
@@ -197,6 +201,12 @@ def parse_urdf(urdf: str):
     if len(roots) != 1:
         raise ConfigError("robot.urdf", f"expected one root link, found {roots}")
     return links, joints, roots[0]
+
+
+def joint_limits(urdf: str) -> dict:
+    """Joint → (lower, upper) rad of each revolute joint's URDF ``<limit>`` (the MJCF's ranges)."""
+    _, joints, _ = parse_urdf(urdf)
+    return {j.name: (j.lower, j.upper) for j in joints if j.kind in ("revolute", "continuous")}
 
 
 def mjcf(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, name: str = "gaitopt_replay",
@@ -248,8 +258,14 @@ def mjcf(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, n
                 k, rest = (springs or {}).get(joint.name, (0.0, 0.0))
                 if k:
                     arm_attr += f' stiffness="{_n(float(k))}" springref="{_n(float(rest))}"'
-                out.append(f'{pad}  <joint name="{joint.name}" type="hinge" axis="{_vec(joint.axis)}" '
-                           f'limited="false"{arm_attr}/>')
+                if np.isfinite(joint.lower) and np.isfinite(joint.upper):
+                    # the URDF's range, as stiff as the contact
+                    arm_attr += (f' limited="true" range="{_n(joint.lower)} {_n(joint.upper)}" '
+                                 f'solreflimit="{_n(contact.timeconst)} {_n(contact.dampratio)}" '
+                                 f'solimplimit="{_vec(contact.solimp)}"')
+                else:
+                    arm_attr += ' limited="false"'
+                out.append(f'{pad}  <joint name="{joint.name}" type="hinge" axis="{_vec(joint.axis)}"{arm_attr}/>')
         if L.mass > 0 or any(L.inertia):   # a massless link with rotational inertia counts too (as in Pinocchio)
             out.append(f'{pad}  <inertial pos="{_vec(L.com)}" mass="{_n(L.mass)}" '
                        f'fullinertia="{_vec(_body_inertia(L))}"/>')

@@ -3,15 +3,19 @@
 The model is written from the solution's ``robot.urdf`` (:mod:`.mjcf`), the
 initial state is the solution's first row (just after a landing, stance foot
 at the origin), and :class:`.controller.Controller` drives it.  A touchdown
-of the swing foot (its sphere reaches the floor, past mid-step) ends a step:
+of the swing foot (its sphere reaches the floor, past mid-step, at least
+``MIN_STEP_FRACTION`` of the planned step time after the last) ends a step:
 the legs swap and the phase restarts from the new stance foot.
 
 What is measured (``ReplayResult.metrics``), over the **settled** steps (the
 second half of the steps completed) unless said otherwise:
 
 - steps completed before a fall (a non-foot segment end below ``FALL_HEIGHT``,
-  i.e. torso or knee on the ground, or the base below half its planned
-  lowest height) or a stall (no touchdown for ``STALL_STEPS`` step periods);
+  i.e. torso or knee on the ground; the base below ``BASE_FRACTION`` of its
+  planned lowest height; or the torso pitched more than ``PITCH_TOL`` outside
+  the plan's range of pitch) or a stall (no touchdown for ``STALL_STEPS`` step
+  periods).  A touchdown ends a step only ``MIN_STEP_FRACTION`` of the planned
+  step time or more after the last one: foot chatter is not a step;
 - settled speed = base distance / time between the touchdowns that bound the
   settled steps, and the mean step time; whether the settled steps repeat
   every step (``cycle_steps`` 1), every two steps (2, a limp: what a Floquet
@@ -42,10 +46,15 @@ from .mjcf import Contact, build_model, coordinate_map
 
 IMPACT_WINDOW = 3e-3      # s after a touchdown counted as the landing
 FALL_HEIGHT = 0.02        # m: a torso or knee point this low is on the ground
+BASE_FRACTION = 0.75      # the base below this fraction of its planned lowest height: fallen
+PITCH_TOL = 0.5           # rad: the torso pitched this far outside the plan's range of pitch: fallen
+MIN_STEP_FRACTION = 0.5   # a touchdown this soon (fraction of the planned step time) after the last is chatter
 CYCLE_TOL = 0.01          # settled step times within 1 % of T: a one-step (or two-step) cycle
 STALL_STEPS = 3           # no touchdown for this many step periods: the gait has stopped
-FELL_BASE = "base below half its planned lowest height"
+ENERGIES = ("positive-work", "electrical", "battery", "net-work")   # energies per metre measured
+FELL_BASE = f"base below {BASE_FRACTION:g} of its planned lowest height"
 FELL_SEGMENT = "torso or knee on the ground"
+FELL_PITCH = f"torso pitched more than {PITCH_TOL:g} rad outside the plan's range"
 
 
 def other_foot(foot: str) -> str:
@@ -78,6 +87,7 @@ class Plan:
     armature: tuple = ()      # kg m² per joint: the drive's reflected rotor inertia G² J_m (empty: none)
     losses: tuple = ()        # costs.DriveLosses per joint (the battery cost's drive constants)
     springs: tuple = ()       # per joint (k N m/rad, θ_0 rad): the actuator's parallel spring (empty: none)
+    joint_limits: tuple = ()  # per joint (lower, upper) rad: the URDF's range (the MJCF's; ±inf: none)
 
     @classmethod
     def from_run(cls, run) -> "Plan":
@@ -108,8 +118,13 @@ class Plan:
                               "define")
         acts = [table[t] for t in types]
         drives = [effective_drive(r, a) for a in acts]
-        on = cfg.constraints.torque_limits
-        tau_limit = np.array([a.torque_limit if on and a.torque_limit is not None else np.inf for a in acts])
+        # the drive saturates where the hardware does, whether or not the solve was held to it:
+        # the actuator's torque limit and the drive's peak-current torque k_t G i_peak
+        tau_limit = np.array([min(np.inf if a.torque_limit is None else a.torque_limit, d.peak_torque)
+                              for a, d in zip(acts, drives)])
+        from .mjcf import joint_limits
+
+        lims = joint_limits(run.urdf)
         costs = {k: float(v["value"] if isinstance(v, dict) else v) for k, v in run.solution.get("costs", {}).items()}
         ver = run.solution.get("verification", {})
         return cls(run.urdf, run.traj, run.joints, run.mirror, run.stance_foot, run.step_length, run.step_period,
@@ -117,7 +132,8 @@ class Plan:
                    tuple(d.joule_coefficient for d in drives),
                    cfg.cost.regeneration, costs, float(ver.get("landing_impulse_normal_Ns", float("nan"))),
                    other, types, tuple(d.reflected_inertia for d in drives), drive_losses(drives, FRICTION_SPEED),
-                   tuple((a.spring_stiffness, a.spring_rest_angle) for a in acts))
+                   tuple((a.spring_stiffness, a.spring_rest_angle) for a in acts),
+                   tuple(lims.get(j, (-np.inf, np.inf)) for j in run.joints))
 
     def reference(self) -> Reference:
         """The reference tables of this plan, made once (0.1 s) and shared by the landing check,
@@ -146,9 +162,32 @@ class Plan:
         return dict(zip(self.joints, self.springs))
 
     def energy_per_metre_plan(self) -> dict:
-        """Plan's J/m: mean power over the step × T / S."""
-        return {k: self.costs[k] * self.T / self.S for k in ("positive-work", "electrical", "net-work")
-                if k in self.costs}
+        """Plan's J/m: mean power over the step × T / S (battery where the solution has it)."""
+        return {k: self.costs[k] * self.T / self.S for k in ENERGIES if k in self.costs}
+
+    def pitch_at_phases(self, p) -> np.ndarray:
+        """The plan's torso pitch at phases p (held beyond the step's ends)."""
+        x, pitch = np.asarray(self.traj["base_x"], float), np.asarray(self.traj["base_pitch"], float)
+        keep = np.concatenate([[True], np.diff(x) > 0])
+        return np.interp(p, x[keep], pitch[keep])
+
+    def joint_range_violation(self) -> tuple[float, str]:
+        """(largest distance of the plan's joint angles past their limits in rad, which joint and
+        bound); (0, "") when none.  Every joint and its mirror run the whole step's range."""
+        worst, where = 0.0, ""
+        for j, (lo, hi) in zip(self.joints, self.joint_limits):
+            q = np.asarray(self.traj[f"q_{j}"], float)
+            for d, bound, name in ((lo - q.min(), lo, "lower"), (q.max() - hi, hi, "upper")):
+                if d > worst:
+                    worst, where = float(d), f"{j} {q.min() if name == 'lower' else q.max():.3g} rad past its " \
+                                             f"{name} limit {bound:.3g} rad"
+        return worst, where
+
+    def friction_use_plan(self) -> float:
+        """The plan's largest |grf_x| / grf_z over its stance (grf_z > 1 N)."""
+        fx, fz = np.asarray(self.traj["grf_x"], float), np.asarray(self.traj["grf_z"], float)
+        on = fz > 1.0
+        return float(np.max(np.abs(fx[on]) / fz[on])) if np.any(on) else 0.0
 
 
 @dataclass
@@ -211,13 +250,18 @@ class _Video:
 def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Contact | None = None,
            mode: str = "phase", torque_scale: float = 1.0, model_urdf: str | None = None,
            push: tuple | None = None, video: str | None = None, fps: float = 30.0,
-           max_time: float | None = None, angle_noise: float = 0.0, seed: int = 0) -> ReplayResult:
+           max_time: float | None = None, angle_noise: float = 0.0, seed: int = 0,
+           control_rate: float | None = None, latency: float = 0.0) -> ReplayResult:
     """Run ``steps`` steps (or until a fall) and measure them.
 
     ``model_urdf`` replaces the robot the simulator uses (a model error; the
     controller keeps the plan).  ``push = (t0, duration, force_x)`` applies a
     horizontal force on the torso.  ``angle_noise`` (rad, standard deviation)
-    is added to the joint angles the controller measures, fresh each step."""
+    is added to the joint angles the controller measures, fresh each step.
+    ``control_rate`` (Hz; None: every physics step) computes the torque at that rate and holds it
+    (zero-order hold); ``latency`` (s) applies each command that long after the state it was
+    computed from (the torque computed at t = 0 is applied until the first delayed one arrives).
+    Both are rounded to whole physics steps and run the Python loop."""
     import mujoco
 
     contact = contact or Contact(mu=plan.mu)
@@ -240,7 +284,10 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
                           if mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, s) not in feet
                           and not _at_foot(model, s, foot_body)], dtype=int)
     torso_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, model.body(1).name)
-    base_low = 0.5 * float(np.min(plan.traj["base_z"]))
+    base_low = BASE_FRACTION * float(np.min(plan.traj["base_z"]))
+    pitch_lo = float(np.min(plan.traj["base_pitch"])) - PITCH_TOL
+    pitch_hi = float(np.max(plan.traj["base_pitch"])) + PITCH_TOL
+    min_step = MIN_STEP_FRACTION * plan.T
 
     dt = model.opt.timestep
     t_end = max_time if max_time is not None else steps * plan.T * 2.0 + 1.0
@@ -273,13 +320,18 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     i = 0
     from . import cloop
 
-    compiled = cloop.library() if n <= cloop.MAX_JOINTS else None
+    every, lag = control_steps(control_rate, latency, dt)
+    sampled = every > 1 or lag > 0
+    compiled = cloop.library() if n <= cloop.MAX_JOINTS and not sampled else None
+    queue: list = []        # (physics step from which it applies, τ, raw τ, q_ref) of commands in flight
+    held = None
     wall0 = _time.perf_counter()
     if compiled is not None:
         # the same loop in C (loop.c): the same numbers to the bit, a tenth of the time
         noise = rng.normal(0.0, angle_noise, (nmax, n)) if angle_noise else None
         loop = cloop.Loop(compiled, model, data, ctrl=ctrl, qa=qa, va=va, aa=aa, T=T, p_mid=p_mid,
                           stall_time=STALL_STEPS * T, fall_height=FALL_HEIGHT, base_low=base_low, noise=noise,
+                          pitch_lo=pitch_lo, pitch_hi=pitch_hi, min_step=min_step,
                           push=push, torso=torso_id, fsites=fsites, fbodies=fbodies, seg_sites=seg_sites,
                           steps=steps, nmax=nmax, logs=L, stance_x=stance_x, td_cap=steps + 1)
         while True:
@@ -292,7 +344,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
         touchdowns += loop.touchdowns()
         stalled = code == "stalled"
         fell = code.startswith("fell")
-        why = FELL_BASE if code == "fell-base" else FELL_SEGMENT if fell else ""
+        why = {"fell-base": FELL_BASE, "fell-segment": FELL_SEGMENT, "fell-pitch": FELL_PITCH}.get(code, "")
     else:
         while i < nmax - 1:
             t = data.time
@@ -306,12 +358,23 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
             else:   # the clock alone: the step index, the leg swap and the time in the step come from t
                 kc = int((t + 1e-9) // T)
                 tc, odd_c = t - kc * T, bool(kc % 2)
-            if angle_noise:
+            if sampled and i % every:
+                pass                # between updates: the held command (below)
+            elif angle_noise:
                 qm = q.copy()
                 qm[3:] += rng.normal(0.0, angle_noise, n)
                 tau, raw, q_ref = torque(qm, v, p, tc, odd_c)
             else:
                 tau, raw, q_ref = torque(q, v, p, tc, odd_c)
+            if sampled:
+                if i % every == 0:
+                    queue.append((i + lag, tau, raw, q_ref))
+                while queue and queue[0][0] <= i:
+                    held = queue.pop(0)[1:]
+                if held is None:       # before the first delayed command arrives: the one of t = 0
+                    held = queue[0][1:]
+                tau, raw = held[:2]
+                q_ref = ctrl.reference(p, tc, odd_c)[0]     # tracking is judged against the reference now
             data.ctrl[aa] = tau
             if push_on:
                 data.xfrc_applied[torso_id, 0] = push[2] if push[0] <= t < push[0] + push[1] else 0.0
@@ -327,8 +390,9 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
             Lfr[i] = data.site_xmat[rot_idx]
             Lvn[i] = data.qvel if ident else data.qvel[va]
             i += 1
-            # touchdown of the swing foot past mid-step: swap legs
-            if data.site_xpos[swing_site, 2] <= 0.0 and (data.qpos[qa[0]] - stance_x) > p_mid:
+            # touchdown of the swing foot past mid-step, not too soon after the last: swap legs
+            if data.site_xpos[swing_site, 2] <= 0.0 and (data.qpos[qa[0]] - stance_x) > p_mid \
+                    and Lt[i - 1] - t_step0 >= min_step:
                 k += 1
                 odd = not odd
                 stance_x = float(data.site_xpos[swing_site, 0])
@@ -343,11 +407,14 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
                 if data.time - t_step0 > STALL_STEPS * T:
                     stalled = True
                     break
-                zb = data.qpos[qa[1]]
+                zb, pb = data.qpos[qa[1]], data.qpos[qa[2]]
                 zmin = data.site_xpos[seg_sites, 2].min() if len(seg_sites) else np.inf
                 if zmin < FALL_HEIGHT or zb < base_low or not np.isfinite(zb):
                     fell = True
                     why = FELL_BASE if zb < base_low else FELL_SEGMENT
+                    break
+                if not pitch_lo <= pb <= pitch_hi:
+                    fell, why = True, FELL_PITCH
                     break
     wall = _time.perf_counter() - wall0
     if vid:
@@ -363,12 +430,31 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     m.update(steps_requested=steps, steps_completed=len(touchdowns) - 1, fell=fell, fall_reason=why,
              stalled=stalled, push=list(push) if push else None, angle_noise_rad=angle_noise,
              physics_steps=i, wall_time_s=wall, physics_loop="python" if compiled is None else "compiled",
+             control_rate_hz=control_rate, latency_s=latency, control_every_steps=every, latency_steps=lag,
              physics_loop_why="" if compiled is not None else
+             "a controller rate or latency" if sampled else
              (cloop.problem() or f"more than {cloop.MAX_JOINTS} joints"),
              simulated_time_s=float(data.time), controller=mode,
              gains=gains.__dict__, torque_scale=torque_scale, model_changed=model_urdf is not None,
              contact=dict(contact.__dict__, solimp=list(contact.solimp)), video=str(video) if video else None)
     return ReplayResult(m, log, touchdowns)
+
+
+def control_steps(rate: float | None, latency: float, dt: float) -> tuple[int, int]:
+    """(physics steps per control update, physics steps of latency) for a controller rate in Hz
+    (None: every physics step) and a latency in s; ConfigError when the rate is above the
+    physics rate 1/dt or either is not a positive (latency: non-negative) number."""
+    every = 1
+    if rate is not None:
+        if not (np.isfinite(rate) and rate > 0):
+            raise ConfigError("--control-rate", f"got {rate!r}; must be a positive number of Hz")
+        if rate > 1.0 / dt * (1 + 1e-9):
+            raise ConfigError("--control-rate", f"got {rate:g} Hz, above the physics rate {1.0 / dt:g} Hz "
+                              f"(--timestep {dt:g} s); lower it or the time step")
+        every = max(1, int(round(1.0 / (rate * dt))))
+    if not (np.isfinite(latency) and latency >= 0):
+        raise ConfigError("--latency", f"got {latency!r}; must be >= 0 s")
+    return every, int(round(latency / dt))
 
 
 def _at_foot(model, s, foot_body) -> bool:
@@ -388,8 +474,16 @@ def _metrics(plan: Plan, ref: Reference, log: dict, touchdowns: list, dt: float,
     # torque clipping over the whole run
     out["torque_clipping_time_s"] = float(np.sum(log["clip"]) * dt)
     out["torque_clipping_fraction"] = float(np.mean(log["clip"])) if len(log["clip"]) else nan
+    # joint angles past the URDF's range (MuJoCo's limits are soft: a stop pressed hard gives way a little)
+    past = 0.0
+    if plan.joint_limits and len(log["q"]):
+        lo, hi = np.array(plan.joint_limits, float).T
+        q = log["q"][:, 3:]
+        past = float(max(0.0, np.max(lo - q), np.max(q - hi)))
+    out["joint_limit_excess_rad"] = past
     if done < 2:
         keys = ("settled_speed_m_s", "settled_step_time_s", "joint_rms_error_rad", "max_friction_ratio",
+                "pitch_rms_error_rad", "pitch_max_error_rad", "torque_clipping_fraction_settled",
                 "max_foot_slip_m", "grf_rms_error_x_N", "grf_rms_error_z_N", "landing_impulse_excess_Ns")
         out.update({k: nan for k in keys})
         out["energy_per_metre"] = {}
@@ -417,6 +511,12 @@ def _metrics(plan: Plan, ref: Reference, log: dict, touchdowns: list, dt: float,
     out["joint_rms_error_rad"] = float(np.sqrt(np.mean(err**2)))
     out["joint_rms_error_per_joint_rad"] = {j: float(np.sqrt(np.mean(err[:, c] ** 2)))
                                             for c, j in enumerate(plan.joints)}
+    # posture: the torso's pitch against the plan's at the same phase
+    perr = log["q"][sl, 2] - plan.pitch_at_phases(log["p"][sl])
+    out["pitch_rms_error_rad"] = float(np.sqrt(np.mean(perr**2)))
+    out["pitch_max_error_rad"] = float(np.max(np.abs(perr)))
+    # torque saturation over the settled steps
+    out["torque_clipping_fraction_settled"] = float(np.mean(log["clip"][sl]))
     # energy per metre over the settled steps
     # joint power over physics step k: the held torque times the mean of the velocities at both ends
     # (closes MuJoCo's energy balance in flight far better than either end alone)
@@ -424,7 +524,9 @@ def _metrics(plan: Plan, ref: Reference, log: dict, touchdowns: list, dt: float,
     costs = all_costs(plan.joule, plan.regeneration, plan.losses)
     planned = plan.energy_per_metre_plan()
     e = {}
-    for name in ("positive-work", "electrical", "net-work"):
+    for name in ENERGIES:
+        if name not in planned or (name == "battery" and len(plan.losses) != len(plan.joints)):
+            continue            # (battery: where the solution has the drives' losses)
         sim = float(np.sum(costs[name].integrand(tau, om)) * dt / dist)
         pl = planned.get(name, nan)
         e[name] = {"sim_J_per_m": sim, "plan_J_per_m": pl, "ratio": sim / pl if pl else nan}
@@ -469,6 +571,7 @@ def _metrics(plan: Plan, ref: Reference, log: dict, touchdowns: list, dt: float,
             d = (fx[:, 0] - fx[0, 0]) - r * (fx[:, 2] - fx[0, 2])
             slip = max(slip, float(np.max(np.abs(d))))
     out["max_friction_ratio"] = fr
+    out["max_friction_ratio_plan"] = plan.friction_use_plan()
     out["mu"] = plan.mu
     out["max_foot_slip_m"] = slip
     return out

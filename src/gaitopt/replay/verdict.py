@@ -1,0 +1,124 @@
+"""The replay's verdict: did MuJoCo run the plan?
+
+A replay passes when every check below passes; each failed check gives a reason naming what left
+the plan.  The settled figures are over the second half of the steps run (simulate.py).
+
+========================  ==========================================================================
+check                     passes when
+========================  ==========================================================================
+steps                     every requested step ran: no fall (torso or knee on the ground, base low,
+                          torso pitched out of the plan's range), no stall
+cycle                     the settled steps repeat step after step (a one-step cycle, as planned)
+step time                 settled step time within ``STEP_TIME_TOL`` of the plan's
+speed                     settled speed within ``SPEED_TOL`` of the plan's
+posture                   torso pitch RMS error against the plan at the same phase ≤ ``PITCH_RMS_TOL``
+energy                    positive work, electrical and battery (where the solution has it) energy per
+                          metre within ``ENERGY_TOL`` of the plan's
+joint tracking            joint RMS error against the reference ≤ ``JOINT_RMS_TOL``
+friction                  largest friction ratio in contact ≤ μ
+slip                      largest stance-foot slip ≤ ``SLIP_TOL``
+torque saturation         torque clipped at the drive's limit for at most ``CLIP_TOL`` of the settled time
+joint limits (plan)       the plan's joint angles within the URDF's ranges
+joint limits (replay)     MuJoCo's joint angles within the URDF's ranges (to ``LIMIT_TOL``)
+stability (rigid model)   the chosen gains' Floquet multipliers of the rigid model inside the unit circle
+========================  ==========================================================================
+"""
+from __future__ import annotations
+
+import math
+
+STEP_TIME_TOL = 0.05     # relative
+SPEED_TOL = 0.05         # relative
+ENERGY_TOL = 0.05        # relative, each of positive work, electrical, battery
+PITCH_RMS_TOL = 0.05     # rad
+JOINT_RMS_TOL = 0.010    # rad
+SLIP_TOL = 5e-3          # m
+CLIP_TOL = 0.01          # fraction of the settled time
+LIMIT_TOL = 0.01         # rad past a joint's range in MuJoCo (its limits are soft constraints)
+JUDGED_ENERGIES = ("positive-work", "electrical", "battery")
+
+TOLERANCES = {"step_time_rel": STEP_TIME_TOL, "speed_rel": SPEED_TOL, "energy_rel": ENERGY_TOL,
+              "pitch_rms_rad": PITCH_RMS_TOL, "joint_rms_rad": JOINT_RMS_TOL, "slip_m": SLIP_TOL,
+              "torque_clipping_fraction": CLIP_TOL, "joint_limit_rad": LIMIT_TOL}
+
+
+def _ok(x) -> bool:
+    return isinstance(x, (int, float)) and math.isfinite(x)
+
+
+def checks(plan, m: dict, spectral_radius: float | None) -> list[dict]:
+    """Every check: name, passed, the measured value, the plan's, the tolerance and, when it fails,
+    the reason."""
+    out = []
+
+    def add(name, passed, value, planned, tol, reason):
+        out.append({"name": name, "passed": bool(passed), "value": value, "plan": planned, "tolerance": tol,
+                    "reason": "" if passed else reason})
+
+    done, want = m["steps_completed"], m["steps_requested"]
+    ran = not m["fell"] and not m["stalled"] and done >= want
+    why = (f"fell in step {done + 1} of {want} ({m['fall_reason']})" if m["fell"] else
+           f"stalled in step {done + 1} of {want} (no touchdown for 3 step periods)" if m["stalled"] else
+           f"ran {done} of {want} steps")
+    add("steps", ran, done, want, None, why)
+    settled = m.get("settled_steps", 0) >= 2
+    na = "the settled figures are not measured (fewer than 3 steps ran)"
+    cyc = m.get("cycle_steps")
+    add("cycle", settled and cyc == 1, cyc, 1, None,
+        na if not settled else {2: "the settled steps alternate (a two-step limp), the plan repeats every step"}
+        .get(cyc, "the settled steps do not repeat (no regular cycle)"))
+
+    def rel(name, key, planned, tol, what, unit):
+        v = m.get(key, float("nan"))
+        good = settled and _ok(v) and abs(v / planned - 1) <= tol
+        add(name, good, v, planned, tol, na if not settled else
+            f"{what} {v:.4g} {unit}, {100 * (v / planned - 1):+.1f} % of the plan's {planned:.4g} "
+            f"(tolerance ±{100 * tol:g} %)")
+    rel("step time", "settled_step_time_s", plan.T, STEP_TIME_TOL, "settled step time", "s")
+    rel("speed", "settled_speed_m_s", plan.S / plan.T, SPEED_TOL, "settled speed", "m/s")
+    v = m.get("pitch_rms_error_rad", float("nan"))
+    add("posture", settled and _ok(v) and v <= PITCH_RMS_TOL, v, 0.0, PITCH_RMS_TOL,
+        na if not settled else f"torso pitch off the plan by {1e3 * v:.3g} mrad RMS (tolerance "
+        f"{1e3 * PITCH_RMS_TOL:g} mrad)")
+    for k in JUDGED_ENERGIES:
+        e = m.get("energy_per_metre", {}).get(k)
+        if e is None and k == "battery":
+            continue
+        r = e["ratio"] if e else float("nan")
+        add(f"energy: {k}", settled and _ok(r) and abs(r - 1) <= ENERGY_TOL, e["sim_J_per_m"] if e else None,
+            e["plan_J_per_m"] if e else None, ENERGY_TOL,
+            na if not settled or e is None else
+            f"{k} energy {e['sim_J_per_m']:.4g} J/m, {100 * (r - 1):+.1f} % of the plan's {e['plan_J_per_m']:.4g} "
+            f"(tolerance ±{100 * ENERGY_TOL:g} %)")
+    v = m.get("joint_rms_error_rad", float("nan"))
+    add("joint tracking", settled and _ok(v) and v <= JOINT_RMS_TOL, v, 0.0, JOINT_RMS_TOL,
+        na if not settled else f"joint RMS tracking error {1e3 * v:.3g} mrad (tolerance {1e3 * JOINT_RMS_TOL:g} mrad)")
+    v = m.get("max_friction_ratio", float("nan"))
+    add("friction", settled and _ok(v) and v <= plan.mu + 1e-6, v, m.get("max_friction_ratio_plan"), plan.mu,
+        na if not settled else f"friction ratio {v:.3g} above μ = {plan.mu:g}")
+    v = m.get("max_foot_slip_m", float("nan"))
+    add("slip", settled and _ok(v) and v <= SLIP_TOL, v, 0.0, SLIP_TOL,
+        na if not settled else f"stance foot slipped {1e3 * v:.3g} mm (tolerance {1e3 * SLIP_TOL:g} mm)")
+    v = m.get("torque_clipping_fraction_settled", float("nan"))
+    add("torque saturation", settled and _ok(v) and v <= CLIP_TOL, v, 0.0, CLIP_TOL,
+        na if not settled else f"torque at the drive's limit {100 * v:.3g} % of the settled time (tolerance "
+        f"{100 * CLIP_TOL:g} %)")
+    past, where = plan.joint_range_violation()
+    add("joint limits (plan)", past <= 1e-9, past, 0.0, 0.0, f"the plan's {where}")
+    v = m.get("joint_limit_excess_rad", 0.0)
+    add("joint limits (replay)", v <= LIMIT_TOL, v, 0.0, LIMIT_TOL,
+        f"a joint pressed {1e3 * v:.3g} mrad past its limit in MuJoCo")
+    if spectral_radius is not None:
+        add("stability (rigid model)", _ok(spectral_radius) and spectral_radius < 1, spectral_radius, None, 1.0,
+            f"the rigid model's spectral radius {spectral_radius:.4g} ≥ 1 with the chosen gains: not stabilised "
+            "by phase-based PD")
+    return out
+
+
+def verdict(plan, m: dict, spectral_radius: float | None) -> dict:
+    """``{"passed", "verdict" (one line), "reasons", "checks", "tolerances"}``."""
+    cs = checks(plan, m, spectral_radius)
+    reasons = list(dict.fromkeys(c["reason"] for c in cs if not c["passed"]))     # each once, in order
+    line = ("follows the plan" if not reasons else "left the plan: " + reasons[0]
+            + (f" (and {len(reasons) - 1} more)" if len(reasons) > 1 else ""))
+    return {"passed": not reasons, "verdict": line, "reasons": reasons, "checks": cs, "tolerances": TOLERANCES}
