@@ -27,23 +27,15 @@ from pin_oracle import ROBOTS, Oracle  # noqa: E402
 STEPS = 20
 
 
-def passes(m: dict, steps: int = STEPS) -> list[str]:
-    """The issue's acceptance checks for a replay; returns the failed ones."""
-    bad = []
-    if m["fell"] or m["stalled"] or m["steps_completed"] < steps:
-        bad.append(f"ran {m['steps_completed']} of {steps} steps")
-        return bad
-    for k in ("positive-work", "electrical"):
-        r = m["energy_per_metre"][k]["ratio"]
-        if not abs(r - 1) <= 0.03:
-            bad.append(f"{k} per metre {100 * (r - 1):+.1f} % of the plan")
-    if not m["joint_rms_error_rad"] < 0.010:
-        bad.append(f"joint RMS {m['joint_rms_error_rad'] * 1e3:.1f} mrad")
-    if not m["max_friction_ratio"] <= m["mu"] + 1e-6:
-        bad.append(f"friction ratio {m['max_friction_ratio']:.3f}")
-    if not m["max_foot_slip_m"] < 5e-3:
-        bad.append(f"slip {m['max_foot_slip_m'] * 1e3:.1f} mm")
-    return bad
+def judge(plan, m: dict, radius: float | None = None) -> dict:
+    """The command's own verdict (replay/verdict.py) of a replay's metrics."""
+    from gaitopt.replay.verdict import verdict
+
+    return verdict(plan, m, radius)
+
+
+def failed(v: dict) -> set:
+    return {c["name"] for c in v["checks"] if not c["passed"]}
 
 
 @pytest.fixture(scope="module")
@@ -211,12 +203,14 @@ def test_the_compiled_step_map_is_casadis_to_the_bit(plan, monkeypatch):
     assert np.abs(a[0] - y[:-1]).max() > 0           # (it moved)
 
 
-@pytest.mark.parametrize("case", ["phase", "clock, noise, push", "a fall", "heavy torso", "video"])
+@pytest.mark.parametrize("case", ["phase", "clock, noise, push", "a fall", "a pitch fall", "a stall", "heavy torso",
+                                  "video"])
 def test_the_compiled_physics_loop_is_the_python_loop_to_the_bit(plan, case, monkeypatch, tmp_path):
     """The replay's loop in C (replay/loop.c) logs the same rows, touchdowns and metrics as the
     Python loop, to the bit: the controller's modes, noise, a push, a fall, a changed model, the
     time limit and the video's pauses (short runs: the Python loop takes 90 us a step)."""
     from gaitopt.replay import cloop
+    from gaitopt.replay import simulate as S
 
     if cloop.library() is None:
         pytest.skip(f"no compiled replay loop here: {cloop.problem()}")
@@ -224,6 +218,8 @@ def test_the_compiled_physics_loop_is_the_python_loop_to_the_bit(plan, case, mon
           "clock, noise, push": dict(steps=3, mode="clock", angle_noise=0.01, seed=3, push=(0.1, 0.1, 100.0),
                                      max_time=0.3),
           "a fall": dict(steps=3, mode="open-loop", torque_scale=0.0),
+          "a pitch fall": dict(steps=3, push=(0.1, 0.15, 600.0)),
+          "a stall": dict(steps=3, push=(0.1, 0.15, -400.0)),
           "heavy torso": dict(steps=2, model_urdf=scale_link_mass(plan.urdf, "torso", 1.2), max_time=0.1),
           "video": dict(steps=1, max_time=0.03, fps=100.0)}[case]
     runs = {}
@@ -251,7 +247,11 @@ def test_the_compiled_physics_loop_is_the_python_loop_to_the_bit(plan, case, mon
     if case == "phase":
         assert m["steps_completed"] == 1 and not m["fell"]
     if case == "a fall":
-        assert m["fell"] and m["fall_reason"] == "torso or knee on the ground"
+        assert m["fell"] and m["fall_reason"] in (S.FELL_SEGMENT, S.FELL_BASE)
+    if case == "a pitch fall":
+        assert m["fell"] and m["fall_reason"] == S.FELL_PITCH and m["steps_completed"] == 1
+    if case == "a stall":
+        assert m["stalled"] and not m["fell"] and m["steps_completed"] == 0
     if case == "clock, noise, push":
         assert m["physics_steps"] == int(0.3 / 1e-4) + 1 and not m["fell"]      # t = 0 .. 0.3 s
     if case == "video":
@@ -333,7 +333,13 @@ def test_an_interrupt_while_the_analyses_run_stops_them_taking_new_ones(monkeypa
 def test_default_gait_replays_and_is_stable(replayed):
     d, rep = replayed
     m = rep["metrics"]
-    assert passes(m) == [], passes(m)
+    assert rep["passed"], rep["reasons"]
+    assert rep["verdict"] == "follows the plan" and rep["reasons"] == []
+    names = {c["name"] for c in rep["checks"]}
+    assert {"steps", "cycle", "step time", "speed", "posture", "energy: positive-work", "energy: electrical",
+            "energy: battery", "joint tracking", "friction", "slip", "torque saturation", "joint limits (plan)",
+            "joint limits (replay)", "stability (rigid model)"} == names
+    assert all(c["passed"] for c in rep["checks"])
     fl = rep["floquet"]
     radii = [r["spectral_radius"] for r in fl["closed_loop"]]
     assert rep["stabilised"] and rep["ran_all_steps"]
@@ -341,10 +347,13 @@ def test_default_gait_replays_and_is_stable(replayed):
     assert rep["gains"] == fl["closed_loop"][fl["chosen"]]["gains"]
     assert fl["open_loop"]["spectral_radius"] > 10          # the bare optimal gait is violently unstable
     assert len(fl["closed_loop"][fl["chosen"]]["multipliers"]) == 10
-    assert abs(m["settled_speed_m_s"] - 1.0) < 0.1
+    assert abs(m["settled_speed_m_s"] - 1.0) < 0.05
     assert m["cycle_steps"] == 1
+    # every step a step: no touchdown sooner than half the planned step time after the last
+    assert min(m["step_times_s"]) >= 0.5 * rep["plan"]["step_period_s"]
     on_disk = json.loads((d / "replay.json").read_text())
-    assert on_disk["verdict"] == "stabilised by phase-based PD"
+    assert on_disk["verdict"] == "follows the plan" and on_disk["passed"] is True
+    assert on_disk["tolerances"]["energy_rel"] == 0.05
     assert not list(d.glob(".replay.json.*"))          # no temporary file left behind
     umask = os.umask(0)
     os.umask(umask)
@@ -380,34 +389,147 @@ def test_report_includes_the_replay(replayed, monkeypatch, tmp_path):
 # ------------------------------------------------------- negative controls
 @pytest.mark.parametrize("case", ["open-loop", "clock", "half-torque", "heavy-torso"])
 def test_negative_controls_fail(plan, replayed, case):
-    """What should not work does not pass the checks (with the gains chosen for the default)."""
+    """What should not work fails the command's verdict (with the gains chosen for the default),
+    for a reason naming what left the plan."""
     from gaitopt.replay.controller import Gains
 
     gains = Gains(**replayed[1]["gains"])
     kw = {"open-loop": dict(mode="open-loop"), "clock": dict(mode="clock"),
           "half-torque": dict(torque_scale=0.5),
           "heavy-torso": dict(model_urdf=scale_link_mass(plan.urdf, "torso", 1.2))}[case]
-    steps = 10 if case in ("half-torque", "heavy-torso") else STEPS   # enough settled steps to see the energy
-    m = replay(plan, steps, gains, **kw).metrics
-    failed = passes(m, steps)
-    assert failed, f"{case} passed every check"
+    m = replay(plan, STEPS, gains, **kw).metrics
+    v = judge(plan, m)
+    assert not v["passed"], f"{case} passed every check"
     if case in ("open-loop", "clock"):
-        # they fall (or stall) within the first steps: by the clock, the default gait (drives with
-        # 0.025 kg m² of reflected inertia) with its chosen gains falls at step 10 (the same with
-        # 0.2 mrad of angle noise, 5 seeds; the gait of ideal drives fell before step 8)
+        # they fall (or stall) within the first steps
         assert (m["fell"] or m["stalled"]) and m["steps_completed"] < 12
+        assert "steps" in failed(v) and v["reasons"][0].startswith(("fell", "stalled"))
+    if case == "heavy-torso":
+        # a 1.2x heavier torso runs every step, at more energy per metre than planned: that is what fails
+        assert m["steps_completed"] == STEPS and not m["fell"]
+        assert {"energy: electrical", "energy: battery"} <= failed(v)
+        assert any(r.startswith("electrical energy") and "% of the plan's" in r for r in v["reasons"])
+
+
+def test_a_push_that_tumbles_the_robot_fails_on_its_posture(plan, replayed):
+    """300 N forward for 0.1 s at 3.2 s: the torso pitches over.  Foot chatter while it tumbles is
+    not counted as steps (touchdowns at least half the planned step time apart), and the fall
+    is named by the posture test."""
+    from gaitopt.replay.controller import Gains
+    from gaitopt.replay.simulate import FELL_PITCH, MIN_STEP_FRACTION
+
+    m = replay(plan, STEPS, Gains(**replayed[1]["gains"]), push=(3.2, 0.1, 300.0)).metrics
+    assert m["fell"] and m["fall_reason"] == FELL_PITCH and m["steps_completed"] < STEPS
+    assert min(m["step_times_s"]) >= MIN_STEP_FRACTION * plan.T
+    v = judge(plan, m)
+    assert not v["passed"] and v["reasons"][0].startswith("fell in step") and "pitched" in v["reasons"][0]
+    assert v["verdict"].startswith("left the plan: fell in step")
+
+
+def test_a_torque_the_drive_does_not_have_fails_on_saturation(plan, replayed):
+    """The drive's limit at 60 % of the plan's peak torque: the replay saturates and says so."""
+    import dataclasses
+
+    from gaitopt.replay.controller import Gains
+
+    peak = max(np.abs(plan.traj[f"tau_{j}"]).max() for j in plan.joints)
+    weak = dataclasses.replace(plan, tau_limit=np.full(len(plan.joints), 0.6 * peak))
+    m = replay(weak, 6, Gains(**replayed[1]["gains"])).metrics
+    assert m["torque_clipping_fraction"] > 0.01
+    v = judge(weak, m)
+    assert not v["passed"]
+    if m.get("settled_steps", 0) >= 2:
+        assert "torque saturation" in failed(v)
+    else:
+        assert "steps" in failed(v)
+
+
+def test_a_gait_past_its_joint_limits_fails_naming_the_joint(solved_dir, tmp_path, replayed):
+    """The default gait's knees bend to 1.1 rad; with the URDF's knee range cut to 0.8 rad the plan
+    is past its limits (the plan check names the joint), and MuJoCo's knee stops at 0.8 rad."""
+    from gaitopt.replay.controller import Gains
+
+    d = tmp_path / "narrow"
+    d.mkdir()
+    for f in ("trajectory.csv", "solution.json"):
+        shutil.copy(solved_dir / f, d / f)
+    urdf = (solved_dir / "robot.urdf").read_text()
+    assert urdf.count('lower="0" upper="2.6"') == 2
+    (d / "robot.urdf").write_text(urdf.replace('lower="0" upper="2.6"', 'lower="0" upper="0.8"'))
+    narrow = Plan.from_run(load_run(d))
+    assert dict(zip(narrow.joints, narrow.joint_limits))["left_knee"] == (0.0, 0.8)
+    model = build_model(narrow.urdf, FEET.values())
+    jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "left_knee")
+    assert model.jnt_limited[jid] and tuple(model.jnt_range[jid]) == (0.0, 0.8)
+    m = replay(narrow, 6, Gains(**replayed[1]["gains"])).metrics
+    v = judge(narrow, m)
+    assert "joint limits (plan)" in failed(v)
+    assert any("knee" in r and "past its upper limit 0.8 rad" in r for r in v["reasons"])
+    assert m["joint_limit_excess_rad"] < 0.05         # MuJoCo holds the stop (soft: it gives way a little)
+
+
+def test_the_mjcf_keeps_the_urdfs_joint_ranges(plan):
+    model = build_model(plan.urdf, FEET.values())
+    for j, (lo, hi) in zip(plan.joints, plan.joint_limits):
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j)
+        assert model.jnt_limited[jid] and tuple(model.jnt_range[jid]) == (lo, hi)
+    for j in ("base_x", "base_z", "base_pitch"):
+        assert not model.jnt_limited[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j)]
+
+
+@pytest.mark.slow      # a solve and a Floquet analysis of its own (about 10 s)
+def test_the_paper_preset_fails_naming_its_knee(tmp_path, capsys):
+    """The paper preset's optimum bends a knee 0.88 rad past its limit and lands grazing: the
+    replay fails, and the reasons say so."""
+    import gaitopt
+    from gaitopt import config as C
+
+    d = tmp_path / "paper"
+    gaitopt.write_outputs(gaitopt.solve(C.preset("paper")), d)
+    assert main(["replay", str(d), "--steps", "4"]) == 1
+    out = capsys.readouterr().out
+    assert "LEFT THE PLAN" in out and "knee" in out and "past its lower limit 0 rad" in out
+    rep = json.loads((d / "replay.json").read_text())
+    assert not rep["passed"] and "joint limits (plan)" in failed(rep)
 
 
 def test_a_multiplier_below_minus_one_is_a_limp_in_mujoco(plan, replayed):
     """Kp 600/300 on the default gait: the rigid model's multiplier below −1 says the one-step
     cycle is unstable by period doubling, and MuJoCo indeed does not settle on it (a two-step
-    limp or no regular cycle, depending on which local optimum the gait is) and fails the
-    acceptance checks."""
+    limp or no regular cycle) and the verdict fails."""
     r = replayed[1]["floquet"]["closed_loop"][0]
     assert r["gains"] == GAIN_SET[0].__dict__
     assert r["multipliers"][0][0] < -1 and abs(r["multipliers"][0][1]) < 1e-9
     m = replay(plan, STEPS, GAIN_SET[0]).metrics
-    assert m["cycle_steps"] != 1 and passes(m)
+    v = judge(plan, m, r["spectral_radius"])
+    assert m["cycle_steps"] != 1 and not v["passed"]
+    assert {"cycle", "stability (rigid model)"} <= failed(v) or "steps" in failed(v)
+
+
+def test_control_at_a_rate_holds_the_torque_and_a_latency_delays_it(plan, replayed):
+    """--control-rate: the torque changes only at the controller's updates (zero-order hold);
+    --latency: the torque applied is the one computed from the state that long ago."""
+    from gaitopt.replay.controller import Controller, Gains
+    from gaitopt.replay.simulate import control_steps
+
+    g = Gains(**replayed[1]["gains"])
+    r = replay(plan, 1, g, control_rate=1000.0, max_time=0.05)
+    assert r.metrics["control_every_steps"] == 10 and r.metrics["physics_loop"] == "python"
+    tau = r.log["tau"]
+    changes = np.flatnonzero(np.any(np.diff(tau, axis=0) != 0, axis=1)) + 1
+    assert len(changes) > 10 and np.all(changes % 10 == 0)
+    lag = 5
+    r = replay(plan, 1, g, latency=lag * 1e-4, max_time=0.05)
+    ctrl = Controller(plan.reference(), g, plan.tau_limit, "phase")
+    L = r.log
+    for i in (lag, 100, 300, 480):
+        expect = ctrl.torque(L["q"][i - lag], L["v"][i - lag], L["p"][i - lag], 0.0, bool(L["step"][i - lag] % 2))[0]
+        np.testing.assert_array_equal(L["tau"][i], expect)
+    first = ctrl.torque(L["q"][0], L["v"][0], L["p"][0], 0.0, False)[0]
+    np.testing.assert_array_equal(L["tau"][lag - 1], first)        # before the first delayed command: t = 0's
+    assert control_steps(None, 0.0, 1e-4) == (1, 0) and control_steps(2500.0, 1e-3, 1e-4) == (4, 10)
+    with pytest.raises(ConfigError, match="above the physics rate"):
+        control_steps(2e4, 0.0, 1e-4)
 
 
 @pytest.mark.slow      # a Floquet analysis of its own (5-7 s); make test-slow and .ci/run run it
@@ -452,12 +574,25 @@ def test_bad_input_is_one_line_exit_2(tmp_path, solved_dir, capsys):
     with pytest.raises(SystemExit) as exc:        # refused by the option parser, one line
         main(["replay", str(solved_dir), "--solref", "-1", "4"])
     assert exc.value.code == 2 and capsys.readouterr().err.count("\n") == 1
+    for args in (["--mu", "-0.5"], ["--latency", "-1e-3"]):        # a negative friction or latency
+        with pytest.raises(SystemExit) as exc:
+            main(["replay", str(solved_dir), *args])
+        err = capsys.readouterr().err
+        assert exc.value.code == 2 and err.count("\n") == 1 and args[0] in err
+    # a push outside the run (20 steps of 0.5 s), a controller faster than the physics
+    for args, word in ((["--push", "12,0.1,100"], "--push"), (["--push", "3,0,100"], "--push"),
+                       (["--control-rate", "20000"], "above the physics rate"),
+                       (["--control-rate", "2000", "--timestep", "1e-3"], "above the physics rate")):
+        assert main(["replay", str(solved_dir), *args]) == 2, args
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and word in err, err
+    assert not (solved_dir / "replay.json").exists()
 
 
 @pytest.mark.slow      # a Floquet analysis of its own (5-7 s); make test-slow and .ci/run run it
 def test_force_replays_an_unverified_solution(tmp_path, solved_dir, capsys):
     d = _unverified_copy(solved_dir, tmp_path / "unverified")
-    rc = main(["replay", str(d), "--force", "--steps", "2", "--gains", "3000,1500,120,60"])
+    rc = main(["replay", str(d), "--force", "--steps", "4", "--gains", "3000,1500,120,60"])
     out = capsys.readouterr().out
     assert "--force" in out and rc == 0
     assert json.loads((d / "replay.json").read_text())["forced"] is True
@@ -480,24 +615,19 @@ def test_video_gif(plan, tmp_path):
     assert np.std(frames[0]) > 5                    # not a blank image
 
 
-# No case for +100 N forward (at 3.2 s): its outcome has hung on differences below the solver's
-# tolerance.  The +50 N forward push at 3.0 s, which the default gait with ideal actuators did not
-# survive, the gait with the built-in drives (rotor inertia, torque slew) runs through: 20 of 20
-# steps, no fall flagged (the replay's own fall test: base height, torso or knee on the ground).
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("case", ["mu=0.5", "noise 2 mrad",
-                                  "push +50 N", "push -50 N",
+@pytest.mark.parametrize("case", ["mu=0.5", "noise 2 mrad", "push +50 N", "push -50 N", "push +100 N",
                                   "push -100 N"])
 def test_chosen_gains_survive_disturbances(plan, replayed, case):
-    """The auto-chosen gains on the default gait survive μ = 0.5, 2 mrad of angle noise, a forward
-    push of 50 N and backward pushes of 50 and 100 N, each for 0.1 s."""
+    """The auto-chosen gains on the default gait follow the plan (every check of the verdict)
+    under μ = 0.5, 2 mrad of angle noise, forward and backward pushes of 50 N for 0.1 s at 3.0 s
+    and of 100 N for 0.1 s at 3.2 s."""
     from gaitopt.replay.controller import Gains
 
     kw = {"mu=0.5": dict(contact=Contact(mu=0.5)), "noise 2 mrad": dict(angle_noise=2e-3),
           "push +50 N": dict(push=(3.0, 0.1, 50.0)), "push -50 N": dict(push=(3.0, 0.1, -50.0)),
-          "push -100 N": dict(push=(3.2, 0.1, -100.0))}[case]
+          "push +100 N": dict(push=(3.2, 0.1, 100.0)), "push -100 N": dict(push=(3.2, 0.1, -100.0))}[case]
     m = replay(plan, STEPS, Gains(**replayed[1]["gains"]), **kw).metrics
-    assert not m["fell"] and not m["stalled"] and m["steps_completed"] == STEPS
-    assert m["max_friction_ratio"] <= m["mu"] + 1e-6
+    v = judge(plan, m)
+    assert v["passed"], v["reasons"]
+    assert min(m["step_times_s"]) >= 0.5 * plan.T

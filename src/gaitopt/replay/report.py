@@ -62,9 +62,8 @@ def section(directory) -> str:
     from ..views import style
     from ..views.report import _img
 
-    ok = rep.get("stabilised") and rep.get("ran_all_steps")
-    rows = [("verdict", f"<span class='{'ok' if ok else 'bad'}'>{html.escape(str(rep.get('verdict')))}</span>"
-             + ("" if rep.get("ran_all_steps") else " (did not run every step)")),
+    ok = bool(rep.get("passed"))
+    rows = [("verdict", f"<span class='{'ok' if ok else 'bad'}'>{html.escape(str(rep.get('verdict')))}</span>"),
             ("steps completed", f"{_f(m['steps_completed'])} of {_f(m['steps_requested'])}"
              + (f" (fell: {html.escape(str(m.get('fall_reason')))})" if m.get("fell") else "")
              + (" (stalled: no touchdown for 3 step periods)" if m.get("stalled") else "")),
@@ -91,6 +90,15 @@ def section(directory) -> str:
         rows.append(("landing vs rigid impact map", f"velocity error {_f(100 * lc['velocity_error_rel'], '{:.2g}')} % "
                      f"of the jump, impulse {_f(lc['impulse_Ns'])} N s (rigid {_f(lc['impulse_rigid_Ns'])}), "
                      f"{'rebound' if lc['rebound'] else 'no rebound'}"))
+    if m.get("settled_steps"):
+        rows.insert(5, ("torso pitch against the plan", f"{_f(1e3 * m['pitch_rms_error_rad'])} mrad RMS, "
+                        f"{_f(1e3 * m['pitch_max_error_rad'])} mrad at most"))
+    crows = ["<tr><th>check</th><th>passed</th><th>what left the plan</th></tr>"]
+    for c in rep.get("checks", []):
+        crows.append(f"<tr><td>{html.escape(str(c.get('name')))}</td>"
+                     f"<td class='{'ok' if c.get('passed') else 'bad'}'>{'yes' if c.get('passed') else 'no'}</td>"
+                     f"<td style='text-align:left'>{html.escape(str(c.get('reason', '')))}</td></tr>")
+    checks = "<table id='replay-checks'>" + "".join(crows) + "</table>" if rep.get("checks") else ""
     table = "<table id='replay'>" + "".join(f"<tr><th>{html.escape(k)}</th><td style='text-align:left'>{v}</td></tr>"
                                            for k, v in rows) + "</table>"
     frows = ["<tr><th>controller</th><th>spectral radius</th><th>largest multipliers |λ|</th><th>stable</th></tr>"]
@@ -105,5 +113,6 @@ def section(directory) -> str:
         "<h2>Replay in MuJoCo</h2>",
         f"<p>{html.escape(REPLAY_FILE)}: feedforward plus phase-indexed joint PD in MuJoCo (stiff, overdamped "
         "point-foot contact); settled figures over the second half of the steps.</p>",
-        table, "<h3>Floquet multipliers (rigid model, step-to-step map)</h3>",
+        table, "<h3>The verdict's checks</h3>" if checks else "", checks,
+        "<h3>Floquet multipliers (rigid model, step-to-step map)</h3>",
         f"<p>{html.escape(str(fl.get('section', '')))}</p>", ftable, img])

@@ -15,7 +15,7 @@ posture                   torso pitch RMS error against the plan at the same pha
 energy                    positive work, electrical and battery (where the solution has it) energy per
                           metre within ``ENERGY_TOL`` of the plan's
 joint tracking            joint RMS error against the reference ≤ ``JOINT_RMS_TOL``
-friction                  largest friction ratio in contact ≤ μ
+friction                  largest friction ratio in contact ≤ μ of the replay's contact
 slip                      largest stance-foot slip ≤ ``SLIP_TOL``
 torque saturation         torque clipped at the drive's limit for at most ``CLIP_TOL`` of the settled time
 joint limits (plan)       the plan's joint angles within the URDF's ranges
@@ -93,9 +93,9 @@ def checks(plan, m: dict, spectral_radius: float | None) -> list[dict]:
     v = m.get("joint_rms_error_rad", float("nan"))
     add("joint tracking", settled and _ok(v) and v <= JOINT_RMS_TOL, v, 0.0, JOINT_RMS_TOL,
         na if not settled else f"joint RMS tracking error {1e3 * v:.3g} mrad (tolerance {1e3 * JOINT_RMS_TOL:g} mrad)")
-    v = m.get("max_friction_ratio", float("nan"))
-    add("friction", settled and _ok(v) and v <= plan.mu + 1e-6, v, m.get("max_friction_ratio_plan"), plan.mu,
-        na if not settled else f"friction ratio {v:.3g} above μ = {plan.mu:g}")
+    v, mu = m.get("max_friction_ratio", float("nan")), float(m.get("contact", {}).get("mu", plan.mu))
+    add("friction", settled and _ok(v) and v <= mu + 1e-6, v, m.get("max_friction_ratio_plan"), mu,
+        na if not settled else f"friction ratio {v:.3g} above μ = {mu:g}")
     v = m.get("max_foot_slip_m", float("nan"))
     add("slip", settled and _ok(v) and v <= SLIP_TOL, v, 0.0, SLIP_TOL,
         na if not settled else f"stance foot slipped {1e3 * v:.3g} mm (tolerance {1e3 * SLIP_TOL:g} mm)")
