@@ -125,7 +125,7 @@ def test_mjcf_is_built_from_the_urdf():
     base = build_model(urdf, FEET.values())
     assert heavy.body("torso").mass[0] == pytest.approx(1.2 * base.body("torso").mass[0])
     text = mjcf(urdf, FEET.values(), Contact())
-    assert 'timestep="0.0001"' in text and 'cone="elliptic"' in text and 'solref="0.0002 4.0"' in text
+    assert 'timestep="0.0001"' in text and 'cone="elliptic"' in text and 'solref="0.0002 4"' in text
     with pytest.raises(ConfigError):
         mjcf(urdf.replace('type="revolute"', 'type="prismatic"', 1), FEET.values())
     with pytest.raises(ConfigError):
@@ -134,6 +134,69 @@ def test_mjcf_is_built_from_the_urdf():
         mjcf(urdf, ["left_toe"])
     with pytest.raises(ConfigError):
         Contact(timestep=-1).validate()
+
+
+def test_the_exported_mjcf_is_the_model_the_replay_runs(plan, tmp_path):
+    """MuJoCo's URDF compiler plus the replay's edits, written as MJCF and read back: the same
+    mass matrix, bias forces and foot positions as the model built in memory, to the bit; the
+    URDF's joint damping and effort are not applied (gaitopt's dynamics have neither)."""
+    kw = dict(torque_limits=dict(zip(plan.joints, plan.tau_limit)), armature=plan.joint_armature(),
+              springs=plan.joint_springs())
+    damped = plan.urdf.replace('<axis xyz="0 1 0"/>', '<axis xyz="0 1 0"/><dynamics damping="3" friction="2"/>')
+    assert damped != plan.urdf
+    a = build_model(damped, FEET.values(), **kw)
+    path = tmp_path / "model.xml"
+    path.write_text(mjcf(damped, FEET.values(), **kw))
+    b = mujoco.MjModel.from_xml_path(str(path))
+    assert not a.dof_damping.any() and not a.dof_frictionloss.any() and not a.jnt_actfrclimited.any()
+    assert a.dof_armature[3:] == pytest.approx(plan.armature) and a.dof_armature[3:].max() > 0
+    np.testing.assert_array_equal(a.actuator_ctrlrange[:, 1], plan.tau_limit)
+    ca, cb = coordinate_map(a, plan.joints), coordinate_map(b, plan.joints)
+    da, db = mujoco.MjData(a), mujoco.MjData(b)
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        q, v = rng.uniform(-1, 1, a.nq), rng.uniform(-3, 3, a.nv)
+        for m, d, c in ((a, da, ca), (b, db, cb)):
+            d.qpos[c.qpos], d.qvel[c.qvel] = q, v
+            mujoco.mj_forward(m, d)
+        Ma, Mb = np.zeros((a.nv, a.nv)), np.zeros((b.nv, b.nv))
+        mujoco.mj_fullM(a, da, Ma)
+        mujoco.mj_fullM(b, db, Mb)
+        np.testing.assert_array_equal(Ma[np.ix_(ca.qvel, ca.qvel)], Mb[np.ix_(cb.qvel, cb.qvel)])
+        np.testing.assert_array_equal(da.qfrc_bias[ca.qvel], db.qfrc_bias[cb.qvel])
+        np.testing.assert_array_equal(da.site_xpos, db.site_xpos)
+
+
+def test_the_exported_controller_is_the_one_the_replay_runs(plan, tmp_path):
+    """The phase-indexed table and gains of --export-controller reproduce Controller.torque."""
+    import csv
+
+    from gaitopt.replay.controller import Gains
+    from gaitopt.replay.export import controller_columns, write_controller
+
+    g = Gains(3000.0, 1500.0, 120.0, 60.0)
+    write_controller(tmp_path / "c.json", plan, g)
+    write_controller(tmp_path / "c.csv", plan, g)
+    d = json.loads((tmp_path / "c.json").read_text())
+    assert d["kp_N_m_per_rad"] == {"left_hip": 3000.0, "left_knee": 1500.0, "right_hip": 3000.0, "right_knee": 1500.0}
+    rows = list(csv.DictReader((tmp_path / "c.csv").open()))
+    assert len(rows) == len(d["phase_m"]) and float(rows[7]["kd_left_knee"]) == 60.0
+    ctrl = Controller(plan.reference(), g, plan.tau_limit, "phase")
+    p_grid = np.array(d["phase_m"])
+    table = np.column_stack([d["columns"][c] for c in controller_columns(plan.joints)])
+    n = len(plan.joints)
+    rng = np.random.default_rng(4)
+    q0, v0 = plan.initial_state()
+    for _ in range(20):
+        p = rng.uniform(p_grid[0], p_grid[-1])
+        q, v = q0 + rng.normal(0, 0.05, 3 + n), v0 + rng.normal(0, 0.3, 3 + n)
+        row = np.array([np.interp(p, p_grid, table[:, c]) for c in range(table.shape[1])])
+        kp, kd = np.array(list(d["kp_N_m_per_rad"].values())), np.array(list(d["kd_N_m_s_per_rad"].values()))
+        tau = row[2 * n:3 * n] + kp * (row[:n] - q[3:]) + kd * (row[n:2 * n] * v[0] / row[3 * n] - v[3:])
+        lim = np.array(list(d["tau_limit_N_m"].values()))
+        np.testing.assert_allclose(np.clip(tau, -lim, lim), ctrl.torque(q, v, p, 0.0, False)[0], rtol=1e-9,
+                                   atol=1e-6)
+        assert float(rows[0]["phase_m"]) == p_grid[0]
 
 
 # ---------------------------------------------------------------- landing
@@ -583,6 +646,12 @@ def test_bad_input_is_one_line_exit_2(tmp_path, solved_dir, capsys):
     for args, word in ((["--push", "12,0.1,100"], "--push"), (["--push", "3,0,100"], "--push"),
                        (["--control-rate", "20000"], "above the physics rate"),
                        (["--control-rate", "2000", "--timestep", "1e-3"], "above the physics rate")):
+        assert main(["replay", str(solved_dir), *args]) == 2, args
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and word in err, err
+    for args, word in ((["--export-mjcf", str(tmp_path / "m.txt")], "--export-mjcf"),
+                       (["--export-controller", str(tmp_path / "c.yaml")], "--export-controller"),
+                       (["--export-mjcf", str(tmp_path / "a_file" / "m.xml")], "--export-mjcf")):
         assert main(["replay", str(solved_dir), *args]) == 2, args
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and word in err, err

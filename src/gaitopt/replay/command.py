@@ -63,7 +63,7 @@ def parse_gains(text: str):
 def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool = False, gains="auto",
                contact=None, floquet_h: float = 5e-4, write: bool = True, log=print, fps: float = 30.0,
                push=None, angle_noise: float = 0.0, control_rate: float | None = None,
-               latency: float = 0.0) -> dict:
+               latency: float = 0.0, export_mjcf=None, export_controller=None) -> dict:
     """Replay DIR's solution; returns (and writes to DIR/replay.json) the report."""
     from ..views.data import load_run
     from .controller import GAIN_SET, Gains
@@ -128,6 +128,20 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
         "landing_check": land,
         "trace": _trace(plan, plan.reference(), res),
     }
+    feet = (plan.stance_foot, plan.other or other_foot(plan.stance_foot))
+    if export_mjcf:
+        from ..fileio import write_text
+        from .mjcf import mjcf
+
+        write_text(Path(export_mjcf), mjcf(plan.urdf, feet, contact, plan.gravity,
+                                           torque_limits=dict(zip(plan.joints, plan.tau_limit)),
+                                           armature=plan.joint_armature(), springs=plan.joint_springs()))
+        out["exported_mjcf"] = str(export_mjcf)
+    if export_controller:
+        from .export import write_controller
+
+        write_controller(export_controller, plan, chosen)
+        out["exported_controller"] = str(export_controller)
     if write:
         write_json_atomic(run.directory / REPLAY_FILE, out)
     return out
@@ -229,12 +243,19 @@ def cmd_replay(args) -> int:
     from .simulate import control_steps
 
     control_steps(args.control_rate, args.latency, args.timestep)     # bad rates: exit 2 before any work
+    from .export import check_export_path
+
+    if args.export_mjcf:
+        check_export_path(args.export_mjcf, "--export-mjcf", (".xml",))
+    if args.export_controller:
+        check_export_path(args.export_controller, "--export-controller", (".json", ".csv"))
     rep = replay_dir(args.dir, steps=args.steps, video=args.video, force=args.force, gains=gains, contact=contact,
                      fps=args.fps, push=push, angle_noise=args.angle_noise, control_rate=args.control_rate,
-                     latency=args.latency)
+                     latency=args.latency, export_mjcf=args.export_mjcf, export_controller=args.export_controller)
     for line in summary_lines(rep):
         print(line)
-    print(f"wrote {Path(args.dir) / REPLAY_FILE}" + (f", {args.video}" if args.video else ""))
+    print(f"wrote {Path(args.dir) / REPLAY_FILE}"
+          + "".join(f", {f}" for f in (args.video, args.export_mjcf, args.export_controller) if f))
     return 0 if rep["passed"] else 1
 
 
@@ -299,6 +320,9 @@ def register(sub) -> None:
                    "physics step; at most the physics rate 1/--timestep)")
     p.add_argument("--latency", type=positive_float("--latency", 0, 1), default=0.0, metavar="S",
                    help="apply each torque command S seconds after the state it was computed from (default: 0)")
+    p.add_argument("--export-mjcf", metavar="FILE.xml", help="also write the MuJoCo model the replay runs (MJCF)")
+    p.add_argument("--export-controller", metavar="FILE", help="also write the controller the replay runs: the "
+                   "phase-indexed reference table and the chosen gains, as FILE.json or FILE.csv")
     p.add_argument("--angle-noise", type=positive_float("--angle-noise", 0, 1), default=0.0, metavar="RAD",
                    help="standard deviation of the noise on the joint angles the controller measures (default: 0)")
     p.set_defaults(func=cmd_replay)

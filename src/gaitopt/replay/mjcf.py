@@ -1,15 +1,23 @@
-"""MJCF (MuJoCo's model format) written from the same URDF that gaitopt's
-dynamics read, for a planar chain.
+"""The MuJoCo model of the replay: MuJoCo's own URDF compiler (``mujoco.MjSpec``) reads the
+same URDF that gaitopt's dynamics read, and :func:`model_spec` edits it for a planar replay.
 
-The URDF is parsed with :mod:`xml.etree` (links' mass, COM, full inertia,
-joint origins and axes), nothing is hard-coded: any tree of revolute and
-fixed joints that the URDF describes becomes a MuJoCo body tree.
+The URDF compiler reads the links' masses, centres of mass and full inertias (rotated
+inertial frames included), the joints' origins, axes and ranges; nothing is hard-coded.  Its
+visual and collision geometry is left out (meshes would need their files) and every link stays
+a body (``fusestatic="false"``).  Tests compare the model's mass matrix, bias forces and foot
+positions with Pinocchio's on random states for the built-in robots, a URDF five-link biped and
+Bolt.
 
 Base: the root link gets three joints, in this order, ``base_x`` (slide along
 world x), ``base_z`` (slide along world z) and ``base_pitch`` (hinge about y),
 so that MuJoCo's ``qpos`` of the base is exactly gaitopt's ``[x, z, pitch]``
 and its ``qvel`` is ``q̇`` (slides first, in the world frame, then the hinge
 about the body origin: Pinocchio's ``PX ∘ PZ ∘ RY``).
+
+Joints: each revolute joint keeps the URDF's range as a limit (``limited="true"``), as stiff as
+the contact; the URDF's damping, dry friction and effort are not applied (gaitopt's dynamics
+have none of the first two; the torque saturates at the drive's limit, the actuator's control
+range).
 
 Contact: a small sphere (``contact.foot_radius``) at each foot frame is the
 only colliding geometry.  The floor plane sits one radius below z = 0, so a
@@ -23,6 +31,7 @@ as in gaitopt's dynamics; a parallel spring (config.Actuator ``spring_stiffness`
 ``spring_rest_angle`` θ_0) is the joint's ``stiffness`` and ``springref`` (MuJoCo's passive
 torque −k (q − springref), beside the actuator's).
 
+:func:`mjcf` is the model as MJCF text (``gaitopt replay --export-mjcf``);
 :func:`coordinate_map` gives the explicit map from gaitopt's q (and v) to
 MuJoCo's qpos (qvel) addresses, by joint name.
 """
@@ -72,10 +81,6 @@ class Contact:
 @dataclass
 class _Link:
     name: str
-    mass: float = 0.0
-    com: tuple = (0.0, 0.0, 0.0)
-    com_rpy: tuple = (0.0, 0.0, 0.0)
-    inertia: tuple = (0.0,) * 6          # ixx iyy izz ixy ixz iyz
     segments: list = field(default_factory=list)   # (a, b) endpoints of visual cylinders, link frame
 
 
@@ -112,49 +117,19 @@ def _rot(rpy) -> np.ndarray:
     return Rz @ Ry @ Rx
 
 
-def _quat(rpy) -> str:
-    """MuJoCo quaternion (w x y z) of a URDF rpy."""
-    R = _rot(rpy)
-    w = np.sqrt(max(0.0, 1 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
-    if w > 1e-8:
-        x, y, z = (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), (R[1, 0] - R[0, 1]) / (4 * w)
-    else:  # 180° rotations: use scipy's robust conversion
-        from scipy.spatial.transform import Rotation
-        x, y, z, w = Rotation.from_matrix(R).as_quat()
-    return " ".join(_n(c) for c in (w, x, y, z))
-
-
-def _body_inertia(L) -> tuple:
-    """The link's inertia about its COM in the link frame (MuJoCo's
-    ``fullinertia`` order ixx iyy izz ixy ixz iyz): URDF gives it in the
-    inertial frame, rotated by the inertial origin's rpy."""
-    ixx, iyy, izz, ixy, ixz, iyz = L.inertia
-    I = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-    R = _rot(L.com_rpy)
-    I = R @ I @ R.T
-    return (I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2])
-
-
-def _n(x) -> str:
-    """Shortest text that reads back as the same double."""
-    return repr(float(x))
-
-
-def _vec(v) -> str:
-    return " ".join(_n(c) for c in v)
-
-
-def _colour(link: str) -> str:
+def _colour(link: str) -> list:
     """Left leg blue, right leg red, the rest dark grey (the views' colours)."""
     if "left" in link:
-        return ".12 .31 .61 1"
+        return [.12, .31, .61, 1.0]
     if "right" in link:
-        return ".7 .09 .17 1"
-    return ".2 .2 .2 1"
+        return [.7, .09, .17, 1.0]
+    return [.2, .2, .2, 1.0]
 
 
 def parse_urdf(urdf: str):
-    """(links by name, joints, root link name) of a URDF text."""
+    """(links by name, joints, root link name) of a URDF text: what the edits of
+    :func:`model_spec` need beside MuJoCo's own reading (the joints' kinds, limits and efforts,
+    the links' visual cylinders), and the checks that give a one-line error."""
     try:
         root = ET.fromstring(urdf)
     except ET.ParseError as exc:
@@ -162,14 +137,6 @@ def parse_urdf(urdf: str):
     links: dict[str, _Link] = {}
     for el in root.findall("link"):
         L = _Link(el.get("name"))
-        inert = el.find("inertial")
-        if inert is not None:
-            o = inert.find("origin")
-            L.com = _floats(o.get("xyz") if o is not None else None, 3)
-            L.com_rpy = _floats(o.get("rpy") if o is not None else None, 3)
-            L.mass = float(inert.find("mass").get("value"))
-            i = inert.find("inertia")
-            L.inertia = tuple(float(i.get(k, 0.0)) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz"))
         for vis in el.findall("visual"):
             cyl = vis.find("geometry/cylinder")
             if cyl is None:
@@ -209,104 +176,140 @@ def joint_limits(urdf: str) -> dict:
     return {j.name: (j.lower, j.upper) for j in joints if j.kind in ("revolute", "continuous")}
 
 
-def mjcf(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, name: str = "gaitopt_replay",
-         torque_limits: dict | None = None, armature: dict | None = None, springs: dict | None = None) -> str:
-    """MJCF text of the planar robot in ``urdf`` with contact spheres at ``feet``.
+def _compilable_urdf(urdf: str) -> str:
+    """The URDF text for MuJoCo's URDF compiler: its links' inertials and joints only (visual
+    and collision geometry removed: meshes would need their files, and the replay's only
+    colliding geometry is the foot spheres), with a ``<mujoco><compiler>`` that keeps every
+    link a body (``fusestatic="false"``: the feet are massless links on fixed joints) and the
+    inertias as given."""
+    root = ET.fromstring(urdf)
+    for link in root.findall("link"):
+        for el in link.findall("visual") + link.findall("collision"):
+            link.remove(el)
+    for el in root.findall("mujoco"):
+        root.remove(el)
+    ext = ET.SubElement(root, "mujoco")
+    ET.SubElement(ext, "compiler", fusestatic="false", discardvisual="true", balanceinertia="false",
+                  strippath="false", autolimits="true")
+    root.remove(ext)
+    root.insert(0, ext)
+    return ET.tostring(root, encoding="unicode")
 
-    ``torque_limits`` (joint → N m) overrides the URDF's ``effort`` as the
-    actuators' control range (the controller clips anyway); ``armature`` (joint →
-    kg m², the drive's reflected rotor inertia) is the joint's armature (unset or 0: none);
-    ``springs`` (joint → (stiffness N m/rad, rest angle rad)) its stiffness and springref."""
+
+def model_spec(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, name: str = "gaitopt_replay",
+               torque_limits: dict | None = None, armature: dict | None = None, springs: dict | None = None):
+    """``mujoco.MjSpec`` of the planar robot in ``urdf``: MuJoCo's own URDF compiler reads the
+    links and joints, then these edits make the replay's model:
+
+    - the base joints ``base_x``, ``base_z``, ``base_pitch`` on the root body;
+    - each hinge's armature (``armature``: joint → kg m², the drive's reflected rotor inertia),
+      parallel spring (``springs``: joint → (stiffness N m/rad, rest angle rad)) and its URDF
+      range as a limit as stiff as the contact;
+    - a contact sphere of ``contact.foot_radius`` and a site at each of ``feet``, a floor one
+      radius below z = 0, the contact's solver settings and friction;
+    - visual capsules and end sites of the URDF's cylinders (the fall test's points);
+    - a motor per hinge, its control range ``torque_limits`` (joint → N m; unset: the URDF's
+      ``effort``)."""
+    import mujoco
+
     contact.validate()
     links, joints, root = parse_urdf(urdf)
     feet = tuple(feet)
     for f in feet:
         if f not in links:
             raise ConfigError("robot.urdf", f"has no foot link {f!r}")
-    by_parent: dict[str, list[_Joint]] = {}
-    for j in joints:
-        by_parent.setdefault(j.parent, []).append(j)
+    try:
+        spec = mujoco.MjSpec.from_string(_compilable_urdf(urdf))
+    except ValueError as exc:
+        raise ConfigError("robot.urdf", f"cannot be read by MuJoCo's URDF compiler ({str(exc).splitlines()[0]})") \
+            from None
+    spec.modelname = name
+    spec.compiler.discardvisual = False          # (the capsules and markers below are visual geoms)
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    o = spec.option
+    o.timestep, o.gravity, o.impratio = contact.timestep, [0.0, 0.0, -gravity], contact.impratio
+    o.cone = mujoco.mjtCone.mjCONE_ELLIPTIC if contact.cone == "elliptic" else mujoco.mjtCone.mjCONE_PYRAMIDAL
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 720
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     rgb1=[.95, .96, 1], rgb2=[.7, .76, .85], width=256, height=256)
+    spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+                     rgb1=[.85, .85, .85], rgb2=[.7, .7, .7], width=512, height=512)
+    mat = spec.add_material(name="grid", texrepeat=[40, 40])
+    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
     r = contact.foot_radius
-    sol = f'solref="{_n(contact.timeconst)} {_n(contact.dampratio)}" solimp="{_vec(contact.solimp)}"'
-    fric = f'friction="{_n(contact.mu)} 0.005 0.0001"'
-    out = [f'<mujoco model="{name}">',
-           '<compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
-           f'<option timestep="{_n(contact.timestep)}" gravity="0 0 {_n(-gravity)}" cone="{contact.cone}" '
-           f'impratio="{_n(contact.impratio)}"/>',
-           '<visual><global offwidth="1280" offheight="720"/></visual>',
-           '<asset><texture type="skybox" builtin="gradient" rgb1=".95 .96 1" rgb2=".7 .76 .85" width="256" '
-           'height="256"/><texture name="grid" type="2d" builtin="checker" rgb1=".85 .85 .85" rgb2=".7 .7 .7" '
-           'width="512" height="512"/><material name="grid" texture="grid" texrepeat="40 40"/></asset>',
-           '<worldbody>',
-           '<light name="sun" pos="0 -3 4" dir="0 1 -1" directional="true"/>',
-           f'<geom name="floor" type="plane" size="200 2 0.1" pos="0 0 {_n(-r)}" material="grid" '
-           f'condim="3" {fric} {sol}/>']
-
-    def body(link: str, depth: int, joint: _Joint | None) -> None:
-        L = links[link]
-        pad = "  " * depth
-        if joint is None:
-            out.append(f'{pad}<body name="{link}" pos="0 0 0">')
-            out.append(f'{pad}  <joint name="base_x" type="slide" axis="1 0 0" limited="false"/>')
-            out.append(f'{pad}  <joint name="base_z" type="slide" axis="0 0 1" limited="false"/>')
-            out.append(f'{pad}  <joint name="base_pitch" type="hinge" axis="0 1 0" limited="false"/>')
+    sol = dict(solref=[contact.timeconst, contact.dampratio], solimp=[*contact.solimp, 0.5, 2.0])
+    fric = [contact.mu, 0.005, 0.0001]
+    spec.worldbody.add_light(name="sun", pos=[0, -3, 4], dir=[0, 1, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[200, 2, 0.1], pos=[0, 0, -r],
+                            material="grid", condim=3, friction=fric, **sol)
+    base = spec.body(root)
+    base.add_joint(name="base_x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
+    base.add_joint(name="base_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
+    base.add_joint(name="base_pitch", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0])
+    by_name = {j.name: j for j in joints}
+    for jt in spec.joints:
+        if jt.name in BASE_JOINTS:
+            jt.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+            continue
+        j = by_name[jt.name]
+        # gaitopt's dynamics have no joint damping or dry friction and saturate the torque at the drive
+        # (the actuator's control range), so the URDF's <dynamics> and effort are not applied here
+        jt.damping[0], jt.frictionloss = 0.0, 0.0
+        jt.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        jt.armature = float((armature or {}).get(j.name, 0.0))
+        k, rest = (springs or {}).get(j.name, (0.0, 0.0))
+        jt.stiffness[0], jt.springref = float(k), float(rest)
+        if np.isfinite(j.lower) and np.isfinite(j.upper):
+            jt.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+            jt.range = [j.lower, j.upper]
+            jt.solref_limit, jt.solimp_limit = sol["solref"], sol["solimp"]
         else:
-            out.append(f'{pad}<body name="{link}" pos="{_vec(joint.xyz)}" quat="{_quat(joint.rpy)}">')
-            if joint.kind in ("revolute", "continuous"):
-                arm = float((armature or {}).get(joint.name, 0.0))
-                arm_attr = f' armature="{_n(arm)}"' if arm else ""
-                k, rest = (springs or {}).get(joint.name, (0.0, 0.0))
-                if k:
-                    arm_attr += f' stiffness="{_n(float(k))}" springref="{_n(float(rest))}"'
-                if np.isfinite(joint.lower) and np.isfinite(joint.upper):
-                    # the URDF's range, as stiff as the contact
-                    arm_attr += (f' limited="true" range="{_n(joint.lower)} {_n(joint.upper)}" '
-                                 f'solreflimit="{_n(contact.timeconst)} {_n(contact.dampratio)}" '
-                                 f'solimplimit="{_vec(contact.solimp)}"')
-                else:
-                    arm_attr += ' limited="false"'
-                out.append(f'{pad}  <joint name="{joint.name}" type="hinge" axis="{_vec(joint.axis)}"{arm_attr}/>')
-        if L.mass > 0 or any(L.inertia):   # a massless link with rotational inertia counts too (as in Pinocchio)
-            out.append(f'{pad}  <inertial pos="{_vec(L.com)}" mass="{_n(L.mass)}" '
-                       f'fullinertia="{_vec(_body_inertia(L))}"/>')
+            jt.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+    for link, L in links.items():
+        body = spec.body(link)
         for k, (a, b) in enumerate(L.segments):
-            out.append(f'{pad}  <geom name="{link}_seg{k}" type="capsule" fromto="{_vec(a)} {_vec(b)}" size="0.02" '
-                       f'contype="0" conaffinity="0" group="1" rgba="{_colour(link)}"/>')
-            out.append(f'{pad}  <site name="{link}_seg{k}_a" pos="{_vec(a)}" size="0.005"/>')
-            out.append(f'{pad}  <site name="{link}_seg{k}_b" pos="{_vec(b)}" size="0.005"/>')
+            body.add_geom(name=f"{link}_seg{k}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                          fromto=[float(c) for c in (*a, *b)], size=[0.02, 0, 0], contype=0, conaffinity=0,
+                          group=1, rgba=_colour(link), mass=0.0)
+            body.add_site(name=f"{link}_seg{k}_a", pos=[float(c) for c in a], size=[0.005, 0, 0])
+            body.add_site(name=f"{link}_seg{k}_b", pos=[float(c) for c in b], size=[0.005, 0, 0])
         if link in feet:
-            out.append(f'{pad}  <geom name="{link}" type="sphere" size="{_n(r)}" condim="3" {fric} {sol} '
-                       'rgba=".8 .2 .2 1"/>')
-            out.append(f'{pad}  <geom name="{link}_marker" type="sphere" size="0.025" contype="0" conaffinity="0" '
-                       'group="1" rgba=".8 .2 .2 .6"/>')
-            out.append(f'{pad}  <site name="{link}" pos="0 0 0" size="0.004"/>')
-        for j in by_parent.get(link, []):
-            body(j.child, depth + 1, j)
-        out.append(f"{pad}</body>")
+            body.add_geom(name=link, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], condim=3, friction=fric,
+                          rgba=[.8, .2, .2, 1], mass=0.0, **sol)
+            body.add_geom(name=f"{link}_marker", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.025, 0, 0], contype=0,
+                          conaffinity=0, group=1, rgba=[.8, .2, .2, .6], mass=0.0)
+            body.add_site(name=link, pos=[0, 0, 0], size=[0.004, 0, 0])
+    for j in joints:
+        if j.kind not in ("revolute", "continuous"):
+            continue
+        lim = float((torque_limits or {}).get(j.name, j.effort))
+        act = spec.add_actuator(name=j.name, target=j.name, trntype=mujoco.mjtTrn.mjTRN_JOINT, gear=[1, 0, 0, 0, 0, 0])
+        if np.isfinite(lim):
+            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.ctrlrange = [-lim, lim]
+    return spec
 
-    body(root, 1, None)
-    out.append("</worldbody>")
-    act = [j for j in joints if j.kind in ("revolute", "continuous")]
-    out.append("<actuator>")
-    for j in act:
-        lim = (torque_limits or {}).get(j.name, j.effort)
-        rng = f' ctrlrange="{_n(-lim)} {_n(lim)}"' if np.isfinite(lim) else ""
-        out.append(f'  <motor name="{j.name}" joint="{j.name}" gear="1"{rng}/>')
-    out.append("</actuator>")
-    out.append("</mujoco>")
-    return "\n".join(out) + "\n"
+
+def mjcf(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, name: str = "gaitopt_replay",
+         torque_limits: dict | None = None, armature: dict | None = None, springs: dict | None = None) -> str:
+    """MJCF text of :func:`model_spec`'s model (what ``--export-mjcf`` writes)."""
+    spec = model_spec(urdf, feet, contact, gravity, name, torque_limits, armature, springs)
+    _compile(spec)
+    return spec.to_xml()
+
+
+def _compile(spec):
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise ConfigError("robot.urdf", f"cannot be exported to MuJoCo ({str(exc).splitlines()[0]})") from None
 
 
 def build_model(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, torque_limits=None,
                 armature=None, springs=None):
-    """Compiled ``mujoco.MjModel`` of :func:`mjcf` (ConfigError if MuJoCo rejects it)."""
-    import mujoco
-
-    text = mjcf(urdf, feet, contact, gravity, torque_limits=torque_limits, armature=armature, springs=springs)
-    try:
-        return mujoco.MjModel.from_xml_string(text)
-    except ValueError as exc:
-        raise ConfigError("robot.urdf", f"cannot be exported to MuJoCo ({str(exc).splitlines()[0]})") from None
+    """Compiled ``mujoco.MjModel`` of :func:`model_spec` (ConfigError if MuJoCo rejects it)."""
+    return _compile(model_spec(urdf, feet, contact, gravity, torque_limits=torque_limits, armature=armature,
+                               springs=springs))
 
 
 @dataclass(frozen=True)
