@@ -63,7 +63,8 @@ def parse_gains(text: str):
 def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool = False, gains="auto",
                contact=None, floquet_h: float = 5e-4, write: bool = True, log=print, fps: float = 30.0,
                push=None, angle_noise: float = 0.0, control_rate: float | None = None,
-               latency: float = 0.0, export_mjcf=None, export_controller=None) -> dict:
+               latency: float = 0.0, export_mjcf=None, export_controller=None, margins: bool = False,
+               mujoco_multipliers: bool = False) -> dict:
     """Replay DIR's solution; returns (and writes to DIR/replay.json) the report."""
     from ..views.data import load_run
     from .controller import GAIN_SET, Gains
@@ -128,6 +129,16 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
         "landing_check": land,
         "trace": _trace(plan, plan.reference(), res),
     }
+    if mujoco_multipliers:
+        from .poincare import mujoco_multipliers as measure
+
+        log("measuring the step-to-step map in MuJoCo (about 300 one-step runs) ...")
+        out["floquet_mujoco"] = measure(plan, chosen, contact, res)
+    if margins:
+        from .margins import margins as find_margins
+
+        log("finding the robustness margins by bisection (one replay per try) ...")
+        out["margins"] = find_margins(plan, steps, chosen, contact, res, log=log)
     feet = (plan.stance_foot, plan.other or other_foot(plan.stance_foot))
     if export_mjcf:
         from ..fileio import write_text
@@ -193,6 +204,19 @@ def summary_lines(rep: dict) -> list[str]:
                      f"{100 * m['torque_clipping_fraction_settled']:.2g} % of the settled time")
     lines.append(f"joints past their URDF range in MuJoCo: {1e3 * m.get('joint_limit_excess_rad', 0.0):.3g} mrad "
                  "at most")
+    mj = rep.get("floquet_mujoco")
+    if mj:
+        chosen = next((r for r in fl["closed_loop"] if r["gains"] == rep["gains"]), {})
+        lines.append(f"step-to-step map measured in MuJoCo: spectral radius {mj['spectral_radius']:.3g} "
+                     + (f"({mj['spectral_radius_range'][0]:.3g}-{mj['spectral_radius_range'][1]:.3g} over "
+                        f"{mj['fits']} fits; rigid model {chosen.get('spectral_radius', float('nan')):.3g})"
+                        if "spectral_radius_range" in mj else f"({mj.get('error', '')})"))
+    mg = rep.get("margins")
+    if mg and "push" in mg and mg["push"]:
+        lines.append(f"margins: largest push survived over the phases of step {mg['push_step'] + 1} for "
+                     f"{mg['push_duration_s']:g} s: {mg['push_forward_N']:.0f} N forward, "
+                     f"{mg['push_backward_N']:.0f} N backward; lowest friction coefficient "
+                     + (f"{mg['lowest_mu']:.3g}" if mg.get("lowest_mu") is not None else "none (fails at its own μ)"))
     if rep.get("passed"):
         lines.append(f"verdict: {rep['verdict']} (every check within its tolerance: docs/replay.md)")
     else:
@@ -251,7 +275,8 @@ def cmd_replay(args) -> int:
         check_export_path(args.export_controller, "--export-controller", (".json", ".csv"))
     rep = replay_dir(args.dir, steps=args.steps, video=args.video, force=args.force, gains=gains, contact=contact,
                      fps=args.fps, push=push, angle_noise=args.angle_noise, control_rate=args.control_rate,
-                     latency=args.latency, export_mjcf=args.export_mjcf, export_controller=args.export_controller)
+                     latency=args.latency, export_mjcf=args.export_mjcf, export_controller=args.export_controller,
+                     margins=args.margins, mujoco_multipliers=args.mujoco_multipliers)
     for line in summary_lines(rep):
         print(line)
     print(f"wrote {Path(args.dir) / REPLAY_FILE}"
@@ -320,6 +345,12 @@ def register(sub) -> None:
                    "physics step; at most the physics rate 1/--timestep)")
     p.add_argument("--latency", type=positive_float("--latency", 0, 1), default=0.0, metavar="S",
                    help="apply each torque command S seconds after the state it was computed from (default: 0)")
+    p.add_argument("--mujoco-multipliers", action="store_true", help="also measure the closed-loop step-to-step "
+                   "map in MuJoCo itself (least-squares fits over perturbed one-step runs; about 20 s) and report "
+                   "its multipliers beside the rigid model's")
+    p.add_argument("--margins", action="store_true", help="also find the largest survivable push forward and "
+                   "backward over the phases of a step, and the lowest friction coefficient, by bisection (a "
+                   "replay per try: about a minute)")
     p.add_argument("--export-mjcf", metavar="FILE.xml", help="also write the MuJoCo model the replay runs (MJCF)")
     p.add_argument("--export-controller", metavar="FILE", help="also write the controller the replay runs: the "
                    "phase-indexed reference table and the chosen gains, as FILE.json or FILE.csv")

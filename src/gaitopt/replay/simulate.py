@@ -251,7 +251,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
            mode: str = "phase", torque_scale: float = 1.0, model_urdf: str | None = None,
            push: tuple | None = None, video: str | None = None, fps: float = 30.0,
            max_time: float | None = None, angle_noise: float = 0.0, seed: int = 0,
-           control_rate: float | None = None, latency: float = 0.0) -> ReplayResult:
+           control_rate: float | None = None, latency: float = 0.0, initial: tuple | None = None) -> ReplayResult:
     """Run ``steps`` steps (or until a fall) and measure them.
 
     ``model_urdf`` replaces the robot the simulator uses (a model error; the
@@ -261,7 +261,9 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     ``control_rate`` (Hz; None: every physics step) computes the torque at that rate and holds it
     (zero-order hold); ``latency`` (s) applies each command that long after the state it was
     computed from (the torque computed at t = 0 is applied until the first delayed one arrives).
-    Both are rounded to whole physics steps and run the Python loop."""
+    Both are rounded to whole physics steps and run the Python loop.  ``initial = (q, v)``
+    starts from that state (gaitopt's layout, the plan's stance foot taking the first step)
+    instead of the plan's first row."""
     import mujoco
 
     contact = contact or Contact(mu=plan.mu)
@@ -273,7 +275,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     data = mujoco.MjData(model)
     ref = plan.reference()
     ctrl = Controller(ref, gains, plan.tau_limit, mode, torque_scale)
-    q0, v0 = plan.initial_state()
+    q0, v0 = plan.initial_state() if initial is None else (np.asarray(initial[0], float), np.asarray(initial[1], float))
     data.qpos[cmap.qpos] = q0
     data.qvel[cmap.qvel] = v0
     mujoco.mj_forward(model, data)
