@@ -700,3 +700,48 @@ def test_chosen_gains_survive_disturbances(plan, replayed, case):
     v = judge(plan, m)
     assert v["passed"], v["reasons"]
     assert min(m["step_times_s"]) >= 0.5 * plan.T
+
+
+# ------------------------------------------------ stability and margins in MuJoCo
+def test_bisection_brackets_the_boundary():
+    from gaitopt.replay import margins as M
+
+    lo, hi, why = M._bisect(lambda f: (f < 437.0, "too hard" if f >= 437.0 else ""), 0.0, 200.0,
+                            M.PUSH_RESOLUTION, grow=True)
+    assert lo < 437.0 <= hi and hi - lo <= M.PUSH_RESOLUTION and why == "too hard"
+    lo, hi, why = M._bisect(lambda f: (True, ""), 0.0, 200.0, M.PUSH_RESOLUTION, grow=True)
+    assert lo == M.PUSH_MAX_N and hi is None
+
+
+@pytest.mark.slow      # about 300 one-step runs per gain set (40 s)
+def test_the_step_map_measured_in_mujoco_agrees_with_the_rigid_one_on_stability(plan, replayed):
+    """The chosen gains: MuJoCo's own step map contracts (every fit's spectral radius below 1);
+    Kp 600/300, whose rigid-model multiplier is below -1: MuJoCo's map does not contract either."""
+    from gaitopt.replay.controller import Gains
+    from gaitopt.replay.poincare import mujoco_multipliers
+
+    g = Gains(**replayed[1]["gains"])
+    res = replay(plan, STEPS, g)
+    mj = mujoco_multipliers(plan, g, None, res)
+    assert len(mj["multipliers"]) == 12 and mj["stable"] and mj["spectral_radius_range"][1] < 1
+    assert sorted(mj["multiplier_magnitudes"])[:2] == pytest.approx([0, 0], abs=0.05)   # the impact's directions
+    weak = mujoco_multipliers(plan, GAIN_SET[0], None, replay(plan, STEPS, GAIN_SET[0]))
+    assert weak.get("error") or weak["spectral_radius_range"][0] > 1
+
+
+@pytest.mark.slow      # a replay per bisection step (about 20 s)
+def test_the_push_margin_is_a_bracket_the_replay_confirms(plan, replayed, monkeypatch):
+    from gaitopt.replay import margins as M
+    from gaitopt.replay.controller import Gains
+
+    monkeypatch.setattr(M, "PHASES", (0.5,))
+    g = Gains(**replayed[1]["gains"])
+    base = replay(plan, STEPS, g)
+    contact = Contact(mu=plan.mu)
+    monkeypatch.setattr(M, "MU_RESOLUTION", 0.1)
+    mg = M.margins(plan, STEPS, g, contact, base, log=lambda *a: None)
+    fwd = next(r for r in mg["push"] if r["direction"] == "forward")
+    assert fwd["largest_survived_N"] >= 100 and fwd["smallest_failed_N"] - fwd["largest_survived_N"] <= 10
+    push = (fwd["t0_s"], M.PUSH_S, fwd["smallest_failed_N"])
+    assert not judge(plan, replay(plan, STEPS, g, push=push).metrics)["passed"]
+    assert 0 < mg["lowest_mu"] < plan.mu

@@ -212,6 +212,8 @@ def summary_lines(rep: dict) -> list[str]:
                         f"{mj['fits']} fits; rigid model {chosen.get('spectral_radius', float('nan')):.3g})"
                         if "spectral_radius_range" in mj else f"({mj.get('error', '')})"))
     mg = rep.get("margins")
+    if mg and mg.get("error"):
+        lines.append(f"margins: {mg['error']}")
     if mg and "push" in mg and mg["push"]:
         lines.append(f"margins: largest push survived over the phases of step {mg['push_step'] + 1} for "
                      f"{mg['push_duration_s']:g} s: {mg['push_forward_N']:.0f} N forward, "

@@ -6,7 +6,8 @@
   verdict (:mod:`.verdict`, the rigid model's stability aside: a push does not change it).
 - **Friction**: the lowest friction coefficient μ at which the replay passes the same checks.
 
-Bisection assumes one boundary: a push that is survived, a larger one that is not.  Each margin
+Margins are measured only from a replay that passes those checks unpushed (otherwise
+``error`` says why).  Bisection assumes one boundary: a push that is survived, a larger one that is not.  Each margin
 is bracketed to ``PUSH_RESOLUTION`` N and ``MU_RESOLUTION``; the brackets are reported.
 """
 from __future__ import annotations
@@ -56,8 +57,13 @@ def _bisect(survives, lo: float, hi: float, resolution: float, grow: bool):
 def margins(plan, steps: int, gains, contact, base_result, log=print) -> dict:
     td = base_result.touchdowns
     out = {"push_duration_s": PUSH_S, "push_step": PUSH_STEP, "phases": list(PHASES), "push": [], "friction": {}}
+    ok, why = _passes(plan, base_result.metrics)
+    if not ok:
+        out["error"] = f"not measured: the unpushed replay already leaves the plan ({why})"
+        log(f"margins: {out['error']}")
+        return out
     if len(td) <= PUSH_STEP + 1:
-        out["error"] = f"the unpushed replay ran fewer than {PUSH_STEP + 2} steps"
+        out["error"] = f"not measured: the unpushed replay ran fewer than {PUSH_STEP + 2} steps"
         return out
     t_a, t_b = td[PUSH_STEP][0], td[PUSH_STEP + 1][0]
     for direction in (1.0, -1.0):

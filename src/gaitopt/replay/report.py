@@ -106,7 +106,31 @@ def section(directory) -> str:
         mags = ", ".join(f"{x:.3g}" for x in r.get("multiplier_magnitudes", [])[:4])
         frows.append(f"<tr><td>{html.escape(str(r.get('label')))}</td><td>{_f(r.get('spectral_radius'))}</td>"
                      f"<td>{html.escape(mags)}</td><td>{'yes' if r.get('stable') else 'no'}</td></tr>")
+    mj = rep.get("floquet_mujoco")
+    if mj:
+        mags = ", ".join(f"{x:.3g}" for x in mj.get("multiplier_magnitudes", [])[:4])
+        spread = mj.get("spectral_radius_range")
+        frows.append(f"<tr><td>{html.escape(str(mj.get('label')))} (measured in MuJoCo)</td>"
+                     f"<td>{_f(mj.get('spectral_radius'))}"
+                     + (f" ({_f(spread[0], '{:.3g}')}–{_f(spread[1], '{:.3g}')} over {_f(mj.get('fits'))} fits)"
+                        if spread else f" ({html.escape(str(mj.get('error', '')))})")
+                     + f"</td><td>{html.escape(mags)}</td><td>{'yes' if mj.get('stable') else 'no'}</td></tr>")
     ftable = "<table id='floquet'>" + "".join(frows) + "</table>"
+    mg = rep.get("margins") or {}
+    mrows = []
+    for r in mg.get("push", []):
+        mrows.append(f"<tr><td>{html.escape(r['direction'])}</td><td>{_f(r['phase'])}</td>"
+                     f"<td>{_f(r['largest_survived_N'], '{:.0f}')}</td>"
+                     f"<td>{'–' if r['smallest_failed_N'] is None else _f(r['smallest_failed_N'], '{:.0f}')}</td>"
+                     f"<td style='text-align:left'>{html.escape(r.get('failed_because', ''))}</td></tr>")
+    mtable = f"<h3>Robustness margins</h3><p>{html.escape(mg['error'])}</p>" if mg.get("error") else ""
+    if mrows:
+        low = mg.get("lowest_mu")
+        mtable = (f"<h3>Robustness margins</h3><p>Pushes of {_f(mg['push_duration_s'])} s on the torso from a phase "
+                  f"of step {_f(mg['push_step'] + 1)}, by bisection; lowest friction coefficient that passes: "
+                  f"{'none' if low is None else _f(low, '{:.3g}')}.</p><table id='margins'><tr><th>push</th>"
+                  "<th>phase</th><th>survived [N]</th><th>failed [N]</th><th>failed because</th></tr>"
+                  + "".join(mrows) + "</table>")
     img = _img(style.png_bytes(figure(rep)), "image/png", "replay tracking",
                "MuJoCo against the plan at the same phase: joint angles and ground force, last two steps")
     return "\n".join([
@@ -114,5 +138,5 @@ def section(directory) -> str:
         f"<p>{html.escape(REPLAY_FILE)}: feedforward plus phase-indexed joint PD in MuJoCo (stiff, overdamped "
         "point-foot contact); settled figures over the second half of the steps.</p>",
         table, "<h3>The verdict's checks</h3>" if checks else "", checks,
-        "<h3>Floquet multipliers (rigid model, step-to-step map)</h3>",
-        f"<p>{html.escape(str(fl.get('section', '')))}</p>", ftable, img])
+        "<h3>Floquet multipliers (step-to-step map: rigid model, and MuJoCo where measured)</h3>",
+        f"<p>{html.escape(str(fl.get('section', '')))}</p>", ftable, mtable, img])
