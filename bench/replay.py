@@ -18,11 +18,12 @@ STEPS = 20
 TITLE = "Replay in MuJoCo"
 ABOUT = f"""
 Each gait is solved with the default settings, then replayed for {STEPS} steps in MuJoCo under
-phase-based PD control (`gaitopt.replay`): the gains chosen by the Floquet analysis of the rigid
-model (the spectral radius of the closed loop's step-to-step map; below 1 is stable) and what MuJoCo
-did with them, the energy per metre in the simulation against the plan, and the same for every gain
-set. The time of a replay with the chosen gains (physics, controller and logging) is a median; the
-Floquet analysis (three gain sets and the open loop) runs once.
+phase-based PD control (`gaitopt.replay`): the verdict against the plan (`replay/verdict.py`), the
+gains chosen by the Floquet analysis of the rigid model (the spectral radius of the closed loop's
+step-to-step map; below 1 is stable) and what MuJoCo did with them, the energy per metre in the
+simulation against the plan, and the same for every gain set. The time of a replay with the chosen
+gains (physics, controller and logging) is a median; the Floquet analysis (three gain sets and the
+open loop) runs once.
 """.strip()
 QUICK = "the default gait only"
 
@@ -45,6 +46,7 @@ def run(repeats: int = 3, quick: bool = False) -> str:
     from gaitopt.replay.controller import GAIN_SET, Gains
     from gaitopt.replay.floquet import floquet
     from gaitopt.replay.simulate import Plan, replay
+    from gaitopt.replay.verdict import verdict
     from gaitopt.views.data import load_run
 
     rows, per_gain, times = [], [], []
@@ -75,7 +77,9 @@ def run(repeats: int = 3, quick: bool = False) -> str:
             def ratio(k, e=e):
                 return (f"{e[k]['sim_J_per_m']:.1f} / {e[k]['plan_J_per_m']:.1f} ({100 * (e[k]['ratio'] - 1):+.1f} %)"
                         if k in e else "–")
-            rows.append([name, chosen.label(), f"{fl['closed_loop'][fl['chosen']]['spectral_radius']:.3g}",
+            judged = verdict(plan, m, fl["closed_loop"][fl["chosen"]]["spectral_radius"])
+            rows.append([name, "follows the plan" if judged["passed"] else f"left the plan: {judged['reasons'][0]}",
+                         chosen.label(), f"{fl['closed_loop'][fl['chosen']]['spectral_radius']:.3g}",
                          f"{fl['open_loop']['spectral_radius']:.3g}",
                          f"{m['steps_completed']} of {STEPS}"
                          f"{' (fell)' if m['fell'] else ' (stalled)' if m['stalled'] else ''}",
@@ -89,7 +93,8 @@ def run(repeats: int = 3, quick: bool = False) -> str:
     return "\n".join(
         [f"MuJoCo {mujoco.__version__}.", "",
          "The chosen gains (hip / knee):", ""]
-        + table(["case", "gains", "spectral radius, closed loop", "open loop", "steps run", "settled speed [m/s]",
+        + table(["case", "verdict", "gains", "spectral radius, closed loop", "open loop", "steps run",
+                 "settled speed [m/s]",
                  "step time [s]", "positive work [J/m] sim / plan", "electrical [J/m]", "net work [J/m]",
                  "joint RMS [mrad]", "friction ratio", "slip [mm]"], rows)
         + ["", "Every gain set: the Floquet spectral radius (rigid model) against what MuJoCo did:", ""]
