@@ -715,8 +715,10 @@ def test_bisection_brackets_the_boundary():
 
 @pytest.mark.slow      # about 300 one-step runs per gain set (40 s)
 def test_the_step_map_measured_in_mujoco_agrees_with_the_rigid_one_on_stability(plan, replayed):
-    """The chosen gains: MuJoCo's own step map contracts (every fit's spectral radius below 1);
-    Kp 600/300, whose rigid-model multiplier is below -1: MuJoCo's map does not contract either."""
+    """The chosen gains: MuJoCo's own step map has a fixed point near the replay's landings and
+    contracts there (every fit's spectral radius below 1); Kp 600/300, whose rigid-model
+    multiplier is below -1: MuJoCo's map is not stable either (no period-one orbit found, or
+    multipliers outside the unit circle)."""
     from gaitopt.replay.controller import Gains
     from gaitopt.replay.poincare import mujoco_multipliers
 
@@ -724,9 +726,11 @@ def test_the_step_map_measured_in_mujoco_agrees_with_the_rigid_one_on_stability(
     res = replay(plan, STEPS, g)
     mj = mujoco_multipliers(plan, g, None, res)
     assert len(mj["multipliers"]) == 12 and mj["stable"] and mj["spectral_radius_range"][1] < 1
+    assert mj["at_fixed_point"] and mj["fixed_point_residual"] <= 0.05
     assert sorted(mj["multiplier_magnitudes"])[:2] == pytest.approx([0, 0], abs=0.05)   # the impact's directions
     weak = mujoco_multipliers(plan, GAIN_SET[0], None, replay(plan, STEPS, GAIN_SET[0]))
-    assert weak.get("error") or weak["spectral_radius_range"][0] > 1
+    assert not weak["stable"]
+    assert weak.get("error") or not weak["at_fixed_point"] or weak["spectral_radius_range"][0] > 1
 
 
 @pytest.mark.slow      # a replay per bisection step (about 20 s)

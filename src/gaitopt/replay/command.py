@@ -210,7 +210,10 @@ def summary_lines(rep: dict) -> list[str]:
         lines.append(f"step-to-step map measured in MuJoCo: spectral radius {mj['spectral_radius']:.3g} "
                      + (f"({mj['spectral_radius_range'][0]:.3g}-{mj['spectral_radius_range'][1]:.3g} over "
                         f"{mj['fits']} fits; rigid model {chosen.get('spectral_radius', float('nan')):.3g})"
-                        if "spectral_radius_range" in mj else f"({mj.get('error', '')})"))
+                        if "spectral_radius_range" in mj else f"({mj.get('error', '')})")
+                     + ("" if mj.get("at_fixed_point", True) else
+                        f"; NOT at a fixed point (residual {mj['fixed_point_residual']:.3g}): no period-one orbit "
+                        "found near the replay's landings"))
     mg = rep.get("margins")
     if mg and mg.get("error"):
         lines.append(f"margins: {mg['error']}")

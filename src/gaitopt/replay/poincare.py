@@ -13,19 +13,21 @@ interpolated between the two physics steps that bracket the swing foot reaching 
 motion between them is free flight, so the interpolation error is O(a·dt²), far below the
 finite differences' step).
 
-The point linearised about is the map's fixed point, approached from the replay's own last
-even landing by iterations of the map (its residual |P(z) − z| is reported: large where the map
-does not contract); the Jacobian is a least-squares fit over antithetic
-pairs of random perturbations (a central difference in every direction at once), made
-``FITS`` times on independent perturbations; its eigenvalues are the multipliers, and the
-spread of the fits' spectral radii is the estimate's uncertainty.  MuJoCo's map is not smooth
-at the scale of a physics step (the stance foot chatters on the floor for about 40 ms before
-lift-off, tens of contacts of one to three physics steps each), so single finite differences
-of small steps give eigenvalues that change with the step; the fit over perturbations of
-1e-3 rad and 1e-2 rad/s averages that out.  The pre-impact section
-has two more coordinates than the rigid model's post-impact one (ẋ, ż before the impact), so two
-multipliers are about zero (the impact removes those directions); the others are to be
-compared with the rigid model's.
+The point linearised about is the map's fixed point: approached from the replay's own last even
+landing by iterations of the map while they contract, then by Newton steps with a fitted
+Jacobian.  Its residual |P(z) − z| is reported; a point whose residual stays above
+``RESIDUAL_TOL`` is no fixed point (``at_fixed_point`` false), and the map is then not called
+stable, its multipliers there not being those of a period-one orbit.  The Jacobian is a
+least-squares fit over antithetic pairs of random perturbations (a central difference in every
+direction at once), made ``FITS`` times on independent perturbations; its eigenvalues are the
+multipliers, and the spread of the fits' spectral radii is the estimate's uncertainty.
+MuJoCo's map is not smooth at the scale of a physics step (the stance foot chatters on the floor
+for about 40 ms before lift-off, tens of contacts of one to three physics steps each), so single
+finite differences of small steps give eigenvalues that change with the step; the fit over
+perturbations of 1e-3 rad and 1e-2 rad/s averages that out.  The pre-impact section has two
+more coordinates than the rigid model's post-impact one (ẋ, ż before the impact), so two
+multipliers are about zero (the impact removes those directions); the others are to be compared
+with the rigid model's.
 """
 from __future__ import annotations
 
@@ -39,6 +41,8 @@ EPS_ANGLE = 1e-3     # rad: standard deviation of the perturbations of the angle
 EPS_RATE = 1e-2      # rad/s or m/s: of the rates
 ITERATIONS = 8       # plain iterations of the map towards its fixed point
 FITS = 4             # independent least-squares fits: the median spectral radius and the range
+NEWTON = 3           # Newton steps where the iterations do not reach the fixed point
+RESIDUAL_TOL = 0.05  # |P(z) − z| up to this (the map's noise is about 0.01): z is the fixed point
 
 
 class MujocoStepMap:
@@ -130,6 +134,22 @@ class MujocoStepMap:
             if np.linalg.norm(Pn - P) >= np.linalg.norm(P - z):
                 break
             z, P, T = P, Pn, Tn
+        # where the iterations do not get there (an unstable or period-doubled orbit): Newton steps
+        # with a fitted Jacobian, each kept only when it reduces the residual
+        for k in range(NEWTON):
+            if np.linalg.norm(P - z) <= RESIDUAL_TOL:
+                break
+            A, _ = self.fit(z, pairs, 100 + k)
+            try:
+                zn = z - np.linalg.solve(A - np.eye(self.dim), P - z)
+                Pn, Tn = self.step(zn)
+            except (RuntimeError, np.linalg.LinAlgError):
+                break
+            if np.linalg.norm(Pn - zn) >= np.linalg.norm(P - z):
+                break
+            z, P, T = zn, Pn, Tn
+        residual = float(np.linalg.norm(P - z))
+        at_fixed_point = residual <= RESIDUAL_TOL
         done = []
         for seed in range(fits):
             A, rel = self.fit(z, pairs, seed)
@@ -142,9 +162,10 @@ class MujocoStepMap:
                 "multipliers": [[float(m.real), float(m.imag)] for m in mult],
                 "multiplier_magnitudes": [float(abs(m)) for m in mult],
                 "spectral_radius": rho, "spectral_radius_range": [min(radii), max(radii)],
-                "spectral_radius_per_fit": radii, "stable": bool(max(radii) < 1),
+                "spectral_radius_per_fit": radii, "stable": bool(at_fixed_point and max(radii) < 1),
+                "at_fixed_point": at_fixed_point,
                 "fit_residual_rel": [r for _, r in done],
-                "fixed_point_residual": float(np.linalg.norm(P - z)), "step_time_s": T,
+                "fixed_point_residual": residual, "step_time_s": T,
                 "map_evaluations": self.evaluations, "perturbation_pairs": pairs, "fits": fits,
                 "section": "landing (swing foot sphere reaching the floor, before the contact acts), in the landing "
                            "foot's frame: (pitch, joints, base x and z rates, pitch rate, joint rates); removed: "
