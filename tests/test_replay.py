@@ -267,7 +267,7 @@ def test_the_compiled_step_map_is_casadis_to_the_bit(plan, monkeypatch):
 
 
 @pytest.mark.parametrize("case", ["phase", "clock, noise, push", "a fall", "a pitch fall", "a stall", "heavy torso",
-                                  "video"])
+                                  "drive envelope", "video"])
 def test_the_compiled_physics_loop_is_the_python_loop_to_the_bit(plan, case, monkeypatch, tmp_path):
     """The replay's loop in C (replay/loop.c) logs the same rows, touchdowns and metrics as the
     Python loop, to the bit: the controller's modes, noise, a push, a fall, a changed model, the
@@ -284,7 +284,13 @@ def test_the_compiled_physics_loop_is_the_python_loop_to_the_bit(plan, case, mon
           "a pitch fall": dict(steps=3, push=(0.1, 0.15, 600.0)),
           "a stall": dict(steps=3, push=(0.1, 0.15, -400.0)),
           "heavy torso": dict(steps=2, model_urdf=scale_link_mass(plan.urdf, "torso", 1.2), max_time=0.1),
+          "drive envelope": dict(steps=1, max_time=0.15),
           "video": dict(steps=1, max_time=0.03, fps=100.0)}[case]
+    if case == "drive envelope":   # a weak drive with friction: 20 V, 40 A, 0.5 N m Coulomb, 0.05 N m s/rad
+        import dataclasses
+
+        plan = dataclasses.replace(plan, drive_envelope=tuple((5.0, 0.5, 20.0, 40.0, 0.5, 0.05, 0.05)
+                                                              for _ in plan.joints))
     runs = {}
     for loop in ("python", "c"):
         monkeypatch.setenv(cloop.ENV, loop)
@@ -313,6 +319,16 @@ def test_the_compiled_physics_loop_is_the_python_loop_to_the_bit(plan, case, mon
         assert m["fell"] and m["fall_reason"] in (S.FELL_SEGMENT, S.FELL_BASE)
     if case == "a pitch fall":
         assert m["fell"] and m["fall_reason"] == S.FELL_PITCH and m["steps_completed"] == 1
+    if case == "drive envelope":
+        # the torque stays inside the drive's envelope at each row's joint speed, and the envelope binds
+        ctrl = Controller(plan.reference(), GAIN_SET[1], plan.tau_limit, envelope=plan.drive_envelope)
+        L = b.log
+        # (where the back-EMF exceeds the supply the bounds cross, lower > upper: the upper one, the
+        # braking torque the drive cannot avoid, is applied)
+        inside = [np.all((np.minimum(lo, hi) - 1e-9 <= L["tau"][i]) & (L["tau"][i] <= hi + 1e-9))
+                  for i in range(len(L["t"])) for lo, hi in [ctrl.limits(L["v"][i, 3:])]]
+        assert all(inside)
+        assert L["clip"].mean() > 0.05
     if case == "a stall":
         assert m["stalled"] and not m["fell"] and m["steps_completed"] == 0
     if case == "clock, noise, push":

@@ -32,7 +32,9 @@ _FN = ctypes.c_void_p
 class _Fixed(ctypes.Structure):
     _fields_ = [("n", _i), ("mode", _i), ("qa", _P(_i)), ("va", _P(_i)), ("aa", _P(_i)),
                 ("tab", _P(_d) * 2), ("ncol", _i), ("nm1", _i), ("x0", _d), ("dx", _d),
-                ("kp", _P(_d)), ("kd", _P(_d)), ("lo", _P(_d)), ("hi", _P(_d)),
+                ("kp", _P(_d)), ("kd", _P(_d)), ("lo", _P(_d)), ("hi", _P(_d)), ("env_on", _i), ("fric_on", _i),
+                ("kg", _P(_d)), ("rw", _P(_d)), ("vr", _P(_d)), ("pk", _P(_d)), ("cf", _P(_d)), ("bf", _P(_d)),
+                ("wc", _P(_d)),
                 ("torque_scale", _d), ("T", _d), ("p_mid", _d), ("stall_time", _d), ("fall_height", _d),
                 ("base_low", _d), ("pitch_lo", _d), ("pitch_hi", _d), ("min_step", _d),
                 ("noise", _P(_d)), ("push_on", _i), ("torso", _i),
@@ -137,6 +139,12 @@ class Loop:
             setattr(F, name, _ptr(arr(name, a if len(a) else [0], np.int32), _i))
         for name, a in (("kp", ctrl._kp_s), ("kd", ctrl._kd_s), ("lo", ctrl._lo), ("hi", ctrl._hi)):
             setattr(F, name, _ptr(arr(name, a, np.float64), _d))
+        env = ctrl.envelope
+        F.env_on = int(env is not None)
+        F.fric_on = int(bool(env and env["friction"]))
+        for name, key in (("kg", "kg"), ("rw", "R"), ("vr", "vr"), ("pk", "pk"), ("cf", "c"), ("bf", "b"),
+                          ("wc", "wc")):
+            setattr(F, name, _ptr(arr(name, env[key] if env else np.zeros(n), np.float64), _d))
         F.tab[0], F.tab[1] = _ptr(tabs[0], _d), _ptr(tabs[1], _d)
         F.noise = _ptr(arr("noise", noise, np.float64), _d) if noise is not None else None
         if push is not None:

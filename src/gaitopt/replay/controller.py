@@ -20,6 +20,7 @@ Negative controls use the same tables: ``mode="clock"`` indexes them by time
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -208,7 +209,8 @@ class Controller:
     ``t`` the time since the start of the step by the clock (for ``clock``
     and ``open-loop`` modes)."""
 
-    def __init__(self, ref: Reference, gains: Gains, tau_limit, mode: str = "phase", torque_scale: float = 1.0):
+    def __init__(self, ref: Reference, gains: Gains, tau_limit, mode: str = "phase", torque_scale: float = 1.0,
+                 envelope=None):
         if mode not in MODES:
             raise ConfigError("--controller", f"got {mode!r}; allowed: {', '.join(MODES)}")
         self.ref, self.gains, self.mode = ref, gains, mode
@@ -234,6 +236,30 @@ class Controller:
         self._nm1 = ref._nm1
         self._lo, self._hi = -self.tau_limit, self.tau_limit
         self._kp_s, self._kd_s = self.kp * self.torque_scale, self.kd * self.torque_scale
+        # the drive's envelope at joint speed ω (Plan.drive_envelope): the current through the motor,
+        # (τ + τ_f(ω)) / (k_t G), within ±i_peak, and its terminal voltage R i + k_t G ω within ±V
+        self.envelope = None
+        if envelope is not None and len(envelope):
+            kg, R, V, ip, c, b, wc = (np.array(col, float) for col in zip(*envelope))
+            if np.isfinite(V).any() or np.isfinite(ip).any():
+                self.envelope = dict(kg=kg, R=R, vr=kg * V / R, pk=kg * ip, c=c, b=b, wc=wc,
+                                     friction=bool(np.any(c != 0)))
+
+    def limits(self, w):
+        """(lower, upper) torque bounds at joint speeds w: the static limit and the drive's envelope.
+        Where the back-EMF exceeds the supply the two cross (lower > upper), and the clip in
+        :meth:`torque` applies the upper one: the braking torque the drive cannot avoid."""
+        e = self.envelope
+        if e is None:
+            return self._lo, self._hi
+        if e["friction"]:     # libm's tanh, as the compiled loop's (loop.c)
+            tf = e["c"] * np.array([math.tanh(x) for x in w / e["wc"]]) + e["b"] * w
+        else:
+            tf = e["b"] * w
+        base = e["kg"] * (e["kg"] * w) / e["R"]
+        hi = np.minimum(e["vr"] - base, e["pk"]) - tf
+        lo = np.maximum(-e["vr"] - base, -e["pk"]) - tf
+        return np.maximum(self._lo, lo), np.minimum(self._hi, hi)
 
     def _row(self, p: float, t: float, odd: bool):
         tab = self._tabs[1 if odd else 0]
@@ -252,7 +278,7 @@ class Controller:
         return row[self._sq], row[self._sv], row[self._st], row[self._ivx]
 
     def torque(self, q, v, p: float, t: float, odd: bool):
-        """(τ applied (clipped), τ before clipping, q_ref)."""
+        """(τ applied (clipped at the static limit and the drive's envelope), τ before clipping, q_ref)."""
         row = self._row(p, t, odd)
         q_ref, tau_ff = row[self._sq], row[self._st]
         if self.mode == "open-loop":
@@ -262,4 +288,5 @@ class Controller:
             if self.mode == "phase":
                 v_ref = v_ref * (v[0] / row[self._ivx])
             tau = tau_ff * self.torque_scale + self._kp_s * (q_ref - q[3:]) + self._kd_s * (v_ref - v[3:])
-        return np.minimum(np.maximum(tau, self._lo), self._hi), tau, q_ref
+        lo, hi = self.limits(v[3:]) if self.envelope is not None else (self._lo, self._hi)
+        return np.minimum(np.maximum(tau, lo), hi), tau, q_ref

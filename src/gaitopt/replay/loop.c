@@ -23,6 +23,8 @@ typedef struct {                /* fixed for a replay (ctypes mirror: replay/clo
     int ncol, nm1;
     double x0, dx;              /* the table's first abscissa and spacing (phase or time) */
     const double *kp, *kd, *lo, *hi;   /* gains times the torque scale; torque limits */
+    int env_on, fric_on;        /* the drive's envelope (Controller.limits); its friction's tanh term */
+    const double *kg, *rw, *vr, *pk, *cf, *bf, *wc;   /* k_t G, R, k_t G V / R, k_t G i_peak, c, b, ω_c */
     double torque_scale, T, p_mid, stall_time, fall_height, base_low;
     double pitch_lo, pitch_hi;  /* the torso's pitch outside [pitch_lo, pitch_hi]: fallen */
     double min_step;            /* s: a touchdown sooner than this after the last is chatter */
@@ -99,7 +101,18 @@ static void torque(const Fixed *F, const double *qj, const double *v, double p, 
             t = tau_ff * F->torque_scale + F->kp[j] * (q_ref - qj[j]) + F->kd[j] * (v_ref - v[3 + j]);
         }
         raw[j] = t;
-        tau[j] = np_minimum(np_maximum(t, F->lo[j]), F->hi[j]);
+        double lo = F->lo[j], hi = F->hi[j];
+        if (F->env_on) {        /* Controller.limits, operation for operation */
+            double w = v[3 + j], tf;
+            if (F->fric_on) tf = F->cf[j] * tanh(w / F->wc[j]) + F->bf[j] * w;
+            else tf = F->bf[j] * w;
+            double base = F->kg[j] * (F->kg[j] * w) / F->rw[j];
+            double hie = np_minimum(F->vr[j] - base, F->pk[j]) - tf;
+            double loe = np_maximum(-F->vr[j] - base, -F->pk[j]) - tf;
+            lo = np_maximum(lo, loe);
+            hi = np_minimum(hi, hie);
+        }
+        tau[j] = np_minimum(np_maximum(t, lo), hi);
     }
 #undef ROW
 }

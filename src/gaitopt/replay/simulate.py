@@ -88,6 +88,9 @@ class Plan:
     losses: tuple = ()        # costs.DriveLosses per joint (the battery cost's drive constants)
     springs: tuple = ()       # per joint (k N m/rad, θ_0 rad): the actuator's parallel spring (empty: none)
     joint_limits: tuple = ()  # per joint (lower, upper) rad: the URDF's range (the MJCF's; ±inf: none)
+    # per joint (k_t G, R, V, i_peak, c, b, ω_c) of its drive (V, i_peak inf: unset): the speed-dependent
+    # torque envelope the replay's controller clips at (Controller.limits)
+    drive_envelope: tuple = ()
 
     @classmethod
     def from_run(cls, run) -> "Plan":
@@ -133,7 +136,11 @@ class Plan:
                    cfg.cost.regeneration, costs, float(ver.get("landing_impulse_normal_Ns", float("nan"))),
                    other, types, tuple(d.reflected_inertia for d in drives), drive_losses(drives, FRICTION_SPEED),
                    tuple((a.spring_stiffness, a.spring_rest_angle) for a in acts),
-                   tuple(lims.get(j, (-np.inf, np.inf)) for j in run.joints))
+                   tuple(lims.get(j, (-np.inf, np.inf)) for j in run.joints),
+                   tuple((d.torque_constant * d.gear_ratio, d.resistance,
+                          np.inf if d.voltage is None else float(d.voltage),
+                          np.inf if d.peak_current is None else float(d.peak_current),
+                          d.coulomb_friction, d.viscous_friction, FRICTION_SPEED) for d in drives))
 
     def reference(self) -> Reference:
         """The reference tables of this plan, made once (0.1 s) and shared by the landing check,
@@ -274,7 +281,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     cmap = coordinate_map(model, plan.joints)
     data = mujoco.MjData(model)
     ref = plan.reference()
-    ctrl = Controller(ref, gains, plan.tau_limit, mode, torque_scale)
+    ctrl = Controller(ref, gains, plan.tau_limit, mode, torque_scale, envelope=plan.drive_envelope)
     q0, v0 = plan.initial_state() if initial is None else (np.asarray(initial[0], float), np.asarray(initial[1], float))
     data.qpos[cmap.qpos] = q0
     data.qvel[cmap.qvel] = v0
