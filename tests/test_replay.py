@@ -765,3 +765,37 @@ def test_the_push_margin_is_a_bracket_the_replay_confirms(plan, replayed, monkey
     push = (fwd["t0_s"], M.PUSH_S, fwd["smallest_failed_N"])
     assert not judge(plan, replay(plan, STEPS, g, push=push).metrics)["passed"]
     assert 0 < mg["lowest_mu"] < plan.mu
+
+
+# ---------------------------------------------------------------- walking
+@pytest.fixture(scope="module")
+def kelly_walk(tmp_path_factory):
+    """Kelly's five-link walker, walking (examples/kelly_walker.toml: about 3 s)."""
+    from pathlib import Path
+
+    import gaitopt
+    from gaitopt import config as C
+
+    ex = Path(__file__).resolve().parent.parent / "examples"
+    d = tmp_path_factory.mktemp("kelly_walk")
+    gaitopt.write_outputs(gaitopt.solve(C.load(ex / "kelly_walker.toml")), d)
+    return d
+
+
+def test_a_walking_gait_replays_on_the_same_path(kelly_walk):
+    """Single support, then the touchdown: the rigid step map has no flight (its step ends at the
+    swing foot's touchdown, at the plan's step time on the plan's orbit), and MuJoCo follows the plan."""
+    from gaitopt.replay.controller import Gains, gain_scale, scaled_gain_set
+    from gaitopt.replay.floquet import RigidStepMap
+    from gaitopt.replay.mjcf import mass_and_leg_length
+
+    plan = Plan.from_run(load_run(kelly_walk))
+    assert plan.walking and plan.alpha == pytest.approx(1.0)
+    sm = RigidStepMap(plan)
+    g = scaled_gain_set(gain_scale(*mass_and_leg_length(plan.urdf, (plan.stance_foot, plan.other))))[2]
+    z1, t = sm.step(sm.plan_point(), Controller(sm.ref, g, plan.tau_limit, "phase"))
+    assert t == pytest.approx(plan.T, rel=0.02) and np.abs(z1 - sm.plan_point()).max() < 0.05
+    m = replay(plan, STEPS, Gains(**g.__dict__)).metrics
+    v = judge(plan, m)
+    assert v["passed"], v["reasons"]
+    assert m["cycle_steps"] == 1 and min(m["step_times_s"]) >= 0.5 * plan.T

@@ -200,9 +200,9 @@ class RigidStepMap:
             k3 = acc(y + h / 2 * k2, t + h / 2)[0]
             k4 = acc(y + h * k3, t + h)[0]
             y1 = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            if stance:
+            if stance and not self.plan.walking:
                 g = acc(y1, t + h)[1]
-            else:
+            else:       # flight, or a walk's single support: the swing foot's height
                 g = self.dyn.point_pos[self.swing](y1[:nq])[1]
             f = cs.Function("rk4_stance" if stance else "rk4_flight", [y, t, h, par, *tabs], [y1, g])
             # BLOCK steps in one call: state and time carried from step to step, the guard after each
@@ -273,12 +273,16 @@ class RigidStepMap:
             Y, G = Y.reshape(-1, BLOCK, order="F").copy(), G.copy()
             for k in range(BLOCK):
                 yk, tk, gk = Y[:-1, k], Y[-1, k], G[k]
-                hit = (gk < 0 <= g0 and tk > t_on) if stance else (gk <= 0 < g0)
+                if stance and not self.plan.walking:
+                    hit = gk < 0 <= g0 and tk > t_on
+                else:       # the swing foot reaching the floor (a walk: from half the step on)
+                    hit = gk <= 0 < g0 and (not stance or tk > t_on)
                 if hit:
                     return self._locate(y, t, g0, gk, par, stance)
                 y, t, g0 = yk, tk, gk
             if t > tmax or not np.all(np.isfinite(y)):
-                raise StepFailed("no lift-off in the rigid model" if stance else "no touchdown in the rigid model")
+                raise StepFailed("no lift-off in the rigid model" if stance and not self.plan.walking
+                                 else "no touchdown in the rigid model")
 
     def step(self, z, ctrl: Controller):
         """One step from section point z: (z', step time)."""
@@ -288,8 +292,9 @@ class RigidStepMap:
         nq = self.nq
         # stance: lift-off when the pinned foot would have to pull (f_z < 0), from half the planned stance on
         y, t = self._phase(y, 0.0, float(self._rk_s(y, 0.0, 0.0, par)[1][0]), par, True)
-        # flight: touchdown of the swing foot
-        y, t = self._phase(y, t, float(self.dyn.point_pos[self.swing](y[:nq])[1]), par, False)
+        if not self.plan.walking:
+            # flight: touchdown of the swing foot
+            y, t = self._phase(y, t, float(self.dyn.point_pos[self.swing](y[:nq])[1]), par, False)
         q, v = y[:nq], y[nq:]
         v_plus, _ = self.dyn.impact(q, v, self.swing)
         foot = np.array(self.dyn.point_pos[self.swing](q)).ravel()

@@ -91,6 +91,7 @@ class Plan:
     # per joint (k_t G, R, V, i_peak, c, b, ω_c) of its drive (V, i_peak inf: unset): the speed-dependent
     # torque envelope the replay's controller clips at (Controller.limits)
     drive_envelope: tuple = ()
+    walking: bool = False     # single support for the whole step, then the touchdown (no flight)
 
     @classmethod
     def from_run(cls, run) -> "Plan":
@@ -104,10 +105,13 @@ class Plan:
             raise ConfigError("DIR", f"the replay needs a planar base (x, z, pitch); this solution's base is {base}")
         phases = sol.get("phases") or [{"contacts": [run.stance_foot]}, {"contacts": []}]
         pinned = [list(p.get("contacts", [])) for p in phases]
-        if sol.get("gait", "run") != "run" or len(pinned) != 2 or pinned[0] != [run.stance_foot] or pinned[1]:
-            raise ConfigError("DIR", "the replay runs running gaits (stance on one foot, then flight); this "
-                              f"solution is a {sol.get('gait', '?')} gait with phases "
-                              f"{[p.get('name') for p in phases]}")
+        gait = sol.get("gait", "run")
+        running = gait == "run" and len(pinned) == 2 and pinned[0] == [run.stance_foot] and not pinned[1]
+        walking = gait == "walk" and pinned == [[run.stance_foot]]
+        if not (running or walking):
+            raise ConfigError("DIR", "the replay runs running gaits (stance on one foot, then flight) and walking "
+                              "gaits (single support, then the touchdown); this solution is a "
+                              f"{gait} gait with phases {[p.get('name') for p in phases]}")
         other = run.other_foot(run.stance_foot) if hasattr(run, "other_foot") else other_foot(run.stance_foot)
         if other == run.stance_foot:
             other = other_foot(run.stance_foot)
@@ -140,7 +144,8 @@ class Plan:
                    tuple((d.torque_constant * d.gear_ratio, d.resistance,
                           np.inf if d.voltage is None else float(d.voltage),
                           np.inf if d.peak_current is None else float(d.peak_current),
-                          d.coulomb_friction, d.viscous_friction, FRICTION_SPEED) for d in drives))
+                          d.coulomb_friction, d.viscous_friction, FRICTION_SPEED) for d in drives),
+                   walking)
 
     def reference(self) -> Reference:
         """The reference tables of this plan, made once (0.1 s) and shared by the landing check,
@@ -186,8 +191,8 @@ class Plan:
             q = np.asarray(self.traj[f"q_{j}"], float)
             for d, bound, name in ((lo - q.min(), lo, "lower"), (q.max() - hi, hi, "upper")):
                 if d > worst:
-                    worst, where = float(d), f"{j} {q.min() if name == 'lower' else q.max():.3g} rad past its " \
-                                             f"{name} limit {bound:.3g} rad"
+                    worst, where = float(d), f"{j} {q.min() if name == 'lower' else q.max():.4g} rad, " \
+                                             f"{1e3 * d:.3g} mrad past its {name} limit {bound:.4g} rad"
         return worst, where
 
     def friction_use_plan(self) -> float:

@@ -18,7 +18,8 @@ joint tracking            joint RMS error against the reference ≤ ``JOINT_RMS_
 friction                  largest friction ratio in contact ≤ μ of the replay's contact
 slip                      largest stance-foot slip ≤ ``SLIP_TOL``
 torque saturation         torque clipped at the drive's limit for at most ``CLIP_TOL`` of the settled time
-joint limits (plan)       the plan's joint angles within the URDF's ranges
+joint limits (plan)       the plan's joint angles within the URDF's ranges (to ``PLAN_LIMIT_TOL``, the
+                          solve's own verification tolerance)
 joint limits (replay)     MuJoCo's joint angles within the URDF's ranges (to ``LIMIT_TOL``)
 stability (rigid model)   the chosen gains' Floquet multipliers of the rigid model inside the unit circle
 ========================  ==========================================================================
@@ -35,11 +36,13 @@ JOINT_RMS_TOL = 0.010    # rad
 SLIP_TOL = 5e-3          # m
 CLIP_TOL = 0.01          # fraction of the settled time
 LIMIT_TOL = 0.01         # rad past a joint's range in MuJoCo (its limits are soft constraints)
+PLAN_LIMIT_TOL = 0.01    # rad past a joint's range in the plan (the solve's own verification tolerance)
 JUDGED_ENERGIES = ("positive-work", "electrical", "battery")
 
 TOLERANCES = {"step_time_rel": STEP_TIME_TOL, "speed_rel": SPEED_TOL, "energy_rel": ENERGY_TOL,
               "pitch_rms_rad": PITCH_RMS_TOL, "joint_rms_rad": JOINT_RMS_TOL, "slip_m": SLIP_TOL,
-              "torque_clipping_fraction": CLIP_TOL, "joint_limit_rad": LIMIT_TOL}
+              "torque_clipping_fraction": CLIP_TOL, "joint_limit_rad": LIMIT_TOL,
+              "plan_joint_limit_rad": PLAN_LIMIT_TOL}
 
 
 def _ok(x) -> bool:
@@ -104,7 +107,7 @@ def checks(plan, m: dict, spectral_radius: float | None) -> list[dict]:
         na if not settled else f"torque at the drive's limit {100 * v:.3g} % of the settled time (tolerance "
         f"{100 * CLIP_TOL:g} %)")
     past, where = plan.joint_range_violation()
-    add("joint limits (plan)", past <= 1e-9, past, 0.0, 0.0, f"the plan's {where}")
+    add("joint limits (plan)", past <= PLAN_LIMIT_TOL, past, 0.0, PLAN_LIMIT_TOL, f"the plan's {where}")
     v = m.get("joint_limit_excess_rad", 0.0)
     add("joint limits (replay)", v <= LIMIT_TOL, v, 0.0, LIMIT_TOL,
         f"a joint pressed {1e3 * v:.3g} mrad past its limit in MuJoCo")
