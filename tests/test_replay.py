@@ -799,3 +799,31 @@ def test_a_walking_gait_replays_on_the_same_path(kelly_walk):
     v = judge(plan, m)
     assert v["passed"], v["reasons"]
     assert m["cycle_steps"] == 1 and min(m["step_times_s"]) >= 0.5 * plan.T
+
+
+@pytest.mark.slow      # a Floquet analysis of its own (5-7 s)
+def test_gains_mujoco_choose_on_mujocos_map_and_its_stability_is_judged(solved_dir, tmp_path, monkeypatch):
+    """--gains mujoco: the set with the smallest spectral radius of MuJoCo's step map among those
+    with a fixed point (here a stand-in for the 20-s measurement: the first set says 0.3, the
+    second has no fixed point, the third 1.2); the chosen set's MuJoCo stability is a check."""
+    from gaitopt.replay import poincare
+    from gaitopt.replay.command import replay_dir
+
+    fake = {GAIN_SET[0].__dict__["kp_hip"]: dict(spectral_radius=0.3, spectral_radius_range=[0.25, 1.05],
+                                                 at_fixed_point=True, stable=False),
+            GAIN_SET[1].__dict__["kp_hip"]: dict(spectral_radius=0.1, spectral_radius_range=[0.1, 0.1],
+                                                 at_fixed_point=False, stable=False, fixed_point_residual=3.0),
+            GAIN_SET[2].__dict__["kp_hip"]: dict(spectral_radius=1.2, spectral_radius_range=[1.1, 1.3],
+                                                 at_fixed_point=True, stable=False)}
+
+    def measure(plan, gains, contact, result):
+        return dict(fake[gains.kp_hip], gains=gains.__dict__, label=gains.label(), fits=4)
+    monkeypatch.setattr(poincare, "mujoco_multipliers", measure)
+    d = tmp_path / "r"
+    shutil.copytree(solved_dir, d)
+    rep = replay_dir(d, steps=4, gains="mujoco", log=lambda *a: None)
+    assert rep["gains"] == GAIN_SET[0].__dict__ and rep["gains_mode"] == "mujoco"
+    assert len(rep["floquet_mujoco_all"]) == 3 and rep["floquet_mujoco"]["spectral_radius"] == 0.3
+    check = next(c for c in rep["checks"] if c["name"] == "stability (MuJoCo)")
+    assert not check["passed"] and "not every fit inside the unit circle" in check["reason"]
+    assert not rep["passed"]

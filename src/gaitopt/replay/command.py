@@ -56,7 +56,7 @@ def parse_gains(text: str):
     except ValueError:
         vals = []
     if len(vals) != 4 or not all(np.isfinite(v) and v >= 0 for v in vals):
-        raise ConfigError("--gains", f"got {text!r}; expected 'auto' or KP_HIP,KP_KNEE,KD_HIP,KD_KNEE (≥ 0)")
+        raise ConfigError("--gains", f"got {text!r}; expected 'auto', 'mujoco' or KP_HIP,KP_KNEE,KD_HIP,KD_KNEE (≥ 0)")
     return Gains(*vals)
 
 
@@ -91,19 +91,38 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
 
     mass, leg = mass_and_leg_length(plan.urdf, (plan.stance_foot, plan.other or other_foot(plan.stance_foot)))
     scale = gain_scale(mass, leg)
-    gain_set = scaled_gain_set(scale, GAIN_SET) if gains == "auto" else \
+    auto = isinstance(gains, str) and gains in ("auto", "mujoco")
+    gain_set = scaled_gain_set(scale, GAIN_SET) if auto else \
         (gains if isinstance(gains, Gains) else parse_gains(gains),)
     from .landing import landing_check
 
     land = landing_check(plan, contact)
     fl = floquet(plan, gain_set, h=floquet_h)
-    chosen = gain_set[fl["chosen"]]
+    k = fl["chosen"]
+    mj_all = None
+    if gains == "mujoco":       # the gain set's step maps measured in MuJoCo; the smallest spectral radius
+        from .poincare import mujoco_multipliers as measure
+
+        log(f"choosing the gains on MuJoCo's step map ({len(gain_set)} sets, about 30 s each) ...")
+        mj_all = [measure(plan, g, contact, replay(plan, steps, g, contact)) for g in gain_set]
+        at = [i for i, r in enumerate(mj_all) if r.get("at_fixed_point")]
+        if at:
+            k = min(at, key=lambda i: mj_all[i]["spectral_radius"])
+    chosen = gain_set[k]
     res = replay(plan, steps, chosen, contact, video=video, fps=fps, push=push, angle_noise=angle_noise,
                  control_rate=control_rate, latency=latency)
     m = res.metrics
+    mj = None
+    if mj_all is not None:
+        mj = mj_all[k]
+    elif mujoco_multipliers:
+        from .poincare import mujoco_multipliers as measure
+
+        log("measuring the step-to-step map in MuJoCo (about 300 one-step runs) ...")
+        mj = measure(plan, chosen, contact, res)
     from .verdict import verdict
 
-    judged = verdict(plan, m, fl["closed_loop"][fl["chosen"]]["spectral_radius"])
+    judged = verdict(plan, m, fl["closed_loop"][k]["spectral_radius"], mujoco=mj)
     out = {
         "format": "gaitopt-replay/1",
         "directory": str(run.directory),
@@ -113,9 +132,9 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
                  "max_friction_ratio": plan.friction_use_plan(),
                  "joint_limits_rad": {j: list(lim) for j, lim in zip(plan.joints, plan.joint_limits)},
                  "torque_limits_N_m": {j: float(t) for j, t in zip(plan.joints, plan.tau_limit)}},
-        "gains_mode": "auto" if gains == "auto" else "given",
+        "gains_mode": gains if auto else "given",
         "gain_scale": {"scale": scale, "total_mass_kg": mass, "leg_length_m": leg,
-                       "applied": gains == "auto" and abs(scale - 1) > 1e-9},
+                       "applied": auto and abs(scale - 1) > 1e-9},
         "gains": chosen.__dict__,
         "passed": judged["passed"],
         "verdict": judged["verdict"],
@@ -129,11 +148,10 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
         "landing_check": land,
         "trace": _trace(plan, plan.reference(), res),
     }
-    if mujoco_multipliers:
-        from .poincare import mujoco_multipliers as measure
-
-        log("measuring the step-to-step map in MuJoCo (about 300 one-step runs) ...")
-        out["floquet_mujoco"] = measure(plan, chosen, contact, res)
+    if mj is not None:
+        out["floquet_mujoco"] = mj
+    if mj_all is not None:
+        out["floquet_mujoco_all"] = mj_all
     if margins:
         from .margins import margins as find_margins
 
@@ -214,6 +232,12 @@ def summary_lines(rep: dict) -> list[str]:
                      + ("" if mj.get("at_fixed_point", True) else
                         f"; NOT at a fixed point (residual {mj['fixed_point_residual']:.3g}): no period-one orbit "
                         "found near the replay's landings"))
+    for r in rep.get("floquet_mujoco_all") or []:
+        lines.append(f"  MuJoCo's step map, {r['label']}: "
+                     + (f"spectral radius {r['spectral_radius']:.3g} ({r['spectral_radius_range'][0]:.3g}-"
+                        f"{r['spectral_radius_range'][1]:.3g})" if "spectral_radius_range" in r else r.get("error", ""))
+                     + ("" if r.get("at_fixed_point", False) else ", no fixed point found")
+                     + ("  <- chosen" if r["gains"] == rep["gains"] else ""))
     mg = rep.get("margins")
     if mg and mg.get("error"):
         lines.append(f"margins: {mg['error']}")
@@ -243,7 +267,7 @@ def cmd_replay(args) -> int:
 
         check_writable_dir(Path(args.video).resolve().parent, "--video")
         Path(args.video).resolve().parent.mkdir(parents=True, exist_ok=True)
-    gains = args.gains if args.gains == "auto" else parse_gains(args.gains)
+    gains = args.gains if args.gains in ("auto", "mujoco") else parse_gains(args.gains)
     from ..views.data import load_run
     mu = args.mu
     if mu is None:
@@ -324,7 +348,8 @@ def register(sub) -> None:
     p.add_argument("--force", action="store_true", help="replay an unconverged or unverified solution")
     p.add_argument("--gains", default="auto", help="'auto' (default: the smallest Floquet spectral radius among "
                    "Kp 600/300, 1500/600, 3000/1500 N m/rad with Kd 24/12, 60/25, 120/60 N m s/rad, hip/knee, for "
-                   "the Table I robot; scaled by m l^2 / (60 kg 0.36 m^2) for another robot) or "
+                   "the Table I robot; scaled by m l^2 / (60 kg 0.36 m^2) for another robot), 'mujoco' (the same "
+                   "sets, chosen on the step map measured in MuJoCo: about 30 s a set) or "
                    "KP_HIP,KP_KNEE,KD_HIP,KD_KNEE")
     p.add_argument("--timestep", type=positive_float("--timestep", 1e-6, 1e-2),
                    default=1e-4, help="physics time step in s (default: 1e-4)")

@@ -22,6 +22,8 @@ joint limits (plan)       the plan's joint angles within the URDF's ranges (to `
                           solve's own verification tolerance)
 joint limits (replay)     MuJoCo's joint angles within the URDF's ranges (to ``LIMIT_TOL``)
 stability (rigid model)   the chosen gains' Floquet multipliers of the rigid model inside the unit circle
+stability (MuJoCo)        where measured (``--mujoco-multipliers``, ``--gains mujoco``): MuJoCo's step map
+                          has a fixed point and every fit's spectral radius is below 1
 ========================  ==========================================================================
 """
 from __future__ import annotations
@@ -49,7 +51,7 @@ def _ok(x) -> bool:
     return isinstance(x, (int, float)) and math.isfinite(x)
 
 
-def checks(plan, m: dict, spectral_radius: float | None) -> list[dict]:
+def checks(plan, m: dict, spectral_radius: float | None, mujoco: dict | None = None) -> list[dict]:
     """Every check: name, passed, the measured value, the plan's, the tolerance and, when it fails,
     the reason."""
     out = []
@@ -115,12 +117,21 @@ def checks(plan, m: dict, spectral_radius: float | None) -> list[dict]:
         add("stability (rigid model)", _ok(spectral_radius) and spectral_radius < 1, spectral_radius, None, 1.0,
             f"the rigid model's spectral radius {spectral_radius:.4g} ≥ 1 with the chosen gains: not stabilised "
             "by phase-based PD")
+    if mujoco is not None:
+        rng = mujoco.get("spectral_radius_range")
+        add("stability (MuJoCo)", bool(mujoco.get("stable")), mujoco.get("spectral_radius"), None, 1.0,
+            f"MuJoCo's step map: {mujoco['error']}" if mujoco.get("error") else
+            f"MuJoCo's step map has no fixed point near the replay's landings (residual "
+            f"{mujoco['fixed_point_residual']:.3g})" if not mujoco.get("at_fixed_point") else
+            f"MuJoCo's step map: spectral radius {mujoco['spectral_radius']:.3g} ({rng[0]:.3g}–{rng[1]:.3g} over "
+            f"its fits), not every fit inside the unit circle")
     return out
 
 
-def verdict(plan, m: dict, spectral_radius: float | None) -> dict:
-    """``{"passed", "verdict" (one line), "reasons", "checks", "tolerances"}``."""
-    cs = checks(plan, m, spectral_radius)
+def verdict(plan, m: dict, spectral_radius: float | None, mujoco: dict | None = None) -> dict:
+    """``{"passed", "verdict" (one line), "reasons", "checks", "tolerances"}``; ``mujoco``, the
+    step map measured in MuJoCo (poincare.py) where it was, adds its stability as a check."""
+    cs = checks(plan, m, spectral_radius, mujoco)
     reasons = list(dict.fromkeys(c["reason"] for c in cs if not c["passed"]))     # each once, in order
     line = ("follows the plan" if not reasons else "left the plan: " + reasons[0]
             + (f" (and {len(reasons) - 1} more)" if len(reasons) > 1 else ""))
