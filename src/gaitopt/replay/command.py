@@ -1,11 +1,13 @@
-"""``gaitopt replay DIR``: replay a solved gait in MuJoCo and say whether it is stable.
+"""``gaitopt replay DIR``: replay a solved gait in MuJoCo and say whether it runs the plan.
 
 Library entry point: :func:`replay_dir` (returns the dict written to
-DIR/replay.json).  Exit codes of the command: 0 the gait is stabilised (the
-chosen gains' Floquet multipliers inside the unit circle) and ran every step;
-1 not stabilised by phase-based PD, or it fell; 2 bad input (no solution in
-DIR, an unconverged or unverified one without ``--force``, a robot that
-cannot be exported to MuJoCo).
+DIR/replay.json).  Exit codes of the command: 0 the replay follows the plan (every check of
+:mod:`.verdict` passes: every step run, the settled step time, speed, posture, energy per
+metre, tracking, friction, slip, torque saturation and joint limits within their tolerances
+of the plan, and the rigid model's multipliers inside the unit circle); 1 it left the plan
+(the reasons name what left it); 2 bad input (no solution in DIR, an unconverged or
+unverified one without ``--force``, a robot that cannot be exported to MuJoCo, options out of
+range).
 """
 from __future__ import annotations
 
@@ -54,13 +56,15 @@ def parse_gains(text: str):
     except ValueError:
         vals = []
     if len(vals) != 4 or not all(np.isfinite(v) and v >= 0 for v in vals):
-        raise ConfigError("--gains", f"got {text!r}; expected 'auto' or KP_HIP,KP_KNEE,KD_HIP,KD_KNEE (≥ 0)")
+        raise ConfigError("--gains", f"got {text!r}; expected 'auto', 'mujoco' or KP_HIP,KP_KNEE,KD_HIP,KD_KNEE (≥ 0)")
     return Gains(*vals)
 
 
 def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool = False, gains="auto",
                contact=None, floquet_h: float = 5e-4, write: bool = True, log=print, fps: float = 30.0,
-               push=None, angle_noise: float = 0.0) -> dict:
+               push=None, angle_noise: float = 0.0, control_rate: float | None = None,
+               latency: float = 0.0, export_mjcf=None, export_controller=None, margins: bool = False,
+               mujoco_multipliers: bool = False) -> dict:
     """Replay DIR's solution; returns (and writes to DIR/replay.json) the report."""
     from ..views.data import load_run
     from .controller import GAIN_SET, Gains
@@ -87,33 +91,86 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
 
     mass, leg = mass_and_leg_length(plan.urdf, (plan.stance_foot, plan.other or other_foot(plan.stance_foot)))
     scale = gain_scale(mass, leg)
-    gain_set = scaled_gain_set(scale, GAIN_SET) if gains == "auto" else \
+    auto = isinstance(gains, str) and gains in ("auto", "mujoco")
+    gain_set = scaled_gain_set(scale, GAIN_SET) if auto else \
         (gains if isinstance(gains, Gains) else parse_gains(gains),)
     from .landing import landing_check
 
     land = landing_check(plan, contact)
     fl = floquet(plan, gain_set, h=floquet_h)
-    chosen = gain_set[fl["chosen"]]
-    res = replay(plan, steps, chosen, contact, video=video, fps=fps, push=push, angle_noise=angle_noise)
+    k = fl["chosen"]
+    mj_all = None
+    if gains == "mujoco":       # the gain set's step maps measured in MuJoCo; the smallest spectral radius
+        from .poincare import mujoco_multipliers as measure
+
+        log(f"choosing the gains on MuJoCo's step map ({len(gain_set)} sets, about 30 s each) ...")
+        mj_all = [measure(plan, g, contact, replay(plan, steps, g, contact)) for g in gain_set]
+        at = [i for i, r in enumerate(mj_all) if r.get("at_fixed_point")]
+        if at:
+            k = min(at, key=lambda i: mj_all[i]["spectral_radius"])
+    chosen = gain_set[k]
+    res = replay(plan, steps, chosen, contact, video=video, fps=fps, push=push, angle_noise=angle_noise,
+                 control_rate=control_rate, latency=latency)
     m = res.metrics
+    mj = None
+    if mj_all is not None:
+        mj = mj_all[k]
+    elif mujoco_multipliers:
+        from .poincare import mujoco_multipliers as measure
+
+        log("measuring the step-to-step map in MuJoCo (about 300 one-step runs) ...")
+        mj = measure(plan, chosen, contact, res)
+    from .verdict import verdict
+
+    judged = verdict(plan, m, fl["closed_loop"][k]["spectral_radius"], mujoco=mj)
     out = {
         "format": "gaitopt-replay/1",
         "directory": str(run.directory),
         "forced": bool(force and not good),
         "plan": {"step_length_m": plan.S, "step_period_s": plan.T, "speed_m_s": plan.S / plan.T,
-                 "alpha": plan.alpha, "mu": plan.mu, "energy_per_metre_J_m": plan.energy_per_metre_plan()},
-        "gains_mode": "auto" if gains == "auto" else "given",
+                 "alpha": plan.alpha, "mu": plan.mu, "energy_per_metre_J_m": plan.energy_per_metre_plan(),
+                 "max_friction_ratio": plan.friction_use_plan(),
+                 "joint_limits_rad": {j: list(lim) for j, lim in zip(plan.joints, plan.joint_limits)},
+                 "torque_limits_N_m": {j: float(t) for j, t in zip(plan.joints, plan.tau_limit)}},
+        "gains_mode": gains if auto else "given",
         "gain_scale": {"scale": scale, "total_mass_kg": mass, "leg_length_m": leg,
-                       "applied": gains == "auto" and abs(scale - 1) > 1e-9},
+                       "applied": auto and abs(scale - 1) > 1e-9},
         "gains": chosen.__dict__,
+        "passed": judged["passed"],
+        "verdict": judged["verdict"],
+        "reasons": judged["reasons"],
+        "checks": judged["checks"],
+        "tolerances": judged["tolerances"],
         "stabilised": fl["stabilised"],
-        "verdict": ("stabilised by phase-based PD" if fl["stabilised"] else "not stabilised by phase-based PD"),
         "ran_all_steps": (not m["fell"]) and (not m["stalled"]) and m["steps_completed"] >= steps,
         "metrics": m,
         "floquet": fl,
         "landing_check": land,
         "trace": _trace(plan, plan.reference(), res),
     }
+    if mj is not None:
+        out["floquet_mujoco"] = mj
+    if mj_all is not None:
+        out["floquet_mujoco_all"] = mj_all
+    if margins:
+        from .margins import margins as find_margins
+
+        log("finding the robustness margins by bisection (one replay per try) ...")
+        out["margins"] = find_margins(plan, steps, chosen, contact, res, log=log)
+    feet = (plan.stance_foot, plan.other or other_foot(plan.stance_foot))
+    if export_mjcf:
+        from ..fileio import write_text
+        from .mjcf import mjcf
+
+        write_text(Path(export_mjcf), mjcf(plan.urdf, feet, contact, plan.gravity,
+                                           torque_limits=dict(zip(plan.joints, plan.tau_limit)),
+                                           armature=plan.joint_armature(), springs=plan.joint_springs()))
+        out["exported_mjcf"] = str(export_mjcf)
+    if export_controller:
+        from .export import write_controller
+
+        write_controller(export_controller, plan, chosen)
+        out["exported_controller"] = str(export_controller)
     if write:
         write_json_atomic(run.directory / REPLAY_FILE, out)
     return out
@@ -159,7 +216,41 @@ def summary_lines(rep: dict) -> list[str]:
         lines.append(f"landing vs the rigid impact map: velocity error {100 * lc['velocity_error_rel']:.2g} % of the "
                      f"jump, impulse {lc['impulse_Ns']:.4g} N s (rigid {lc['impulse_rigid_Ns']:.4g}, "
                      f"{100 * lc['impulse_rel_error']:+.2g} %), {'REBOUND' if lc['rebound'] else 'no rebound'}")
-    lines.append(f"verdict: {rep['verdict']}" + ("" if rep["ran_all_steps"] else "; did not run every step"))
+    if m.get("settled_steps", 0):
+        lines.append(f"torso pitch RMS error vs plan {1e3 * m['pitch_rms_error_rad']:.3g} mrad (largest "
+                     f"{1e3 * m['pitch_max_error_rad']:.3g}); torque at the drive's limit "
+                     f"{100 * m['torque_clipping_fraction_settled']:.2g} % of the settled time")
+    lines.append(f"joints past their URDF range in MuJoCo: {1e3 * m.get('joint_limit_excess_rad', 0.0):.3g} mrad "
+                 "at most")
+    mj = rep.get("floquet_mujoco")
+    if mj:
+        chosen = next((r for r in fl["closed_loop"] if r["gains"] == rep["gains"]), {})
+        lines.append(f"step-to-step map measured in MuJoCo: spectral radius {mj['spectral_radius']:.3g} "
+                     + (f"({mj['spectral_radius_range'][0]:.3g}-{mj['spectral_radius_range'][1]:.3g} over "
+                        f"{mj['fits']} fits; rigid model {chosen.get('spectral_radius', float('nan')):.3g})"
+                        if "spectral_radius_range" in mj else f"({mj.get('error', '')})")
+                     + ("" if mj.get("at_fixed_point", True) else
+                        f"; NOT at a fixed point (residual {mj['fixed_point_residual']:.3g}): no period-one orbit "
+                        "found near the replay's landings"))
+    for r in rep.get("floquet_mujoco_all") or []:
+        lines.append(f"  MuJoCo's step map, {r['label']}: "
+                     + (f"spectral radius {r['spectral_radius']:.3g} ({r['spectral_radius_range'][0]:.3g}-"
+                        f"{r['spectral_radius_range'][1]:.3g})" if "spectral_radius_range" in r else r.get("error", ""))
+                     + ("" if r.get("at_fixed_point", False) else ", no fixed point found")
+                     + ("  <- chosen" if r["gains"] == rep["gains"] else ""))
+    mg = rep.get("margins")
+    if mg and mg.get("error"):
+        lines.append(f"margins: {mg['error']}")
+    if mg and "push" in mg and mg["push"]:
+        lines.append(f"margins: largest push survived over the phases of step {mg['push_step'] + 1} for "
+                     f"{mg['push_duration_s']:g} s: {mg['push_forward_N']:.0f} N forward, "
+                     f"{mg['push_backward_N']:.0f} N backward; lowest friction coefficient "
+                     + (f"{mg['lowest_mu']:.3g}" if mg.get("lowest_mu") is not None else "none (fails at its own μ)"))
+    if rep.get("passed"):
+        lines.append(f"verdict: {rep['verdict']} (every check within its tolerance: docs/replay.md)")
+    else:
+        lines.append(f"verdict: LEFT THE PLAN ({len(rep['reasons'])} of {len(rep['checks'])} checks failed)")
+        lines += [f"  - {r}" for r in rep["reasons"]]
     return lines
 
 
@@ -176,7 +267,7 @@ def cmd_replay(args) -> int:
 
         check_writable_dir(Path(args.video).resolve().parent, "--video")
         Path(args.video).resolve().parent.mkdir(parents=True, exist_ok=True)
-    gains = args.gains if args.gains == "auto" else parse_gains(args.gains)
+    gains = args.gains if args.gains in ("auto", "mujoco") else parse_gains(args.gains)
     from ..views.data import load_run
     mu = args.mu
     if mu is None:
@@ -196,14 +287,40 @@ def cmd_replay(args) -> int:
             push = ()
         if len(push) != 3 or not (push[0] >= 0 and push[1] > 0 and np.isfinite(push[2])):
             raise ConfigError("--push", f"got {args.push!r}; expected T0,DURATION,FORCE (s, s, N)")
+        period = _step_period(args.dir)
+        if period is not None and not push[0] < args.steps * period:
+            raise ConfigError("--push", f"starts at {push[0]:g} s, after the {args.steps} steps of the replay end "
+                              f"({args.steps} × {period:g} s = {args.steps * period:g} s); push within the run")
     if not (np.isfinite(args.angle_noise) and args.angle_noise >= 0):
         raise ConfigError("--angle-noise", f"got {args.angle_noise}; must be >= 0 rad")
+    from .simulate import control_steps
+
+    control_steps(args.control_rate, args.latency, args.timestep)     # bad rates: exit 2 before any work
+    from .export import check_export_path
+
+    if args.export_mjcf:
+        check_export_path(args.export_mjcf, "--export-mjcf", (".xml",))
+    if args.export_controller:
+        check_export_path(args.export_controller, "--export-controller", (".json", ".csv"))
     rep = replay_dir(args.dir, steps=args.steps, video=args.video, force=args.force, gains=gains, contact=contact,
-                     fps=args.fps, push=push, angle_noise=args.angle_noise)
+                     fps=args.fps, push=push, angle_noise=args.angle_noise, control_rate=args.control_rate,
+                     latency=args.latency, export_mjcf=args.export_mjcf, export_controller=args.export_controller,
+                     margins=args.margins, mujoco_multipliers=args.mujoco_multipliers)
     for line in summary_lines(rep):
         print(line)
-    print(f"wrote {Path(args.dir) / REPLAY_FILE}" + (f", {args.video}" if args.video else ""))
-    return 0 if (rep["stabilised"] and rep["ran_all_steps"]) else 1
+    print(f"wrote {Path(args.dir) / REPLAY_FILE}"
+          + "".join(f", {f}" for f in (args.video, args.export_mjcf, args.export_controller) if f))
+    return 0 if rep["passed"] else 1
+
+
+def _step_period(directory) -> float | None:
+    """The solution's step period (s), or None when DIR has none (replay_dir says why)."""
+    from ..views.data import load_run
+
+    try:
+        return float(load_run(directory).step_period)
+    except (ConfigError, KeyError, TypeError, ValueError, OSError):
+        return None
 
 
 def register(sub) -> None:
@@ -218,7 +335,9 @@ def register(sub) -> None:
         "linearise the closed-loop step-to-step map of gaitopt's rigid model and report its Floquet "
         "multipliers; with --gains auto the gains with the smallest spectral radius are used. Writes "
         "DIR/replay.json (gaitopt report includes it).",
-        epilog="Exit codes: 0 stabilised and ran every step, 1 not stabilised by phase-based PD or fell, "
+        epilog="Exit codes: 0 the replay follows the plan (every step run; settled step time, speed, posture, "
+        "energy per metre, tracking, friction, slip, torque saturation and joint limits within their tolerances; "
+        "the rigid model's multipliers inside the unit circle), 1 it left the plan (the reasons say what left it), "
         "2 bad input.")
     p.add_argument("dir", metavar="DIR", help="output directory of `gaitopt solve`")
     p.add_argument("--steps", type=positive_int("--steps", 1000), default=20, help="steps to run (default: 20)")
@@ -229,7 +348,8 @@ def register(sub) -> None:
     p.add_argument("--force", action="store_true", help="replay an unconverged or unverified solution")
     p.add_argument("--gains", default="auto", help="'auto' (default: the smallest Floquet spectral radius among "
                    "Kp 600/300, 1500/600, 3000/1500 N m/rad with Kd 24/12, 60/25, 120/60 N m s/rad, hip/knee, for "
-                   "the Table I robot; scaled by m l^2 / (60 kg 0.36 m^2) for another robot) or "
+                   "the Table I robot; scaled by m l^2 / (60 kg 0.36 m^2) for another robot), 'mujoco' (the same "
+                   "sets, chosen on the step map measured in MuJoCo: about 30 s a set) or "
                    "KP_HIP,KP_KNEE,KD_HIP,KD_KNEE")
     p.add_argument("--timestep", type=positive_float("--timestep", 1e-6, 1e-2),
                    default=1e-4, help="physics time step in s (default: 1e-4)")
@@ -250,6 +370,20 @@ def register(sub) -> None:
                    default=None, help="friction coefficient (default: the solution's mu)")
     p.add_argument("--push", metavar="T0,DURATION,FORCE", help="push the torso horizontally with FORCE N from T0 s "
                    "for DURATION s (e.g. 3,0.1,100; negative pushes backward)")
+    p.add_argument("--control-rate", type=positive_float("--control-rate", 1e-3, 1e9), default=None, metavar="HZ",
+                   help="compute the torque at HZ and hold it between updates (zero-order hold; default: every "
+                   "physics step; at most the physics rate 1/--timestep)")
+    p.add_argument("--latency", type=positive_float("--latency", 0, 1), default=0.0, metavar="S",
+                   help="apply each torque command S seconds after the state it was computed from (default: 0)")
+    p.add_argument("--mujoco-multipliers", action="store_true", help="also measure the closed-loop step-to-step "
+                   "map in MuJoCo itself (least-squares fits over perturbed one-step runs; about 20 s) and report "
+                   "its multipliers beside the rigid model's")
+    p.add_argument("--margins", action="store_true", help="also find the largest survivable push forward and "
+                   "backward over the phases of a step, and the lowest friction coefficient, by bisection (a "
+                   "replay per try: about a minute)")
+    p.add_argument("--export-mjcf", metavar="FILE.xml", help="also write the MuJoCo model the replay runs (MJCF)")
+    p.add_argument("--export-controller", metavar="FILE", help="also write the controller the replay runs: the "
+                   "phase-indexed reference table and the chosen gains, as FILE.json or FILE.csv")
     p.add_argument("--angle-noise", type=positive_float("--angle-noise", 0, 1), default=0.0, metavar="RAD",
                    help="standard deviation of the noise on the joint angles the controller measures (default: 0)")
     p.set_defaults(func=cmd_replay)

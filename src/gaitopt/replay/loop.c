@@ -23,7 +23,11 @@ typedef struct {                /* fixed for a replay (ctypes mirror: replay/clo
     int ncol, nm1;
     double x0, dx;              /* the table's first abscissa and spacing (phase or time) */
     const double *kp, *kd, *lo, *hi;   /* gains times the torque scale; torque limits */
+    int env_on, fric_on;        /* the drive's envelope (Controller.limits); its friction's tanh term */
+    const double *kg, *rw, *vr, *pk, *cf, *bf, *wc;   /* k_t G, R, k_t G V / R, k_t G i_peak, c, b, ω_c */
     double torque_scale, T, p_mid, stall_time, fall_height, base_low;
+    double pitch_lo, pitch_hi;  /* the torso's pitch outside [pitch_lo, pitch_hi]: fallen */
+    double min_step;            /* s: a touchdown sooner than this after the last is chatter */
     const double *noise;        /* nmax x n joint-angle noise, or NULL */
     int push_on, torso;
     double push_t0, push_t1, push_f;
@@ -46,7 +50,8 @@ typedef struct {                /* the log rows (ctypes mirror: _Logs); nmax row
     int64_t *td_i;
 } Logs;
 
-enum { CHUNK_DONE = 0, PAUSE = 1, END = 2, STEPS = 3, STALLED = 4, FELL_BASE = 5, FELL_SEGMENT = 6 };
+enum { CHUNK_DONE = 0, PAUSE = 1, END = 2, STEPS = 3, STALLED = 4, FELL_BASE = 5, FELL_SEGMENT = 6,
+       FELL_PITCH = 7 };
 
 static double np_maximum(double a, double b) { return (isnan(a) || a >= b) ? a : b; }
 static double np_minimum(double a, double b) { return (isnan(a) || a <= b) ? a : b; }
@@ -96,7 +101,18 @@ static void torque(const Fixed *F, const double *qj, const double *v, double p, 
             t = tau_ff * F->torque_scale + F->kp[j] * (q_ref - qj[j]) + F->kd[j] * (v_ref - v[3 + j]);
         }
         raw[j] = t;
-        tau[j] = np_minimum(np_maximum(t, F->lo[j]), F->hi[j]);
+        double lo = F->lo[j], hi = F->hi[j];
+        if (F->env_on) {        /* Controller.limits, operation for operation */
+            double w = v[3 + j], tf;
+            if (F->fric_on) tf = F->cf[j] * tanh(w / F->wc[j]) + F->bf[j] * w;
+            else tf = F->bf[j] * w;
+            double base = F->kg[j] * (F->kg[j] * w) / F->rw[j];
+            double hie = np_minimum(F->vr[j] - base, F->pk[j]) - tf;
+            double loe = np_maximum(-F->vr[j] - base, -F->pk[j]) - tf;
+            lo = np_maximum(lo, loe);
+            hi = np_minimum(hi, hie);
+        }
+        tau[j] = np_minimum(np_maximum(t, lo), hi);
     }
 #undef ROW
 }
@@ -156,7 +172,8 @@ int gaitopt_replay_run(const mjModel *m, mjData *d, const Fixed *F, State *S, Lo
         for (int a = 0; a < nn; a++) L->vn[i * nn + a] = d->qvel[F->va[a]];
         S->i = ++i;
         int sw = F->fsite[S->swing];
-        if (d->site_xpos[3 * sw + 2] <= 0.0 && (d->qpos[F->qa[0]] - S->stance_x) > F->p_mid) {
+        if (d->site_xpos[3 * sw + 2] <= 0.0 && (d->qpos[F->qa[0]] - S->stance_x) > F->p_mid
+            && L->t[i - 1] - S->t_step0 >= F->min_step) {
             S->k += 1;
             S->odd = !S->odd;
             S->stance_x = d->site_xpos[3 * sw];
@@ -178,6 +195,8 @@ int gaitopt_replay_run(const mjModel *m, mjData *d, const Fixed *F, State *S, Lo
             }
             if (zmin < F->fall_height || zb < F->base_low || !isfinite(zb))
                 return zb < F->base_low ? FELL_BASE : FELL_SEGMENT;
+            double pb = d->qpos[F->qa[2]];
+            if (!(F->pitch_lo <= pb && pb <= F->pitch_hi)) return FELL_PITCH;
         }
     }
 }

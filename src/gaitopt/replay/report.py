@@ -62,9 +62,8 @@ def section(directory) -> str:
     from ..views import style
     from ..views.report import _img
 
-    ok = rep.get("stabilised") and rep.get("ran_all_steps")
-    rows = [("verdict", f"<span class='{'ok' if ok else 'bad'}'>{html.escape(str(rep.get('verdict')))}</span>"
-             + ("" if rep.get("ran_all_steps") else " (did not run every step)")),
+    ok = bool(rep.get("passed"))
+    rows = [("verdict", f"<span class='{'ok' if ok else 'bad'}'>{html.escape(str(rep.get('verdict')))}</span>"),
             ("steps completed", f"{_f(m['steps_completed'])} of {_f(m['steps_requested'])}"
              + (f" (fell: {html.escape(str(m.get('fall_reason')))})" if m.get("fell") else "")
              + (" (stalled: no touchdown for 3 step periods)" if m.get("stalled") else "")),
@@ -91,6 +90,15 @@ def section(directory) -> str:
         rows.append(("landing vs rigid impact map", f"velocity error {_f(100 * lc['velocity_error_rel'], '{:.2g}')} % "
                      f"of the jump, impulse {_f(lc['impulse_Ns'])} N s (rigid {_f(lc['impulse_rigid_Ns'])}), "
                      f"{'rebound' if lc['rebound'] else 'no rebound'}"))
+    if m.get("settled_steps"):
+        rows.insert(5, ("torso pitch against the plan", f"{_f(1e3 * m['pitch_rms_error_rad'])} mrad RMS, "
+                        f"{_f(1e3 * m['pitch_max_error_rad'])} mrad at most"))
+    crows = ["<tr><th>check</th><th>passed</th><th>what left the plan</th></tr>"]
+    for c in rep.get("checks", []):
+        crows.append(f"<tr><td>{html.escape(str(c.get('name')))}</td>"
+                     f"<td class='{'ok' if c.get('passed') else 'bad'}'>{'yes' if c.get('passed') else 'no'}</td>"
+                     f"<td style='text-align:left'>{html.escape(str(c.get('reason', '')))}</td></tr>")
+    checks = "<table id='replay-checks'>" + "".join(crows) + "</table>" if rep.get("checks") else ""
     table = "<table id='replay'>" + "".join(f"<tr><th>{html.escape(k)}</th><td style='text-align:left'>{v}</td></tr>"
                                            for k, v in rows) + "</table>"
     frows = ["<tr><th>controller</th><th>spectral radius</th><th>largest multipliers |λ|</th><th>stable</th></tr>"]
@@ -98,12 +106,37 @@ def section(directory) -> str:
         mags = ", ".join(f"{x:.3g}" for x in r.get("multiplier_magnitudes", [])[:4])
         frows.append(f"<tr><td>{html.escape(str(r.get('label')))}</td><td>{_f(r.get('spectral_radius'))}</td>"
                      f"<td>{html.escape(mags)}</td><td>{'yes' if r.get('stable') else 'no'}</td></tr>")
+    mj = rep.get("floquet_mujoco")
+    if mj:
+        mags = ", ".join(f"{x:.3g}" for x in mj.get("multiplier_magnitudes", [])[:4])
+        spread = mj.get("spectral_radius_range")
+        frows.append(f"<tr><td>{html.escape(str(mj.get('label')))} (measured in MuJoCo)</td>"
+                     f"<td>{_f(mj.get('spectral_radius'))}"
+                     + (f" ({_f(spread[0], '{:.3g}')}–{_f(spread[1], '{:.3g}')} over {_f(mj.get('fits'))} fits)"
+                        if spread else f" ({html.escape(str(mj.get('error', '')))})")
+                     + f"</td><td>{html.escape(mags)}</td><td>{'yes' if mj.get('stable') else 'no'}</td></tr>")
     ftable = "<table id='floquet'>" + "".join(frows) + "</table>"
+    mg = rep.get("margins") or {}
+    mrows = []
+    for r in mg.get("push", []):
+        mrows.append(f"<tr><td>{html.escape(r['direction'])}</td><td>{_f(r['phase'])}</td>"
+                     f"<td>{_f(r['largest_survived_N'], '{:.0f}')}</td>"
+                     f"<td>{'–' if r['smallest_failed_N'] is None else _f(r['smallest_failed_N'], '{:.0f}')}</td>"
+                     f"<td style='text-align:left'>{html.escape(r.get('failed_because', ''))}</td></tr>")
+    mtable = f"<h3>Robustness margins</h3><p>{html.escape(mg['error'])}</p>" if mg.get("error") else ""
+    if mrows:
+        low = mg.get("lowest_mu")
+        mtable = (f"<h3>Robustness margins</h3><p>Pushes of {_f(mg['push_duration_s'])} s on the torso from a phase "
+                  f"of step {_f(mg['push_step'] + 1)}, by bisection; lowest friction coefficient that passes: "
+                  f"{'none' if low is None else _f(low, '{:.3g}')}.</p><table id='margins'><tr><th>push</th>"
+                  "<th>phase</th><th>survived [N]</th><th>failed [N]</th><th>failed because</th></tr>"
+                  + "".join(mrows) + "</table>")
     img = _img(style.png_bytes(figure(rep)), "image/png", "replay tracking",
                "MuJoCo against the plan at the same phase: joint angles and ground force, last two steps")
     return "\n".join([
         "<h2>Replay in MuJoCo</h2>",
         f"<p>{html.escape(REPLAY_FILE)}: feedforward plus phase-indexed joint PD in MuJoCo (stiff, overdamped "
         "point-foot contact); settled figures over the second half of the steps.</p>",
-        table, "<h3>Floquet multipliers (rigid model, step-to-step map)</h3>",
-        f"<p>{html.escape(str(fl.get('section', '')))}</p>", ftable, img])
+        table, "<h3>The verdict's checks</h3>" if checks else "", checks,
+        "<h3>Floquet multipliers (step-to-step map: rigid model, and MuJoCo where measured)</h3>",
+        f"<p>{html.escape(str(fl.get('section', '')))}</p>", ftable, mtable, img])
