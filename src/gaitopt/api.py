@@ -8,8 +8,8 @@ import weakref
 from pathlib import Path
 from types import MappingProxyType
 
+from . import apiargs, timing
 from . import config as _config
-from . import timing
 from .config import Config
 from .errors import ConfigError, show
 from .methods import METHODS
@@ -352,7 +352,7 @@ class Solver:
         with timing.collect() as times:
             with stage("model"):
                 problem = GaitProblem(cfg, base_dir)
-            self._setup(problem, mesh)
+            self._setup(problem, apiargs.mesh(mesh, problem.phases))
         self.build_timings = MappingProxyType(dict(times))
 
     def _setup(self, problem: GaitProblem, mesh: dict | None) -> None:
@@ -459,7 +459,11 @@ class Solver:
         file (``{"robot": {"knee": {"torque_limit": 200}}}``); it may change bounds and NLP
         parameters only (limits, friction, swing height, Joule coefficients, regularisation),
         which is checked: anything else is a ConfigError."""
-        base, tr = self._variant(settings)
+        step_length = apiargs.length("step_length", step_length, "m")
+        step_period = apiargs.length("step_period", step_period, "s")
+        apiargs.progress(progress)
+        apiargs.guess(guess, self.problem.phases)
+        base, tr = self._variant(apiargs.settings(settings))
         problem = base.with_gait(step_length, step_period)
         with Stopper(problem.config.solver.max_time), timing.collect() as times:
             p = tr.parameter_values(problem)
@@ -504,6 +508,7 @@ def solve(config: Config | dict | str | Path | None = None, *, progress: Progres
 
     Ctrl-C / SIGTERM during the solve stop it cleanly: the Solution comes back
     with status ``interrupted`` (``time-limit`` after ``solver.max_time``)."""
+    apiargs.progress(progress)
     base_dir = Path(config).parent if isinstance(config, (str, os.PathLike)) else None
     cfg = _config_of(config)
     _config.validate(cfg)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -90,6 +91,11 @@ def write_outputs(sol: Solution, out_dir: str | Path, *, keep_failed: bool = Fal
     old result or the new one, never a mixture.  A solution that is not ``ok``
     goes to ``OUT.failed`` when ``OUT`` holds a verified result (unless
     ``keep_failed``).  Returns the paths written; their directory says where."""
+    if not isinstance(sol, Solution):
+        raise TypeError(f"sol: expected a gaitopt.Solution; got {type(sol).__name__}")
+    if not isinstance(out_dir, (str, os.PathLike)) or out_dir == "":
+        raise TypeError(f"out_dir: expected a folder path (str or os.PathLike); got {type(out_dir).__name__} "
+                        f"{out_dir!r:.80}")
     d = check_out_dir(out_dir)
     d = replace_dir(target_dir(d, sol.ok, keep_failed), lambda stage: _write_files(sol, stage))
     return {"urdf": d / "robot.urdf", "trajectory": d / "trajectory.csv", "solution": d / "solution.json"}
