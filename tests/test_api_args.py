@@ -100,3 +100,17 @@ def test_a_valid_call_still_solves(solver):
     assert sol.status == "optimal", sol.message
     assert sol.config.gait.step_length == 0.5 and sol.config.robot.knee.torque_limit == 380.0
     assert isinstance(sol.config, C.Config)
+
+
+def test_a_progress_callback_that_raises_ends_the_solve_with_its_own_error():
+    """Not "interrupted" as if Ctrl-C: the caller's exception, from the iteration it raised at."""
+    seen = []
+
+    def progress(it, f, v):
+        seen.append(it)
+        if it == 3:
+            raise ValueError("the caller's own bug")
+    with pytest.raises(ValueError, match="the caller's own bug"):
+        gaitopt.solve(COARSE, progress=progress)
+    assert seen == [0, 1, 2, 3]
+    assert gaitopt.solve(COARSE, progress=lambda *a: None).status == "optimal"     # the next solve is clean

@@ -127,12 +127,14 @@ class _IterationCallback(cs.Callback):
         self.shift: _Shift | None = None            # hessian_shift = "carry": the carried shift
         self.carried = 0                            # iterations of this solve that carried one
         self.solver: cs.Function | None = None      # the instance solving (its stats: IPOPT's shift)
+        self.error: BaseException | None = None     # what ``progress`` raised (re-raised by the solve)
         self.construct("gaitopt_progress", {})
 
     def reset(self, progress, lbg, ubg, budget: int | None, first: int, watch: bool = False) -> None:
         self.progress, self.lbg, self.ubg = progress, np.asarray(lbg, float), np.asarray(ubg, float)
         self.it, self.first, self.budget, self.over_budget = 0, first, budget, False
         self.watch, self.stalled = watch, None
+        self.error = None
         self.stamps = [time.perf_counter()]
         if self.shift is not None:
             self.shift.value, self.carried = 0.0, 0
@@ -184,7 +186,11 @@ class _IterationCallback(cs.Callback):
             f = float(arg[names.index("f")])
             g = np.array(arg[names.index("g")]).ravel()
             viol = float(np.max(np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0), initial=0.0))
-            self.progress(self.first + self.it, f, viol)
+            try:
+                self.progress(self.first + self.it, f, viol)
+            except BaseException as exc:      # the caller's own error: IPOPT stops, the solve re-raises it
+                self.error = exc
+                return [1]
         self.it += 1
         self.stamps.append(time.perf_counter())
         if self._spent():
@@ -367,6 +373,9 @@ class NlpSolver:
         elapsed = time.perf_counter() - t0
         if stopper is not None and stopper.hard:
             stopper.leave()       # the second signal's exception was swallowed inside IPOPT
+        if cb.error is not None:  # ``progress`` raised: its exception, not a status
+            error, cb.error = cb.error, None
+            raise error
         st = solver.stats()
         raw = st.get("return_status", "unknown")
         status = STATUS.get(raw, "error")
