@@ -100,6 +100,10 @@ def test_a_valid_call_still_solves(solver):
     assert sol.status == "optimal", sol.message
     assert sol.config.gait.step_length == 0.5 and sol.config.robot.knee.torque_limit == 380.0
     assert isinstance(sol.config, C.Config)
+    again = solver.solve(step_length=0.52, guess=sol)                       # a Solution of ours as the guess
+    assert again.status == "optimal" and again.config.gait.step_length == 0.52
+    raw = solver.solve(step_length=0.5, guess=dict(sol.raw))                # its raw arrays as a dict
+    assert raw.status == "optimal"
 
 
 def test_a_progress_callback_that_raises_ends_the_solve_with_its_own_error():

@@ -274,3 +274,22 @@ def test_only_limits_whose_1_percent_moves_the_objective_by_1e_4_bind():
     assert summary_lines(()) == ["limits that bind: none"]
     assert summary_lines(None) == ["limits that bind: not known (no multipliers from this solve)"]
     assert text(recs[0], "W").startswith("robot.knee.torque_limit = 250 N m: 1 N m more saves 0.01 W")
+
+
+@pytest.mark.slow
+def test_the_sensitivity_of_a_binding_gear_ratio_bound_is_the_objectives_change_in_re_solves():
+    """Battery cost with the gear ratios optimised: the hip's ratio stops at its upper bound
+    (4 x 50); its multiplier against a central difference of two re-solves at 199 and 201
+    (measured: -0.01109 against -0.01112 W per unit of ratio)."""
+    cfg = C.with_settings(C.Config(), {"cost": {"name": "battery"}, "design": {"optimize": ["gear_ratio"]},
+                                       "solver": {"intervals_stance": 30, "intervals_flight": 6}})
+    solver = gaitopt.Solver(cfg)
+    nominal = solver.solve()
+    assert nominal.success and nominal.raw["design"]["gear_ratio"]["hip"] == pytest.approx(200.0)
+    (lim,) = [b for b in nominal.binding_limits if b["limit"] == "robot.drives.hip.gear_ratio_max"]
+    f = {}
+    for v in (199.0, 201.0):
+        sol = solver.solve(guess=nominal, settings={"robot": {"drives": {"hip": {"gear_ratio_max": v}}}})
+        assert sol.success
+        f[v] = sol.objective
+    assert lim["sensitivity"] == pytest.approx((f[201.0] - f[199.0]) / 2, rel=0.05)

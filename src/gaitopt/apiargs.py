@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -85,13 +86,13 @@ def guess(value, phases) -> None:
         raise ConfigError("guess", f"got {show(value)}; give a Solution, a raw dict, 'cold' or None")
     if isinstance(value, Solution):
         raw = value.raw
-    elif isinstance(value, dict):
+    elif isinstance(value, Mapping):
         raw = value
     else:
         raise TypeError(f"guess: expected None, 'cold', a Solution or a raw dict; got {_kind(value)}")
     names = [ph.name for ph in phases]
-    have = [n for n in names if isinstance(raw.get(n), dict)]
+    have = [n for n in names if isinstance(raw.get(n), Mapping)]
     if have != names or "alpha" not in raw:
         kind = "a Solution" if isinstance(value, Solution) else "a raw dict"
-        raise ConfigError("guess", f"{kind} with phases {show([k for k in raw if isinstance(raw[k], dict)])}; this "
+        raise ConfigError("guess", f"{kind} with phases {show([k for k in raw if isinstance(raw[k], Mapping)])}; this "
                           f"gait's are {', '.join(names)} (a walk cannot start a run, nor a run a walk)")
