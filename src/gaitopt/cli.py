@@ -415,6 +415,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("gaitopt: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:   # a file or disk fault (no space, a file-size limit, a folder for a file)
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        print(f"gaitopt: error: {one_line(where + (exc.strerror or str(exc)))}", file=sys.stderr)
+        return 1
     except Exception as exc:  # noqa: BLE001 - one line for users, traceback on --debug
         if args.debug:
             raise

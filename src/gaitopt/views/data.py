@@ -193,6 +193,12 @@ def load_run(directory: str | Path) -> Run:
     except (OSError, UnicodeDecodeError) as exc:
         raise _bad(d / "robot.urdf", f"cannot be read as UTF-8 text ({exc})") from None
     _check_urdf(d / "robot.urdf", urdf, sol["joints"])
+    if sol.get("status") != "optimal" or not sol.get("verified", False):
+        failed = ", ".join(sol.get("failed_checks") or ()) or "none listed"
+        warnings.append(f"{d} holds a result that "
+                        + ("did not converge (status " + str(sol.get("status")) + ")" if sol.get("status") != "optimal"
+                           else "converged but is not verified (failed checks: " + failed + ")")
+                        + ": what is drawn is not an answer")
     return Run(directory=d, traj=traj, solution=sol, urdf=urdf, warnings=tuple(warnings))
 
 
