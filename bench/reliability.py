@@ -33,9 +33,11 @@ def snapshot(d: Path) -> dict:
 
 
 class Case:
-    def __init__(self, group, name, args, code, *, stdin=None, signal_after=None, keep=None, setup=None):
+    def __init__(self, group, name, args, code, *, stdin=None, signal_after=None, keep=None, setup=None,
+                 cache=False):
         self.group, self.name, self.args, self.code = group, name, args, code
         self.stdin, self.signal_after, self.keep, self.setup = stdin, signal_after, keep, setup
+        self.cache = cache          # run with the work folder's own cache (WORK/cache), which setup damages
 
 
 def run_case(c: Case, work: Path) -> tuple[bool, str]:
@@ -44,8 +46,9 @@ def run_case(c: Case, work: Path) -> tuple[bool, str]:
     args = [a.replace("{W}", str(work)) for a in c.args]
     before = snapshot(work / c.keep) if c.keep else None
     t0 = time.monotonic()
+    env = dict(os.environ, GAITOPT_CACHE=str(work / "cache")) if c.cache else None
     p = subprocess.Popen([*GAITOPT, *args], cwd=work, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE)
+                         stderr=subprocess.PIPE, env=env)
     if c.signal_after:
         sig, after = c.signal_after
         time.sleep(after)
@@ -208,7 +211,91 @@ def cases() -> list[Case]:
                        "snapshots --spread nan": ["snapshots", "good", "--spread", "nan"],
                        "plot of a missing DIR": ["plot", "nowhere"]}.items():
         cs.append(Case("view options", name, args, 2, setup=lambda w: (g(w), mkfile(w)), keep="good"))
+    cs += damaged_cache_cases() + result_fault_cases(g)
     return cs
+
+
+def _own_cache(w: Path) -> Path:
+    """WORK/cache, filled by one small solve."""
+    cache = w / "cache"
+    if not (cache / "jit").is_dir():
+        subprocess.run([*GAITOPT, "solve", "-q", "--out", str(w / "cached"), *SMALL], check=True, cwd=w,
+                       env=dict(os.environ, GAITOPT_CACHE=str(cache)))
+    return cache
+
+
+def _damage(how: str, kinds=("jit",)):
+    def setup(w: Path):
+        cache = _own_cache(w)
+        for kind in kinds:
+            for p in sorted((cache / kind).glob("*")):
+                if p.name.endswith(".sha256") or not p.is_file():
+                    continue
+                data = p.read_bytes()
+                p.unlink()                       # a new file: the damage a later process finds
+                if how == "truncated":
+                    p.write_bytes(data[: len(data) // 2])
+                elif how == "flipped":
+                    i = len(data) // 2
+                    p.write_bytes(data[:i] + bytes([data[i] ^ 0xFF]) + data[i + 1:])
+                elif how == "swapped":           # a valid library, another entry's
+                    others = [q for q in sorted((cache / kind).glob("*.so")) if q != p]
+                    p.write_bytes(others[0].read_bytes() if others else data[::-1])
+    return setup
+
+
+def _leftovers(w: Path):
+    cache = _own_cache(w)
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    left = cache / "jit" / f"gaitopt-work-{dead.pid}-x"
+    left.mkdir(exist_ok=True)
+    (left / "piece_0.c").write_text("int x;")
+
+
+def damaged_cache_cases() -> list[Case]:
+    solve = ["solve", "-q", "--out", "o", *SMALL]
+    group = "damaged cache (healed: one warning line, the same result)"
+    return [Case(group, "compiled libraries truncated", solve, 0, setup=_damage("truncated"), cache=True),
+            Case(group, "compiled libraries with a byte flipped", solve, 0, setup=_damage("flipped"), cache=True),
+            Case(group, "another library in each one's place", solve, 0, setup=_damage("swapped"), cache=True),
+            Case(group, "derivatives and models with a byte flipped", solve, 0,
+                 setup=_damage("flipped", ("pieces", "models")), cache=True),
+            Case(group, "a killed build's temporary folder", solve, 0, setup=_leftovers, cache=True)]
+
+
+def result_fault_cases(good) -> list[Case]:
+    import json
+
+    def copy(w: Path, name: str) -> Path:
+        good(w)
+        shutil.rmtree(w / name, True)
+        shutil.copytree(w / "good", w / name)
+        return w / name
+
+    def nan(w: Path):
+        from gaitopt.results.outdir import manifest
+        d = copy(w, "nan")
+        lines = (d / "trajectory.csv").read_text().splitlines()
+        row = lines[3].split(",")
+        row[lines[0].split(",").index("q_left_knee")] = "nan"
+        lines[3] = ",".join(row)
+        (d / "trajectory.csv").write_text("\n".join(lines) + "\n")
+        names = list(json.loads((d / "manifest.json").read_text())["files"])
+        (d / "manifest.json").write_text(json.dumps(manifest(d, names)))   # past the manifest check
+
+    def folder(w: Path):
+        (copy(w, "folder") / "report.html").mkdir()
+
+    def unconverged(w: Path):
+        if not (w / "unconverged").is_dir():
+            subprocess.run([*GAITOPT, "solve", "-q", "--keep-failed", "--out", str(w / "unconverged"), *SMALL,
+                            "--set", "solver.max_iter=3"], cwd=w)
+    group = "faults in a result's files"
+    return [Case(group, "a NaN in trajectory.csv (manifest matching)", ["plot", "nan"], 2, setup=nan),
+            Case(group, "report.html is a folder", ["report", "folder"], 1, setup=folder),
+            Case(group, "plot of a result that did not converge (a warning)", ["plot", "unconverged"], 0,
+                 setup=unconverged)]
 
 
 TITLE = "Reliability: hostile and careless use of the CLI"

@@ -121,7 +121,7 @@ def intact(entry: Path) -> bool:
             ok = recorded == json.loads(_seal_text(entry.name, _digest(entry)))
             why = "its checksum does not match its content" if not ok else ""
         except (OSError, ValueError):
-            ok, why = False, "it has no readable checksum"
+            ok, why = False, "it has no readable checksum: cut short, or written by an earlier gaitopt"
         if ok:
             return True
         for p in (entry, seal):

@@ -43,7 +43,10 @@ def atomic_file(path: str | Path):
         yield tmp
         fsync_path(tmp)
         os.chmod(tmp, 0o644 & ~umask())
-        os.replace(tmp, path)
+        try:
+            os.replace(tmp, path)
+        except OSError as exc:      # the message names the file asked for, not the temporary one
+            raise type(exc)(exc.errno, exc.strerror, str(path)) from None
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
