@@ -292,7 +292,8 @@ def result_fault_cases(good) -> list[Case]:
             subprocess.run([*GAITOPT, "solve", "-q", "--keep-failed", "--out", str(w / "unconverged"), *SMALL,
                             "--set", "solver.max_iter=3"], cwd=w)
     group = "faults in a result's files"
-    return [Case(group, "a NaN in trajectory.csv (manifest matching)", ["plot", "nan"], 2, setup=nan),
+    return [Case(group, "replay of a NaN in trajectory.csv (manifest matching)", ["replay", "nan", "--steps", "2"], 2,
+                 setup=nan),
             Case(group, "report.html is a folder", ["report", "folder"], 1, setup=folder),
             Case(group, "plot of a result that did not converge (a warning)", ["plot", "unconverged"], 0,
                  setup=unconverged)]

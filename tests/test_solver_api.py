@@ -250,7 +250,7 @@ def test_settings_that_change_the_nlp_itself_are_refused_with_what_they_change()
         s.solve(settings={"solver": {"max_iter": 10}})
     with pytest.raises(ConfigError, match="torque_limit"):
         s.solve(settings={"robot": {"knee": {"torque_limit": -1.0}}})
-    with pytest.raises(ConfigError, match="settings"):
+    with pytest.raises(TypeError, match="^settings: "):
         s.solve(settings=3)
 
 

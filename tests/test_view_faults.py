@@ -29,19 +29,22 @@ def _reseal(d):
     (d / "manifest.json").write_text(json.dumps(manifest(d, names)))
 
 
-def test_a_nan_in_the_trajectory_is_refused_naming_the_row(solved_dir, tmp_path, capsys):
+def test_a_nan_in_the_trajectory_is_drawn_with_a_warning_and_refused_by_the_replay(solved_dir, tmp_path, capsys):
+    """A failed solve can write NaN (the views draw it with gaps and say so); the replay, which
+    tracks the whole plan, refuses it in one line naming the column and row (exit 2)."""
     d = _copy(solved_dir, tmp_path)
     lines = (d / "trajectory.csv").read_text().splitlines()
     header = lines[0].split(",")
     row = lines[5].split(",")
-    col = header.index("q_left_knee")
-    row[col] = "nan"
+    row[header.index("q_left_knee")] = "nan"
     lines[5] = ",".join(row)
     (d / "trajectory.csv").write_text("\n".join(lines) + "\n")
     _reseal(d)
-    assert main(["plot", str(d)]) == 2
+    assert main(["plot", str(d), "--formats", "png"]) == 0
+    assert "non-finite values" in capsys.readouterr().err
+    assert main(["replay", str(d), "--steps", "2"]) == 2
     err = capsys.readouterr().err.strip()
-    assert "'q_left_knee', row 6" in err and "not a finite number" in err and len(err.splitlines()) == 1
+    assert "column 'q_left_knee', row 6" in err and "non-finite" in err and len(err.splitlines()) == 1
 
 
 def test_a_result_that_did_not_converge_is_drawn_with_a_warning(tmp_path, capsys):

@@ -73,6 +73,11 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     from .simulate import Plan, other_foot, replay
 
     run = load_run(directory)
+    for name, col in run.traj.items():          # a plan with gaps is no reference to track (--force or not)
+        if col.dtype.kind == "f" and not np.all(np.isfinite(col)):
+            row = int(np.flatnonzero(~np.isfinite(col))[0]) + 2
+            raise ConfigError("DIR", f"{str(run.directory / 'trajectory.csv')!r} has a non-finite value in column "
+                              f"{name!r}, row {row}: the replay needs the whole plan")
     sol = run.solution
     good = bool(sol.get("success")) and bool(sol.get("verified"))
     if not good and not force:

@@ -119,7 +119,7 @@ def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
     """trajectory.csv as a dict of columns (numbers as float arrays).
 
     Raises ValueError naming the row or column for a file that is not a
-    complete table of finite numbers (a truncated last row, a stray word, a NaN)."""
+    complete table of numbers (a truncated last row, a stray word)."""
     rows = list(csv.reader(_read_text(Path(path)).splitlines()))
     if not rows or not rows[0]:
         raise ValueError("empty file")
@@ -140,9 +140,6 @@ def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
         except ValueError:
             bad = next(k for k, x in enumerate(col) if not _is_float(x))
             raise ValueError(f"column {name!r}, row {bad + 2}: {col[bad][:40]!r} is not a number") from None
-        if not np.all(np.isfinite(out[name])):        # gaitopt writes finite numbers only
-            bad = int(np.flatnonzero(~np.isfinite(out[name]))[0])
-            raise ValueError(f"column {name!r}, row {bad + 2}: {col[bad][:40]!r} is not a finite number")
     return out
 
 
