@@ -386,6 +386,8 @@ def build_parser() -> argparse.ArgumentParser:
     register_check_drives(sub)
     from .select_drives import register as register_select_drives  # gaitopt select-drives DIR (re-solves)
     register_select_drives(sub)
+    from .sweep.command import register as register_sweep  # gaitopt sweep CONFIG ..., sweep-plot DIR
+    register_sweep(sub)
     return p
 
 

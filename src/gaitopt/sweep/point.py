@@ -1,0 +1,172 @@
+"""One point of a sweep: its solve, warm from a solved neighbour, and its row of the table.
+
+The two steps of a point are tasks (``forward`` then ``repair``), so that a chain is a sequence of
+dependent tasks wherever it runs (schedule.py):
+
+- ``forward(job, left)``: from the chain's latest solved point (``left``) when there is one,
+  cold otherwise (the config's starts, as ``gaitopt solve``).  What it returns carries the warm
+  start for the next point of the chain.
+- ``repair(job, first, right)``: a point that came out of ``forward`` not converged or not verified
+  is solved again from its other neighbour (``right``, when that one converged), and then cold (if
+  it has not been yet); the best attempt is the point's result (the first that converged and
+  verified; else the first converged; else the first).
+
+A warm start is the neighbour's primal values (``Solver.solve(guess=raw)``): the same start
+whichever process solves the point, so a point's result does not depend on where it ran.  A
+point's solve is stopped by a signal only in the process that took it (a serial sweep): that
+raises KeyboardInterrupt instead of recording an interrupted point.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import threading
+import time
+from types import MappingProxyType
+
+import numpy as np
+
+_SOLVERS = threading.local()       # per thread: config key → gaitopt.Solver (the latest 4)
+
+
+def thaw(value):
+    """A plain (picklable) copy of a Solution's frozen raw values: dicts, lists, writable arrays."""
+    if isinstance(value, (dict, MappingProxyType)):
+        return {k: thaw(v) for k, v in value.items()}
+    if isinstance(value, tuple):
+        return [thaw(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return np.array(value)
+    return value
+
+
+def _solver(job: dict):
+    """The Solver of the job's configuration (its step length and period aside), built once per
+    thread: a chain's points reuse one NLP."""
+    from .. import api
+    from ..config import from_dict
+
+    cfg = json.loads(job["config_json"])
+    cache = _SOLVERS.__dict__.setdefault("cache", {})
+    key = job["config_json"]
+    if key not in cache:
+        solver = api.Solver(from_dict(cfg))
+        cache[key] = solver
+        while len(cache) > 4:
+            cache.pop(next(iter(cache)))
+    else:
+        cache[key] = cache.pop(key)
+    return cache[key]
+
+
+def _attempt(job: dict, start: str, guess) -> dict:
+    """One solve of the point from ``guess`` (a neighbour's raw values, or "cold"), as a plain
+    (picklable) record: its figures (the row), its files, its raw values when it converged."""
+    from ..results.io import csv_header, json_text, trajectory_rows
+    from ..results.solution import solution_dict
+
+    t0 = time.perf_counter()
+    solver = _solver(job)
+    sol = solver.solve(job["step_length"], job["step_period"], guess=guess)
+    if sol.status == "interrupted":
+        raise KeyboardInterrupt      # a signal to this process: the sweep stops, the point is not recorded
+    wall = time.perf_counter() - t0
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(csv_header(sol.joints, sol.base))
+    w.writerows(trajectory_rows(sol))
+    files = {"robot.urdf": sol.urdf, "trajectory.csv": buf.getvalue(), "solution.json": json_text(solution_dict(sol))}
+    dyn = solver.problem.dyn
+    return {"start": start, "ok": bool(sol.ok), "success": bool(sol.success),
+            "iterations": int(sol.iterations), "solve_time_s": float(sol.solve_time_s), "wall_time_s": wall,
+            "summary": (f"{start}: {sol.status}{'' if sol.verified else ' (not verified)'}, {sol.iterations} "
+                        f"iterations, {wall:.2f} s"),
+            "row": row_of(job, sol, start, dyn.total_mass, dyn.gravity), "files": files,
+            "raw": thaw({k: v for k, v in sol.raw.items() if k != "limits"}) if sol.success else None}
+
+
+def _result(job: dict, attempts: list[dict], final: bool, warm) -> dict:
+    """What a task returns: the point's row and files (of its best attempt: the first that
+    converged and verified; else the first converged; else the first), its raw values when it
+    converged (a warm start for its neighbours), the warm start for the chain's next point."""
+    best = min(attempts, key=lambda a: (not a["ok"], not a["success"]))     # min is stable: the first of the best
+    row = dict(best["row"])
+    row["attempts"] = "; ".join(a["summary"] for a in attempts)
+    row["iterations"] = sum(a["iterations"] for a in attempts)
+    row["solve_time_s"] = sum(a["solve_time_s"] for a in attempts)
+    row["wall_time_s"] = sum(a["wall_time_s"] for a in attempts)
+    raw = best["raw"]
+    return {"id": job["id"], "final": final, "row": row, "files": best["files"], "raw": raw,
+            "warm": raw if raw is not None else warm, "ok": best["ok"],
+            "attempts": None if final else attempts}
+
+
+def forward(job: dict, left: dict | None) -> dict:
+    """The point solved from the chain's latest solved point (``left["warm"]``), cold without one."""
+    warm = left.get("warm") if left else None
+    if warm is not None:
+        attempts = [_attempt(job, "warm-left", warm)]
+    else:
+        attempts = [_attempt(job, "cold", "cold")]
+    return _result(job, attempts, attempts[0]["ok"], warm)
+
+
+def repair(job: dict, first: dict, right: dict | None) -> dict:
+    """The point's final result: ``first`` (forward's) when it converged and verified; else solved
+    again from the right neighbour's solution, then cold, the best attempt kept."""
+    if first["final"]:
+        return _strip(first)
+    attempts = list(first["attempts"])
+    tried = {a["start"] for a in attempts}
+    if right is not None and right.get("raw") is not None and "warm-right" not in tried:
+        attempts.append(_attempt(job, "warm-right", right["raw"]))
+    if not attempts[-1]["ok"] and "cold" not in tried:
+        attempts.append(_attempt(job, "cold", "cold"))
+    return _strip(_result(job, attempts, True, first["warm"]))
+
+
+def _strip(res: dict) -> dict:
+    return {k: v for k, v in res.items() if k not in ("attempts", "warm")}
+
+
+def row_of(job: dict, sol, start: str, mass: float, gravity: float) -> dict:
+    """The point's row from one attempt: its inputs, how it was solved, every cost, cost of
+    transport, per joint the actuator figures, the binding limits and the verification figures
+    (``mass``, kg, and ``gravity``, m/s²: the robot's, for the costs of transport)."""
+    from ..costs import UNITS
+
+    s, t = job["step_length"], job["step_period"]
+    v = s / t
+    mgv = mass * gravity * v
+    row: dict = {"point": job["id"]}
+    for key, value in job["inputs"].items():
+        row[key] = value
+    row.update({
+        "gait": sol.gait, "cost": sol.cost_name,
+        "step_length_m": float(s), "step_period_s": float(t), "speed_m_s": float(v),
+        "status": sol.status, "converged": bool(sol.success), "verified": bool(sol.verified),
+        "ok": bool(sol.ok), "failed_checks": ",".join(sol.failed_checks),
+        "start": start, "attempts": "", "iterations": int(sol.iterations),
+        "solve_time_s": float(sol.solve_time_s), "wall_time_s": 0.0,
+        "alpha": float(sol.alpha), "objective": float(sol.objective),
+        "total_mass_kg": float(mass),
+    })
+    for name, value in sol.costs.items():
+        row[f"cost.{name}"] = float(value)
+        if UNITS[name] == "W":
+            row[f"cot.{name}"] = float(value) / mgv
+    row["cost_of_transport"] = float(sol.cost_of_transport)
+    row["battery_cost_of_transport"] = float(sol.battery_cost_of_transport)
+    for joint, fig in sol.actuators.items():
+        for k in ("peak_speed_rad_s", "peak_torque_Nm", "rms_torque_Nm", "peak_positive_power_W",
+                  "peak_negative_power_W", "mean_power_W"):
+            row[f"{joint}.{k}"] = float(fig[k])
+    bl = sol.binding_limits
+    row["binding_limits"] = "unknown (no multipliers)" if bl is None else "; ".join(r["text"] for r in bl)
+    for name, value in sol.verification.items():
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            row[f"verify.{name}"] = float(value)
+    row["message"] = sol.message
+    row["folder"] = f"points/{job['id']}"
+    return row
