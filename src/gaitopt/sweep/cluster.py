@@ -13,7 +13,7 @@ import re
 
 from ..errors import ConfigError
 
-CONNECT_TIMEOUT_S = 5
+CONNECT_TIMEOUT_S = 3
 
 
 def _quiet() -> None:

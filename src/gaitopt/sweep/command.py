@@ -130,26 +130,26 @@ def cmd_sweep(args) -> int:
     from .store import Store
 
     spec, axes, chains = plan(args)
-    store = Store(args.out, spec, restart=args.restart)
+    Store.check(args.out, spec, restart=args.restart)       # before a cluster starts; writes nothing
     total = sum(len(c) for c in chains)
     keys = tuple(a.key for a in axes)
-    todo = total - len(store.rows)
-    failed = sum(not r["ok"] for r in store.rows.values())
-    if not args.quiet:
-        where = (f"{args.workers} local workers" if args.workers else f"the cluster at {args.scheduler}"
-                 if args.scheduler else "this process")
-        print(f"gaitopt: sweep of {total} points ({', '.join(f'{a.key} x{len(a.values)}' for a in axes)}) in "
-              f"{len(chains)} chains into {args.out}: {len(store.rows)} done already, {todo} to solve on {where}",
-              file=sys.stderr)
     old_term = signal.getsignal(signal.SIGTERM)
 
     def on_term(signum, frame):          # SIGTERM between solves: leave through the context managers
         raise SystemExit(128 + signal.SIGTERM)
     signal.signal(signal.SIGTERM, on_term)
     try:
-        if todo:
-            with cluster.open_client(args.workers, args.scheduler) as client, \
-                    _Progress(total, len(store.rows), failed, args.quiet) as prog:
+        with cluster.open_client(args.workers, args.scheduler) as client:
+            store = Store(args.out, spec, restart=args.restart)
+            todo = total - len(store.rows)
+            if not args.quiet:
+                where = (f"{args.workers} local workers" if args.workers else f"the cluster at {args.scheduler}"
+                         if args.scheduler else "this process")
+                print(f"gaitopt: sweep of {total} points ({', '.join(f'{a.key} x{len(a.values)}' for a in axes)}) "
+                      f"in {len(chains)} chains into {args.out}: {len(store.rows)} done already, {todo} to solve on "
+                      f"{where}", file=sys.stderr)
+            failed = sum(not r["ok"] for r in store.rows.values())
+            with _Progress(total, len(store.rows), failed, args.quiet) as prog:
                 def on_point(res, written):
                     res["inputs_keys"] = keys
                     prog.point(res, written)

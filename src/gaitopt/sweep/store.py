@@ -57,16 +57,8 @@ class Store:
         self.spec = spec
         self.points = self.out / POINTS
         key = fingerprint(spec)
-        old = self._read_spec()
-        if old is None and self.out.exists() and any(self.out.iterdir()):
-            raise ConfigError("--out", f"{self.out} is not empty and holds no sweep ({SPEC} is missing); give a new "
-                              "or empty folder")
+        old = self.check(out, spec, restart)
         if old is not None and old.get("fingerprint") != key:
-            if not restart:
-                n = len(self.finished())
-                what = _first_difference(old.get("spec", {}), spec)
-                raise ConfigError("--restart", f"{self.out} holds a sweep of another configuration ({what} differs; "
-                                  f"{n} points); rerun with --restart to discard them, or give another --out")
             self._clear()
         self.points.mkdir(parents=True, exist_ok=True)
         for stale in self.points.glob(".*.partial-*"):       # a point whose writer was killed: not finished
@@ -77,6 +69,23 @@ class Store:
                                           default=repr), encoding="utf-8")
             fsync_path(self.out)
         self.rows = {pid: self.row(pid) for pid in self.finished()}
+
+    @classmethod
+    def check(cls, out: str | Path, spec: dict, restart: bool = False) -> dict | None:
+        """The sweep.json of ``out`` (None: a new sweep), or a ConfigError where ``out`` holds something
+        else, or a sweep of another configuration and not ``restart``; writes nothing."""
+        self = cls.__new__(cls)
+        self.out, self.points = Path(out), Path(out) / POINTS
+        old = self._read_spec()
+        if old is None and self.out.exists() and (not self.out.is_dir() or any(self.out.iterdir())):
+            raise ConfigError("--out", f"{self.out} is not an empty folder and holds no sweep ({SPEC} is missing); "
+                              "give a new or empty folder")
+        if old is not None and old.get("fingerprint") != fingerprint(spec) and not restart:
+            n = len(self.finished())
+            what = _first_difference(old.get("spec", {}), spec)
+            raise ConfigError("--restart", f"{self.out} holds a sweep of another configuration ({what} differs; "
+                              f"{n} points); rerun with --restart to discard them, or give another --out")
+        return old
 
     def _read_spec(self) -> dict | None:
         try:
