@@ -32,6 +32,7 @@ nav:
   - Method: method.md
   - The paper's adjoint solver: adjoint.md
   - Replay and stability: replay.md
+  - "Sweeps: speeds, steps, robots": sweeps.md
   - Benchmarks: benchmarks.md
   - Architecture: architecture.md
   - Python API: api.md

@@ -58,17 +58,29 @@ def test_walk_needs_no_flight_phase_in_files(kelly_walk, tmp_path):
     assert set(tr["phase"]) == {"stance"} and set(tr["stance_foot"]) == {"left_foot"}
 
 
-def test_compare_gaits_prints_the_cheaper_gait(capsys):
+def test_compare_gaits_names_the_cheaper_gait_only_between_verified_results(capsys):
     from gaitopt.cli import main
 
     code = main(["compare-gaits", str(EXAMPLES / "kelly_walker.toml"), "--costs", "torque-squared",
                  "--set", "solver.intervals_stance=20", "--set", "solver.intervals_flight=6"])
     out = capsys.readouterr().out
+    assert "only results that converged and verified are compared" in out
     line = next(ln for ln in out.splitlines() if ln.startswith("torque-squared"))
+    starred = "*" in line.split("  cheaper")[0].split("no verdict")[0]
     cols = [c for c in line.split() if c != "*"]
     walk, run = float(cols[1]), float(cols[2])
-    assert cols[3] == ("walk" if walk < run else "run")
-    assert code in (0, 1)
+    if code == 0:
+        assert not starred and cols[3] == ("walk" if walk < run else "run")
+    else:
+        assert code == 1 and "no verdict:" in line and "walk" not in cols[3:4] and "run" not in cols[3:4]
+
+
+def test_compare_gaits_offers_no_gait_option(capsys):
+    from gaitopt.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["compare-gaits", "--gait", "walk"])
+    assert info.value.code == 2 and "--gait" in capsys.readouterr().err
 
 
 def test_summary_prints_robot_mirror_map_and_phases():

@@ -168,7 +168,8 @@ def test_a_serial_sweep_writes_one_row_and_one_folder_per_point_and_resumes_with
         assert [r["point"] for r in csv.DictReader(fh)] == sorted(rows)
     for pid, r in rows.items():
         sol = json.loads((serial / r["folder"] / "solution.json").read_text())
-        assert sol["status"] == r["status"] and sol["costs"]["electrical"]["value"] == pytest.approx(r["cost.electrical"])
+        assert sol["status"] == r["status"]
+        assert sol["costs"]["electrical"]["value"] == pytest.approx(r["cost.electrical"])
         assert r["step_period_s"] == pytest.approx(r["step_length_m"] / r["speed"])
         assert r["cot.electrical"] == pytest.approx(r["cost.electrical"] / (r["total_mass_kg"] * 9.81 * r["speed"]))
     # continuation: every point but a chain's first started from its solved left neighbour
@@ -297,3 +298,23 @@ def test_a_local_dask_cluster_gives_the_serial_result_and_leaves_no_process(tmp_
     assert main(["sweep", "--out", str(out), "-q", "--workers", "2", *GRID]) == 0
     _same(_by_point(out), _by_point(serial))
     assert not children() - before          # the cluster's worker processes ended with the sweep
+
+
+# --------------------------------------------------------------------------- sweep-plot
+
+def test_the_crossover_is_where_run_falls_to_walk_between_common_speeds():
+    from gaitopt.views.sweep_plots import crossover
+
+    walk = [(1.0, 1.0), (2.0, 2.0), (3.0, 3.0)]
+    assert crossover(walk, [(1.0, 2.0), (2.0, 2.5), (3.0, 2.0)]) == pytest.approx(2 + 0.5 / 1.5)
+    assert crossover(walk, [(1.0, 2.0), (3.0, 4.0)]) is None          # run dearer everywhere
+    assert crossover(walk, [(1.5, 0.1)]) is None                      # no speed in common
+
+
+def test_sweep_plot_draws_each_cost_and_each_joints_envelope(serial, tmp_path, capsys):
+    assert main(["sweep-plot", str(serial), "--out", str(tmp_path)]) == 0
+    names = {p.name for p in tmp_path.iterdir()}
+    joints = {k.split(".")[0] for k in _by_point(serial)["p0000"] if k.endswith(".peak_torque_Nm")}
+    assert names == {"sweep_cost_electrical.png"} | {f"sweep_envelope_{j}.png" for j in joints}
+    assert main(["sweep-plot", str(tmp_path)]) == 2
+    assert "holds no sweep" in capsys.readouterr().err

@@ -295,26 +295,33 @@ def cmd_compare_gaits(args) -> int:
             for kind in ("walk", "run"):
                 check_out_dir(Path(args.out) / f"{kind}-{c}")
     g = cfg.gait
-    print(f"walk vs run at S = {g.step_length} m, T = {g.step_period} s ({g.speed:.3g} m/s)")
+    print(f"walk vs run at S = {g.step_length} m, T = {g.step_period} s ({g.speed:.3g} m/s); only results that "
+          "converged and verified are compared")
     print(f"{'cost minimised':18s}{'walk':>14s}{'run':>14s}  cheaper")
     ok = True
-    rows = []
     for c in costs:
-        vals = {}
+        sols = {}
         for kind in ("walk", "run"):
             sol = solve(replace(cfg, gait=replace(g, kind=kind), cost=replace(cfg.cost, name=c)))
             ok &= sol.ok
-            vals[kind] = (sol.costs[c], sol.ok)
+            sols[kind] = sol
             if args.out:
                 from .results.io import write_outputs
                 write_outputs(sol, Path(args.out) / f"{kind}-{c}")
-        mark = {k: "  " if v[1] else " *" for k, v in vals.items()}
-        best = min(vals, key=lambda k: vals[k][0])
-        rows.append((c, vals, best))
-        print(f"{c:18s}{vals['walk'][0]:12.4g}{mark['walk']:2s}{vals['run'][0]:12.4g}{mark['run']:2s}  "
-              f"{best} ({UNITS[c]})", flush=True)
+        mark = {k: "  " if s.ok else " *" for k, s in sols.items()}
+        bad = [k for k, s in sols.items() if not s.ok]
+        if bad:
+            verdict = "no verdict: " + ", ".join(
+                f"{k} {'not converged' if not sols[k].success else 'not verified'} ({sols[k].status}"
+                + (f"; failed {', '.join(sols[k].failed_checks)}" if sols[k].failed_checks else "") + ")"
+                for k in bad)
+        else:
+            best = min(sols, key=lambda k: sols[k].costs[c])
+            verdict = f"{best} ({UNITS[c]})"
+        print(f"{c:18s}{sols['walk'].costs[c]:12.4g}{mark['walk']:2s}{sols['run'].costs[c]:12.4g}{mark['run']:2s}  "
+              f"{verdict}", flush=True)
     if not ok:
-        print("* not converged or not verified: that figure is not a verified optimum")
+        print("* not converged or not verified: not a verified optimum, and not compared")
     return 0 if ok else 1
 
 
@@ -366,7 +373,7 @@ def build_parser() -> argparse.ArgumentParser:
     cg.add_argument("--costs", metavar="A,B", help="costs to compare (default: every cost)")
     cg.add_argument("--out", "-o", help="also write each solve to OUT/GAIT-COST")
     cg.set_defaults(func=cmd_compare_gaits, cost=None, solver=None)
-    add_problem_options(cg)
+    add_problem_options(cg, gait=False)
     c = sub.add_parser("config", help="print a configuration as TOML (a starting point for your robot), "
                        "with what each link's com and inertia mean and warnings on implausible values",
                        epilog=EPILOG)

@@ -113,13 +113,14 @@ def _robot_options(args) -> dict:
     return out
 
 
-def add_problem_options(s) -> None:
+def add_problem_options(s, gait: bool = True) -> None:
     """The options of a command that builds a problem (solve, compare-gaits, config, cache build),
-    read by :func:`load_config`."""
+    read by :func:`load_config`; without ``gait`` no ``--gait`` (compare-gaits solves both)."""
     s.add_argument("--step-length", type=float, help="step length S in m (overrides gait.step_length)")
     s.add_argument("--step-period", type=float, help="step period T in s (overrides gait.step_period)")
-    s.add_argument("--gait", metavar="{run,walk}", help="run: stance then flight (alpha free); walk: "
-                   "single support, inelastic touchdown, no flight (alpha = 1) (overrides gait.kind)")
+    if gait:
+        s.add_argument("--gait", metavar="{run,walk}", help="run: stance then flight (alpha free); walk: "
+                       "single support, inelastic touchdown, no flight (alpha = 1) (overrides gait.kind)")
     s.add_argument("--urdf", metavar="PATH", help="your robot's URDF (or example-robot-data:NAME), planar "
                    "mode: joints not about the pitch axis are locked (overrides robot.urdf)")
     s.add_argument("--feet", metavar="LEFT,RIGHT", help="the two point-foot frames of --urdf (default: the "
