@@ -42,14 +42,15 @@ def thaw(value):
 
 
 def _solver(job: dict):
-    """The Solver of the job's configuration (its step length and period aside), built once per
-    thread: a chain's points reuse one NLP."""
+    """(Solver, seconds spent building it now) of the job's configuration (its step length and
+    period aside), built once per thread: a chain's points reuse one NLP."""
     from .. import api
     from ..config import from_dict
 
     cfg = json.loads(job["config_json"])
     cache = _SOLVERS.__dict__.setdefault("cache", {})
     key = job["config_json"]
+    t0 = time.perf_counter()
     if key not in cache:
         solver = api.Solver(from_dict(cfg))
         cache[key] = solver
@@ -57,7 +58,7 @@ def _solver(job: dict):
             cache.pop(next(iter(cache)))
     else:
         cache[key] = cache.pop(key)
-    return cache[key]
+    return cache[key], time.perf_counter() - t0
 
 
 def _attempt(job: dict, start: str, guess) -> dict:
@@ -66,8 +67,8 @@ def _attempt(job: dict, start: str, guess) -> dict:
     from ..results.io import csv_header, json_text, trajectory_rows
     from ..results.solution import solution_dict
 
+    solver, built = _solver(job)
     t0 = time.perf_counter()
-    solver = _solver(job)
     sol = solver.solve(job["step_length"], job["step_period"], guess=guess)
     if sol.status == "interrupted":
         raise KeyboardInterrupt      # a signal to this process: the sweep stops, the point is not recorded
@@ -80,6 +81,7 @@ def _attempt(job: dict, start: str, guess) -> dict:
     dyn = solver.problem.dyn
     return {"start": start, "ok": bool(sol.ok), "success": bool(sol.success),
             "iterations": int(sol.iterations), "solve_time_s": float(sol.solve_time_s), "wall_time_s": wall,
+            "build_time_s": built,
             "summary": (f"{start}: {sol.status}{'' if sol.verified else ' (not verified)'}, {sol.iterations} "
                         f"iterations, {wall:.2f} s"),
             "row": row_of(job, sol, start, dyn.total_mass, dyn.gravity), "files": files,
@@ -96,6 +98,7 @@ def _result(job: dict, attempts: list[dict], final: bool, warm) -> dict:
     row["iterations"] = sum(a["iterations"] for a in attempts)
     row["solve_time_s"] = sum(a["solve_time_s"] for a in attempts)
     row["wall_time_s"] = sum(a["wall_time_s"] for a in attempts)
+    row["build_time_s"] = sum(a.get("build_time_s", 0.0) for a in attempts)
     raw = best["raw"]
     return {"id": job["id"], "final": final, "row": row, "files": best["files"], "raw": raw,
             "warm": raw if raw is not None else warm, "ok": best["ok"],
@@ -148,7 +151,7 @@ def row_of(job: dict, sol, start: str, mass: float, gravity: float) -> dict:
         "status": sol.status, "converged": bool(sol.success), "verified": bool(sol.verified),
         "ok": bool(sol.ok), "failed_checks": ",".join(sol.failed_checks),
         "start": start, "attempts": "", "iterations": int(sol.iterations),
-        "solve_time_s": float(sol.solve_time_s), "wall_time_s": 0.0,
+        "solve_time_s": float(sol.solve_time_s), "wall_time_s": 0.0, "build_time_s": 0.0,
         "alpha": float(sol.alpha), "objective": float(sol.objective),
         "total_mass_kg": float(mass),
     })
