@@ -318,3 +318,36 @@ def test_sweep_plot_draws_each_cost_and_each_joints_envelope(serial, tmp_path, c
     assert names == {"sweep_cost_electrical.png"} | {f"sweep_envelope_{j}.png" for j in joints}
     assert main(["sweep-plot", str(tmp_path)]) == 2
     assert "holds no sweep" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- signals
+
+def _wait_for_points(proc, out, n, timeout=120):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and len(list((out / "points").glob("p*"))) < n:
+        assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else proc.returncode
+        time.sleep(0.05)
+
+
+@pytest.mark.parametrize("workers", [(), ("--workers", "2")], ids=["serial", "local-cluster"])
+def test_sigterm_stops_a_sweep_with_exit_code_143_its_points_kept_and_no_process_left(tmp_path, workers):
+    import psutil
+
+    out = tmp_path / "t"
+    proc = subprocess.Popen(_sweep_cmd(out, "-q", *workers), env=_env(), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    try:
+        _wait_for_points(proc, out, 2)
+        kids = psutil.Process(proc.pid).children(recursive=True)
+        time.sleep(0.2)
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(60) == 143
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    gone, alive = psutil.wait_procs(kids, timeout=15)
+    assert not alive                          # the local cluster's processes ended with the sweep
+    done = _by_point(out)
+    assert 2 <= len(done) < 8 and all(r["ok"] for r in done.values())
+    assert {r["point"] for r in _table_rows(out)} == set(done)

@@ -61,6 +61,21 @@ def _solver(job: dict):
     return cache[key], time.perf_counter() - t0
 
 
+def _leave():
+    """A solve of this process stopped by a signal: the sweep stops, the point is not recorded
+    (KeyboardInterrupt for Ctrl-C, SystemExit(143) for SIGTERM, as the next solve would raise:
+    stop.py)."""
+    import signal
+
+    from .. import stop
+
+    sig = stop.last_signal()
+    stop.acknowledge()
+    if sig == signal.SIGTERM:
+        raise SystemExit(128 + signal.SIGTERM)
+    raise KeyboardInterrupt
+
+
 def _attempt(job: dict, start: str, guess) -> dict:
     """One solve of the point from ``guess`` (a neighbour's raw values, or "cold"), as a plain
     (picklable) record: its figures (the row), its files, its raw values when it converged."""
@@ -71,7 +86,7 @@ def _attempt(job: dict, start: str, guess) -> dict:
     t0 = time.perf_counter()
     sol = solver.solve(job["step_length"], job["step_period"], guess=guess)
     if sol.status == "interrupted":
-        raise KeyboardInterrupt      # a signal to this process: the sweep stops, the point is not recorded
+        _leave()
     wall = time.perf_counter() - t0
     buf = io.StringIO()
     w = csv.writer(buf)
