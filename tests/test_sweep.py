@@ -84,6 +84,9 @@ def test_chains_run_along_the_first_numeric_axis_in_increasing_order():
     assert [[p.values for p in c] for c in chains] == [
         [("walk", 1.0), ("walk", 1.5), ("walk", 2.0)], [("run", 1.0), ("run", 1.5), ("run", 2.0)]]
     assert len(A.chains(axes, A.grid(axes), continuation=False)) == 6
+    one_speed = [A.Axis("speed", (1.5,), "--speed"), A.Axis("gait.step_length", (0.4, 0.6, 0.5), "--step-length")]
+    assert [[p.values for p in c] for c in A.chains(one_speed, A.grid(one_speed))] == [
+        [(1.5, 0.4), (1.5, 0.5), (1.5, 0.6)]]                 # along the axis of several values
     assert A.gait_of({"gait": {"step_length": 0.5, "step_period": 0.5}}, axes, A.Point(0, ("run", 2.0))) == (0.5, 0.25)
 
 

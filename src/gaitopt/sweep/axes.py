@@ -133,8 +133,10 @@ def grid(axes: list[Axis]) -> list[Point]:
 
 
 def continuation_axis(axes: list[Axis]) -> int | None:
-    """The index of the axis chains run along: the first numeric one (None: no numeric axis)."""
-    return next((i for i, a in enumerate(axes) if a.numeric), None)
+    """The index of the axis chains run along: the first numeric one of several values, else the
+    first numeric one (None: no numeric axis)."""
+    numeric = [i for i, a in enumerate(axes) if a.numeric]
+    return next((i for i in numeric if len(axes[i].values) > 1), numeric[0] if numeric else None)
 
 
 def chains(axes: list[Axis], points: list[Point], continuation: bool = True) -> list[list[Point]]:

@@ -22,12 +22,11 @@ OTHER_COLOURS = ("#2a9d8f", "#e9c46a", "#8e44ad", "#555555", "#f4a261")
 EXCLUDED = ("gait.kind", "cost.name")   # drawn as series, not as the swept variable
 
 
-def x_key(axes: list[str]) -> str:
-    """The column drawn along x: the first numeric swept variable (speed as speed_m_s)."""
-    for k in axes:
-        if k not in EXCLUDED:
-            return "speed_m_s" if k == "speed" else k
-    return "speed_m_s"
+def x_key(axes: list[str], rows: list[dict]) -> str:
+    """The column drawn along x: the first numeric swept variable that takes several values in
+    ``rows``, else the first numeric one (speed as speed_m_s)."""
+    keys = ["speed_m_s" if k == "speed" else k for k in axes if k not in EXCLUDED] or ["speed_m_s"]
+    return next((k for k in keys if len({r.get(k) for r in rows}) > 1), keys[0])
 
 
 def x_label(key: str) -> str:
@@ -65,8 +64,9 @@ def _draw(ax, rows, xk, yk, colour, label):
     x = np.array([r[xk] for r in rows], float)
     y = np.array([r.get(yk, np.nan) if r.get(yk) is not None else np.nan for r in rows], float)
     ok = np.array([bool(r["ok"]) for r in rows])
-    ax.plot(x[ok], y[ok], "-", color=colour, label=label)
-    ax.plot(x[ok], y[ok], "o", color=colour, ms=4)
+    if ok.any():
+        ax.plot(x[ok], y[ok], "-", color=colour, label=label)
+        ax.plot(x[ok], y[ok], "o", color=colour, ms=4)
     if (~ok).any():
         ax.plot(x[~ok], y[~ok], "o", mfc="none", mec=colour, ms=5, label=f"{label}: not verified")
 
@@ -74,7 +74,7 @@ def _draw(ax, rows, xk, yk, colour, label):
 @style.styled
 def cost_figure(rows: list[dict], axes: list[str], cost: str, unit: str, leg_length: float | None,
                 gravity: float | None):
-    xk = x_key(axes)
+    xk = x_key(axes, rows)
     groups, others = _series(rows, axes, xk)
     power = unit == "W"
     fig, axs = plt.subplots(2 if power else 1, 1, figsize=(7, 6.5 if power else 3.6), sharex=True, squeeze=False)
@@ -115,7 +115,7 @@ def cost_figure(rows: list[dict], axes: list[str], cost: str, unit: str, leg_len
 
 @style.styled
 def envelope_figure(rows: list[dict], axes: list[str], joint: str):
-    xk = x_key(axes)
+    xk = x_key(axes, rows)
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
     for gait in sorted({r["gait"] for r in rows}):
         rs = [r for r in rows if r["gait"] == gait and r.get(f"{joint}.peak_torque_Nm") is not None]
@@ -128,7 +128,8 @@ def envelope_figure(rows: list[dict], axes: list[str], joint: str):
         rms = np.array([r[f"{joint}.rms_torque_Nm"] for r in rs])
         x = np.array([r[xk] for r in rs], float)
         for ax, xs, ys in ((a, w, t), (b, x, rms)):
-            ax.plot(xs[ok], ys[ok], "o", color=c, ms=4, label=gait)
+            if ok.any():
+                ax.plot(xs[ok], ys[ok], "o", color=c, ms=4, label=gait)
             if (~ok).any():
                 ax.plot(xs[~ok], ys[~ok], "o", mfc="none", mec=c, ms=5, label=f"{gait}: not verified")
     ok_rows = [r for r in rows if r["ok"] and r.get(f"{joint}.peak_torque_Nm") is not None]
