@@ -354,3 +354,22 @@ def test_sigterm_stops_a_sweep_with_exit_code_143_its_points_kept_and_no_process
     done = _by_point(out)
     assert 2 <= len(done) < 8 and all(r["ok"] for r in done.values())
     assert {r["point"] for r in _table_rows(out)} == set(done)
+
+
+def test_a_point_whose_solve_raises_is_recorded_as_an_error_and_the_sweep_goes_on(tmp_path, monkeypatch, capsys):
+    real = gaitopt.Solver.solve
+
+    def solve(self, step_length=None, step_period=None, **kw):
+        if abs(step_length / step_period - 1.0) < 1e-9:
+            raise RuntimeError("casadi said no")
+        return real(self, step_length, step_period, **kw)
+    monkeypatch.setattr(gaitopt.Solver, "solve", solve)
+    out = tmp_path / "e"
+    assert main(["sweep", "--out", str(out), "-q", "--speed", "0.8,1.0,1.2", *COARSE]) == 1
+    rows = _by_point(out)
+    bad = rows["p0001"]
+    assert bad["status"] == "error" and not bad["ok"] and "casadi said no" in bad["message"]
+    assert bad["attempts"].count("error") == 3            # warm from the left, from the right, cold
+    assert rows["p0000"]["ok"] and rows["p0002"]["ok"] and rows["p0002"]["start"] == "warm-left"
+    assert "p0001 error" in capsys.readouterr().err
+    assert main(["sweep-plot", str(out), "--out", str(tmp_path / "fig")]) == 0

@@ -49,6 +49,10 @@ def open_client(workers: int | None, scheduler: str | None):
                 raise ConfigError("--scheduler", f"no Dask scheduler answered at {scheduler} within "
                                   f"{CONNECT_TIMEOUT_S} s ({type(exc).__name__}); start one with `dask scheduler` "
                                   "or give its address") from None
+            if not client.scheduler_info().get("workers"):
+                import sys
+                print(f"gaitopt: warning: no worker is connected to {scheduler} yet; the sweep waits for one "
+                      "(`dask worker " + scheduler + "`)", file=sys.stderr)
             try:
                 yield client
             finally:

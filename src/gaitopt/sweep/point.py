@@ -78,7 +78,30 @@ def _leave():
 
 def _attempt(job: dict, start: str, guess) -> dict:
     """One solve of the point from ``guess`` (a neighbour's raw values, or "cold"), as a plain
-    (picklable) record: its figures (the row), its files, its raw values when it converged."""
+    (picklable) record: its figures (the row), its files, its raw values when it converged.  A
+    solve that raises (gaitopt's or casadi's error) is an attempt with status ``error`` and the
+    message, so that one point's exception does not end the sweep."""
+    from ..errors import one_line
+
+    t0 = time.perf_counter()
+    try:
+        return _solved(job, start, guess)
+    except Exception as exc:      # noqa: BLE001 - recorded as the point's failure, with its message
+        wall = time.perf_counter() - t0
+        msg = f"{type(exc).__name__}: {one_line(exc)}"
+        cfg = json.loads(job["config_json"])
+        row = {"point": job["id"], **job["inputs"], "gait": cfg["gait"]["kind"], "cost": cfg["cost"]["name"],
+               "step_length_m": float(job["step_length"]),
+               "step_period_s": float(job["step_period"]), "speed_m_s": job["step_length"] / job["step_period"],
+               "status": "error", "converged": False, "verified": False, "ok": False, "failed_checks": "",
+               "start": start, "attempts": "", "iterations": 0, "solve_time_s": 0.0, "wall_time_s": wall,
+               "build_time_s": 0.0, "message": msg, "folder": f"points/{job['id']}"}
+        return {"start": start, "ok": False, "success": False, "iterations": 0, "solve_time_s": 0.0,
+                "wall_time_s": wall, "build_time_s": 0.0, "summary": f"{start}: error ({msg})", "row": row,
+                "files": {}, "raw": None}
+
+
+def _solved(job: dict, start: str, guess) -> dict:
     from ..results.io import csv_header, json_text, trajectory_rows
     from ..results.solution import solution_dict
 
