@@ -38,8 +38,9 @@ def open_client(workers: int | None, scheduler: str | None):
     from distributed import Client, LocalCluster
 
     _quiet()
-    # the workers' solves are gaitopt's; a task is given back to another worker when its worker dies
-    with dask.config.set({"distributed.scheduler.allowed-failures": 5}):
+    # a task is given back to another worker when its worker dies (up to 5 times); the local workers
+    # run without Dask's statistical profiler (a stack sample of every thread each 10 ms, under the GIL)
+    with dask.config.set({"distributed.scheduler.allowed-failures": 5, "distributed.worker.profile.enabled": False}):
         if scheduler is not None:
             if not re.fullmatch(r"(tcp|tls|inproc|ws|wss)://[^\s/]+(:\d+)?/?", scheduler):
                 raise ConfigError("--scheduler", f"{scheduler!r} is not a scheduler address such as tcp://HOST:8786")
