@@ -62,7 +62,8 @@ def solved_dir(tmp_path_factory, default_solution):
 # (pytest-xdist's loadscope), in collection order with --no-loadscope-reorder (the Makefile's);
 # xdist's own order, by number of tests, began with the many cheap config tests, and one worker
 # finished 10 s after the other.  Within a module the order is kept.
-_HEAVY_FIRST = ("test_sweep", "test_reliability", "test_solver_api", "test_kkt_split", "test_replay", "test_starts", "test_fuzz",
+_HEAVY_FIRST = ("test_sweep",
+                "test_reliability", "test_solver_api", "test_kkt_split", "test_replay", "test_starts", "test_fuzz",
                 "test_adjoint", "test_views", "test_derivatives", "test_derivcache", "test_report", "test_cache_build")
 
 
