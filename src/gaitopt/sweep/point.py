@@ -6,10 +6,11 @@ dependent tasks wherever it runs (schedule.py):
 - ``forward(job, left)``: from the chain's latest solved point (``left``) when there is one,
   cold otherwise (the config's starts, as ``gaitopt solve``).  What it returns carries the warm
   start for the next point of the chain.
-- ``repair(job, first, right)``: a point that came out of ``forward`` not converged or not verified
-  is solved again from its other neighbour (``right``, when that one converged), and then cold (if
-  it has not been yet); the best attempt is the point's result (the first that converged and
-  verified; else the first converged; else the first).
+- ``repair(job, first, right)``: a point that came out of ``forward`` not converged or not
+  verified (only such a point has this task) is solved again from its other neighbour
+  (``right``, when that one converged), and then cold (if it has not been yet); the best attempt
+  is the point's result (the first that converged and verified; else the first converged; else
+  the first).
 
 A warm start is the neighbour's primal values (``Solver.solve(guess=raw)``): the same start
 whichever process solves the point, so a point's result does not depend on where it ran.  A
@@ -144,7 +145,8 @@ def _result(job: dict, attempts: list[dict], final: bool, warm) -> dict:
 
 
 def forward(job: dict, left: dict | None) -> dict:
-    """The point solved from the chain's latest solved point (``left["warm"]``), cold without one."""
+    """The point solved from the chain's latest solved point (``left["warm"]``), cold without one;
+    final when it converged and verified, else pending (``repair``)."""
     warm = left.get("warm") if left else None
     if warm is not None:
         attempts = [_attempt(job, "warm-left", warm)]
@@ -154,10 +156,8 @@ def forward(job: dict, left: dict | None) -> dict:
 
 
 def repair(job: dict, first: dict, right: dict | None) -> dict:
-    """The point's final result: ``first`` (forward's) when it converged and verified; else solved
-    again from the right neighbour's solution, then cold, the best attempt kept."""
-    if first["final"]:
-        return _strip(first)
+    """The final result of a point that ``forward`` left pending (``first``): solved again from
+    the right neighbour's solution, then cold, the best attempt kept."""
     attempts = list(first["attempts"])
     tried = {a["start"] for a in attempts}
     if right is not None and right.get("raw") is not None and "warm-right" not in tried:

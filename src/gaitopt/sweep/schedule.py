@@ -1,14 +1,16 @@
 """The chains of a sweep as dependent tasks, on Dask or in this process, each point written as it ends.
 
-Per chain, point i's ``forward`` task takes point i-1's result (its warm start) and point i's
-``repair`` task takes point i's and point i+1's (the other neighbour).  The chains are independent
-and run in parallel; within a chain the dependencies keep the order.  The client writes each
-point's repair result as it arrives (store.Store.write: each point once, even when Dask ran a task
-twice after losing a worker).  ``SerialClient`` runs the same tasks in this process, each when its
-result is first asked for, in the order the points are consumed.
+Per chain, point i's ``forward`` task takes point i-1's result (its warm start).  A point that
+``forward`` leaves pending (not converged or not verified) gets a ``repair`` task, submitted
+when that is known, which takes point i's and point i+1's forward results (the other
+neighbour).  The chains are independent and run in parallel; within a chain the dependencies
+keep the order.  The client writes each point's final result as it arrives (store.Store.write:
+each point once, even when Dask ran a task twice after losing a worker).  ``SerialClient`` runs
+the same tasks in this process, each when its result is first asked for, in chain order.
 """
 from __future__ import annotations
 
+import collections
 from typing import Callable
 
 from . import point as P
@@ -28,20 +30,32 @@ class _Lazy:
         return self.value
 
 
+class _InOrder:
+    """SerialClient's as_completed: the futures in the order given (and added), each computed."""
+
+    def __init__(self, futures):
+        self.queue = collections.deque(futures)
+
+    def add(self, fut):
+        self.queue.appendleft(fut)          # a point's repair right after its forward
+
+    def __iter__(self):
+        while self.queue:
+            fut = self.queue.popleft()
+            fut.result()
+            yield fut
+
+
 class SerialClient:
     """The part of dask.distributed.Client that the schedule uses, in this process."""
 
     def submit(self, fn, *args, **_):
         return _Lazy(fn, args)
 
-    @staticmethod
-    def as_completed(futures):
-        for f in futures:
-            f.result()
-            yield f
 
-
-def _dask_as_completed(futures):
+def _as_completed(client, futures):
+    if isinstance(client, SerialClient):
+        return _InOrder(futures)
     from distributed import as_completed
 
     return as_completed(futures)
@@ -50,7 +64,8 @@ def _dask_as_completed(futures):
 def run(client, chains: list[list[dict]], store, on_point: Callable[[dict, bool], None]) -> None:
     """Solve the ``chains`` of jobs (point.py) on ``client``, skipping points ``store`` holds; write
     each point and call ``on_point(result, written)``."""
-    finals = []
+    where: dict = {}           # forward future → (its job, the next point's forward result or future)
+    todo = []
     for chain in chains:
         fwd: list = []
         last_warm = None          # the chain's latest finished point's raw values (a resumed sweep)
@@ -63,16 +78,18 @@ def run(client, chains: list[list[dict]], store, on_point: Callable[[dict, bool]
                 left = fwd[-1] if fwd else None
                 fwd.append(client.submit(P.forward, job, left, pure=False))
         for i, job in enumerate(chain):
-            if job["id"] in store.rows:
-                continue
-            right = fwd[i + 1] if i + 1 < len(chain) else None
-            finals.append(client.submit(P.repair, job, fwd[i], right, pure=False))
-    done = client.as_completed(finals) if isinstance(client, SerialClient) else _dask_as_completed(finals)
+            if job["id"] not in store.rows:
+                where[fwd[i]] = (job, fwd[i + 1] if i + 1 < len(chain) else None)
+                todo.append(fwd[i])
+    done = _as_completed(client, todo)
     for fut in done:
         res = fut.result()
+        if not res["final"]:                  # forward left it pending: retry from the right, then cold
+            job, right = where.pop(fut)
+            done.add(client.submit(P.repair, job, fut, right, pure=False))
+            continue
+        where.pop(fut, None)
         written = store.write(res)
         if written:
             store.write_tables()
         on_point(res, written)
-        if hasattr(fut, "release"):
-            fut.release()          # a Dask future: its result is written, the cluster may forget it
