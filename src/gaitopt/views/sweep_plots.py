@@ -103,9 +103,9 @@ def cost_figure(rows: list[dict], axes: list[str], cost: str, unit: str, leg_len
             fr = ""
             if xk == "speed_m_s" and leg_length and gravity:
                 fr = f", Froude number v²/(g l) = {v * v / (gravity * leg_length):.2f}"
-            title += f"; run cheaper than walk above {v:.3g}{' m/s' if xk == 'speed_m_s' else ''}{fr}"
+            title += f"\nrun cheaper than walk above {v:.3g}{' m/s' if xk == 'speed_m_s' else ''}{fr}"
         else:
-            title += "; walk and run do not cross (verified points)"
+            title += "\nwalk and run do not cross (verified points)"
     axs[0].set_title(title)
     axs[0].legend(loc="best")
     axs[-1].set_xlabel(x_label(xk))
