@@ -214,9 +214,9 @@ def test_bolt_locks_the_abduction_and_lists_it():
 # ----------------------------------------------------------------------------- bad input
 
 CLOSED_LOOP = """<robot name="loop"><link name="a"/><link name="b"/><link name="c"/>
-<joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 1 0"/></joint>
-<joint name="j2" type="revolute"><parent link="b"/><child link="c"/><axis xyz="0 1 0"/></joint>
-<joint name="j3" type="revolute"><parent link="a"/><child link="c"/><axis xyz="0 1 0"/></joint></robot>"""
+<joint name="j1" type="continuous"><parent link="a"/><child link="b"/><axis xyz="0 1 0"/></joint>
+<joint name="j2" type="continuous"><parent link="b"/><child link="c"/><axis xyz="0 1 0"/></joint>
+<joint name="j3" type="continuous"><parent link="a"/><child link="c"/><axis xyz="0 1 0"/></joint></robot>"""
 
 ONE_SIDED = biped.biped_urdf(Robot()).replace('name="right_knee"', 'name="knee_2"')
 

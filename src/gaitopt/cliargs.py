@@ -110,6 +110,8 @@ def _robot_options(args) -> dict:
         if not sep or not name.strip() or angle is None:
             raise ConfigError("--lock", f"{item!r} is not JOINT=ANGLE (rad), e.g. FL_HAA=0")
         out.setdefault("lock", {})[name.strip()] = angle
+    if getattr(args, "legs_only", None) is not None:
+        out["legs_only"] = args.legs_only
     return out
 
 
@@ -126,6 +128,9 @@ def add_problem_options(s) -> None:
                    "links named *foot*)")
     s.add_argument("--lock", action="append", metavar="JOINT=ANGLE",
                    help="make JOINT fixed at ANGLE rad (repeatable; overrides robot.lock)")
+    s.add_argument("--legs-only", action=argparse.BooleanOptionalAction, default=None,
+                   help="lock every joint of --urdf off the paths from its root link to the feet: torso, "
+                   "arms, head (default; --no-legs-only actuates every pitch joint; robot.legs_only)")
     s.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override any setting, e.g. --set robot.thigh.mass=8 (repeatable)")
 

@@ -244,6 +244,8 @@ class Robot:
     # name → motor, gear, regeneration (the built-in robot's: BUILTIN_DRIVE at hips and knees)
     drives: dict[str, Drive] = field(default_factory=lambda: {"hip": BUILTIN_DRIVE, "knee": BUILTIN_DRIVE})
     mirror: dict[str, str] = field(default_factory=dict)       # explicit left→right joint pairs
+    # URDF robots: lock every joint off the paths from the root link to the feet (torso, arms, head)
+    legs_only: bool = True
 
     @property
     def leg_length(self) -> float:
@@ -787,6 +789,67 @@ def validate_drive(d: Drive, where: str) -> None:
                           f"gear_ratio = {d.gear_ratio:g}")
 
 
+def validate_actuator(a: Actuator, where: str, drives: dict | None = None) -> None:
+    """One actuator type's limits and motor constants (a TOML table, or a URDF joint's ``<limit>``
+    filled in): the bounds of :data:`LIMITS`; ``drives``: the robot's ``[robot.drives]``."""
+    drives = {"hip": BUILTIN_DRIVE, "knee": BUILTIN_DRIVE} if drives is None else drives
+    for key in ("lower", "upper"):
+        v = getattr(a, key)
+        if v is not None and not abs(v) <= JOINT_RANGE:
+            raise ConfigError(f"{where}.{key}", f"got {show(v)}; must lie within +-{JOINT_RANGE:.4f} rad (one turn)")
+    if a.lower is not None and a.upper is not None and not a.lower < a.upper:
+        raise ConfigError(f"{where}.lower", f"lower ({a.lower}) must be below upper ({a.upper})")
+    for key in ("torque_limit", "speed_limit", "resistance", "torque_constant", "gear_ratio", "torque_rate_limit"):
+        if getattr(a, key) is not None:
+            _bounded(f"{where}.{key}", getattr(a, key))
+    if a.drive is not None and a.drive not in drives:
+        raise ConfigError(f"{where}.drive", f"unknown drive {show(a.drive)}; defined in "
+                          f"[robot.drives]: {', '.join(drives) or 'none'}")
+    base = drives[a.drive] if a.drive is not None else Drive()
+    over = {k: getattr(a, k) for k in DRIVE_OVERRIDES if getattr(a, k) is not None}
+    d = replace(base, **over) if over else base
+    lo, hi = drive_ratio_bounds(d)
+    if not lo <= d.gear_ratio <= hi:
+        raise ConfigError(f"{where}.gear_ratio", f"{d.gear_ratio:g} lies outside its drive's bounds "
+                          f"[{lo:g}, {hi:g}] (gear_ratio_min, gear_ratio_max)")
+    if not 0.0 <= a.spring_stiffness <= LIMITS["spring_stiffness"][1]:
+        raise ConfigError(f"{where}.spring_stiffness", f"got {show(a.spring_stiffness)}; must be between "
+                          f"0 and {LIMITS['spring_stiffness'][1]:g} N m/rad (0: no spring)")
+    if not abs(a.spring_rest_angle) <= JOINT_RANGE:
+        raise ConfigError(f"{where}.spring_rest_angle", f"got {show(a.spring_rest_angle)}; must lie "
+                          f"within +-{JOINT_RANGE:.4f} rad (one turn)")
+
+
+MAX_NAME = 100   # characters of a link or joint name (robot.feet, robot.lock, a URDF's)
+
+
+def check_name(where: str, name: str) -> None:
+    """A link or joint name: at most MAX_NAME characters of A-Z a-z 0-9 _ . - / (as a URDF's)."""
+    import re
+
+    if not isinstance(name, str) or len(name) > MAX_NAME or not re.fullmatch(r"[A-Za-z0-9_.\-/]+", name):
+        raise ConfigError(where, f"{show(name)} is not a link or joint name: at most {MAX_NAME} characters "
+                          "of A-Z a-z 0-9 _ . - /")
+
+
+def _check_urdf_keys(r: "Robot") -> None:
+    """robot.feet, robot.lock, robot.joint_types, robot.mirror: names, two different feet, finite locks."""
+    if r.feet is not None:
+        for i, f in enumerate(r.feet):
+            check_name(f"robot.feet[{i}]", f)
+        if len(r.feet) != 2:
+            raise ConfigError("robot.feet", f"need two foot links [LEFT, RIGHT], got {len(r.feet)}")
+        if r.feet[0] == r.feet[1]:
+            raise ConfigError("robot.feet", f"names {r.feet[0]!r} twice; give two different links LEFT, RIGHT")
+    for jn, v in r.lock.items():
+        check_name("robot.lock", jn)
+        if not abs(v) <= JOINT_RANGE:
+            raise ConfigError(f"robot.lock.{jn}", f"got {show(v)}; a lock must lie within +-{JOINT_RANGE:.4f} "
+                              "(rad, or m for a prismatic joint)")
+    for jn in list(r.joint_types) + list(r.mirror) + list(r.mirror.values()):
+        check_name("robot.joint_types" if jn in r.joint_types else "robot.mirror", jn)
+
+
 def validate(cfg: Config) -> None:
     """Types, physical sanity and computational bounds; raises ConfigError on the first problem."""
     if not isinstance(cfg, Config):
@@ -809,30 +872,8 @@ def validate(cfg: Config) -> None:
         for key in ("lower", "upper", "torque_limit", "speed_limit"):
             if getattr(a, key) is None and builtin:
                 raise ConfigError(f"robot.{name}.{key}", "missing (required for the built-in robot's joints)")
-        for key in ("lower", "upper"):
-            if getattr(a, key) is not None and abs(getattr(a, key)) > JOINT_RANGE:
-                raise ConfigError(f"robot.{name}.{key}", f"got {getattr(a, key)!r}; must lie within "
-                                  f"+-{JOINT_RANGE:.4f} rad (one turn)")
-        if a.lower is not None and a.upper is not None and not a.lower < a.upper:
-            raise ConfigError(f"robot.{name}.lower", f"lower ({a.lower}) must be below upper ({a.upper})")
-        for key in ("torque_limit", "speed_limit", "resistance", "torque_constant", "gear_ratio",
-                    "torque_rate_limit"):
-            if getattr(a, key) is not None:
-                _bounded(f"robot.{name}.{key}", getattr(a, key))
-        if a.drive is not None and a.drive not in r.drives:
-            raise ConfigError(f"robot.{name}.drive", f"unknown drive {show(a.drive)}; defined in "
-                              f"[robot.drives]: {', '.join(r.drives) or 'none'}")
-        d = effective_drive(r, a)
-        lo, hi = drive_ratio_bounds(d)
-        if not lo <= d.gear_ratio <= hi:
-            raise ConfigError(f"robot.{name}.gear_ratio", f"{d.gear_ratio:g} lies outside its drive's bounds "
-                              f"[{lo:g}, {hi:g}] (gear_ratio_min, gear_ratio_max)")
-        if not 0.0 <= a.spring_stiffness <= LIMITS["spring_stiffness"][1]:
-            raise ConfigError(f"robot.{name}.spring_stiffness", f"got {show(a.spring_stiffness)}; must be between "
-                              f"0 and {LIMITS['spring_stiffness'][1]:g} N m/rad (0: no spring)")
-        if abs(a.spring_rest_angle) > JOINT_RANGE:
-            raise ConfigError(f"robot.{name}.spring_rest_angle", f"got {show(a.spring_rest_angle)}; must lie "
-                              f"within +-{JOINT_RANGE:.4f} rad (one turn)")
+        validate_actuator(a, f"robot.{name}", r.drives)
+    _check_urdf_keys(r)
     if not r.urdf and r.knee.lower < 0 and cfg.constraints.joint_limits:
         raise ConfigError("robot.knee.lower", f"got {r.knee.lower}; must be >= 0 (a knee cannot hyperextend)")
     if not 0 <= r.hip_width <= LIMITS["hip_width"][1]:

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 import re
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
@@ -24,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import Actuator, Drive, Robot, effective_drive
-from ..errors import ConfigError
+from ..errors import ConfigError, show
 
 # ----------------------------------------------------------------------------- bases
 
@@ -203,190 +202,169 @@ def builtin(robot: Robot) -> RobotDescriptor:
 
 # ----------------------------------------------------------------------------- from URDF
 
-def _rot_axis(axis, angle) -> np.ndarray:
-    a = np.asarray(axis, float)
-    a = a / np.linalg.norm(a)
-    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+ROBOTS_DIR = "cmeel.prefix/share/example-robot-data/robots"
+# a package's short name → its default file, where the package ships several URDFs
+ROBOT_ALIASES = {"talos": "talos_reduced", "g1": "g1_29dof_rev_1_0"}
 
 
-def _rpy_matrix(rpy) -> np.ndarray:
-    r, p, y = rpy
-    return _rot_axis((0, 0, 1), y) @ _rot_axis((0, 1, 0), p) @ _rot_axis((1, 0, 0), r)
+def example_robot_data_dir() -> Path:
+    from importlib import metadata
 
-
-def _matrix_rpy(R) -> tuple[float, float, float]:
-    p = math.asin(max(-1.0, min(1.0, -R[2, 0])))
-    if abs(math.cos(p)) > 1e-9:
-        r = math.atan2(R[2, 1], R[2, 2])
-        y = math.atan2(R[1, 0], R[0, 0])
-    else:  # pragma: no cover - gimbal lock
-        r, y = math.atan2(-R[1, 2], R[1, 1]), 0.0
-    return r, p, y
-
-
-def _floats(text: str | None, default, field: str) -> tuple[float, ...]:
-    if text is None:
-        return tuple(default)
     try:
-        vals = tuple(float(x) for x in text.split())
-    except ValueError:
-        raise ConfigError("robot.urdf", f"{field} {text!r} is not a list of numbers") from None
-    if len(vals) != len(default):
-        raise ConfigError("robot.urdf", f"{field} {text!r} needs {len(default)} numbers")
-    return vals
+        dist = metadata.distribution("example-robot-data")
+    except metadata.PackageNotFoundError:
+        raise ConfigError("robot.urdf", "the example-robot-data package is not installed "
+                          "(pip install example-robot-data)") from None
+    return Path(str(dist.locate_file(ROBOTS_DIR)))
+
+
+def example_robot_data_urdfs() -> dict[str, Path]:
+    """Every URDF the example-robot-data package ships: its file name without .urdf → path."""
+    robots = example_robot_data_dir()
+    return {f.stem: f for f in sorted(robots.glob("*/*/*.urdf"))}
 
 
 def resolve_urdf_path(spec: str) -> Path:
-    """A path, or ``example-robot-data:NAME`` for a robot of that package
-    (``example-robot-data:bolt`` → bolt_description/robots/bolt.urdf)."""
+    """A path, or ``example-robot-data:NAME`` for a URDF of that package: NAME is the file's name
+    without ``.urdf`` (``talos_reduced``, ``g1_29dof_rev_1_0``, ``bolt``), or a short name of
+    :data:`ROBOT_ALIASES` (``talos``, ``g1``)."""
     prefix = "example-robot-data:"
     if spec.startswith(prefix):
         name = spec[len(prefix):]
-        from importlib import metadata
-
-        try:
-            dist = metadata.distribution("example-robot-data")
-        except metadata.PackageNotFoundError:
-            raise ConfigError("robot.urdf", "the example-robot-data package is not installed "
-                              "(pip install example-robot-data)") from None
-        robots = Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
-        f = robots / f"{name}_description" / "robots" / f"{name}.urdf"
-        if not f.is_file():
-            have = sorted(p.name.removesuffix("_description") for p in robots.glob("*_description"))
-            raise ConfigError("robot.urdf", f"example-robot-data has no robot {name!r} at {f}; "
-                              f"robots: {', '.join(have[:30])}")
+        urdfs = example_robot_data_urdfs()
+        f = urdfs.get(ROBOT_ALIASES.get(name, name))
+        if f is None:
+            raise ConfigError("robot.urdf", f"example-robot-data has no URDF {show(name)}; its URDFs: "
+                              f"{', '.join(urdfs)} (and {', '.join(ROBOT_ALIASES)}); `gaitopt config "
+                              "--list-robots` says which gaitopt can load")
         return f
     return Path(spec)
 
 
-def _urdf_actuator(joint, where: str) -> Actuator:
+def _urdf_limits(j) -> dict:
+    """A parsed joint's URDF ``<limit>`` as actuator limits (a range beyond one turn, as
+    ``lower="-10" upper="10"`` for "unlimited", taken as ±one turn: config.JOINT_RANGE)."""
+    from ..config import JOINT_RANGE
+
+    return {"lower": max(j.lower, -JOINT_RANGE), "upper": min(j.upper, JOINT_RANGE), "torque_limit": j.effort,
+            "speed_limit": j.velocity}
+
+
+def _urdf_actuator(j, where: str) -> Actuator:
     """An actuator from the joint's URDF ``<limit lower upper effort velocity>`` (default motor constants)."""
-    name, lim = joint.get("name"), joint.find("limit")
-    try:
-        vals = {k: float(lim.get(k)) for k in ("lower", "upper", "effort", "velocity")}
-    except (AttributeError, TypeError, ValueError):
-        raise ConfigError("robot.actuators", f"joint {name!r} of {where} has no complete <limit lower upper "
-                          "effort velocity>; give [robot.joint_types] and [robot.actuators.TYPE]") from None
-    if not (vals["lower"] < vals["upper"] and vals["effort"] > 0 and vals["velocity"] > 0):
-        raise ConfigError("robot.actuators", f"joint {name!r} of {where}: <limit> {vals} is not usable; "
-                          "give [robot.joint_types] and [robot.actuators.TYPE]")
-    return Actuator(lower=vals["lower"], upper=vals["upper"], torque_limit=vals["effort"],
-                    speed_limit=vals["velocity"])
+    vals = _urdf_limits(j)
+    if not all(math.isfinite(v) for v in vals.values()) or not (
+            vals["lower"] < vals["upper"] and vals["torque_limit"] > 0 and vals["speed_limit"] > 0):
+        raise ConfigError("robot.actuators", f"joint {j.name!r} of {where} has no usable <limit lower upper "
+                          f"effort velocity> ({', '.join(f'{k} {v:g}' for k, v in vals.items())}); give "
+                          "[robot.joint_types] and [robot.actuators.TYPE]")
+    return Actuator(**vals)
 
 
-def from_urdf(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
-    """Descriptor of a user's URDF (``robot.urdf``) in planar mode.
+def _legs(parsed, feet: list[str]) -> set[str]:
+    """The movable joints on the paths from the root link to the feet."""
+    model = parsed.model
+    link_body = {f.name: f.parentJoint for f in model.frames if f.name in feet}
+    out = set()
+    for foot in feet:
+        i = link_body.get(foot, 1)
+        while i > 1:
+            out.add(model.names[i])
+            i = int(model.parents[i])
+    return out
 
-    Revolute/continuous joints about the pitch (y) axis are actuated; every
-    other movable joint is locked at 0 (or at its ``robot.lock`` angle) and
-    listed in ``locked``.  Feet: ``robot.feet`` or the two links named ``*foot*``.
-    Actuators: ``robot.joint_types`` into the table ``robot.actuators``; with
-    neither given, each joint's URDF ``<limit>`` (its own type, named after it)."""
-    spec = robot.urdf
-    path = resolve_urdf_path(spec)
+
+def default_feet(links: list[str]) -> list[str]:
+    """The two links named ``*foot*``, else the two named ``*sole*``."""
+    for word in ("foot", "sole"):
+        feet = [lk for lk in links if word in lk.lower()]
+        if len(feet) == 2:
+            return feet
+    return [lk for lk in links if "foot" in lk.lower()]
+
+
+def read_urdf(robot: Robot, base_dir: Path | None = None):
+    """The file ``robot.urdf`` names, parsed and checked (``problem/urdf_model.py``): (path, parsed)."""
+    from . import urdf_model
+
+    path = resolve_urdf_path(robot.urdf)
     if not path.is_absolute() and base_dir is not None and not path.is_file():
         path = base_dir / path
     if not path.is_file():
         raise ConfigError("robot.urdf", f"file {str(path)!r} not found")
-    try:
-        root = ET.fromstring(path.read_text())
-    except (ET.ParseError, UnicodeDecodeError) as exc:
-        raise ConfigError("robot.urdf", f"{path} is not valid URDF/XML ({exc})") from None
-    if root.tag != "robot":
-        raise ConfigError("robot.urdf", f"{path}: the root element is <{root.tag}>, not <robot>")
-    links = [lk.get("name") for lk in root.findall("link")]
-    if not links:
-        raise ConfigError("robot.urdf", f"{path} has no <link>")
-    joints = root.findall("joint")
-    parent_of: dict[str, str] = {}
-    for j in joints:
-        p, c = j.find("parent"), j.find("child")
-        if p is None or c is None:
-            raise ConfigError("robot.urdf", f"joint {j.get('name')!r} lacks a parent or a child link")
-        child = c.get("link")
-        if child in parent_of:
-            raise ConfigError("robot.urdf", f"closed kinematic loop: link {child!r} is the child of two "
-                              "joints (URDF needs a tree)")
-        parent_of[child] = p.get("link")
-    roots = [lk for lk in links if lk not in parent_of]
-    if len(roots) != 1:
-        raise ConfigError("robot.urdf", "closed kinematic loop or disconnected links: expected one root "
-                          f"link, found {len(roots)} ({', '.join(roots[:4])})")
-    base_link = roots[0]
-    names = [j.get("name") for j in joints]
+    return path, urdf_model.parse(urdf_model.read_text(path), str(path))
+
+
+def from_urdf(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
+    """Descriptor of a user's URDF (``robot.urdf``) in planar mode, read once by Pinocchio's parser
+    and checked like a TOML robot (``problem/urdf_model.py``).
+
+    Revolute/continuous joints whose axis is the pitch (y) axis of the root link are actuated;
+    every other movable joint is locked at 0 (or at its ``robot.lock`` angle) and listed in
+    ``locked``; with ``robot.legs_only`` so is every joint off the paths from the root to the feet
+    (torso, arms, head).  Feet: ``robot.feet`` or the two links named ``*foot*`` (else ``*sole*``).
+    Actuators: ``robot.joint_types`` into the table ``robot.actuators``; with neither given, each
+    joint's URDF ``<limit>`` (its own type, named after it)."""
+    from . import urdf_model
+
+    path, parsed = read_urdf(robot, base_dir)
+    links = parsed.links
+    names = [j.name for j in parsed.joints]
+    fixed = [f.name for f in parsed.model.frames if str(f.type).endswith("FIXED_JOINT") and f.name != "universe"]
     for jn in robot.lock:
         if jn not in names:
-            raise ConfigError("robot.lock", f"no joint {jn!r} in {path.name}; joints: {', '.join(names)}")
+            what = f"{show(jn)} is a fixed joint (nothing to lock)" if jn in fixed else f"no joint {show(jn)}"
+            raise ConfigError("robot.lock", f"{what} in {path.name}; movable joints: {', '.join(names) or 'none'}")
 
-    locked: dict[str, float] = {}
-    actuated: list[str] = []
-    axes: dict[str, tuple] = {}
-    for j in joints:
-        name, kind = j.get("name"), j.get("type")
-        if kind in ("fixed",):
-            continue
-        if kind not in ("revolute", "continuous"):
-            if name in robot.lock:
-                locked[name] = float(robot.lock[name])
-                continue
-            raise ConfigError("robot.urdf", f"joint {name!r} is {kind}: only revolute joints are supported "
-                              f"(lock it with --lock {name}=0)")
-        ax_el = j.find("axis")
-        axis = _floats(ax_el.get("xyz") if ax_el is not None else None, (1.0, 0.0, 0.0), f"axis of {name}")
-        axes[name] = axis
-        o = j.find("origin")
-        rpy = _floats(o.get("rpy") if o is not None else None, (0.0, 0.0, 0.0), f"rpy of {name}")
-        # the joint axis in the parent frame; pitch joints are those about ±y
-        a_par = _rpy_matrix(rpy) @ (np.asarray(axis) / np.linalg.norm(axis))
-        in_plane = abs(abs(a_par[1]) - 1.0) < 1e-6
-        if name in robot.lock:
-            locked[name] = float(robot.lock[name])
-        elif not in_plane:
-            locked[name] = 0.0
-        else:
-            actuated.append(name)
-    # make every locked joint fixed at its angle
-    for j in joints:
-        name = j.get("name")
-        if name not in locked:
-            continue
-        o = j.find("origin")
-        if o is None:
-            o = ET.SubElement(j, "origin")
-        rpy = _floats(o.get("rpy"), (0.0, 0.0, 0.0), f"rpy of {name}")
-        if name in axes:
-            R = _rpy_matrix(rpy) @ _rot_axis(axes[name], locked[name])
-            o.set("rpy", " ".join(f"{v:.15g}" for v in _matrix_rpy(R)))
-        j.set("type", "fixed")
-    if not actuated:
-        raise ConfigError("robot.urdf", f"{path.name} has no revolute joint about the pitch axis")
-    for lk in root.findall("link"):     # geometry for collisions and simulators: not dynamics
-        for tag in ("collision", "contact"):
-            for el in lk.findall(tag):
-                lk.remove(el)
-
-    if robot.feet is not None:
-        feet = list(robot.feet)
-        if len(feet) != 2:
-            raise ConfigError("robot.feet", f"need two foot frames LEFT,RIGHT, got {len(feet)}")
-    else:
-        feet = [lk for lk in links if "foot" in lk.lower()]
-        if len(feet) != 2:
-            raise ConfigError("robot.feet", f"cannot tell the feet of {path.name} (links named *foot*: "
-                              f"{', '.join(feet) or 'none'}); give them with --feet LEFT,RIGHT")
+    feet = list(robot.feet) if robot.feet is not None else default_feet(links)
+    if robot.feet is None and len(feet) != 2:
+        raise ConfigError("robot.feet", f"cannot tell the feet of {path.name} (links named *foot*: "
+                          f"{', '.join(feet) or 'none'}); give them with --feet LEFT,RIGHT")
     for f in feet:
         if f not in links:
-            raise ConfigError("robot.feet", f"no link {f!r} in {path.name}; links: {', '.join(links)}")
+            raise ConfigError("robot.feet", f"no link {show(f)} in {path.name}; links: {', '.join(links)}")
+    legs = _legs(parsed, feet) if robot.legs_only else set(names)
+
+    locked: dict[str, float] = {}
+    for j in parsed.joints:
+        if j.name in robot.lock:
+            locked[j.name] = float(robot.lock[j.name])
+        elif j.kind == "prismatic":
+            raise ConfigError("robot.urdf", f"joint {j.name!r} is prismatic: only revolute joints are "
+                              f"actuated (lock it with --lock {j.name}=0)")
+        elif j.name not in legs:
+            locked[j.name] = 0.0
+    # a pitch joint turns about the y axis of its parent link's frame (its <origin> rpy applied)
+    model = parsed.model
+    axes = {j.name: np.asarray(j.axis) for j in parsed.joints}
+    in_parent = {j.name: np.asarray(model.jointPlacements[j.index].rotation) @ axes[j.name] for j in parsed.joints}
+    actuated: list[str] = []
+    for j in parsed.joints:
+        if j.name in locked:
+            continue
+        if abs(abs(in_parent[j.name][1]) - 1.0) < 1e-6:
+            actuated.append(j.name)
+        else:
+            locked[j.name] = 0.0
+    if not actuated:
+        raise ConfigError("robot.urdf", f"{path.name} has no revolute joint about the pitch axis: a planar "
+                          "robot needs joints whose <axis> is y (0 1 0) in their parent link's frame; axes: "
+                          + ", ".join(f"{j.name} {np.round(in_parent[j.name], 3).tolist()}" for j in parsed.joints[:8]))
+    for a, b in ((k, v) for k, v in robot.joint_types.items() if k in locked):
+        why = ("its axis is not the pitch axis (y): a planar robot's actuated joints turn about y"
+               if a not in robot.lock and a in legs else "it is locked")
+        raise ConfigError("robot.joint_types", f"joint {a!r} (type {b!r}) is not actuated: {why}")
 
     jm = mirror_pairs(actuated, robot.mirror)
+    if feet[0] == feet[1]:
+        raise ConfigError("robot.feet", f"names {feet[0]!r} twice; give two different links LEFT,RIGHT")
     cm = {feet[0]: feet[1], feet[1]: feet[0]}
     # sign of each mirrored coordinate: reflection y → −y maps an angle about axis a to one about
     # the partner's axis b with sign −(R a)·b (pseudo-vector), R = diag(1, −1, 1)
     sign = []
     for jn in actuated:
-        a = np.asarray(axes[jn]) * np.array([1.0, -1.0, 1.0])
-        b = np.asarray(axes[jm[jn]])
+        a = axes[jn] * np.array([1.0, -1.0, 1.0])
+        b = axes[jm[jn]]
         s = -float(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b))
         sign.append(1.0 if s > 0 else -1.0)
 
@@ -394,26 +372,17 @@ def from_urdf(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
     if not joint_types:
         # no types given: each joint is its own type (named after it), its URDF <limit> its limits,
         # and an [robot.actuators.JOINT] table given changes some of them
-        for j in joints:
-            jn = j.get("name")
-            if jn in actuated:
-                given = table.get(jn)
-                if given is None or any(getattr(given, k) is None
-                                        for k in ("lower", "upper", "torque_limit", "speed_limit")):
-                    urdf = _urdf_actuator(j, path.name)
-                    table[jn] = urdf if given is None else replace(
-                        given, **{k: getattr(urdf, k) for k in ("lower", "upper", "torque_limit", "speed_limit")
-                                  if getattr(given, k) is None})
-                joint_types[jn] = jn
-    urdf_limits = {}
-    for j in joints:
-        lim = j.find("limit")
-        try:
-            vals = {k: float(lim.get(k)) for k in ("lower", "upper", "effort", "velocity")}
-        except (AttributeError, TypeError, ValueError):
-            continue
-        urdf_limits[j.get("name")] = {"lower": vals["lower"], "upper": vals["upper"],
-                                      "torque_limit": vals["effort"], "speed_limit": vals["velocity"]}
+        for jn in actuated:
+            given = table.get(jn)
+            if given is None or any(getattr(given, k) is None
+                                    for k in ("lower", "upper", "torque_limit", "speed_limit")):
+                urdf = _urdf_actuator(parsed.joint(jn), path.name)
+                table[jn] = urdf if given is None else replace(
+                    given, **{k: getattr(urdf, k) for k in ("lower", "upper", "torque_limit", "speed_limit")
+                              if getattr(given, k) is None})
+            joint_types[jn] = jn
+    urdf_limits = {j.name: _urdf_limits(j) for j in parsed.joints
+                   if all(math.isfinite(v) for v in _urdf_limits(j).values())}
     table = _fill_limits({t: a for t, a in table.items() if t in set(joint_types.values())} | {
         t: a for t, a in table.items() if t not in set(joint_types.values()) and None not in (
             a.lower, a.upper, a.torque_limit, a.speed_limit)}, joint_types, urdf_limits, path.name)
@@ -423,18 +392,32 @@ def from_urdf(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
                           "give [robot.joint_types] JOINT = \"TYPE\" and [robot.actuators.TYPE]")
     for jn, t in joint_types.items():
         if jn not in actuated:
-            raise ConfigError("robot.joint_types", f"{jn!r} is not an actuated joint; actuated: "
+            raise ConfigError("robot.joint_types", f"{show(jn)} is not an actuated joint; actuated: "
                               f"{', '.join(actuated)}")
         if t not in table:
             raise ConfigError("robot.joint_types", f"joint {jn!r} has type {t!r}, which is not in "
                               f"[robot.actuators] ({', '.join(table) or 'empty'})")
+    _check_table(table, joint_types, robot.drives)
     return RobotDescriptor(
-        name=root.get("name") or path.stem, urdf=ET.tostring(root, encoding="unicode"), base=PLANAR,
-        base_link=base_link, joints=tuple(actuated), contacts=(feet[0], feet[1]), joint_mirror=jm,
+        name=parsed.name or path.stem, urdf=urdf_model.normalised_urdf(parsed, locked), base=PLANAR,
+        base_link=parsed.root_link, joints=tuple(actuated), contacts=(feet[0], feet[1]), joint_mirror=jm,
         joint_mirror_sign=tuple(sign), contact_mirror=cm,
         actuator_types=tuple(joint_types[jn] for jn in actuated),
         actuator_table=table, locked=locked, gravity=robot.gravity, source=str(path),
         drive_table=_drives(robot, table))
+
+
+def _check_table(table: dict, joint_types: dict, drives: dict) -> None:
+    """The actuator table, URDF limits filled in, through the TOML's bounds (config.validate_actuator)."""
+    from ..config import validate_actuator
+
+    for t, a in table.items():
+        joints = [jn for jn, tt in joint_types.items() if tt == t]
+        try:
+            validate_actuator(a, f"robot.actuators.{t}", drives)
+        except ConfigError as exc:
+            src = f" (limits not given are the URDF <limit> of joint {joints[0]})" if joints else ""
+            raise ConfigError(exc.field, exc.message + src) from None
 
 
 def _drives(robot: Robot, table: dict) -> dict:
