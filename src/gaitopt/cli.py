@@ -213,8 +213,13 @@ def cmd_config(args) -> int:
     if cfg.solver.name == "collocation":
         from .starts import starts_of
         derived["solver.starts"] = list(starts_of(cfg))
-    sys.stdout.write(dumps(cfg, derived))
-    sys.stdout.write(link_notes(cfg.robot))
+    if cfg.robot.urdf:      # the URDF robot's own joints and actuators, not the built-in tables
+        from .problem.robot import describe
+        from .problem.robot_summary import config_text
+        sys.stdout.write(config_text(cfg, describe(cfg.robot), derived))
+    else:
+        sys.stdout.write(dumps(cfg, derived))
+        sys.stdout.write(link_notes(cfg.robot))
     for w in [*warnings(cfg), *link_warnings(cfg.robot)]:
         print(f"gaitopt: warning: {w}", file=sys.stderr)
     return 0

@@ -30,6 +30,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from pathlib import Path
@@ -40,6 +41,14 @@ import numpy as np
 from .. import diskcache
 
 _PLANE = (0, 2, 4)  # indices of vx, vz, ωy in ADAM's 6-D base twist
+
+
+def function_name(prefix: str, frame: str) -> str:
+    """A casadi Function name for ``frame`` (casadi takes letters, digits and _ only; a URDF name
+    may also hold ``. - /``: those become _, with a short hash of the name, so two stay apart)."""
+    if re.fullmatch(r"[A-Za-z0-9_]+", frame):
+        return f"{prefix}_{frame}"
+    return f"{prefix}_{re.sub(r'[^A-Za-z0-9_]', '_', frame)}_{hashlib.sha1(frame.encode()).hexdigest()[:8]}"
 
 
 def base_transform(q):
@@ -164,9 +173,9 @@ class PlanarDynamics:
             pos = cs.vertcat(T[0, 3], T[2, 3])
             J = kd.jacobian(name, H, s)[[0, 2], sel]
             Jd = kd.jacobian_dot(name, H, s, _twist(v), sd)[[0, 2], sel]
-            self.point_pos[name] = cs.Function(f"pos_{name}", [q], [pos], opts).expand()
-            self.point_jac[name] = cs.Function(f"J_{name}", [q], [J], opts).expand()
-            self.point_jdotv[name] = cs.Function(f"Jdv_{name}", [q, v], [cs.mtimes(Jd, v)], opts).expand()
+            self.point_pos[name] = cs.Function(function_name("pos", name), [q], [pos], opts).expand()
+            self.point_jac[name] = cs.Function(function_name("J", name), [q], [J], opts).expand()
+            self.point_jdotv[name] = cs.Function(function_name("Jdv", name), [q, v], [cs.mtimes(Jd, v)], opts).expand()
         # the perfectly inelastic impact at each point (Appendix, eqs. 48–50), written once:
         # M (v⁺ − v⁻) = Jᵀ Λ, J v⁺ = 0  ⇒  v⁺ = v⁻ − M⁻¹Jᵀ (J M⁻¹Jᵀ)⁻¹ J v⁻
         self.impact_map_links = {name: self._impact_function(name, M, q, v) for name in self.points}
@@ -188,7 +197,7 @@ class PlanarDynamics:
         MiJt = cs.solve(M, J.T)
         lam = -cs.solve(cs.mtimes(J, MiJt), cs.mtimes(J, v))
         v_plus = v + cs.mtimes(MiJt, lam)
-        return cs.Function(f"impact_{name}", [q, v], [v_plus, lam], ["q", "v_minus"],
+        return cs.Function(function_name("impact", name), [q, v], [v_plus, lam], ["q", "v_minus"],
                            ["v_plus", "impulse"], dict(cse=True)).expand()
 
     def mass_matrix(self, q, armature=None):
@@ -257,7 +266,7 @@ class PlanarDynamics:
                 T = self._kd.forward_kinematics(name, H, s)
             except Exception:  # noqa: BLE001 - frames ADAM cannot place are skipped
                 continue
-            out[name] = cs.Function(f"p_{name}", [self._q_sym], [cs.vertcat(T[0, 3], T[2, 3])]).expand()
+            out[name] = cs.Function(function_name("p", name), [self._q_sym], [cs.vertcat(T[0, 3], T[2, 3])]).expand()
         return out
 
     # ------------------------------------------------------------ numerics
@@ -291,7 +300,7 @@ class PlanarDynamics:
         made = self.__dict__.setdefault("_pinned", {})
         if contact not in made:
             q, v = cs.MX.sym("q", self.nq), cs.MX.sym("v", self.nq)
-            made[contact] = cs.Function(f"pinned_{contact}", [q, v],
+            made[contact] = cs.Function(function_name("pinned", contact), [q, v],
                                         [self.M(q), self.h(q, v), self.point_jac[contact](q),
                                          self.point_jdotv[contact](q, v)])
         return made[contact]

@@ -203,8 +203,18 @@ def builtin(robot: Robot) -> RobotDescriptor:
 # ----------------------------------------------------------------------------- from URDF
 
 ROBOTS_DIR = "cmeel.prefix/share/example-robot-data/robots"
-# a package's short name → its default file, where the package ships several URDFs
-ROBOT_ALIASES = {"talos": "talos_reduced", "g1": "g1_29dof_rev_1_0"}
+# the package's bipeds that gaitopt loads: short name → (file name without .urdf, left foot, right foot)
+BIPEDS = {
+    "bolt": ("bolt", "FL_FOOT", "FR_FOOT"),
+    "talos": ("talos_reduced", "left_sole_link", "right_sole_link"),
+    "g1": ("g1_29dof_rev_1_0", "left_ankle_roll_link", "right_ankle_roll_link"),
+    "romeo": ("romeo", "l_sole", "r_sole"),
+    "alexander": ("alexander_v1.lowerBodyOnly", "LEFT_FOOT", "RIGHT_FOOT"),
+    "human": ("human", "left_foot", "right_foot"),
+}
+# their feet when robot.feet is not given, by file name (the g1 with hands has the g1's feet)
+KNOWN_FEET = {stem: [left, right] for stem, left, right in BIPEDS.values()} | {
+    "g1_29dof_with_hand_rev_1_0": ["left_ankle_roll_link", "right_ankle_roll_link"]}
 
 
 def example_robot_data_dir() -> Path:
@@ -227,16 +237,16 @@ def example_robot_data_urdfs() -> dict[str, Path]:
 def resolve_urdf_path(spec: str) -> Path:
     """A path, or ``example-robot-data:NAME`` for a URDF of that package: NAME is the file's name
     without ``.urdf`` (``talos_reduced``, ``g1_29dof_rev_1_0``, ``bolt``), or a short name of
-    :data:`ROBOT_ALIASES` (``talos``, ``g1``)."""
+    :data:`BIPEDS` (``talos``, ``g1``)."""
     prefix = "example-robot-data:"
     if spec.startswith(prefix):
         name = spec[len(prefix):]
         urdfs = example_robot_data_urdfs()
-        f = urdfs.get(ROBOT_ALIASES.get(name, name))
+        f = urdfs.get(BIPEDS[name][0] if name in BIPEDS else name)
         if f is None:
-            raise ConfigError("robot.urdf", f"example-robot-data has no URDF {show(name)}; its URDFs: "
-                              f"{', '.join(urdfs)} (and {', '.join(ROBOT_ALIASES)}); `gaitopt config "
-                              "--list-robots` says which gaitopt can load")
+            raise ConfigError("robot.urdf", f"example-robot-data has no URDF {show(name)}; its bipeds that "
+                              f"gaitopt loads: {', '.join(BIPEDS)} (any other of its {len(urdfs)} URDFs by its "
+                              "file name without .urdf, e.g. talos_full_v2, g1_29dof_with_hand_rev_1_0)")
         return f
     return Path(spec)
 
@@ -316,7 +326,9 @@ def from_urdf(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
             what = f"{show(jn)} is a fixed joint (nothing to lock)" if jn in fixed else f"no joint {show(jn)}"
             raise ConfigError("robot.lock", f"{what} in {path.name}; movable joints: {', '.join(names) or 'none'}")
 
-    feet = list(robot.feet) if robot.feet is not None else default_feet(links)
+    feet = (list(robot.feet) if robot.feet is not None else
+            KNOWN_FEET.get(path.stem) if path.parent.parent.parent == example_robot_data_dir() else None)
+    feet = feet or default_feet(links)
     if robot.feet is None and len(feet) != 2:
         raise ConfigError("robot.feet", f"cannot tell the feet of {path.name} (links named *foot*: "
                           f"{', '.join(feet) or 'none'}); give them with --feet LEFT,RIGHT")
@@ -346,6 +358,8 @@ def from_urdf(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
             actuated.append(j.name)
         else:
             locked[j.name] = 0.0
+    if actuated:
+        urdf_model.check_moving_bodies(parsed, locked)
     if not actuated:
         raise ConfigError("robot.urdf", f"{path.name} has no revolute joint about the pitch axis: a planar "
                           "robot needs joints whose <axis> is y (0 1 0) in their parent link's frame; axes: "

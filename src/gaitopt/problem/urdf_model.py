@@ -108,8 +108,10 @@ def _parse_with_pinocchio(text: str, where: str):
             os.close(saved)
         err.seek(0)
         captured = err.read().decode("utf-8", "replace")
-    if exc is not None:
-        reason = _pinocchio_reason(captured, exc)
+    # urdfdom drops an element it cannot read (an <inertial> with mass "nan") with an ``Error:``
+    # line and goes on: any such line is a refusal, as the exception is
+    if exc is not None or "Error:" in captured:
+        reason = _pinocchio_reason(captured, exc or ValueError("refused"))
         if "root link" in reason.lower():
             reason = f"closed kinematic loop or disconnected links ({reason})"
         raise _refused(where, f"is not valid URDF for Pinocchio's URDF parser: {reason}")
@@ -256,7 +258,7 @@ def _check_body(inertia, link: str, where: str) -> None:
             raise _refused(where, f"{what} <inertia>: a massless link has an inertia; give its <mass>")
         return
     lam = np.linalg.eigvalsh(0.5 * (Ic + Ic.T))
-    if not lam[0] > 0:
+    if lam[0] < -1e-12 * max(1.0, lam[2]):    # zero allowed here (a point mass): not where it moves
         raise _refused(where, f"{what} <inertia>: not positive definite (principal moments "
                        f"{', '.join(f'{v:.4g}' for v in lam)} kg m^2 about the COM); each must be > 0")
     if lam[2] > lam[0] + lam[1] + 1e-9 * lam[2]:
@@ -265,6 +267,27 @@ def _check_body(inertia, link: str, where: str) -> None:
                        "body has them)")
     if lam[2] > I_top:
         raise _refused(where, f"{what} <inertia>: {lam[2]:g} kg m^2; at most {I_top:g} kg m^2 is accepted")
+
+
+def check_moving_bodies(parsed: ParsedURDF, locked: dict[str, float]) -> None:
+    """Every body that moves once ``locked`` are fixed (the links it carries lumped in) has a mass
+    and a positive definite inertia: a massless or point-mass body makes the mass matrix singular."""
+    import pinocchio as pin
+
+    model = parsed.model
+    ids = [parsed.joint(n).index for n in locked]
+    reduced = pin.buildReducedModel(model, ids, reference_q(parsed, locked)) if ids else model
+    child = {j.name: j.child_link for j in parsed.joints} | {"root_joint": parsed.root_link}
+    for i in range(1, reduced.njoints):
+        I = reduced.inertias[i]
+        lam = np.linalg.eigvalsh(np.asarray(I.inertia, float))
+        if not (float(I.mass) > 0 and lam[0] > 0):
+            name = reduced.names[i]
+            how = "the root link" if i == 1 else f"joint {show(name)}"
+            raise _refused(parsed.source, f"link {show(child.get(name, name))} <inertial>: moved by {how}, it "
+                           f"has mass {float(I.mass):.4g} kg and principal moments "
+                           f"{', '.join(f'{v:.4g}' for v in lam)} kg m^2 (with the links fixed to it): a moving "
+                           "body needs a mass and an inertia positive definite (each moment > 0)")
 
 
 # ----------------------------------------------------------------------------- reference posture

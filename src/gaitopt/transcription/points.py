@@ -13,7 +13,7 @@ import dataclasses
 import casadi as cs
 
 from ..costs import EnergyCost, max_rows
-from ..models.dynamics import PlanarDynamics
+from ..models.dynamics import PlanarDynamics, function_name
 
 
 def dynamics_residual(dyn: PlanarDynamics, contact: str | None, mg: float,
@@ -52,7 +52,7 @@ def dynamics_residual(dyn: PlanarDynamics, contact: str | None, mg: float,
     Jc = dyn.point_jac[contact](q)
     res = res - cs.mtimes(Jc.T, f)
     acc = cs.mtimes(Jc, a) + dyn.point_jdotv[contact](q, v)
-    return cs.Function(f"stance_dynamics_{contact}", [q, v, a, u, f, *extra], [acc, res / mg],
+    return cs.Function(function_name("stance_dynamics", contact), [q, v, a, u, f, *extra], [acc, res / mg],
                        ["q", "v", "a", "tau", "f", *extra_names], ["contact_acceleration", "dynamics"])
 
 
@@ -77,4 +77,4 @@ def cost_integrand(cost: EnergyCost, n: int) -> tuple[cs.Function, tuple[tuple[i
 def point_z(dyn: PlanarDynamics, foot: str) -> cs.Function:
     """Height of ``foot`` above the ground at one point."""
     q = cs.SX.sym("q", dyn.nq)
-    return cs.Function(f"height_{foot}", [q], [dyn.point_pos[foot](q)[1]])
+    return cs.Function(function_name("height", foot), [q], [dyn.point_pos[foot](q)[1]])
