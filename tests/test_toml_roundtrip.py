@@ -148,12 +148,12 @@ def configs(draw):
         hip=draw(actuators(drive_names=names, base=base.hip)),
         knee=draw(actuators(knee_lower_min, drive_names=names, base=base.knee)),
         hip_width=draw(_floats(0.0, C.LIMITS["hip_width"][1])), gravity=draw(_limited("gravity")),
-        urdf=urdf, feet=draw(_optional(st.lists(TEXT, max_size=3))),
-        lock=draw(st.dictionaries(NAMES, ANY_FLOAT, max_size=3)),
+        urdf=urdf, feet=draw(_optional(st.lists(TEXT, min_size=2, max_size=2, unique=True))),
+        lock=draw(st.dictionaries(NAMES, _floats(-C.JOINT_RANGE, C.JOINT_RANGE), max_size=3)),
         joint_types=draw(st.dictionaries(NAMES, NAMES, max_size=3)),
         actuators=draw(st.dictionaries(NAMES, actuators(drive_names=names, limits=False), max_size=3)),
         drives=drive_table,
-        mirror=draw(st.dictionaries(NAMES, NAMES, max_size=3)))))
+        mirror=draw(st.dictionaries(NAMES, NAMES, max_size=3)), legs_only=draw(st.booleans()))))
 
     kind = draw(st.sampled_from(["run", "walk"]))
     alpha_min, alpha_max = sorted(draw(_floats(0.0, 1.0, open_lo=True, open_hi=True)) for _ in range(2))
@@ -334,13 +334,12 @@ def test_the_strings_and_names_that_broke_the_hand_written_toml(tmp_path, capsys
     text = _check(cfg, tmp_path)
     assert '[robot.actuators."hip v2.1"]' in text and '[robot.actuators."say \\"hi\\""]' in text
     assert 'urdf = "two\\nlines \\"quoted\\" \\\\ back\ttab é"' in text
-    # `gaitopt config` reads it back, and what it prints reads back too
+    # `gaitopt config` reads it back and describes the robot of its URDF, which names no file: one
+    # line naming the file, the newline in its name escaped
     capsys.readouterr()
-    assert main(["config", str(tmp_path / "config.toml")]) == 0
-    printed = capsys.readouterr().out
-    assert '[robot.actuators."hip v2.1"]' in printed and '"left.hip" = "hip v2.1"' in printed
-    (tmp_path / "printed.toml").write_text(printed, encoding="utf-8")
-    assert C.load(tmp_path / "printed.toml").robot == cfg.robot
+    assert main(["config", str(tmp_path / "config.toml")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "two\\nlines" in err and "not found" in err
 
 
 def test_the_layout_a_user_reads():

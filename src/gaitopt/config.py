@@ -820,34 +820,18 @@ def validate_actuator(a: Actuator, where: str, drives: dict | None = None) -> No
                           f"within +-{JOINT_RANGE:.4f} rad (one turn)")
 
 
-MAX_NAME = 100   # characters of a link or joint name (robot.feet, robot.lock, a URDF's)
-
-
-def check_name(where: str, name: str) -> None:
-    """A link or joint name: at most MAX_NAME characters of A-Z a-z 0-9 _ . - / (as a URDF's)."""
-    import re
-
-    if not isinstance(name, str) or len(name) > MAX_NAME or not re.fullmatch(r"[A-Za-z0-9_.\-/]+", name):
-        raise ConfigError(where, f"{show(name)} is not a link or joint name: at most {MAX_NAME} characters "
-                          "of A-Z a-z 0-9 _ . - /")
-
-
 def _check_urdf_keys(r: "Robot") -> None:
-    """robot.feet, robot.lock, robot.joint_types, robot.mirror: names, two different feet, finite locks."""
+    """robot.feet: two different links; robot.lock: finite angles within one turn.  (Names are
+    checked against the URDF's own, which problem/urdf_model.py bounds, when it is read.)"""
     if r.feet is not None:
-        for i, f in enumerate(r.feet):
-            check_name(f"robot.feet[{i}]", f)
         if len(r.feet) != 2:
             raise ConfigError("robot.feet", f"need two foot links [LEFT, RIGHT], got {len(r.feet)}")
         if r.feet[0] == r.feet[1]:
             raise ConfigError("robot.feet", f"names {r.feet[0]!r} twice; give two different links LEFT, RIGHT")
     for jn, v in r.lock.items():
-        check_name("robot.lock", jn)
         if not abs(v) <= JOINT_RANGE:
-            raise ConfigError(f"robot.lock.{jn}", f"got {show(v)}; a lock must lie within +-{JOINT_RANGE:.4f} "
-                              "(rad, or m for a prismatic joint)")
-    for jn in list(r.joint_types) + list(r.mirror) + list(r.mirror.values()):
-        check_name("robot.joint_types" if jn in r.joint_types else "robot.mirror", jn)
+            raise ConfigError(f"robot.lock.{show(jn)}", f"got {show(v)}; a lock must lie within "
+                              f"+-{JOINT_RANGE:.4f} (rad, or m for a prismatic joint)")
 
 
 def validate(cfg: Config) -> None:
