@@ -169,6 +169,7 @@ HOSTILE = {
                   "axis"),
     "NaN axis": (_sub(r'(<joint name="left_knee".*?)<axis xyz="[^"]*"', r'\1<axis xyz="0 nan 0"'), [],
                  "axis"),
+    "tilted pitch axis": (re.sub(r'<axis xyz="0 1 0"', '<axis xyz="0 1 0.01"', GOOD), [], "not the pitch axis"),
     "no pitch axis": (re.sub(r'<axis xyz="0 1 0"', '<axis xyz="1 0 0"', GOOD), [], "pitch axis"),
     "HTML in a link name": (GOOD.replace('"left_thigh"', '"&lt;b&gt;thigh"'), ["--feet", "left_foot,right_foot"],
                             "link name"),
@@ -246,3 +247,18 @@ def test_damaged_urdf_never_gives_a_traceback(data, tmp_path, capsys):
     assert code in (0, 2), err
     if code == 2:
         assert len(err.strip().splitlines()) == 1 and err.startswith("gaitopt: error:"), err
+
+
+# ----------------------------------------------------------------------------- the examples solve
+
+@needs_erd
+@pytest.mark.slow
+@pytest.mark.parametrize("example", ["talos_legs.toml", "g1_legs.toml"])
+def test_legs_only_examples_walk_verified(example, tmp_path, capsys):
+    from pathlib import Path
+
+    from gaitopt.cli import main
+
+    f = Path(__file__).parents[1] / "examples" / example
+    assert main(["solve", str(f), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    assert "verification: all checks within tolerance" in capsys.readouterr().out

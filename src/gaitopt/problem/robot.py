@@ -354,8 +354,13 @@ def from_urdf(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
     for j in parsed.joints:
         if j.name in locked:
             continue
-        if abs(abs(in_parent[j.name][1]) - 1.0) < 1e-6:
+        a_y = abs(in_parent[j.name][1])
+        if abs(a_y - 1.0) < 1e-6:
             actuated.append(j.name)
+        elif a_y > 0.99:      # meant as a pitch joint, but tilted: neither planar nor to be locked unasked
+            raise ConfigError("robot.urdf", f"joint {j.name!r} turns about {np.round(in_parent[j.name], 6).tolist()} "
+                              "in its parent link's frame, close to but not the pitch axis: a planar robot's "
+                              f"actuated joints turn about y (0 1 0); fix its <axis> or lock it (--lock {j.name}=0)")
         else:
             locked[j.name] = 0.0
     if actuated:

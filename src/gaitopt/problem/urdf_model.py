@@ -310,17 +310,6 @@ def reference_q(parsed: ParsedURDF, values: dict[str, float]):
     return q
 
 
-def world_axes(parsed: ParsedURDF, values: dict[str, float]) -> dict[str, np.ndarray]:
-    """Each movable joint's axis in the root link's frame, at the posture ``values``."""
-    import pinocchio as pin
-
-    model = parsed.model
-    data = model.createData()
-    pin.forwardKinematics(model, data, reference_q(parsed, values))
-    R0 = np.asarray(data.oMi[1].rotation)
-    return {j.name: R0.T @ np.asarray(data.oMi[j.index].rotation) @ np.asarray(j.axis) for j in parsed.joints}
-
-
 # ----------------------------------------------------------------------------- writing
 
 def _num(v) -> str:
