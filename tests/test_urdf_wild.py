@@ -117,6 +117,9 @@ def test_unknown_example_robot_lists_the_package(capsys):
     assert main(["config", "--urdf", "example-robot-data:nosuch"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "talos, g1" in err
+    assert main(["config", "--urdf", "example-robot-data:cassie"]) == 2     # ships SDF only
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "no URDF (only .sdf" in err
 
 
 @needs_erd

@@ -243,6 +243,12 @@ def resolve_urdf_path(spec: str) -> Path:
         name = spec[len(prefix):]
         urdfs = example_robot_data_urdfs()
         f = urdfs.get(BIPEDS[name][0] if name in BIPEDS else name)
+        package = example_robot_data_dir() / f"{name}_description"
+        if f is None and package.is_dir():
+            kinds = sorted({p.suffix for p in package.rglob("*.*") if p.suffix in (".sdf", ".xml", ".srdf")})
+            raise ConfigError("robot.urdf", f"example-robot-data's {name}_description has no URDF (only "
+                              f"{', '.join(kinds) or 'other files'}); gaitopt reads URDF; its bipeds that "
+                              f"gaitopt loads: {', '.join(BIPEDS)}")
         if f is None:
             raise ConfigError("robot.urdf", f"example-robot-data has no URDF {show(name)}; its bipeds that "
                               f"gaitopt loads: {', '.join(BIPEDS)} (any other of its {len(urdfs)} URDFs by its "
