@@ -263,5 +263,8 @@ def test_legs_only_examples_walk_verified(example, tmp_path, capsys):
     from gaitopt.cli import main
 
     f = Path(__file__).parents[1] / "examples" / example
-    assert main(["solve", str(f), "--out", str(tmp_path / "out"), "--quiet"]) == 0
-    assert "verification: all checks within tolerance" in capsys.readouterr().out
+    import json
+
+    assert main(["solve", str(f), "--out", str(tmp_path / "out"), "--quiet"]) == 0   # 0: solved, verified
+    sol = json.loads((tmp_path / "out" / "solution.json").read_text())
+    assert sol["status"] == "optimal" and sol["verified"] is True

@@ -94,7 +94,13 @@ def _parse_with_pinocchio(text: str, where: str):
     import pinocchio as pin
 
     fd = 2
-    saved = os.dup(fd)
+    try:
+        saved = os.dup(fd)
+    except OSError:           # no stderr to capture (closed): the exception alone names the problem
+        try:
+            return pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
+        except Exception as exc:  # noqa: BLE001
+            raise _refused(where, f"is not valid URDF for Pinocchio's URDF parser: {exc}") from None
     with tempfile.TemporaryFile(mode="w+b") as err:
         try:
             os.dup2(err.fileno(), fd)
