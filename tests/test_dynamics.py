@@ -249,7 +249,9 @@ def test_a_damaged_model_file_is_rebuilt(tmp_path, monkeypatch):
     (path,) = (tmp_path / "models").glob("planar_*.json")
     path.write_text('{"nq": 7, "functions": {"M": "garbage"')
     D.planar_dynamics.cache_clear()
-    dyn = D.planar_dynamics(urdf, JOINTS, tuple(FEET.values()), 9.81)
+    from gaitopt.diskcache import CacheRepaired
+    with pytest.warns(CacheRepaired, match="was damaged"):        # found by its checksum, never read
+        dyn = D.planar_dynamics(urdf, JOINTS, tuple(FEET.values()), 9.81)
     D.planar_dynamics.cache_clear()
     _same_model(dyn, PlanarDynamics(urdf, JOINTS, tuple(FEET.values()), 9.81))
     assert D.PlanarDynamics.from_json(path.read_text(), urdf, JOINTS, tuple(FEET.values()), 9.81).nq == 7
