@@ -211,8 +211,26 @@ def cases() -> list[Case]:
                        "snapshots --spread nan": ["snapshots", "good", "--spread", "nan"],
                        "plot of a missing DIR": ["plot", "nowhere"]}.items():
         cs.append(Case("view options", name, args, 2, setup=lambda w: (g(w), mkfile(w)), keep="good"))
-    cs += damaged_cache_cases() + result_fault_cases(g)
+    cs += damaged_cache_cases() + result_fault_cases(g) + hostile_urdf_cases()
     return cs
+
+
+def hostile_urdf_cases() -> list[Case]:
+    """The hostile URDF files of tests/test_urdf_wild.py (HOSTILE: the built-in robot's URDF
+    damaged one way each), each given to `gaitopt solve --urdf`: one line, exit 2."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("test_urdf_wild", Path(__file__).resolve().parents[1] / "tests"
+                                                  / "test_urdf_wild.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = []
+    for k, (name, (text, extra, _)) in enumerate(mod.HOSTILE.items()):
+        def setup(w: Path, text=text, k=k):
+            (w / f"hostile{k}.urdf").write_text(text)
+        out.append(Case("hostile URDF files", name, ["solve", "--urdf", f"hostile{k}.urdf", *extra, "--out", "o",
+                                                     *SMALL], 2, setup=setup))
+    return out
 
 
 def _own_cache(w: Path) -> Path:
@@ -303,7 +321,9 @@ TITLE = "Reliability: hostile and careless use of the CLI"
 ABOUT = """
 Each case runs `gaitopt` in a subprocess, as a user would: bad values and keys, absurd sizes,
 damaged and odd config files, unusable output directories, solves stopped by an iteration or time
-limit or by a signal over a verified result, views of damaged result files, absurd view options.
+limit or by a signal over a verified result, views of damaged result files, absurd view options,
+a damaged cache, faults in a result's files, and hostile URDF files (negative, NaN and huge masses
+and inertias, bad origins and axes, hostile names, too many links, duplicate feet, absurd locks).
 A case is as expected when the exit code is the one expected for it, an error is one line on
 stderr (no traceback, no "internal error"), and a verified result in the output directory is
 byte-for-byte unchanged afterwards. These are verdicts, not times: one run, whatever `--repeats`.
