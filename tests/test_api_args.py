@@ -118,3 +118,23 @@ def test_a_progress_callback_that_raises_ends_the_solve_with_its_own_error():
         gaitopt.solve(COARSE, progress=progress)
     assert seen == [0, 1, 2, 3]
     assert gaitopt.solve(COARSE, progress=lambda *a: None).status == "optimal"     # the next solve is clean
+
+
+def test_a_script_whose_last_solve_was_stopped_by_sigterm_exits_by_it(tmp_path):
+    """The interrupted Solution is returned, and the script's exit status is still the signal's."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = ("import gaitopt, sys\n"
+              "sol = gaitopt.solve({'solver': {'intervals_stance': 240, 'intervals_flight': 48}},\n"
+              "                    progress=lambda *a: (print('iterating', flush=True) if a[0] == 1 else None))\n"
+              "print('status', sol.status, flush=True)\n")
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "iterating"      # in IPOPT's iterations now
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=300)
+    assert "status interrupted" in out, (out, err[-2000:])
+    assert proc.returncode == -signal.SIGTERM, (proc.returncode, err[-2000:])

@@ -20,11 +20,16 @@ signal's exception before it starts (KeyboardInterrupt, SystemExit(143) for
 SIGTERM), so a script looping over solves ends at the signal instead of
 taking it as one solve's business and carrying on.  A caller that has handled
 the interruption itself (the CLI: it writes the files and exits) calls
-``acknowledge()``.
+``acknowledge()``.  A stop that no later solve honoured and nobody acknowledged
+ends the process by the same signal when the interpreter exits (after the other
+exit handlers): a script whose last solve was interrupted exits 130 or 143, not 0.
 """
 from __future__ import annotations
 
+import atexit
+import os
 import signal
+import sys
 import threading
 import time
 
@@ -120,3 +125,20 @@ def pending() -> int | None:
 def last_signal() -> int | None:
     """The signal that stopped the latest solve (None if none did)."""
     return _last_signal
+
+
+@atexit.register
+def _exit_by_the_pending_signal() -> None:
+    """At interpreter exit: a solve was stopped by a signal that nobody honoured or acknowledged
+    (the script took the interrupted Solution and ended): end by that signal, so that the exit
+    status says so (128 + n in a shell)."""
+    sig = _pending
+    if sig is None:
+        return
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    signal.signal(sig, signal.SIG_DFL)
+    os.kill(os.getpid(), sig)
