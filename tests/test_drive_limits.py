@@ -237,3 +237,19 @@ def test_an_inactive_screen_is_the_answer(free):
     assert 0.6 < sol.verification["max_voltage_ratio"] < 0.8
     whole = gaitopt.solve(_screen_off(cfg))
     assert whole.success and whole.costs["electrical"] == pytest.approx(sol.costs["electrical"], rel=2e-3)
+
+
+def test_a_solver_screens_too_and_adds_the_rows_where_one_breaks(limited):
+    """gaitopt.Solver: the same screen (its NLP without the rows, checked after each solve); the
+    30 V knee breaks it, the NLP with the rows is solved from there, and a warm start after it
+    (multipliers of the other NLP left out) keeps the limit."""
+    s = gaitopt.Solver(_config({"voltage": KNEE_VOLTAGE}))
+    assert not any(".drive_" in name for name, _, _ in s.transcription.cons.groups)
+    a = s.solve()
+    assert a.success and "a drive limit broken" in a.message, a.message
+    assert a.verification["max_voltage_ratio"] <= 1 + 1e-6
+    assert a.costs["electrical"] == pytest.approx(limited.costs["electrical"], rel=1e-3)
+    b = s.solve(step_length=0.52)
+    assert b.success and b.verification["max_voltage_ratio"] <= 1 + 1e-6, b.message
+    free = gaitopt.Solver(_config({"voltage": 60.0})).solve()
+    assert free.success and "drive limits checked on the solution: inactive" in free.message

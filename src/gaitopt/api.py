@@ -151,14 +151,16 @@ def _screened(problem: GaitProblem) -> GaitProblem | None:
     return out
 
 
-def _drive_limits_checked(problem: GaitProblem, tr, res, p, starts: tuple, progress: Progress | None):
+def _drive_limits_checked(problem: GaitProblem, tr, res, p, starts: tuple, progress: Progress | None,
+                          full=None):
     """The screened solve's result ``res`` (on ``tr``; ``starts`` its start records) for
     ``problem``, whose drive limits are checked at the rows' points
     (transcription/actuation.py: drive_limit_excess): kept where every one holds; where one
     breaks, the NLP with the rows solved from that solution (its iterations and time added to
     the result and to the kept start's record).  A screened solve that did not converge is
     returned as it is, its message saying the rows were left out: with them the NLP is only
-    tighter.  Returns (transcription, result, p, starts)."""
+    tighter.  ``full``: () -> (transcription, NlpSolver) of ``problem`` with the rows (default: the
+    thread's cached build, :func:`_built`).  Returns (transcription, result, p, starts)."""
     from .transcription.actuation import drive_limit_excess
     from .transcription.warmstart import raw_on_mesh
 
@@ -169,7 +171,7 @@ def _drive_limits_checked(problem: GaitProblem, tr, res, p, starts: tuple, progr
                 else f"solved without the drive limits' rows (solver.screen_drive_limits; largest ratio "
                      f"{worst:.3g}); ")
         return tr, dataclasses.replace(res, note=res.note + note), p, starts
-    full_tr, nlp, _ = _built(problem)
+    full_tr, nlp = full() if full is not None else _built(problem)[:2]
     full_p = full_tr.parameter_values(problem)
     x0 = full_tr.pack(raw_on_mesh(problem, raw, full_tr.mesh), problem)
     full = _runner(nlp, full_tr, full_p, progress)(x0, res.iterations + len(starts) + sum(
@@ -359,8 +361,12 @@ class Solver:
         from .transcription.collocation import build
 
         self.problem = problem
+        # the NLP without the drive limits' rows (solver.screen_drive_limits), checked after each solve
+        screened = _screened(problem)
+        self._screening = screened is not None
+        self._full: dict[str, tuple] = {}       # settings (JSON) → (Transcription, NlpSolver) with the rows
         with stage("transcription"):
-            self.transcription = build(problem, mesh=mesh)
+            self.transcription = build(screened or problem, mesh=mesh)
         self._nlp = _nlp_solver(self.transcription, problem.config.solver)
         self._last = None       # (Solution, NlpResult) of the previous solve
         # id → (weak reference to a Solution of ours, its NlpResult), while the Solution lives
@@ -391,6 +397,20 @@ class Solver:
         return solve_from_starts(problem, tr, _runner(self._nlp, tr, p, progress), built,
                                  first_iteration=first_iteration)
 
+    def _with_rows(self, problem: GaitProblem, settings: dict | None) -> tuple:
+        """(Transcription, NlpSolver) of ``problem`` with the drive limits' rows, on this Solver's
+        mesh: built the first time a screened solution breaks one (per settings)."""
+        import json
+
+        from .transcription.collocation import build
+
+        key = json.dumps(settings or {}, sort_keys=True, default=repr)
+        if key not in self._full:
+            with stage("transcription"):
+                tr = build(problem, mesh=self.transcription.mesh)
+            self._full[key] = (tr, _nlp_solver(tr, problem.config.solver))
+        return self._full[key]
+
     @property
     def mesh(self) -> dict:
         return self.transcription.mesh
@@ -418,6 +438,8 @@ class Solver:
             # is refused below must not compile a library first
             plain = GaitProblem(dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, jit=False)),
                                 self._base_dir)
+            if self._screening:
+                plain = _screened(plain) or plain
             with stage("transcription"):
                 tr = build(plain, mesh=self.transcription.mesh)
             what = self.transcription.differs_from(tr, tr.parameter_values(problem))
@@ -439,13 +461,14 @@ class Solver:
 
         if isinstance(guess, str):
             raise ConfigError("guess", f"got {guess!r}; give a Solution, a raw dict, 'cold' or None")
+        def ours(res):       # its multipliers too, unless they are of the NLP with the drive rows
+            same = res.lam_g is not None and len(res.lam_g) == tr.cons.size
+            return res.x, res.lam_x if same else None, res.lam_g if same else None
         if guess is None:
-            res = self._last[1]
-            return res.x, res.lam_x, res.lam_g
+            return ours(self._last[1])
         made = self._made.get(id(guess))
         if made is not None and made[0]() is guess:    # one of ours: its primal and dual values
-            res = made[1]
-            return res.x, res.lam_x, res.lam_g
+            return ours(made[1])
         raw = guess.raw if isinstance(guess, Solution) else guess
         return tr.pack(raw_on_mesh(problem, raw, tr.mesh), problem), None, None
 
@@ -482,6 +505,9 @@ class Solver:
                     res = after(res, cold, f"the warm start from the previous solution stopped after "
                                            f"{res.iterations} iterations ({res.status}); solved again from "
                                            "scratch: ")
+            if self._screening and res.status not in ("interrupted", "time-limit"):
+                tr, res, p, starts = _drive_limits_checked(problem, tr, res, p, tuple(starts), progress,
+                                                           full=lambda: self._with_rows(problem, settings))
             sol = _collocation_solution(problem, tr, res, p, starts)
         sol = dataclasses.replace(sol, timings=MappingProxyType(dict(times)))
         self._last = (sol, res)

@@ -374,11 +374,12 @@ class Solver:
     solve from scratch starts, each solved and the cheapest converged kept: "guess" (the built-in
     guess) or a cost's name (that cost's optimum at the same gait); unset: the cost's own
     (costs.py: CostSpec.starts; starts.py).  ``screen_drive_limits`` (on by default): a
-    collocation solve from scratch by ``gaitopt.solve`` (the CLI's) is made without the drive
-    limits' rows first; if its solution keeps every one of them (checked at the rows' own points)
-    it is the answer, the limits inactive there and their multipliers zero, else the NLP with the
-    rows is solved from it.  ``gaitopt.Solver`` (warm starts carry every row's multiplier), the NLP
-    with design variables (``design.optimize``) and ``--refine`` hold the rows throughout."""
+    collocation solve (``gaitopt.solve``, the CLI's, ``gaitopt.Solver``'s) is made without the
+    drive limits' rows first; if its solution keeps every one of them (checked at the rows' own
+    points) it is the answer, the limits inactive there and their multipliers zero, else the NLP
+    with the rows is solved from it (a Solver's next warm start from that solution then takes its
+    primal values only).  The NLP with design variables (``design.optimize``) holds the rows
+    throughout."""
 
     name: Literal[METHOD_NAMES] = "collocation"       # the names of methods.py's METHODS
     intervals_stance: int | None = None   # intervals of the stance phase; unset: the method's default
@@ -397,7 +398,7 @@ class Solver:
     # where a solve from scratch starts (starts.py): "guess" or cost names; unset: the cost's default
     starts: list[str] | None = None
     jit: bool = True                   # compile the NLP's derivative functions (C, cached on disk; collocation)
-    # gaitopt.solve leaves the drive limits' rows (constraints.drive_limits) out, checks them on the
+    # a solve leaves the drive limits' rows (constraints.drive_limits) out, checks them on the
     # solution at the same points, and solves again with them only if one breaks (api.py:
     # _screened); false: the rows are in the NLP throughout
     screen_drive_limits: bool = True
