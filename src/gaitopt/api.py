@@ -174,14 +174,14 @@ def _drive_limits_checked(problem: GaitProblem, tr, res, p, starts: tuple, progr
     full_tr, nlp = full() if full is not None else _built(problem)[:2]
     full_p = full_tr.parameter_values(problem)
     x0 = full_tr.pack(raw_on_mesh(problem, raw, full_tr.mesh), problem)
-    full = _runner(nlp, full_tr, full_p, progress)(x0, res.iterations + len(starts) + sum(
+    again = _runner(nlp, full_tr, full_p, progress)(x0, res.iterations + len(starts) + sum(
         r["start_iterations"] > 0 for r in starts))
     note = (f"solved without the drive limits' rows first ({res.iterations} iterations; a drive limit broken, "
             f"largest ratio {worst:.4g}), then with them from that solution: ")
-    starts = tuple(dict(r, iterations=r["iterations"] + full.iterations,
-                        solve_time_s=r["solve_time_s"] + full.solve_time, status=full.status) if r["kept"] else r
+    starts = tuple(dict(r, iterations=r["iterations"] + again.iterations,
+                        solve_time_s=r["solve_time_s"] + again.solve_time, status=again.status) if r["kept"] else r
                    for r in starts)
-    return full_tr, after(res, full, note), full_p, starts
+    return full_tr, after(res, again, note), full_p, starts
 
 
 def _solve_design(problem: GaitProblem, progress: Progress | None) -> Solution:
@@ -459,8 +459,6 @@ class Solver:
         (None: the previous solve's solution)."""
         from .transcription.warmstart import raw_on_mesh
 
-        if isinstance(guess, str):
-            raise ConfigError("guess", f"got {guess!r}; give a Solution, a raw dict, 'cold' or None")
         def ours(res):       # its multipliers too, unless they are of the NLP with the drive rows
             same = res.lam_g is not None and len(res.lam_g) == tr.cons.size
             return res.x, res.lam_x if same else None, res.lam_g if same else None
