@@ -268,3 +268,9 @@ def test_legs_only_examples_walk_verified(example, tmp_path, capsys):
     assert main(["solve", str(f), "--out", str(tmp_path / "out"), "--quiet"]) == 0   # 0: solved, verified
     sol = json.loads((tmp_path / "out" / "solution.json").read_text())
     assert sol["status"] == "optimal" and sol["verified"] is True
+    # the actuators take their limits from the URDF's <limit>: the replay and the drive check
+    # read them from the same URDF (no [robot.actuators] table names them)
+    assert main(["replay", str(tmp_path / "out")]) == 0
+    rep = json.loads((tmp_path / "out" / "replay.json").read_text())
+    assert rep["passed"] and rep["metrics"]["steps_completed"] == rep["metrics"]["steps_requested"] == 20
+    assert main(["check-drives", str(tmp_path / "out")]) == 0

@@ -41,6 +41,7 @@ import numpy as np
 from ..config import FRICTION_SPEED, effective_drive, from_dict
 from ..costs import all_costs, drive_losses
 from ..errors import ConfigError
+from ..views.drives import actuator_table
 from .controller import GAIN_SET, Controller, Gains, Reference
 from .mjcf import Contact, build_model, coordinate_map
 
@@ -116,9 +117,9 @@ class Plan:
         if other == run.stance_foot:
             other = other_foot(run.stance_foot)
         r = cfg.robot
-        table = {"hip": r.hip, "knee": r.knee, **dict(getattr(r, "actuators", {}) or {})}
         given = dict(sol.get("joint_types") or {})
         types = tuple(given.get(j, "knee" if "knee" in j else "hip") for j in run.joints)
+        table = actuator_table(run, cfg, set(types))
         missing = [t for t in types if t not in table]
         if missing:
             raise ConfigError("DIR", f"solution.json names actuator type {missing[0]!r}, which its config does not "

@@ -46,13 +46,34 @@ def _config(run: Run):
                           f"accept ({exc})") from None
 
 
+def actuator_table(run: Run, cfg, types: set[str]) -> dict:
+    """Actuator type → Actuator as solved: the config's tables, and for a URDF robot whose
+    types take their limits from the URDF's ``<limit>`` (no table in the config) the robot's
+    descriptor, its URDF read where the config names it or else the run's own robot.urdf."""
+    from ..problem.robot import describe
+
+    r = cfg.robot
+    table = {"hip": r.hip, "knee": r.knee, **dict(r.actuators)}
+    if not r.urdf or types <= set(table):
+        return table
+    try:
+        described = describe(r, run.directory)
+    except ConfigError:
+        try:
+            described = describe(replace(r, urdf=str(run.directory / "robot.urdf")))
+        except ConfigError as exc:
+            raise ConfigError("DIR", f"the actuator limits of {str(run.directory / 'solution.json')!r} come from "
+                              f"its URDF, which cannot be read ({exc})") from None
+    return {**table, **described.actuator_table}
+
+
 def joint_drives(run: Run, substitutes: dict[str, tuple[str, Drive]] | None = None) -> dict[str, JointDrive]:
     """Joint → its drive (config.effective_drive of its actuator type); ``substitutes``: type →
     (name, Drive) checked instead of the one solved with."""
     cfg = _config(run)
     r = cfg.robot
-    table = {"hip": r.hip, "knee": r.knee, **dict(r.actuators)}
     given = dict(run.solution.get("joint_types") or {})
+    table = actuator_table(run, cfg, set(given.get(j, "knee" if "knee" in j else "hip") for j in run.joints))
     out = {}
     substitutes = substitutes or {}
     for j in run.joints:
