@@ -93,14 +93,23 @@ def test_mirror_twice_is_identity_and_keeps_energy():
 
 
 def test_mirror_energy_test_catches_an_asymmetric_robot(tmp_path):
-    """The check above can fail: a heavier left shin breaks the symmetry."""
+    """The check above can fail: a heavier left shin breaks the symmetry, and the problem
+    refuses such a robot before any transcription (problem/mirror_check.py)."""
     from pin_oracle import perturbed_urdf
 
+    from gaitopt.errors import ConfigError
+    from gaitopt.models.dynamics import PlanarDynamics
+    from gaitopt.problem.robot import builtin
+
+    lopsided = perturbed_urdf(biped.biped_urdf(Robot()), "left_shin", 1.5)
+    d = builtin(Robot())
+    dyn = PlanarDynamics(lopsided, d.joints, d.contacts)
+    q = np.array([0.0, 1.0, 0.1, 0.4, 0.3, -0.2, 0.5])
+    assert abs(float(dyn.potential(d.mirror_matrix @ q)) - float(dyn.potential(q))) > 1e-3
     f = tmp_path / "lopsided.urdf"
-    f.write_text(perturbed_urdf(biped.biped_urdf(Robot()), "left_shin", 1.5))
-    pb = GaitProblem(replace(Config(), robot=_urdf_robot(f)))
-    q, v = next(_random_states(pb))
-    assert abs(float(pb.dyn.potential(pb.K @ q)) - float(pb.dyn.potential(q))) > 1e-3
+    f.write_text(lopsided)
+    with pytest.raises(ConfigError, match="robot.mirror.*mass distribution.*left_knee"):
+        GaitProblem(replace(Config(), robot=_urdf_robot(f)))
 
 
 def _urdf_robot(path, **kw) -> Robot:

@@ -90,11 +90,15 @@ class PlanarDynamics:
     armature: tuple[float, ...] = ()
     springs: tuple[tuple[float, float], ...] = ()
 
+    BASE_DOF = 3          # x, z, pitch
+    contact_dim = 2       # a point's (x, z)
+    CACHE_PREFIX = "planar"
+
     def __post_init__(self):
         self.joints = tuple(self.joints)
         self.points = tuple(self.points)
         self.n_joints = len(self.joints)
-        self.nq = 3 + self.n_joints
+        self.nq = self.BASE_DOF + self.n_joints
         self.armature = joint_armature(self.armature, self.n_joints)
         self.springs = joint_springs(self.springs, self.n_joints)
         self._build()
@@ -176,14 +180,21 @@ class PlanarDynamics:
             self.point_pos[name] = cs.Function(function_name("pos", name), [q], [pos], opts).expand()
             self.point_jac[name] = cs.Function(function_name("J", name), [q], [J], opts).expand()
             self.point_jdotv[name] = cs.Function(function_name("Jdv", name), [q, v], [cs.mtimes(Jd, v)], opts).expand()
+        com = kd.CoM_position(H, s)
+        self._finish_build(q, v, M, cs.vertcat(com[0], com[2]), com[2])
+
+    def _finish_build(self, q, v, M, com, com_height) -> None:
+        """What every base shares, from the links' mass matrix ``M`` and the centre of mass
+        (``com`` as reported, ``com_height`` its z) in the symbols q, v: ``impact_map_links``,
+        ``com``, ``total_mass``, ``kinetic_links``, ``potential_links``."""
+        opts = dict(cse=True)
         # the perfectly inelastic impact at each point (Appendix, eqs. 48–50), written once:
         # M (v⁺ − v⁻) = Jᵀ Λ, J v⁺ = 0  ⇒  v⁺ = v⁻ − M⁻¹Jᵀ (J M⁻¹Jᵀ)⁻¹ J v⁻
         self.impact_map_links = {name: self._impact_function(name, M, q, v) for name in self.points}
-        com = kd.CoM_position(H, s)
-        self.com = cs.Function("com", [q], [cs.vertcat(com[0], com[2])], opts).expand()
-        self.total_mass = float(kd.get_total_mass())
+        self.com = cs.Function("com", [q], [com], opts).expand()
+        self.total_mass = float(self._kd.get_total_mass())
         ke = 0.5 * cs.mtimes([v.T, M, v])
-        pe = self.total_mass * self.gravity * com[2]
+        pe = self.total_mass * self.gravity * com_height
         self.kinetic_links = cs.Function("kinetic", [q, v], [ke], opts).expand()
         self.potential_links = cs.Function("potential", [q], [pe], opts).expand()
         # joint-space frames of every link (for drawing) are in ``link_points``
@@ -279,11 +290,11 @@ class PlanarDynamics:
         if contact is None:
             M = np.array(self.M(q))
             rhs = self.B @ np.asarray(tau, float) - np.array(self.h(q, v)).ravel()
-            return np.linalg.solve(M, rhs), np.zeros(2)
+            return np.linalg.solve(M, rhs), np.zeros(self.contact_dim)
         M, h, J, jdv = (np.array(o) for o in self._pinned_terms(contact)(q, v))
         rhs = self.B @ np.asarray(tau, float) - h.ravel()
         jdv = jdv.ravel()
-        K = np.block([[M, -J.T], [J, np.zeros((2, 2))]])
+        K = np.block([[M, -J.T], [J, np.zeros((J.shape[0], J.shape[0]))]])
         sol = np.linalg.solve(K, np.concatenate([rhs, -jdv]))
         return sol[: self.nq], sol[self.nq:]
 
@@ -344,26 +355,31 @@ def planar_dynamics(urdf: str, joints: tuple[str, ...], points: tuple[str, ...],
     scipy.spatial and mujoco) and building (0.09 s), a tenth of a command-line solve; the
     armature and springs are added after loading, so one file serves every armature and spring.
     A damaged or unreadable entry is rebuilt."""
+    return shared_dynamics(PlanarDynamics, urdf, joints, points, gravity, armature, springs)
+
+
+def shared_dynamics(kind: type, urdf: str, joints, points, gravity: float = 9.81, armature=(), springs=()):
+    """The shared model of class ``kind`` (PlanarDynamics or a subclass: :func:`planar_dynamics`)."""
     joints = tuple(joints)
-    return _shared_dynamics(urdf, joints, tuple(points), float(gravity), joint_armature(armature, len(joints)),
+    return _shared_dynamics(kind, urdf, joints, tuple(points), float(gravity), joint_armature(armature, len(joints)),
                             joint_springs(springs, len(joints)))
 
 
 @lru_cache(maxsize=8)
-def _shared_dynamics(urdf: str, joints: tuple[str, ...], points: tuple[str, ...], gravity: float,
+def _shared_dynamics(kind: type, urdf: str, joints: tuple[str, ...], points: tuple[str, ...], gravity: float,
                      armature: tuple[float, ...], springs: tuple = ()) -> PlanarDynamics:
-    path = _cache_path(urdf, joints, points, gravity)
+    path = _cache_path(kind, urdf, joints, points, gravity)
     if diskcache.intact(path):
         try:
-            dyn = PlanarDynamics.from_json(path.read_text(), urdf, joints, points, gravity, armature, springs)
+            dyn = kind.from_json(path.read_text(), urdf, joints, points, gravity, armature, springs)
             os.utime(path)
             return dyn
         except (OSError, ValueError, KeyError, TypeError, RuntimeError):
             pass                                   # rebuilt (and rewritten) below
-    dyn = PlanarDynamics(urdf, joints, points, gravity, armature, springs)
+    dyn = kind(urdf, joints, points, gravity, armature, springs)
     try:
         diskcache.write(path, dyn.to_json().encode())   # atomic and sealed: a concurrent run reads all or nothing
-        diskcache.prune(path.parent, "planar_*.json")
+        diskcache.prune(path.parent, f"{kind.CACHE_PREFIX}_*.json")
     except OSError:
         pass                                       # a read-only cache costs speed, not results
     return dyn
@@ -372,17 +388,20 @@ def _shared_dynamics(urdf: str, joints: tuple[str, ...], points: tuple[str, ...]
 planar_dynamics.cache_clear = _shared_dynamics.cache_clear   # forget the shared models (tests)
 
 
-def _cache_path(urdf: str, joints, points, gravity: float):
-    """Where the model's on-disk form (without the armature) lives."""
+def _cache_path(kind: type, urdf: str, joints, points, gravity: float):
+    """Where the model's on-disk form (without the armature) lives: keyed by the model, the
+    source of this module and of ``kind``'s, and the casadi and ADAM versions."""
     from importlib import metadata
     try:
         adam_version = metadata.version("adam-robotics")
     except metadata.PackageNotFoundError:          # pragma: no cover - ADAM is a dependency
         adam_version = "?"
+    import inspect
     try:
-        code = Path(__file__).read_text()          # this module's source: a change rebuilds
-    except OSError:                                # pragma: no cover - e.g. a zipped install
+        code = "".join(Path(f).read_text() for f in dict.fromkeys(
+            [__file__, inspect.getsourcefile(kind)]))   # these modules' source: a change rebuilds
+    except (OSError, TypeError):                   # pragma: no cover - e.g. a zipped install
         from .._version import __version__ as code
     key = hashlib.sha256("\0".join([urdf, repr(joints), repr(points), repr(gravity), cs.__version__,
                                      adam_version, code]).encode()).hexdigest()[:20]
-    return diskcache.folder("models") / f"planar_{key}.json"
+    return diskcache.folder("models") / f"{kind.CACHE_PREFIX}_{key}.json"

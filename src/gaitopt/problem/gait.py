@@ -22,6 +22,7 @@ import numpy as np
 from ..config import FRICTION_SPEED, Config, resolved
 from ..costs import EnergyCost, all_costs, drive_losses
 from ..models.dynamics import PlanarDynamics, planar_dynamics
+from .mirror_check import check_mirror_symmetry
 from .robot import RobotDescriptor, describe
 from .schedule import Phase, schedule
 
@@ -54,6 +55,7 @@ class GaitProblem:
         self.dyn = planar_dynamics(self.urdf, tuple(rb.joints), tuple(rb.contacts), rb.gravity,
                                    tuple(d.reflected_inertia for d in rb.drives),
                                    tuple((a.spring_stiffness, a.spring_rest_angle) for a in rb.actuators))
+        check_mirror_symmetry(self.dyn, rb)
         s = self.config.solver
         self.schedule = schedule(self.config.gait.kind, (self.stance_foot, self.swing_foot),
                                  (s.intervals_stance, s.intervals_flight))

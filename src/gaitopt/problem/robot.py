@@ -47,10 +47,15 @@ class BaseKind:
         return len(self.coordinates)
 
 
-# planar x–z–pitch; the 3-D floating base (x, y, z, roll, pitch, yaw) is the next seam
+# planar x–z–pitch (models/dynamics.py) and the 3-D floating base x, y, z and Z-Y-X Euler angles
+# (models/floating.py), whose pitch bound keeps 0.27 rad from the angles' singularity at ±π/2;
+# the mirror (y → −y) negates y, roll and yaw
 PLANAR = BaseKind("planar", ("x", "z", "pitch"), (1.0, 1.0, 1.0), 0,
                   (-math.inf, 0.05, -math.pi / 2), (math.inf, 5.0, math.pi / 2))
-BASE_KINDS = {"planar": PLANAR}
+FLOATING = BaseKind("floating", ("x", "y", "z", "roll", "pitch", "yaw"), (1.0, -1.0, 1.0, -1.0, 1.0, -1.0), 0,
+                    (-math.inf, -math.inf, 0.05, -math.pi / 2, -1.3, -math.pi), (math.inf, math.inf, 5.0, math.pi / 2,
+                                                                                 1.3, math.pi))
+BASE_KINDS = {"planar": PLANAR, "floating": FLOATING}
 
 # ----------------------------------------------------------------------------- mirror
 
@@ -311,7 +316,7 @@ def read_urdf(robot: Robot, base_dir: Path | None = None):
     return path, urdf_model.parse(urdf_model.read_text(path), str(path))
 
 
-def from_urdf(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
+def from_urdf(robot: Robot, base_dir: Path | None = None, base: BaseKind = PLANAR) -> RobotDescriptor:
     """Descriptor of a user's URDF (``robot.urdf``) in planar mode, read once by Pinocchio's parser
     and checked like a TOML robot (``problem/urdf_model.py``).
 
@@ -320,7 +325,10 @@ def from_urdf(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
     ``locked``; with ``robot.legs_only`` so is every joint off the paths from the root to the feet
     (torso, arms, head).  Feet: ``robot.feet`` or the two links named ``*foot*`` (else ``*sole*``).
     Actuators: ``robot.joint_types`` into the table ``robot.actuators``; with neither given, each
-    joint's URDF ``<limit>`` (its own type, named after it)."""
+    joint's URDF ``<limit>`` (its own type, named after it).
+
+    With ``base`` the floating base (``FLOATING``) every revolute joint left unlocked is
+    actuated, whatever its axis."""
     from . import urdf_model
 
     path, parsed = read_urdf(robot, base_dir)
@@ -359,6 +367,9 @@ def from_urdf(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
     actuated: list[str] = []
     for j in parsed.joints:
         if j.name in locked:
+            continue
+        if base is not PLANAR:
+            actuated.append(j.name)
             continue
         a_y = abs(in_parent[j.name][1])
         if abs(a_y - 1.0) < 1e-6:
@@ -424,7 +435,7 @@ def from_urdf(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
                               f"[robot.actuators] ({', '.join(table) or 'empty'})")
     _check_table(table, joint_types, robot.drives)
     return RobotDescriptor(
-        name=parsed.name or path.stem, urdf=urdf_model.normalised_urdf(parsed, locked), base=PLANAR,
+        name=parsed.name or path.stem, urdf=urdf_model.normalised_urdf(parsed, locked), base=base,
         base_link=parsed.root_link, joints=tuple(actuated), contacts=(feet[0], feet[1]), joint_mirror=jm,
         joint_mirror_sign=tuple(sign), contact_mirror=cm,
         actuator_types=tuple(joint_types[jn] for jn in actuated),
