@@ -75,7 +75,13 @@ def mirror_defects(dyn, K: np.ndarray, contact_mirror: dict) -> dict[str, float]
 
 
 def check_mirror_symmetry(dyn, robot) -> None:
-    """ConfigError ``robot.mirror`` when the leg swap does not map ``robot`` onto itself."""
+    """ConfigError ``robot.mirror`` when the leg swap does not map ``robot`` onto itself (a model
+    passed once is remembered on it: the shared models are immutable)."""
+    passed = dyn.__dict__.setdefault("_mirror_passed", set())
+    key = (robot.mirror_matrix.tobytes(), tuple(sorted(robot.contact_mirror.items())),
+           tuple(sorted(robot.joint_mirror.items())))
+    if key in passed:
+        return
     body = body_defects(robot.urdf, robot.joint_mirror)
     if body:
         raise ConfigError("robot.mirror", f"the leg swap does not preserve the mass distribution: {body}; a "
@@ -92,3 +98,4 @@ def check_mirror_symmetry(dyn, robot) -> None:
                           f"from K M(q) K by {d['M']:.2%}, h by {d['h']:.2%}): the mirror pairs or their signs are "
                           "wrong, a central body is off the sagittal plane, or the drives of mirrored joints "
                           "differ; a periodic symmetric gait needs a mirror-symmetric robot")
+    passed.add(key)
