@@ -274,3 +274,15 @@ def test_legs_only_examples_walk_verified(example, tmp_path, capsys):
     rep = json.loads((tmp_path / "out" / "replay.json").read_text())
     assert rep["passed"] and rep["metrics"]["steps_completed"] == rep["metrics"]["steps_requested"] == 20
     assert main(["check-drives", str(tmp_path / "out")]) == 0
+
+
+def test_a_closed_loop_is_named_in_one_line(tmp_path, capsys):
+    from gaitopt.cli import main
+
+    loop = GOOD.replace("</robot>", '<joint name="loop" type="revolute"><parent link="left_shin"/>'
+                        '<child link="right_shin"/><axis xyz="0 1 0"/>'
+                        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
+    (tmp_path / "loop.urdf").write_text(loop)
+    assert main(["solve", "--urdf", str(tmp_path / "loop.urdf"), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "closed kinematic loop" in err[0] and "right_shin" in err[0], err

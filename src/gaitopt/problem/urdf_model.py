@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import os
 import re
+from collections import Counter
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -150,6 +151,11 @@ def parse(text: str, where: str) -> ParsedURDF:
             raise _refused(where, f"has {n} <{tag}> elements; at most {most} are accepted")
     if "\x00" in text:
         raise _refused(where, "contains a NUL character")
+    children = Counter(re.findall(r"<child\s+link\s*=\s*[\"']([^\"']*)[\"']", text))
+    twice = sorted(c for c, k in children.items() if k > 1)
+    if twice:
+        raise _refused(where, f"closed kinematic loop: link {show(twice[0])} is the child of "
+                       f"{children[twice[0]]} joints (URDF needs a tree: each link one parent joint)")
     model = _parse_with_pinocchio(text, where)
     frames = list(model.frames)
     seen: set = set()
