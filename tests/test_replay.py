@@ -827,3 +827,22 @@ def test_gains_mujoco_choose_on_mujocos_map_and_its_stability_is_judged(solved_d
     check = next(c for c in rep["checks"] if c["name"] == "stability (MuJoCo)")
     assert not check["passed"] and "not every fit inside the unit circle" in check["reason"]
     assert not rep["passed"]
+
+
+@pytest.mark.slow      # three solves and three 20-step replays (about 20 s)
+@pytest.mark.parametrize("args", [["--gait", "walk"], ["examples/kelly_walker.toml"], ["examples/rabbit.toml"]],
+                         ids=["default-walk", "kelly", "rabbit"])
+def test_the_walks_replay_twenty_of_twenty_steps(args, tmp_path):
+    """The default robot's walk, Kelly's walker and RABBIT through the CLI as a user runs them."""
+    import json
+    from pathlib import Path
+
+    from gaitopt.cli import main
+
+    root = Path(__file__).resolve().parent.parent
+    args = [str(root / a) if a.endswith(".toml") else a for a in args]
+    out = tmp_path / "walk"
+    assert main(["solve", *args, "--out", str(out), "--quiet"]) == 0
+    assert main(["replay", str(out), "--steps", "20"]) == 0
+    rep = json.loads((out / "replay.json").read_text())
+    assert rep["passed"] and rep["metrics"]["steps_completed"] == 20, rep["reasons"]
