@@ -20,6 +20,7 @@ from .solvers.ipopt import NlpSolver, Progress, after
 from .stop import Stopper
 from .starts import solve_from_starts, start_problem
 from .timing import stage
+from .transcription import stride
 
 
 def _message(res, s) -> str:
@@ -49,13 +50,16 @@ def _collocation_solution(problem: GaitProblem, tr, res, p, starts: tuple = (), 
         from .transcription.sensitivity import limit_sensitivities
 
         raw["limits"] = limit_sensitivities(problem, tr, res.x, res.lam_x, res.lam_g, p)
-    design = None
+    design = rec = None
+    if "step_period" in raw and stride.optimal(problem):   # verified and reported at the solved S and T
+        rec = stride.record(problem, raw)
+        problem = stride.written_in(problem, raw)
     if "design" in raw:
         problem, design = _written_in(problem, raw, fixed)
     return build_solution(problem, raw, status=res.status, success=res.success,
                           solver="collocation", iterations=res.iterations, solve_time=res.solve_time,
                           objective=res.f, worst_constraint=worst, message=msg, regularization=reg,
-                          starts=starts, design=design)
+                          starts=starts, design=design, stride=rec)
 
 
 def _written_in(problem: GaitProblem, raw: dict, fixed: Solution | None) -> tuple[GaitProblem, dict]:
@@ -165,7 +169,7 @@ def _drive_limits_checked(problem: GaitProblem, tr, res, p, starts: tuple, progr
     from .transcription.warmstart import raw_on_mesh
 
     raw = tr.unpack(res.x)
-    worst = drive_limit_excess(problem, raw, problem.config.gait.step_period)
+    worst = drive_limit_excess(problem, raw, stride.solved_period(problem, raw))
     if not res.success or worst <= 1.0 + SCREEN_TOL:
         note = (f"drive limits checked on the solution: inactive (largest ratio {worst:.3g}); " if res.success
                 else f"solved without the drive limits' rows (solver.screen_drive_limits; largest ratio "

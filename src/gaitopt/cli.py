@@ -69,8 +69,14 @@ def print_summary(sol, out=None) -> None:
         f"{p['name']} ({', '.join(p['contacts']) or 'no contact'}, {p['duration_s']:.4g} s)" for p in sol.phases)
       + f" -> touchdown of {sol.landing_foot}\n")
     note = _bound_note(sol.alpha, cfg.gait) if len(sol.phases) > 1 else " (fixed by the gait)"
-    w(f"gait: S = {cfg.gait.step_length} m, T = {cfg.gait.step_period} s ({cfg.gait.speed:.3g} m/s), "
+    w(f"gait: S = {cfg.gait.step_length:.4g} m, T = {cfg.gait.step_period:.4g} s ({cfg.gait.speed:.3g} m/s), "
       f"support ratio alpha = {sol.alpha:.4f}{note}\n")
+    if sol.stride:
+        st = sol.stride
+        where = (f"at its bound gait.{st['at_bound']}" if st["at_bound"] else
+                 f"within gait.step_period_min/max = {st['step_period_min_s']:g}-{st['step_period_max_s']:g} s")
+        w(f"stride: optimal (S and T solved at v = {st['speed_m_s']:.4g} m/s, started at T = "
+          f"{st['start_step_period_s']:.4g} s; {where})\n")
     w(f"cost minimised: {sol.cost_name} (objective {sol.objective:.6g}, incl. regularisation "
       f"{cfg.cost.regularization:g} W/(N m)^2)\n")
     if sol.starts and (len(sol.starts) > 1 or sol.starts[0]["start"] != "guess"):

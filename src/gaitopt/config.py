@@ -266,6 +266,12 @@ class Gait:
     step_period: float = 0.5               # s, T: the duration of one step (speed S/T)
     alpha_min: float = 0.2                 # least support ratio α (running; stance lasts αT)
     alpha_max: float = 0.9                 # largest support ratio α, below 1 (running)
+    # fixed: S and T as given; optimal: T is a decision variable in [step_period_min,
+    # step_period_max] at the speed v = step_length/step_period (S = v T), started at step_period;
+    # the solution reports the solved S and T (docs/sweeps.md)
+    stride: Literal["fixed", "optimal"] = "fixed"
+    step_period_min: float = 0.2           # s, least step period of an optimal stride
+    step_period_max: float = 1.5           # s, largest step period of an optimal stride
 
     @property
     def speed(self) -> float:
@@ -694,6 +700,8 @@ LIMITS = {
     "gravity": (0.0, 100.0, "m/s^2"),
     "step_length": (0.0, 20.0, "m"),
     "step_period": (0.02, 10.0, "s"),
+    "step_period_min": (0.02, 10.0, "s"),
+    "step_period_max": (0.02, 10.0, "s"),
     "mu": (0.0, 10.0, ""),
     "regularization": (0.0, 1e3, "W/(N m)^2"),  # 0 allowed
     "max_time": (0.0, 7 * 24 * 3600.0, "s"),
@@ -868,6 +876,11 @@ def validate(cfg: Config) -> None:
     g = cfg.gait
     _bounded("gait.step_period", g.step_period)
     _bounded("gait.step_length", g.step_length)
+    _bounded("gait.step_period_min", g.step_period_min)
+    _bounded("gait.step_period_max", g.step_period_max)
+    if not g.step_period_min < g.step_period_max:
+        raise ConfigError("gait.step_period_min", f"step_period_min ({g.step_period_min}) must be below "
+                          f"step_period_max ({g.step_period_max})")
     if not 0.0 < g.alpha_min < 1.0:
         raise ConfigError("gait.alpha_min", f"got {g.alpha_min}; need 0 < alpha_min < 1")
     if not 0.0 < g.alpha_max < 1.0:

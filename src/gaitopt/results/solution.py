@@ -74,6 +74,9 @@ class Solution:
     # with design variables ([design]; api._written_in): optimized, the optimised values (gear_ratio,
     # springs), configured, and fixed_design and saving where the fixed design was solved; None: none
     design: Mapping | None = None
+    # with an optimal stride (gait.stride = "optimal"; transcription/stride.py: record): mode, the solved
+    # step_length_m and step_period_s (also the config's), speed_m_s, the bounds, at_bound; None: fixed
+    stride: Mapping | None = None
 
     @property
     def verified(self) -> bool:
@@ -145,7 +148,11 @@ def _mean_costs(problem: GaitProblem, fine: dict) -> dict:
 
 def mean_costs(problem: GaitProblem, raw: dict) -> dict:
     """Every cost of ``raw`` as its mean over the step (W; torque-squared (N m)²), as reported
-    (with design variables, config.Design: for raw's design written in)."""
+    (with design variables, config.Design: for raw's design written in; with an optimal stride,
+    at its solved step length and period)."""
+    from ..transcription.stride import written_in
+
+    problem = written_in(problem, raw)          # an optimal stride: at its solved S and T
     if raw.get("design") and problem.config.design.optimize:
         from ..transcription.design import fixed_problem
         problem = fixed_problem(problem, raw["design"])
@@ -156,7 +163,7 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
                    iterations: int, solve_time: float, objective: float,
                    worst_constraint: tuple = ("none", 0.0), message: str = "",
                    regularization: float | None = None, starts: tuple = (),
-                   design: dict | None = None) -> Solution:
+                   design: dict | None = None, stride: dict | None = None) -> Solution:
     """The Solution of ``raw``.  ``objective``: the value the solver minimised;
     ``regularization``: the part of it that is the τ² regularisation (W), if
     the method knows it — then the verification reports how far the reported
@@ -165,7 +172,8 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
     solution's own start, and gets its cost.  ``raw["limits"]`` (optional: the collocation's,
     from IPOPT's multipliers) gives ``binding_limits`` (results/limits.py) of a solve that
     converged; None without it.  ``design``: the Solution's design record (api._written_in);
-    ``problem`` is then the one with the optimised design written in."""
+    ``problem`` is then the one with the optimised design written in.  ``stride``: the optimal
+    stride's record (transcription/stride.py), ``problem`` then the one at the solved S and T."""
     cfg = problem.config
     T = cfg.gait.step_period
     with stage("results"):
@@ -208,7 +216,8 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
                              for r in starts)),
         binding_limits=_freeze(binding_limits(raw.get("limits") if success else None, objective,
                                               problem.cost.spec.unit)),
-        design=None if design is None else _freeze(design))
+        design=None if design is None else _freeze(design),
+        stride=None if stride is None else _freeze(stride))
 
 
 def _plain(value):
@@ -244,6 +253,7 @@ def solution_dict(sol: Solution) -> dict:
         **({"starts": _plain(sol.starts)} if sol.starts else {}),
         **({"binding_limits": _plain(sol.binding_limits)} if sol.binding_limits is not None else {}),
         **({"design": _plain(sol.design)} if sol.design is not None else {}),
+        **({"stride": _plain(sol.stride)} if sol.stride is not None else {}),
         "alpha": sol.alpha,
         "cost": {"name": sol.cost_name, "objective": sol.objective,
                  "regularization": sol.config.cost.regularization},

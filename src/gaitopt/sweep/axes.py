@@ -3,7 +3,8 @@
 An axis is a configuration key and its values: ``--speed 0.5:3.0:0.25`` (from, to, step; the end
 included when the steps reach it) or a list ``0.5,1,2``.  Speed is not a key of its own: at each
 speed the step period is T = S / v with the step length S of the point (or S = v T with
-``--step-period``).  The grid is every combination of the axes' values.  Points that differ only in
+``--step-period``).  The grid is every combination of the axes' values.  ``--stride fixed,optimal``
+solves each speed with S, T as given or with both free at v = S/T (gait.stride).  Points that differ only in
 the first numeric axis (the *continuation axis*) form a chain, in increasing order of it: each
 point of a chain starts from its solved neighbour.
 """
@@ -193,3 +194,15 @@ def check_gait_axes(axes: list[Axis]) -> None:
             bad = min(a.values)
             raise ConfigError(a.option, f"must be positive (got {bad:g}); speeds, step lengths and periods "
                               "are > 0")
+
+
+def check_stride_axes(axes: list[Axis], configured: str) -> None:
+    """An optimal stride solves S and T at each speed: a swept step length or period would only
+    move its start, so it is refused with one."""
+    strides = next((a.values for a in axes if a.key == "gait.stride"), (configured,))
+    if "optimal" not in strides:
+        return
+    for a in axes:
+        if a.key in ("gait.step_length", "gait.step_period"):
+            raise ConfigError(a.option, "an optimal stride (gait.stride = optimal) solves S and T at each speed; "
+                              "sweep --speed instead, or use --stride fixed")

@@ -29,10 +29,13 @@ def _axes(args, config: dict) -> list[A.Axis]:
         out.append(A.Axis("gait.kind", A.parse_names("--gait", args.gait, ("walk", "run")), "--gait"))
     if args.cost:
         out.append(A.Axis("cost.name", A.parse_names("--cost", args.cost, COST_NAMES), "--cost"))
+    if args.stride:
+        out.append(A.Axis("gait.stride", A.parse_names("--stride", args.stride, ("fixed", "optimal")), "--stride"))
     if not out:
         raise ConfigError("sweep", "nothing to sweep: give --speed, --step-length, --step-period, --vary KEY=..., "
-                          "--gait or --cost")
+                          "--gait, --cost or --stride")
     A.check_gait_axes(out)
+    A.check_stride_axes(out, config["gait"]["stride"])
     return out
 
 
@@ -201,6 +204,8 @@ def register(sub) -> None:
     s.add_argument("--step-period", metavar="SPEC", help=f"step periods T in s, {SPEC_HELP}")
     s.add_argument("--gait", metavar="walk,run", help="gaits to solve at each point")
     s.add_argument("--cost", metavar="A,B", help="costs to minimise at each point (names as cost.name)")
+    s.add_argument("--stride", metavar="fixed,optimal", help="fixed: S and T as given (T = S / v at a swept "
+                   "speed); optimal: S and T solved at each speed (gait.stride; T within gait.step_period_min/max)")
     s.add_argument("--vary", action="append", metavar="KEY=SPEC", help="any numeric configuration key, e.g. "
                    f"robot.torso.mass=20:40:5 or robot.drives.knee.gear_ratio=50,80,120 ({SPEC_HELP}; repeatable)")
     s.add_argument("--out", "-o", default="sweep", help="results folder (default: sweep); re-run to resume")

@@ -92,9 +92,10 @@ def _attempt(job: dict, start: str, guess) -> dict:
         msg = f"{type(exc).__name__}: {one_line(exc)}"
         cfg = json.loads(job["config_json"])
         row = {"point": job["id"], **job["inputs"], "gait": cfg["gait"]["kind"], "cost": cfg["cost"]["name"],
-               "step_length_m": float(job["step_length"]),
+               "stride": cfg["gait"]["stride"], "step_length_m": float(job["step_length"]),
                "step_period_s": float(job["step_period"]), "speed_m_s": job["step_length"] / job["step_period"],
-               "status": "error", "converged": False, "verified": False, "ok": False, "failed_checks": "",
+               "step_period_at_bound": "", "status": "error", "converged": False, "verified": False, "ok": False,
+               "failed_checks": "",
                "start": start, "attempts": "", "iterations": 0, "solve_time_s": 0.0, "wall_time_s": wall,
                "build_time_s": 0.0, "message": msg, "folder": f"points/{job['id']}"}
         return {"start": start, "ok": False, "success": False, "iterations": 0, "solve_time_s": 0.0,
@@ -177,15 +178,17 @@ def row_of(job: dict, sol, start: str, mass: float, gravity: float) -> dict:
     (``mass``, kg, and ``gravity``, m/s²: the robot's, for the costs of transport)."""
     from ..costs import UNITS
 
-    s, t = job["step_length"], job["step_period"]
+    g = sol.config.gait           # the solved S and T (an optimal stride's; else the job's)
+    s, t = g.step_length, g.step_period
     v = s / t
     mgv = mass * gravity * v
     row: dict = {"point": job["id"]}
     for key, value in job["inputs"].items():
         row[key] = value
     row.update({
-        "gait": sol.gait, "cost": sol.cost_name,
+        "gait": sol.gait, "cost": sol.cost_name, "stride": "optimal" if sol.stride else "fixed",
         "step_length_m": float(s), "step_period_s": float(t), "speed_m_s": float(v),
+        "step_period_at_bound": (sol.stride or {}).get("at_bound") or "",
         "status": sol.status, "converged": bool(sol.success), "verified": bool(sol.verified),
         "ok": bool(sol.ok), "failed_checks": ",".join(sol.failed_checks),
         "start": start, "attempts": "", "iterations": int(sol.iterations),

@@ -27,7 +27,8 @@ coefficients and regularisation weight are NLP *parameters*
 
 With ``[design]`` (config.Design) the gear ratios and parallel springs are decision variables
 too, blocks after the landing impulse (transcription/design.py), read by the dynamics, cost,
-drive-limit and landing rows; without it the NLP has none of them.
+drive-limit and landing rows; without it the NLP has none of them.  With ``gait.stride =
+"optimal"`` the step period is one too, and S = v T (transcription/stride.py).
 """
 from __future__ import annotations
 
@@ -38,7 +39,7 @@ import numpy as np
 
 from ..costs import part_value
 from ..problem.gait import GaitProblem
-from . import actuation, design, points
+from . import actuation, design, points, stride
 from .guess import initial_guess
 from .layout import Constraints, Layout, Parameters
 from .structured import Structured
@@ -217,6 +218,9 @@ class Transcription:
         out = {"alpha": alpha, "impulse": lay.view(x_opt, "impulse")[:, 0]}
         if self.design is not None and self.design.blocks:
             out["design"] = self.design.values(lay, x_opt)
+        period = stride.period(self, x_opt)
+        if period is not None:            # an optimal stride: the solved T (S = v T)
+            out["step_period"] = period
         for ph in self.problem.phases:
             d = {k: lay.view(x_opt, f"{ph.name}.{k}") for k in ("q", "v", "a", "tau")}
             d["f"] = (lay.view(x_opt, f"{ph.name}.f") if ph.contact
@@ -239,6 +243,9 @@ class Transcription:
         if "alpha" in lay.blocks:
             put("alpha", [[raw["alpha"]]])
         put("impulse", np.asarray(raw["impulse"], float)[:, None])
+        if stride.PERIOD in lay.blocks:   # raw's solved period, else the configured one
+            lo, hi = stride.bounds(self.problem)
+            put(stride.PERIOD, [[float(np.clip(stride.solved_period(problem or self.problem, raw), lo, hi))]])
         if self.design is not None:       # raw's design values, else the configured design
             for name, col in self.design.columns(raw.get("design")).items():
                 put(name, col)
@@ -327,13 +334,18 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     Lam = lay.add("impulse", 2, 1, np.array([-np.inf, 0.0 if c.unilateral else -np.inf]), np.inf,
                   guess["impulse"], scale=dyn.total_mass)
     des = design.declare(problem, lay, guess)      # gear ratios, springs ([design]); none by default
+    T_var = stride.declare(problem, lay, guess)    # the step period (gait.stride = "optimal"); none by default
+    free_period = T_var is not None
+    if free_period:                                # S = v T at the parameters' speed v
+        S, T = S / T * T_var, T_var
     dyn_in = des.piece_inputs(des.dynamics_blocks())
     cost_in = des.piece_inputs((design.GEAR,) if des.gear_types else ())
     st = Structured(lay, par, cons)
     st.start()
 
     # ---------------------------------------------------------------- pieces per phase
-    alpha_in = [("alpha", 0)] if free_alpha else []
+    # the phase timing's inputs, last in a piece's: α (free) and T (an optimal stride)
+    alpha_in = ([("alpha", 0)] if free_alpha else []) + ([(stride.PERIOD, 0)] if free_period else [])
     last = len(problem.phases) - 1
     reg_total = 0
     for ip, ph in enumerate(problem.phases):
@@ -345,8 +357,12 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         start_slope = sched.starts(1.0)[ip] - start
 
         def timing(var, p, share=share, start=start, start_slope=start_slope):
-            al = var[-1] if free_alpha else sched.alpha_fixed
-            return (share[0] + share[1] * al) * p["step_period"], (start + start_slope * al) * p["step_period"]
+            al = var[-1 - free_period] if free_alpha else sched.alpha_fixed
+            period = var[-1] if free_period else p["step_period"]
+            return (share[0] + share[1] * al) * period, (start + start_slope * al) * period
+
+        def period_of(var, p):
+            return var[-1] if free_period else p["step_period"]
 
         # dynamics at every point (implicit form)
         fd = points.dynamics_residual(dyn, ph.contact, mg, armature_input=des.gear_in_dynamics,
@@ -418,7 +434,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
 
                     def swing(v, p, cc, zf=zf, name=name, timing=timing):
                         dur, t0 = timing(v, p)
-                        s = (t0 + cc[0] * dur) / p["step_period"]
+                        s = (t0 + cc[0] * dur) / period_of(v, p)
                         return [(f"{name}.swing_clearance", zf(v[0]) - p["swing_height"] * 4 * s * (1 - s),
                                  0.0, np.inf)], None
                     st.piece(f"{name}_swing_clearance_{foot}", [(f"{name}.q", cols)] + alpha_in, len(cols),
@@ -437,7 +453,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             u, om, slacks = v[0], v[1], v[2:2 + n_pos]
             joule = des.joule(p["joule"], v[2 + n_pos]) if cost_in else p["joule"]
             smooth, parts, tau_sq = cost_point(u, om, joule)
-            scale = cc[0] * timing(v, p)[0] / p["step_period"]
+            scale = cc[0] * timing(v, p)[0] / period_of(v, p)
             integrand = smooth + sum(slacks, cs.SX(0))
             rows = [(f"{name}.cost.slack{i}", slacks[i] - parts[int(part_start[i]):int(part_start[i + 1])],
                      0.0, np.inf) for i in range(n_pos)]

@@ -24,7 +24,8 @@ The limits (config paths as in the TOML file; ``robot.TYPE`` is ``robot.actuator
 URDF robot): per actuator type ``torque_limit``, ``speed_limit``, ``lower``, ``upper`` (each
 where its ``constraints`` switch is on) and the torque-rate limit (the type's, its drive's or
 ``constraints.max_torque_rate``, where it is set); ``gait.alpha_min``, ``gait.alpha_max`` (a
-free support ratio); ``constraints.pitch_min``, ``pitch_max``, ``touchdown_forward_speed``,
+free support ratio); ``gait.step_period_min``, ``step_period_max`` (an optimal stride);
+``constraints.pitch_min``, ``pitch_max``, ``touchdown_forward_speed``,
 ``touchdown_down_speed``, ``max_normal_force_rate`` (where their rows are on); each drive's
 ``gear_ratio_min`` and ``gear_ratio_max`` where the gear ratio is a design variable; and the NLP
 parameters ``constraints.mu`` and ``swing_height`` (their ∂f/∂p and ∂g/∂p by a central
@@ -41,7 +42,7 @@ import casadi as cs
 import numpy as np
 
 from ..config import LIMITS, drive_ratio_bounds
-from . import actuation
+from . import actuation, stride
 from .collocation import point_fractions
 from .design import GEAR
 
@@ -182,6 +183,12 @@ def limits(problem, tr, x, p) -> list[Limit]:
         add("gait.alpha_min", "alpha_min", g.alpha_min, [_bound_part(lay, "alpha", 0, 1.0, 0.0)])
         add("gait.alpha_max", "alpha_max", g.alpha_max, [_bound_part(lay, "alpha", 0, 0.0, 1.0)])
 
+    # the step period's bounds, where it is a decision variable (gait.stride = "optimal")
+    if stride.PERIOD in lay.blocks:
+        g = problem.config.gait
+        for key, lower, upper in (("step_period_min", 1.0, 0.0), ("step_period_max", 0.0, 1.0)):
+            add(f"gait.{key}", key, getattr(g, key), [_bound_part(lay, stride.PERIOD, 0, lower, upper)])
+
     # the gear ratios' bounds, where they are design variables (design.optimize: gear_ratio)
     des = getattr(tr, "design", None)
     if des is not None and GEAR in lay.blocks:
@@ -210,7 +217,7 @@ def limits(problem, tr, x, p) -> list[Limit]:
     # rows with the limit in their expression: torque rate, take-off ramp (∂g/∂L at α, T of x, p)
     alpha = float(lay.view(x, "alpha")[0, 0]) if "alpha" in lay.blocks else problem.schedule.alpha_fixed
     a, b = _parameter(tr, p, "step_period")
-    T = float(p[a])
+    T = float(lay.view(x, stride.PERIOD)[0, 0]) if stride.PERIOD in lay.blocks else float(p[a])
     rate = actuation.torque_rate_limits(problem)
     rated = [int(i) for i in np.flatnonzero(np.isfinite(rate))]
     for ph in phases:

@@ -38,11 +38,14 @@ def phase_on_mesh(ph: dict, duration: float, target: np.ndarray) -> dict:
 
 def raw_on_mesh(problem: GaitProblem, raw: dict, mesh: dict) -> dict:
     """``raw`` (a solution's hand-over: α, impulse, per phase arrays, and the design variables'
-    values where it has them) on ``mesh``."""
+    values and the solved step period where it has them) on ``mesh``."""
     alpha = float(raw["alpha"])
     out = {"alpha": alpha, "impulse": np.asarray(raw["impulse"], float)}
     if "design" in raw:
         out["design"] = raw["design"]
+    if "step_period" in raw:
+        out["step_period"] = float(raw["step_period"])
+    period = float(raw.get("step_period", problem.config.gait.step_period))
     for ph in problem.phases:
-        out[ph.name] = phase_on_mesh(raw[ph.name], float(problem.phase_duration(ph, alpha)), mesh[ph.name])
+        out[ph.name] = phase_on_mesh(raw[ph.name], float(ph.fraction(alpha)) * period, mesh[ph.name])
     return out
