@@ -35,8 +35,10 @@ BENCHMARKS = {
     "holdout": ("holdout", "the defaults on twenty gaits no option was chosen on: verdict, iterations, time"),
     "replay": ("replay", "the optimal gaits in MuJoCo: Floquet multipliers, what the simulation did, its speed"),
     "reliability": ("reliability", "hostile and careless use of the CLI: exit codes, one-line errors, results kept"),
-    "sweep": ("sweep", "20-point speed sweeps with 1 and 2 workers, with and without continuation; walk/run "
-                       "cost of transport and their crossover"),
+    "sweep": ("sweep", "20-point speed sweeps with 1 and 2 workers, with and without continuation, against "
+                       "one solve (wall and CPU time)"),
+    "walkrun": ("walk_run", "walk/run cost of transport at the optimal stride from 0.3 to 3 m/s, their crossover "
+                            "and its Froude number"),
     "adjoint": ("adjoint_vs_collocation", "the paper's adjoint/CG method against the collocation on the paper's case"),
 }
 PAGE = ROOT / "docs" / "benchmarks.md"

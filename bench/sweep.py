@@ -1,15 +1,17 @@
 """Sweeps: points per second of a 20-point speed sweep of the default robot with 1 and 2 workers,
-with and without continuation, against one default solve; the walk/run cost of transport of the
-default robot from 0.3 to 3 m/s and its crossover speed against the Froude number at which humans
-switch (about 0.5).
+with and without continuation, against one default solve, in wall and CPU time (one BLAS/OpenMP
+thread per process, so that CPU time measures the work on a shared machine).  The walk/run
+crossover is bench/walk_run.py.
 
-    .venv/bin/python bench/run.py --only sweep [--quick]
+    .venv/bin/python bench/run.py --only sweep [--repeats N] [--quick]
 """
 from __future__ import annotations
 
 import json
-import math
+import os
+import resource
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -18,94 +20,105 @@ from pathlib import Path
 
 from common import ROOT, log, table
 
-TIMED = False
+TIMED = True
 TITLE = "Sweeps"
 ABOUT = """
 `gaitopt sweep` of the default robot (electrical cost, step length 0.5 m, T = S / v) as a user runs
 it, in a new process each (imports, the local Dask cluster's start and close, every solve,
-verification and writing), against one default `gaitopt.solve` in a warm process (the NLP built and
-compiled by an untimed solve first: the cheapest a solve gets). "1 worker" without `--workers` is the
-sweep in its own process; "2 workers" is `--workers 2` (a local cluster of two processes). Without
-continuation every point is solved cold (`--no-continuation`). Then the walk/run sweep of the
-default robot from 0.3 to 3 m/s (`--gait walk,run`, two workers), its figure written by
-`gaitopt sweep-plot`, and the speed above which running costs less than walking beside the speed
-of Froude number v²/(g l) = 0.5 (l = 0.6 m, the leg).
+verification and writing), against one default `gaitopt.solve` in a warm process (a new process
+that solves once untimed, building and compiling the NLP, then times the next solves: the cheapest
+a solve gets). Every process runs with `OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1`; CPU time is
+user + system time of the process and its children (the Dask workers), the figure that does not
+depend on what else the machine runs; wall time is beside it with the machine's load average.
+"1 worker" without `--workers` is the sweep in its own process; "2 workers" is `--workers 2` (a
+local cluster of two processes). Without continuation every point is solved cold
+(`--no-continuation`). The one solve and the 1-worker sweep with continuation (the target: at most
+20 × one solve) are medians of the timed runs; the other rows are one run each.
 """.strip()
-QUICK = "6-point speed sweeps, the walk/run sweep at 0.5, 1.5 and 2.5 m/s"
+QUICK = "6-point speed sweeps"
 GAITOPT = [sys.executable, "-c", "import sys; from gaitopt.cli import main; sys.exit(main())"]
-
-
-def _sweep(out: Path, *args) -> tuple[float, list[dict], int]:
-    t0 = time.perf_counter()
-    rc = subprocess.run([*GAITOPT, "sweep", "--out", str(out), "-q", *args], cwd=ROOT).returncode
-    wall = time.perf_counter() - t0
-    rows = [json.loads(p.read_text()) for p in sorted((out / "points").glob("p*/row.json"))]
-    return wall, rows, rc
-
-
-def _one_solve() -> tuple[float, object]:
-    import gaitopt
-
-    gaitopt.solve()                     # builds and compiles: untimed
-    t0 = time.perf_counter()
+THREADS = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+ONE_SOLVE = """
+import json, sys, time, gaitopt
+gaitopt.solve()
+out = []
+for _ in range(int(sys.argv[1])):
+    w, c = time.perf_counter(), time.process_time()
     sol = gaitopt.solve()
-    return time.perf_counter() - t0, sol
+    out.append({"wall": time.perf_counter() - w, "cpu": time.process_time() - c, "status": sol.status,
+                "iterations": sol.iterations, "ok": sol.ok})
+print(json.dumps(out))
+"""
+
+
+def env() -> dict:
+    return dict(os.environ, **THREADS, PYTHONPATH=str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
+
+
+def children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def load() -> str:
+    return "/".join(f"{x:.1f}" for x in os.getloadavg())
+
+
+def sweep(out: Path, *args) -> tuple[float, float, list[dict], int]:
+    """(wall s, CPU s, rows, exit code) of one `gaitopt sweep` in a new process."""
+    c0, t0 = children_cpu(), time.perf_counter()
+    rc = subprocess.run([*GAITOPT, "sweep", "--out", str(out), "-q", *args], cwd=ROOT, env=env()).returncode
+    wall, cpu = time.perf_counter() - t0, children_cpu() - c0
+    rows = [json.loads(p.read_text()) for p in sorted((out / "points").glob("p*/row.json"))]
+    return wall, cpu, rows, rc
+
+
+def one_solve(repeats: int) -> list[dict]:
+    """The timed default solves of one warm process (one untimed solve first)."""
+    res = subprocess.run([sys.executable, "-c", ONE_SOLVE, str(repeats)], cwd=ROOT, env=env(), check=True,
+                         capture_output=True, text=True)
+    return json.loads(res.stdout.strip().splitlines()[-1])
 
 
 def run(repeats: int = 1, quick: bool = False) -> str:
     speeds = "0.5:1.0:0.1" if quick else "0.5:2.4:0.1"
     n = 6 if quick else 20
-    one, sol = _one_solve()
-    log(f"one default solve: {one:.2f} s ({sol.status}, {sol.iterations} iterations)")
-    rows = []
+    load0 = load()
+    solves = one_solve(repeats)
+    one_wall = statistics.median(r["wall"] for r in solves)
+    one_cpu = statistics.median(r["cpu"] for r in solves)
+    first = solves[0]
+    log(f"one default solve: {one_wall:.2f} s wall, {one_cpu:.2f} s CPU ({first['status']}, "
+        f"{first['iterations']} iterations; load {load0})")
+    rows, loads = [], [load0]
     tmp = Path(tempfile.mkdtemp(prefix="gaitopt-bench-sweep-"))
     try:
         for workers in (1, 2):
             for cont in (True, False):
                 extra = (["--workers", "2"] if workers == 2 else []) + ([] if cont else ["--no-continuation"])
-                out = tmp / f"w{workers}{'c' if cont else 'n'}"
-                wall, pts, rc = _sweep(out, "--speed", speeds, *extra)
+                runs = []
+                for k in range(repeats if (workers, cont) == (1, True) else 1):
+                    out = tmp / f"w{workers}{'c' if cont else 'n'}{k}"
+                    runs.append(sweep(out, "--speed", speeds, *extra))
+                    loads.append(load())
+                    shutil.rmtree(out, ignore_errors=True)
+                wall = statistics.median(r[0] for r in runs)
+                cpu = statistics.median(r[1] for r in runs)
+                pts = runs[0][2]
                 ok = sum(r["ok"] for r in pts)
                 its = sum(r["iterations"] for r in pts)
-                log(f"{workers} worker(s), continuation {cont}: {wall:.1f} s, {ok}/{len(pts)} ok, {its} iterations")
-                rows.append([f"{workers}", "yes" if cont else "no", f"{len(pts)}", f"{ok}", f"{its}", f"{wall:.1f}",
-                             f"{len(pts) / wall:.3f}", f"{wall / one:.1f}",
-                             "yes" if wall <= n * one else "**no**"])
-        cot_speeds = "0.5,1.5,2.5" if quick else "0.3:3.0:0.3"
-        out = tmp / "walkrun"
-        wall, pts, rc = _sweep(out, "--speed", cot_speeds, "--gait", "walk,run", "--workers", "2")
-        fig_dir = ROOT / "docs" / "figures"
-        subprocess.run([*GAITOPT, "sweep-plot", str(out), "--out", str(tmp / "plots"), "--dpi", "90"], cwd=ROOT,
-                       check=True, stdout=subprocess.DEVNULL)
-        if not quick:
-            shutil.copy(tmp / "plots" / "sweep_cost_electrical.png", fig_dir / "sweep_walk_run_cot.png")
-        sys.path.insert(0, str(ROOT / "src"))
-        from gaitopt.views.sweep_plots import crossover
-        walk = [(r["speed_m_s"], r["cot.electrical"]) for r in pts if r["gait"] == "walk" and r["ok"]]
-        run_ = [(r["speed_m_s"], r["cot.electrical"]) for r in pts if r["gait"] == "run" and r["ok"]]
-        v = crossover(walk, run_)
-        froude_v = math.sqrt(0.5 * 9.81 * 0.6)
-        cot_rows = []
-        by = {(r["gait"], round(r["speed_m_s"], 6)): r for r in pts}
-        for s in sorted({round(r["speed_m_s"], 6) for r in pts}):
-            cells = [f"{s:g}"]
-            for g in ("walk", "run"):
-                r = by.get((g, s))
-                cells.append("—" if r is None else f"{r['cot.electrical']:.3g}{'' if r['ok'] else ' *'}")
-            cells.append(f"{s * s / (9.81 * 0.6):.2f}")
-            cot_rows.append(cells)
+                log(f"{workers} worker(s), continuation {cont}: {wall:.1f} s wall, {cpu:.1f} s CPU, "
+                    f"{ok}/{len(pts)} ok, {its} iterations (load {loads[-1]})")
+                rows.append([f"{workers}", "yes" if cont else "no", f"{len(runs)}", f"{len(pts)}", f"{ok}", f"{its}",
+                             f"{wall:.1f}", f"{len(pts) / wall:.3f}", f"{wall / one_wall:.1f}", f"{cpu:.1f}",
+                             f"{cpu / one_cpu:.1f}", "yes" if cpu <= n * one_cpu else "**no**"])
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    lines = [f"One default solve (`gaitopt.solve()`, warm process): {one:.2f} s ({sol.status}, {sol.iterations} "
-             f"iterations). A {n}-point speed sweep, `--speed {speeds}`:", ""]
-    lines += table(["workers", "continuation", "points", "converged and verified", "iterations", "wall [s]",
-                    "points/s", "× one solve", f"≤ {n} × one solve"], rows)
-    lines += ["", f"Walk and run, `--speed {cot_speeds} --gait walk,run --workers 2` ({wall:.0f} s): electrical cost "
-              "of transport P/(m g v) (* not converged or not verified: left out of the crossover):", ""]
-    lines += table(["v [m/s]", "walk", "run", "Froude v²/(g l)"], cot_rows)
-    lines += ["", (f"Running is cheaper than walking above **{v:.3g} m/s** (Froude number {v * v / (9.81 * 0.6):.2f}); "
-                   if v is not None else "Walk and run do not cross among the verified points; ")
-              + f"humans switch at a Froude number of about 0.5, {froude_v:.2f} m/s for this leg."]
-    if not quick:
-        lines += ["", "![walk and run: cost of transport and mean power](figures/sweep_walk_run_cot.png)"]
+    lines = [f"One default solve (`gaitopt.solve()`, warm process, median of {len(solves)}): {one_wall:.2f} s wall, "
+             f"{one_cpu:.2f} s CPU ({first['status']}, {first['iterations']} iterations). A {n}-point speed sweep, "
+             f"`--speed {speeds}`:", ""]
+    lines += table(["workers", "continuation", "runs", "points", "converged and verified", "iterations", "wall [s]",
+                    "points/s (wall)", "× one solve (wall)", "CPU [s]", "× one solve (CPU)",
+                    f"≤ {n} × one solve (CPU)"], rows)
+    lines += ["", f"Load average (1/5/15 min) of the 2-core machine, before and after each run: {', '.join(loads)}."]
     return "\n".join(lines)

@@ -104,6 +104,7 @@ def _cli_error(capsys, *argv) -> str:
     (["gait.step_period_min=0"], "gait.step_period_min"),
     (["gait.step_period_max=-1"], "gait.step_period_max"),
     (["gait.stride=best"], "gait.stride"),
+    (["gait.stride=optimal", "solver.name=adjoint-cg"], "gait.stride"),
 ])
 def test_bad_stride_input_is_one_line(capsys, sets, field):
     argv = ["solve", "--quiet", "--out", "/nonexistent/never-written"]

@@ -163,9 +163,12 @@ def configs(draw):
     step_length = draw(_floats(0.0, longest, open_lo=True))
     while alpha_min * step_length > 2 * robot.leg_length * 0.95 and not urdf and kind == "run":
         step_length = math.nextafter(step_length, 0.0)  # rounding of the product
+    period_min, period_max = _pair(draw, *C.LIMITS["step_period_min"][:2])
+    assume(period_min > C.LIMITS["step_period_min"][0])       # lo < v: the lower end is open
     gait = C.Gait(**_check_covers(C.Gait, dict(
         kind=kind, step_length=step_length, step_period=draw(_limited("step_period")),
-        alpha_min=alpha_min, alpha_max=alpha_max)))
+        alpha_min=alpha_min, alpha_max=alpha_max, stride=draw(st.sampled_from(["fixed", "optimal"])),
+        step_period_min=period_min, step_period_max=period_max)))
 
     cost = C.Cost(**_check_covers(C.Cost, dict(
         name=draw(st.sampled_from(COST_NAMES)), regeneration=draw(st.booleans()),
@@ -208,6 +211,8 @@ def configs(draw):
         optimize=draw(st.lists(st.sampled_from(variables), unique=True)) if name == "collocation" else [],
         spring_types=spring_types, spring_stiffness_max=stiffness_max)))
 
+    if name != "collocation":                           # an optimal stride is the collocation's only
+        gait = dataclasses.replace(gait, stride="fixed")
     return C.Config(**_check_covers(C.Config, dict(     # Config validates itself
         preset=preset, robot=robot, gait=gait, cost=cost,
         constraints=constraints, solver=solver, design=design)))

@@ -342,9 +342,10 @@ class Solver:
     A solve from scratch starts as ``solver.starts`` says (starts.py: the built-in guess,
     other costs' optima, solved with Solvers of their own on a coarser mesh, START_SHARE of
     the intervals, built on first use).
-    A warm start that fails, or has not converged within ``WARM_BUDGET`` iterations (or
-    their time), is solved again from scratch; the Solution's message says so,
-    and its iterations and solve time count both attempts."""
+    A warm start (the previous solution, or any guess but "cold": primal and dual values or
+    primal only) that fails, or has not converged within ``WARM_BUDGET`` iterations (or their
+    time), is solved again from scratch (unless ``fallback=False``); the Solution's message
+    says so, and its iterations and solve time count both attempts."""
 
     def __init__(self, config: Config | dict | str | Path | None = None, *, mesh: dict | None = None):
         base_dir = Path(config).parent if isinstance(config, (str, os.PathLike)) else None
@@ -475,7 +476,8 @@ class Solver:
         return tr.pack(raw_on_mesh(problem, raw, tr.mesh), problem), None, None
 
     def solve(self, step_length: float | None = None, step_period: float | None = None, *,
-              guess=None, progress: Progress | None = None, settings: dict | None = None) -> Solution:
+              guess=None, progress: Progress | None = None, settings: dict | None = None,
+              fallback: bool = True) -> Solution:
         """The optimal gait at ``step_length`` (m) and ``step_period`` (s) (unset: the
         config's).  ``guess``: None (the previous solve's solution with its multipliers,
         or from scratch on the first solve), a Solution or raw dict, or "cold" (from scratch:
@@ -483,7 +485,12 @@ class Solver:
         ``settings``: a table laid over the Solver's config for this solve, as in the TOML
         file (``{"robot": {"knee": {"torque_limit": 200}}}``); it may change bounds and NLP
         parameters only (limits, friction, swing height, Joule coefficients, regularisation),
-        which is checked: anything else is a ConfigError."""
+        which is checked: anything else is a ConfigError.
+        ``fallback``: a warm start (from any guess but "cold") that fails or has not converged
+        within ``WARM_BUDGET`` iterations is solved again from scratch (True), or returned as it
+        ended (False: the caller chooses the next start, as a sweep does)."""
+        if not isinstance(fallback, bool):
+            raise ConfigError("fallback", f"expected True or False, got {show(fallback)}")
         step_length = apiargs.length("step_length", step_length, "m")
         step_period = apiargs.length("step_period", step_period, "s")
         apiargs.progress(progress)
@@ -500,11 +507,12 @@ class Solver:
                 x0, lam_x, lam_g = self._start(problem, guess, tr)
                 lay, cons = tr.layout, tr.cons
                 res = self._nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, lam_x0=lam_x, lam_g0=lam_g,
-                                      progress=progress, budget=WARM_BUDGET if lam_g is not None else None)
-                if lam_g is not None and not res.success and res.status not in ("interrupted", "time-limit"):
+                                      progress=progress, budget=WARM_BUDGET)
+                if fallback and not res.success and res.status not in ("interrupted", "time-limit"):
                     cold, starts = self._from_starts(problem, tr, p, settings, progress,
                                                      first_iteration=res.iterations + 1)  # after the warm ones
-                    res = after(res, cold, f"the warm start from the previous solution stopped after "
+                    whence = "the previous solution" if guess is None else "the guess"
+                    res = after(res, cold, f"the warm start from {whence} stopped after "
                                            f"{res.iterations} iterations ({res.status}); solved again from "
                                            "scratch: ")
             if self._screening and res.status not in ("interrupted", "time-limit"):

@@ -306,8 +306,10 @@ def cmd_compare_gaits(args) -> int:
             for kind in ("walk", "run"):
                 check_out_dir(Path(args.out) / f"{kind}-{c}")
     g = cfg.gait
-    print(f"walk vs run at S = {g.step_length} m, T = {g.step_period} s ({g.speed:.3g} m/s); only results that "
-          "converged and verified are compared")
+    where = (f"{g.speed:.3g} m/s, each at its optimal stride (gait.stride; T within {g.step_period_min:g}-"
+             f"{g.step_period_max:g} s)" if g.stride == "optimal" else
+             f"S = {g.step_length:g} m, T = {g.step_period:g} s ({g.speed:.3g} m/s)")
+    print(f"walk vs run at {where}; only results that converged and verified are compared")
     print(f"{'cost minimised':18s}{'walk':>14s}{'run':>14s}  cheaper")
     ok = True
     for c in costs:
@@ -329,8 +331,10 @@ def cmd_compare_gaits(args) -> int:
         else:
             best = min(sols, key=lambda k: sols[k].costs[c])
             verdict = f"{best} ({UNITS[c]})"
+        strides = ("" if g.stride != "optimal" else "  (T: " + ", ".join(
+            f"{k} {s.config.gait.step_period:.3g} s" for k, s in sols.items()) + ")")
         print(f"{c:18s}{sols['walk'].costs[c]:12.4g}{mark['walk']:2s}{sols['run'].costs[c]:12.4g}{mark['run']:2s}  "
-              f"{verdict}", flush=True)
+              f"{verdict}{strides}", flush=True)
     if not ok:
         print("* not converged or not verified: not a verified optimum, and not compared")
     return 0 if ok else 1

@@ -73,6 +73,8 @@ def load_config(args):
         over.setdefault("gait", {})["step_period"] = args.step_period
     if getattr(args, "gait", None):
         over.setdefault("gait", {})["kind"] = args.gait
+    if getattr(args, "stride", None):
+        over.setdefault("gait", {})["stride"] = args.stride
     robot = _robot_options(args)
     if robot:
         over["robot"] = robot
@@ -120,6 +122,8 @@ def add_problem_options(s, gait: bool = True) -> None:
     read by :func:`load_config`; without ``gait`` no ``--gait`` (compare-gaits solves both)."""
     s.add_argument("--step-length", type=float, help="step length S in m (overrides gait.step_length)")
     s.add_argument("--step-period", type=float, help="step period T in s (overrides gait.step_period)")
+    s.add_argument("--stride", metavar="{fixed,optimal}", help="fixed: S and T as given; optimal: T solved within "
+                   "gait.step_period_min/max at the speed S/T, S = v T (overrides gait.stride)")
     if gait:
         s.add_argument("--gait", metavar="{run,walk}", help="run: stance then flight (alpha free); walk: "
                        "single support, inelastic touchdown, no flight (alpha = 1) (overrides gait.kind)")

@@ -881,6 +881,9 @@ def validate(cfg: Config) -> None:
     if not g.step_period_min < g.step_period_max:
         raise ConfigError("gait.step_period_min", f"step_period_min ({g.step_period_min}) must be below "
                           f"step_period_max ({g.step_period_max})")
+    if g.stride == "optimal" and cfg.solver.name != "collocation":
+        raise ConfigError("gait.stride", f"\"optimal\" makes T a decision variable of the collocation method, not of "
+                          f"{cfg.solver.name!r}: use gait.stride = \"fixed\" or solver.name = \"collocation\"")
     if not 0.0 < g.alpha_min < 1.0:
         raise ConfigError("gait.alpha_min", f"got {g.alpha_min}; need 0 < alpha_min < 1")
     if not 0.0 < g.alpha_max < 1.0:

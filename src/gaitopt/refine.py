@@ -62,7 +62,8 @@ really stopped.
   120 + 24, 184 + 44 and 240 + 48 intervals gave 115.80, 114.63 and 115.06 N m; the hip's
   138.75 (± 1.38) against 140.53 at 240 + 48, the peak normal force 1259.7 (± 8.9) against
   1242.1 at 184 + 44.  Never less than the figure's resolution (``FLOORS``:
-  1 N m, 0.1 rad/s, 5 W of peak power, 1 N, 0.01 N s, 0.5 W of cost).  The
+  1 N m, 0.1 rad/s, 5 W of peak power, 1 N, 0.01 N s, 0.5 W of cost, 1 ms of an optimal
+  stride's period).  The
   reported figure and the written solution are the last (finest) mesh's.
 - **Figures at their bound.** A peak torque at the joint's torque limit (or at
   its drive's peak current or supply voltage), a peak speed at the speed limit
@@ -91,12 +92,13 @@ import numpy as np
 
 from .problem.gait import GaitProblem
 from .results.solution import Solution
+from .transcription import stride
 from .transcription.sampling import knot_times
 
 # figure floors (absolute): changes are relative to max(|figure|, floor), so a figure near zero
 # (the paper's net work, ~0.005 W) is judged in absolute terms; the cost's floor is the
 # energy-balance tolerance's default (solver.verify_power_tol)
-FLOORS = {"cost": 0.5, "torque": 1.0, "speed": 0.1, "power": 5.0, "force": 1.0, "impulse": 0.01}
+FLOORS = {"cost": 0.5, "torque": 1.0, "speed": 0.1, "power": 5.0, "force": 1.0, "impulse": 0.01, "period": 1e-3}
 # Roache's safety factors: three meshes with an observed order; two meshes (or no order)
 FS_THREE = 1.25
 FS_TWO = 3.0
@@ -121,6 +123,8 @@ def figures(sol: Solution) -> dict[str, tuple[float, str, str]]:
     f = np.asarray(sol.samples["f"])
     out["peak normal force"] = (float(np.max(f[1])) if f.size else 0.0, "N", "force")
     out["landing impulse"] = (float(sol.verification.get("landing_impulse_normal_Ns", np.nan)), "N s", "impulse")
+    if sol.stride:                # an optimal stride: its solved period is a figure of the mesh too
+        out["step period"] = (float(sol.stride["step_period_s"]), "s", "period")
     return out
 
 
@@ -367,9 +371,10 @@ def solve_adaptive(config=None, *, start: tuple[int, int] | None = None, rtol: f
         t0 = time.perf_counter()
         sol = Solver(config, mesh=mesh).solve(progress=progress)
         wall = time.perf_counter() - t0
-        err = interval_errors(problem, sol.raw)
+        solved = stride.written_in(problem, sol.raw)      # an optimal stride: at its solved S and T
+        err = interval_errors(solved, sol.raw)
         figs = figures(sol)
-        bound = at_bound(problem, sol)
+        bound = at_bound(solved, sol)
         n_int = sum(len(m) - 1 for m in mesh.values())
         history.append((n_int, how, figs, bound))
         worst = max(float(np.max(e)) for e in err.values())

@@ -13,7 +13,9 @@ dependent tasks wherever it runs (schedule.py):
   the first).
 
 A warm start is the neighbour's primal values (``Solver.solve(guess=raw)``): the same start
-whichever process solves the point, so a point's result does not depend on where it ran.  A
+whichever process solves the point, so a point's result does not depend on where it ran.  It has
+the Solver's iteration budget (``api.WARM_BUDGET``) and no fallback of its own: a warm start that
+has not converged within it (an infeasible point, a neighbour too far) is left to ``repair``.  A
 point's solve is stopped by a signal only in the process that took it (a serial sweep): that
 raises KeyboardInterrupt instead of recording an interrupted point.
 """
@@ -109,7 +111,8 @@ def _solved(job: dict, start: str, guess) -> dict:
 
     solver, built = _solver(job)
     t0 = time.perf_counter()
-    sol = solver.solve(job["step_length"], job["step_period"], guess=guess)
+    # a warm start over its budget (api.WARM_BUDGET) ends here: repair chooses the next start
+    sol = solver.solve(job["step_length"], job["step_period"], guess=guess, fallback=False)
     if sol.status == "interrupted":
         _leave()
     wall = time.perf_counter() - t0

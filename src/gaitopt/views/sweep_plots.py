@@ -4,7 +4,8 @@
   against the swept variable, one line per gait (and per value of the other swept axes); points
   that converged and verified filled, the others hollow; lines and the walk–run crossover only
   through verified points.  The crossover is where run's cost of transport falls below walk's
-  (linear interpolation between the neighbouring common values).
+  (linear interpolation between the neighbouring common values), one per walk–run pair that agree
+  on the other swept axes (a ``--stride fixed,optimal`` sweep: one per stride).
 - ``sweep_envelope_<joint>``: per joint, the peak |torque| against the peak |speed| of every point
   (the demands a drive's torque–speed curve must cover) and the RMS torque against the swept variable.
 """
@@ -20,12 +21,13 @@ from .style import plt
 GAIT_COLOURS = {"walk": "#1f4e9c", "run": "#b2182b"}
 OTHER_COLOURS = ("#2a9d8f", "#e9c46a", "#8e44ad", "#555555", "#f4a261")
 EXCLUDED = ("gait.kind", "cost.name")   # drawn as series, not as the swept variable
+NOT_X = EXCLUDED + ("gait.stride",)     # names: never along x (a stride is a series of its own)
 
 
 def x_key(axes: list[str], rows: list[dict]) -> str:
     """The column drawn along x: the first numeric swept variable that takes several values in
     ``rows``, else the first numeric one (speed as speed_m_s)."""
-    keys = ["speed_m_s" if k == "speed" else k for k in axes if k not in EXCLUDED] or ["speed_m_s"]
+    keys = ["speed_m_s" if k == "speed" else k for k in axes if k not in NOT_X] or ["speed_m_s"]
     return next((k for k in keys if len({r.get(k) for r in rows}) > 1), keys[0])
 
 
@@ -77,7 +79,7 @@ def cost_figure(rows: list[dict], axes: list[str], cost: str, unit: str, leg_len
     xk = x_key(axes, rows)
     groups, others = _series(rows, axes, xk)
     power = unit == "W"
-    fig, axs = plt.subplots(2 if power else 1, 1, figsize=(7, 6.5 if power else 3.6), sharex=True, squeeze=False)
+    fig, axs = plt.subplots(2 if power else 1, 1, figsize=(8, 7 if power else 3.8), sharex=True, squeeze=False)
     axs = axs[:, 0]
     extra = iter(OTHER_COLOURS)
     colours = {}
@@ -90,23 +92,26 @@ def cost_figure(rows: list[dict], axes: list[str], cost: str, unit: str, leg_len
         for key, rs in groups.items():
             _draw(ax, rs, xk, yk, colours[key], _label(key, others))
         ax.set_ylabel(ylabel)
-    title = f"minimising {cost}"
+    title = [f"minimising {cost}"]
     walk = [k for k in groups if k[0] == "walk"]
-    run = [k for k in groups if k[0] == "run" and k[1:] in {w[1:] for w in walk}]
-    if power and walk and run and len(walk) == 1:
-        pts = {g: [(r[xk], r[f"cot.{cost}"]) for r in groups[k] if r["ok"]] for g, k in (("walk", walk[0]),
-                                                                                      ("run", run[0]))}
+    pairs = [(w, r) for w in walk for r in groups if r[0] == "run" and r[1:] == w[1:]]
+    styles = iter(((0, (4, 2)), (0, (1, 1.5)), (0, (6, 2, 1, 2)), "-."))
+    for w, r in pairs if power else ():
+        pts = {g: [(row[xk], row[f"cot.{cost}"]) for row in groups[k] if row["ok"]] for g, k in (("walk", w),
+                                                                                          ("run", r))}
         v = crossover(pts["walk"], pts["run"])
+        which = f" ({_label(('', *w[1:]), others).lstrip(', ')})" if len(pairs) > 1 else ""
         if v is not None:
+            dash = next(styles, ":")
             for ax in axs:
-                ax.axvline(v, color="#000000", linestyle=(0, (4, 2)), linewidth=1.0)
+                ax.axvline(v, color="#000000", linestyle=dash, linewidth=1.0)
             fr = ""
             if xk == "speed_m_s" and leg_length and gravity:
                 fr = f", Froude number v²/(g l) = {v * v / (gravity * leg_length):.2f}"
-            title += f"\nrun cheaper than walk above {v:.3g}{' m/s' if xk == 'speed_m_s' else ''}{fr}"
+            title.append(f"run cheaper than walk above {v:.3g}{' m/s' if xk == 'speed_m_s' else ''}{fr}{which}")
         else:
-            title += "\nwalk and run do not cross (verified points)"
-    axs[0].set_title(title)
+            title.append(f"walk and run do not cross (verified points){which}")
+    axs[0].set_title(title[0] + "".join("\n" + t for t in title[1:]), fontsize="medium")
     axs[0].legend(loc="best")
     axs[-1].set_xlabel(x_label(xk))
     fig.tight_layout()
