@@ -84,7 +84,7 @@ def run(repeats: int = 1, quick: bool = False) -> str:
     speeds = "0.5:1.0:0.1" if quick else "0.5:2.4:0.1"
     n = 6 if quick else 20
     load0 = load()
-    solves = one_solve(repeats)
+    solves = one_solve(max(repeats, 3))             # cheap: at least three for its median
     one_wall = statistics.median(r["wall"] for r in solves)
     one_cpu = statistics.median(r["cpu"] for r in solves)
     first = solves[0]

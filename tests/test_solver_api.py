@@ -82,6 +82,22 @@ def test_a_warm_start_over_its_budget_is_solved_again_from_scratch(solver, first
     assert warm.ok and "solved again" not in warm.message and warm.iterations < cold.iterations
 
 
+def test_a_primal_warm_start_has_the_budget_too_and_fallback_false_returns_it(solver, first, monkeypatch):
+    """A guess of primal values only (a copy of a Solution, a raw dict) is budgeted as a warm start
+    with multipliers: over it, solved from scratch; with ``fallback=False`` returned as it ended."""
+    import gaitopt.api as api
+    monkeypatch.setattr(api, "WARM_BUDGET", 2)
+    copy = dataclasses.replace(first)                  # not one of the Solver's: primal values only
+    retried = solver.solve(step_length=0.54, guess=copy)
+    assert retried.ok
+    assert "warm start from the guess (primal values) stopped after 2 iterations (over-budget)" in retried.message
+    left = solver.solve(step_length=0.54, guess=copy, fallback=False)
+    assert not left.success and left.status == "over-budget" and left.iterations == 2
+    assert "solved again" not in left.message
+    with pytest.raises(gaitopt.ConfigError, match="fallback"):
+        solver.solve(guess=copy, fallback="no")
+
+
 def test_the_budget_counts_iterations_and_their_pace():
     from gaitopt.solvers.ipopt import _IterationCallback
     cb = _IterationCallback(1, 1, None, np.zeros(1), np.zeros(1))

@@ -511,7 +511,7 @@ class Solver:
                 if fallback and not res.success and res.status not in ("interrupted", "time-limit"):
                     cold, starts = self._from_starts(problem, tr, p, settings, progress,
                                                      first_iteration=res.iterations + 1)  # after the warm ones
-                    whence = "the previous solution" if guess is None else "the guess"
+                    whence = "the previous solution" if lam_g is not None else "the guess (primal values)"
                     res = after(res, cold, f"the warm start from {whence} stopped after "
                                            f"{res.iterations} iterations ({res.status}); solved again from "
                                            "scratch: ")
