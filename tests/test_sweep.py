@@ -312,6 +312,9 @@ def test_the_crossover_is_where_run_falls_to_walk_between_common_speeds():
     assert crossover(walk, [(1.0, 2.0), (2.0, 2.5), (3.0, 2.0)]) == pytest.approx(2 + 0.5 / 1.5)
     assert crossover(walk, [(1.0, 2.0), (3.0, 4.0)]) is None          # run dearer everywhere
     assert crossover(walk, [(1.5, 0.1)]) is None                      # no speed in common
+    # a speed computed as S/T (an optimal stride's) is the same speed to a rounding error
+    off = [(x * (1 + 2e-16), y) for x, y in [(1.0, 2.0), (2.0, 2.5), (3.0, 2.0)]]
+    assert crossover(walk, off) == pytest.approx(2 + 0.5 / 1.5)
 
 
 def test_sweep_plot_draws_each_cost_and_each_joints_envelope(serial, tmp_path, capsys):

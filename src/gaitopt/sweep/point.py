@@ -183,7 +183,8 @@ def row_of(job: dict, sol, start: str, mass: float, gravity: float) -> dict:
 
     g = sol.config.gait           # the solved S and T (an optimal stride's; else the job's)
     s, t = g.step_length, g.step_period
-    v = s / t
+    v = job["step_length"] / job["step_period"]     # the point's speed, as every gait of it has it (S/T
+    #                                                 of an optimal stride is v to a rounding error)
     mgv = mass * gravity * v
     row: dict = {"point": job["id"]}
     for key, value in job["inputs"].items():

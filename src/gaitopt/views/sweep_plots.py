@@ -39,7 +39,9 @@ def x_label(key: str) -> str:
 def crossover(walk: list[tuple[float, float]], run: list[tuple[float, float]]) -> float | None:
     """The smallest x at which run's value falls to walk's, from their (x, value) points at the
     x both have (linear between neighbours); None where they do not cross."""
-    w, r = dict(walk), dict(run)
+    def key(x):                  # the same swept value computed two ways (S/T) is the same x
+        return round(float(x), 9)
+    w, r = {key(x): y for x, y in walk}, {key(x): y for x, y in run}
     xs = sorted(set(w) & set(r))
     d = [r[x] - w[x] for x in xs]
     for i in range(1, len(xs)):
