@@ -46,6 +46,12 @@ def run(repeats: int = 1, quick: bool = False) -> str:
                         ROOT / "docs" / "figures" / "sweep_walk_run_cot.png")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    return report(pts, f"`--speed {speeds} --gait walk,run --stride optimal --workers 2`: {wall:.0f} s wall, "
+                       f"{cpu:.0f} s CPU (load average {load0} before, {load()} after).", figure=not quick)
+
+
+def report(pts: list[dict], head: str, figure: bool = True) -> str:
+    """The section's table, crossover and figure link from the sweep's rows ``pts``."""
     sys.path.insert(0, str(ROOT / "src"))
     from gaitopt.views.sweep_plots import crossover
 
@@ -64,15 +70,14 @@ def run(repeats: int = 1, quick: bool = False) -> str:
                        f"{r['step_period_s']:.3g}{' (bound)' if r.get('step_period_at_bound') else ''}"])
         cells.append(f"{s * s / (9.81 * 0.6):.2f}")
         rows.append(cells)
-    lines = [f"`--speed {speeds} --gait walk,run --stride optimal --workers 2`: {wall:.0f} s wall, {cpu:.0f} s CPU "
-             f"(load average {load0} before, {load()} after). Electrical cost of transport P/(m g v) and the "
+    lines = [f"{head} Electrical cost of transport P/(m g v) and the "
              "solved step period (* not converged or not verified: left out of the crossover; (bound): T at "
              "gait.step_period_min or max):", ""]
     lines += table(["v [m/s]", "walk CoT", "walk T [s]", "run CoT", "run T [s]", "Froude v²/(g l)"], rows)
     lines += ["", (f"Running is cheaper than walking above **{v:.3g} m/s** (Froude number {v * v / (9.81 * 0.6):.2f}); "
                    if v is not None else "Walk and run do not cross among the verified points; ")
               + f"humans switch at a Froude number of about 0.5, {froude_v:.2f} m/s for this leg."]
-    if not quick:
+    if figure:
         lines += ["", "![walk and run at their optimal strides: cost of transport and mean power]"
                       "(figures/sweep_walk_run_cot.png)"]
     return "\n".join(lines)
