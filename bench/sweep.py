@@ -33,8 +33,9 @@ depend on what else the machine runs; wall time is beside it with the machine's 
 "1 worker" without `--workers` is the sweep in its own process; "2 workers" is `--workers 2` (a
 local cluster of two processes). Without continuation every point is solved cold
 (`--no-continuation`). The one solve and the 1-worker sweep with continuation (the target: at most
-20 × one solve) are medians of the timed runs; the other rows are one run each. A speed sweep with continuation is one chain: its points run one after another, and a second
-worker adds its own start, NLP build and Dask's traffic (CPU time) without shortening the chain.
+20 × one solve) are medians of the timed runs; the other rows are one run each. A speed sweep
+with continuation is one chain: its points run one after another, and a second worker adds its
+own start, NLP build and Dask's traffic (CPU time) without shortening the chain.
 """.strip()
 QUICK = "6-point speed sweeps"
 GAITOPT = [sys.executable, "-c", "import sys; from gaitopt.cli import main; sys.exit(main())"]
