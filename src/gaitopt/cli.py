@@ -69,8 +69,14 @@ def print_summary(sol, out=None) -> None:
         f"{p['name']} ({', '.join(p['contacts']) or 'no contact'}, {p['duration_s']:.4g} s)" for p in sol.phases)
       + f" -> touchdown of {sol.landing_foot}\n")
     note = _bound_note(sol.alpha, cfg.gait) if len(sol.phases) > 1 else " (fixed by the gait)"
-    w(f"gait: S = {cfg.gait.step_length} m, T = {cfg.gait.step_period} s ({cfg.gait.speed:.3g} m/s), "
+    w(f"gait: S = {cfg.gait.step_length:.4g} m, T = {cfg.gait.step_period:.4g} s ({cfg.gait.speed:.3g} m/s), "
       f"support ratio alpha = {sol.alpha:.4f}{note}\n")
+    if sol.stride:
+        st = sol.stride
+        where = (f"at its bound gait.{st['at_bound']}" if st["at_bound"] else
+                 f"within gait.step_period_min/max = {st['step_period_min_s']:g}-{st['step_period_max_s']:g} s")
+        w(f"stride: optimal (S and T solved at v = {st['speed_m_s']:.4g} m/s, started at T = "
+          f"{st['start_step_period_s']:.4g} s; {where})\n")
     w(f"cost minimised: {sol.cost_name} (objective {sol.objective:.6g}, incl. regularisation "
       f"{cfg.cost.regularization:g} W/(N m)^2)\n")
     if sol.starts and (len(sol.starts) > 1 or sol.starts[0]["start"] != "guess"):
@@ -300,8 +306,10 @@ def cmd_compare_gaits(args) -> int:
             for kind in ("walk", "run"):
                 check_out_dir(Path(args.out) / f"{kind}-{c}")
     g = cfg.gait
-    print(f"walk vs run at S = {g.step_length} m, T = {g.step_period} s ({g.speed:.3g} m/s); only results that "
-          "converged and verified are compared")
+    where = (f"{g.speed:.3g} m/s, each at its optimal stride (gait.stride; T within {g.step_period_min:g}-"
+             f"{g.step_period_max:g} s)" if g.stride == "optimal" else
+             f"S = {g.step_length:g} m, T = {g.step_period:g} s ({g.speed:.3g} m/s)")
+    print(f"walk vs run at {where}; only results that converged and verified are compared")
     print(f"{'cost minimised':18s}{'walk':>14s}{'run':>14s}  cheaper")
     ok = True
     for c in costs:
@@ -323,8 +331,10 @@ def cmd_compare_gaits(args) -> int:
         else:
             best = min(sols, key=lambda k: sols[k].costs[c])
             verdict = f"{best} ({UNITS[c]})"
+        strides = ("" if g.stride != "optimal" else "  (T: " + ", ".join(
+            f"{k} {s.config.gait.step_period:.3g} s" for k, s in sols.items()) + ")")
         print(f"{c:18s}{sols['walk'].costs[c]:12.4g}{mark['walk']:2s}{sols['run'].costs[c]:12.4g}{mark['run']:2s}  "
-              f"{verdict}", flush=True)
+              f"{verdict}{strides}", flush=True)
     if not ok:
         print("* not converged or not verified: not a verified optimum, and not compared")
     return 0 if ok else 1
