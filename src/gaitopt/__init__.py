@@ -12,6 +12,7 @@ from .config import Config, load as load_config, from_dict, preset
 from .errors import ConfigError, GaitoptError
 from .results.io import write_outputs
 from .results.solution import Solution
+from .stop import Interrupted, Terminated
 
 __all__ = ["solve", "Solver", "Config", "load_config", "from_dict", "preset", "ConfigError", "GaitoptError",
-           "Solution", "write_outputs", "__version__"]
+           "Solution", "write_outputs", "Interrupted", "Terminated", "__version__"]

@@ -530,8 +530,12 @@ def solve(config: Config | dict | str | Path | None = None, *, progress: Progres
     Config, a dict as in the TOML file, a path to a TOML file, or None for
     the defaults).
 
-    Ctrl-C / SIGTERM during the solve stop it cleanly: the Solution comes back
-    with status ``interrupted`` (``time-limit`` after ``solver.max_time``)."""
+    Ctrl-C / SIGTERM during IPOPT's iterations stop it cleanly: the Solution comes back
+    with status ``interrupted`` (``time-limit`` after ``solver.max_time``), and the next solve of
+    the process raises the signal's exception.  At any other stage (model build, transcription,
+    NLP set-up, results, verification) the signal raises at once: :class:`gaitopt.Interrupted`
+    (a KeyboardInterrupt) for SIGINT, :class:`gaitopt.Terminated` (a SystemExit, code 143) for
+    SIGTERM (stop.py)."""
     apiargs.progress(progress)
     base_dir = Path(config).parent if isinstance(config, (str, os.PathLike)) else None
     cfg = _config_of(config)

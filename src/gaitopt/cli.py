@@ -138,6 +138,9 @@ def _exit_code(sol) -> int:
     return 0 if sol.ok else 1
 
 
+_WRITTEN: list = []          # the result folder this command wrote (for the message of a later stop)
+
+
 def cmd_solve(args) -> int:
     from pathlib import Path
 
@@ -165,9 +168,12 @@ def cmd_solve(args) -> int:
             sol = solve(cfg, progress=cb)
     else:
         sol = solve(cfg)
+    from .timing import stage
     t_write = time.perf_counter()
-    paths = write_outputs(sol, out, keep_failed=args.keep_failed)
+    with stage("writing"):
+        paths = write_outputs(sol, out, keep_failed=args.keep_failed)
     t_write = time.perf_counter() - t_write
+    _WRITTEN.append(paths["solution"].parent)
     where = paths["solution"].parent
     if not args.quiet:
         print_summary(sol)
@@ -415,7 +421,13 @@ def main(argv: list[str] | None = None) -> int:
     shown = _warnings.showwarning
     _warnings.showwarning = one_line_warning       # e.g. solver.jit without a compiler: one line
     try:
-        return int(args.func(args) or 0)
+        with stop.Stopper():        # a signal raises at once outside IPOPT's iterations (stop.py)
+            return int(args.func(args) or 0)
+    except stop.STOPS as exc:     # stopped by a signal at a stage where nothing half-made is kept
+        done = f"; {_WRITTEN[-1]} was written before it" if _WRITTEN else "; no result of this run was written"
+        how = "SIGTERM" if isinstance(exc, stop.Terminated) else "SIGINT (Ctrl-C)"
+        print(f"gaitopt: interrupted by {how}{stop.where(exc.stage)}{done}", file=sys.stderr)
+        return 128 + exc.signal_number
     except ConfigError as exc:
         print(f"gaitopt: error: {exc}", file=sys.stderr)
         return 2

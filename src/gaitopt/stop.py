@@ -1,27 +1,30 @@
 """Stopping a solve on request: Ctrl-C (SIGINT), SIGTERM, or a wall-clock limit.
 
-IPOPT runs in C++, where Python's default SIGINT handler (KeyboardInterrupt)
-cannot reach it: casadi swallows the exception and IPOPT carries on.  While a
-``Stopper`` is active, the first SIGINT or SIGTERM only records the request;
-the solver's iteration callback (and the adjoint method's loops) ask
-``reason()`` at every iteration and end the solve cleanly with status
-``interrupted`` (or ``time-limit`` when the deadline passed).  A second signal
-restores the default behaviour: Ctrl-C twice always gets you out.
+While a ``Stopper`` is active (a solve; the ``gaitopt`` command as a whole), the first SIGINT or
+SIGTERM is acted on according to the stage in progress (``timing.stage``):
 
-A second signal means "leave now": it raises KeyboardInterrupt (SystemExit(143)
-for SIGTERM) wherever Python runs (verification, say), and since casadi
-swallows exceptions raised inside IPOPT's callback, ``NlpSolver.solve`` raises it
-again once IPOPT has returned (``hard``).
-``last_signal()`` tells the CLI which signal it was (exit code 128 + n).
+- in IPOPT's iterations (stage ``solver``; the adjoint method's loops too), which run in C++ where
+  Python's KeyboardInterrupt cannot reach, the signal is recorded: the solver's iteration callback
+  asks ``reason()`` at every iteration and the solve ends cleanly with status ``interrupted``
+  (``time-limit`` when the deadline passed); the iterate it has is the result, and it says so;
+- at every other stage (model build, transcription, NLP set-up, results, verification, writing,
+  and between stages), nothing half-made can be returned: the handler raises the signal's
+  exception at once, at Python's next instruction (between two links of the model build, two
+  casadi calls of the transcription): :class:`Interrupted` for SIGINT (a ``KeyboardInterrupt``),
+  :class:`Terminated` for SIGTERM (a ``SystemExit`` with code 143).  Its ``stage`` says where.
 
-A stop request outlives the solve it stopped: that solve returns what it has
-(status ``interrupted``), and the *next* solve of the process raises the
-signal's exception before it starts (KeyboardInterrupt, SystemExit(143) for
-SIGTERM), so a script looping over solves ends at the signal instead of
-taking it as one solve's business and carrying on.  A caller that has handled
-the interruption itself (the CLI: it writes the files and exits) calls
-``acknowledge()``.  A stop that no later solve honoured and nobody acknowledged
-ends the process by the same signal when the interpreter exits (after the other
+A second signal means "leave now": it raises the same exception wherever Python runs, and since
+casadi swallows exceptions raised inside IPOPT's callback, ``NlpSolver.solve`` raises it again
+once IPOPT has returned (``hard``).  ``last_signal()`` tells the CLI which signal it was (exit
+code 128 + n).  A signal is acted on when control is back in Python: a single casadi or
+Pinocchio call is not cut short (each takes well under a second on the models gaitopt accepts).
+
+A stop request outlives the solve it stopped: that solve returns what it has (status
+``interrupted``), and the *next* solve of the process raises the signal's exception before it
+starts, so a script looping over solves ends at the signal instead of taking it as one solve's
+business and carrying on.  A caller that has handled the interruption itself (the CLI: it writes
+the files and exits) calls ``acknowledge()``.  A stop that no later solve honoured and nobody
+acknowledged ends the process by the same signal when the interpreter exits (after the other
 exit handlers): a script whose last solve was interrupted exits 130 or 143, not 0.
 """
 from __future__ import annotations
@@ -33,9 +36,51 @@ import sys
 import threading
 import time
 
+from . import timing
+
 _active: "Stopper | None" = None
 _last_signal: int | None = None
 _pending: int | None = None      # a signal that stopped a solve, not yet acknowledged
+
+
+# the stages whose loops poll ``reason()``: a first signal there is recorded, not raised
+POLLED = frozenset({"solver"})
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT (Ctrl-C) stopped gaitopt at ``stage`` (a stage of ``timing``, or None between them)."""
+
+    signal_number = signal.SIGINT
+
+    def __init__(self, stage: str | None = None):
+        super().__init__(f"interrupted by SIGINT{where(stage)}")
+        self.stage = stage
+
+
+class Terminated(SystemExit):
+    """SIGTERM stopped gaitopt at ``stage``; as a SystemExit, an uncaught one exits with status 143."""
+
+    signal_number = signal.SIGTERM
+
+    def __init__(self, stage: str | None = None):
+        super().__init__(128 + signal.SIGTERM)
+        self.stage = stage
+
+
+STOPS = (Interrupted, Terminated)
+
+
+def where(stage: str | None) -> str:
+    """The words " during the STAGE" (a readable name), or "" when no stage is known."""
+    return f" during the {STAGE_NAMES.get(stage, stage)}" if stage else ""
+
+
+STAGE_NAMES = {"model": "model build", "nlp setup": "NLP set-up", "results": "results (samples, costs)"}
+
+
+def exception(sig: int, stage: str | None = None) -> BaseException:
+    """The exception that signal ``sig`` raises (Terminated for SIGTERM, Interrupted otherwise)."""
+    return Terminated(stage) if sig == signal.SIGTERM else Interrupted(stage)
 
 
 class Stopper:
@@ -62,7 +107,11 @@ class Stopper:
         global _last_signal, _pending
         if self.signal_number is None:
             self.signal_number = _last_signal = _pending = signum
-            return
+            where = timing.current_stage()
+            if where in POLLED:
+                return                    # the solver's loop ends the solve at its next iteration
+            _pending = None               # honoured now
+            raise exception(signum, where)
         self.hard = True
         self.leave()
 
@@ -71,9 +120,7 @@ class Stopper:
         global _pending
         _pending = None           # honoured now
         self._restore()
-        if self.signal_number == signal.SIGTERM:
-            raise SystemExit(128 + signal.SIGTERM)
-        raise KeyboardInterrupt
+        raise exception(self.signal_number or signal.SIGINT, timing.current_stage())
 
     def _restore(self) -> None:
         for sig, old in self._old.items():
@@ -85,9 +132,7 @@ class Stopper:
         if _pending is not None and _active is None:
             # an earlier solve was stopped by a signal that nobody acknowledged: honour it now
             sig, _pending = _pending, None
-            if sig == signal.SIGTERM:
-                raise SystemExit(128 + signal.SIGTERM)
-            raise KeyboardInterrupt
+            raise exception(sig, "start of the next solve")
         _last_signal = None
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
@@ -130,9 +175,12 @@ def last_signal() -> int | None:
 @atexit.register
 def _exit_by_the_pending_signal() -> None:
     """At interpreter exit: a solve was stopped by a signal that nobody honoured or acknowledged
-    (the script took the interrupted Solution and ended): end by that signal, so that the exit
-    status says so (128 + n in a shell)."""
+    (the script took the interrupted Solution and ended), or an :class:`Interrupted` ended the
+    script uncaught (Python ends by SIGINT only for a KeyboardInterrupt itself, and exits 1 for a
+    subclass): end by that signal, so that the exit status says so (128 + n in a shell)."""
     sig = _pending
+    if sig is None and isinstance(getattr(sys, "last_value", None), Interrupted):
+        sig = signal.SIGINT
     if sig is None:
         return
     for stream in (sys.stdout, sys.stderr):
