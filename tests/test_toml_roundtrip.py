@@ -4,7 +4,8 @@ Generated Configs vary every field of every config dataclass (the generator refu
 when a dataclass has a field it does not draw), within what config.validate accepts: floats
 up to the accepted limits and as small as 5e-324, ints, bools, strings with newlines, quotes,
 backslashes, tabs, control characters and non-ASCII, and tables such as robot.actuators whose
-names hold spaces, dots and quotes.  Unset (None) keys become comments under their own table's
+names hold dots, dashes and slashes (a name has config.NAME_RULE: any other is refused at input,
+test_hostile_names_are_refused_naming_the_field).  Unset (None) keys become comments under their own table's
 header and stay unset.
 
 The loader lays the file over its preset, and a table of tables ([robot.drives.NAME]) merges with
@@ -37,7 +38,8 @@ from gaitopt.costs import COST_NAMES
 TRICKY = list('\n\r\t"\'\\. []={}#,:éß€😀') + ["\x00", "\x08", "\x0c", "\x1f", "\x7f", "\x85", "\u2028",
                                                  "\u2029", "\ufeff"]
 TEXT = st.text(st.one_of(st.sampled_from(TRICKY), st.characters(codec="utf-8")), max_size=10)
-NAMES = st.one_of(TEXT, st.sampled_from(["hip v2.1", "a.b", 'say "hi"', "", "knee", "'"]))
+NAMES = st.one_of(st.from_regex(C.NAME_PATTERN, fullmatch=True).filter(lambda n: len(n) <= C.MAX_NAME),
+                  st.sampled_from(["hip.v2.1", "a.b", "ns/knee", "-", "knee", "."]))
 ANY_FLOAT = st.floats(allow_nan=False, allow_infinity=False)
 
 
@@ -148,7 +150,7 @@ def configs(draw):
         hip=draw(actuators(drive_names=names, base=base.hip)),
         knee=draw(actuators(knee_lower_min, drive_names=names, base=base.knee)),
         hip_width=draw(_floats(0.0, C.LIMITS["hip_width"][1])), gravity=draw(_limited("gravity")),
-        urdf=urdf, feet=draw(_optional(st.lists(TEXT, min_size=2, max_size=2, unique=True))),
+        urdf=urdf, feet=draw(_optional(st.lists(NAMES, min_size=2, max_size=2, unique=True))),
         lock=draw(st.dictionaries(NAMES, _floats(-C.JOINT_RANGE, C.JOINT_RANGE), max_size=3)),
         joint_types=draw(st.dictionaries(NAMES, NAMES, max_size=3)),
         actuators=draw(st.dictionaries(NAMES, actuators(drive_names=names, limits=False), max_size=3)),
@@ -328,11 +330,14 @@ def test_a_drive_table_merges_with_the_presets_entries(tmp_path):
 
 def test_the_strings_and_names_that_broke_the_hand_written_toml(tmp_path, capsys):
     act = C.Actuator(lower=-1.0, upper=1.0, torque_limit=10.0, speed_limit=5.0)
-    cfg = C.Config(robot=C.Robot(urdf='two\nlines "quoted" \\ back\ttab é', feet=['left "foot"', "right\nfoot"],
-                                 lock={"joint a": 0.1}, joint_types={"left.hip": "hip v2.1"},
-                                 actuators={"hip v2.1": act, 'say "hi"': act, "": act}))
+    # names with quotes, spaces or newlines are refused at input (test_hostile_names_are_refused_naming_the_field);
+    # the names accepted still need quoting as TOML keys (dots, slashes), and strings such as the
+    # URDF's path may hold anything
+    cfg = C.Config(robot=C.Robot(urdf='two\nlines "quoted" \\ back\ttab é', feet=["left.foot", "right/foot"],
+                                 lock={"ns/joint.a": 0.1}, joint_types={"left.hip": "hip.v2.1"},
+                                 actuators={"hip.v2.1": act, "ns/hi": act, "-": act}))
     text = _check(cfg, tmp_path)
-    assert '[robot.actuators."hip v2.1"]' in text and '[robot.actuators."say \\"hi\\""]' in text
+    assert '[robot.actuators."hip.v2.1"]' in text and '[robot.actuators."ns/hi"]' in text
     assert 'urdf = "two\\nlines \\"quoted\\" \\\\ back\ttab é"' in text
     # `gaitopt config` reads it back and describes the robot of its URDF, which names no file: one
     # line naming the file, the newline in its name escaped
@@ -349,3 +354,29 @@ def test_the_layout_a_user_reads():
     assert "\n[robot.torso]\nlength = 0.6\nmass = 20.0\n# com = (unset: derived default)\n" in text
     assert '# starts = ["guess", "torque-squared"]  (unset: derived from the other settings)' in lines
     assert "\n\n\n" not in text and text.endswith("\n") and not text.endswith("\n\n")
+
+
+HOSTILE_NAMES = st.text(st.one_of(st.sampled_from(TRICKY + ["<", ">", "&", " ", "/"]), st.characters(codec="utf-8")),
+                        max_size=12).filter(lambda n: not C.NAME_PATTERN.fullmatch(n))
+NAMED = {"robot.drives": lambda n: {"robot": {"drives": {n: {}}}},
+         "robot.actuators": lambda n: {"robot": {"actuators": {n: {}}}},
+         "robot.hip.drive": lambda n: {"robot": {"hip": {"drive": n}}},
+         "robot.joint_types.knee": lambda n: {"robot": {"joint_types": {"knee": n}}},
+         "robot.lock": lambda n: {"robot": {"lock": {n: 0.0}}},
+         "robot.mirror.a": lambda n: {"robot": {"mirror": {"a": n}}},
+         "robot.feet[1]": lambda n: {"robot": {"feet": ["left_foot", n]}},
+         "design.spring_types[0]": lambda n: {"design": {"spring_types": [n]}}}
+
+
+@settings(max_examples=80, deadline=None)
+@given(name=st.one_of(HOSTILE_NAMES, st.just("n" * 101), st.just("a" * 100_000)), field=st.sampled_from(list(NAMED)))
+def test_hostile_names_are_refused_naming_the_field(name, field):
+    """A name with a control character, a newline, a quote, an angle bracket, a space or non-ASCII,
+    or over 100 characters, is refused where the config is read, naming the field, in one short
+    line: it never reaches the MJCF, the HTML, a CSV header or a TOML file."""
+    from gaitopt.errors import one_line
+    with pytest.raises(C.ConfigError) as info:
+        C.validate(C.from_dict(NAMED[field](name)))
+    assert info.value.field == field, info.value
+    line = one_line(info.value)
+    assert len(line) < 400 and "a name has" in line

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import re
 import tomllib
 import typing
 from dataclasses import dataclass, field, fields, is_dataclass, replace
@@ -821,6 +822,43 @@ def validate_actuator(a: Actuator, where: str, drives: dict | None = None) -> No
                           f"within +-{JOINT_RANGE:.4f} rad (one turn)")
 
 
+# The names a config gives (drives, actuator types, joints, links) and a URDF's link and joint
+# names: written into the MJCF, the report's HTML, CSV headers, TOML and file names, so bounded to
+# characters that need no escaping anywhere (problem/urdf_model.py checks the URDF's by the same rule)
+MAX_NAME = 100
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_.\-/]+")
+NAME_RULE = f"at most {MAX_NAME} characters of A-Z a-z 0-9 _ . - /"
+
+
+def check_name(where: str, name: Any) -> None:
+    """ConfigError naming ``where`` unless ``name`` follows :data:`NAME_RULE`."""
+    if not (isinstance(name, str) and len(name) <= MAX_NAME and NAME_PATTERN.fullmatch(name)):
+        raise ConfigError(where, f"name {show(name)}: a name has {NAME_RULE}")
+
+
+def _check_names(r: "Robot", d: "Design") -> None:
+    """Every name the config gives follows :data:`NAME_RULE` (refused here, before it is written)."""
+    for name in r.drives:
+        check_name("robot.drives", name)
+    for name in r.actuators:
+        check_name("robot.actuators", name)
+    for name, a in [("hip", r.hip), ("knee", r.knee), *r.actuators.items()]:
+        if a.drive is not None:
+            check_name(f"robot.{'actuators.' if name in r.actuators else ''}{name}.drive", a.drive)
+    for joint, kind in r.joint_types.items():
+        check_name("robot.joint_types", joint)
+        check_name(f"robot.joint_types.{joint}", kind)
+    for joint in r.lock:
+        check_name("robot.lock", joint)
+    for a, b in r.mirror.items():
+        check_name("robot.mirror", a)
+        check_name(f"robot.mirror.{a}", b)
+    for i, foot in enumerate(r.feet or ()):
+        check_name(f"robot.feet[{i}]", foot)
+    for i, t in enumerate(d.spring_types):
+        check_name(f"design.spring_types[{i}]", t)
+
+
 def _check_urdf_keys(r: "Robot") -> None:
     """robot.feet: two different links; robot.lock: finite angles within one turn.  (Names are
     checked against the URDF's own, which problem/urdf_model.py bounds, when it is read.)"""
@@ -841,6 +879,7 @@ def validate(cfg: Config) -> None:
         raise ConfigError("config", f"expected a gaitopt Config, got {show(cfg)}")
     _check_types(cfg, "")
     r = cfg.robot
+    _check_names(r, cfg.design)
     for name in ("torso", "thigh", "shin"):
         link: Link = getattr(r, name)
         _bounded(f"robot.{name}.length", link.length)

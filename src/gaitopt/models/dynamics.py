@@ -44,11 +44,20 @@ _PLANE = (0, 2, 4)  # indices of vx, vz, ωy in ADAM's 6-D base twist
 
 
 def function_name(prefix: str, frame: str) -> str:
-    """A casadi Function name for ``frame`` (casadi takes letters, digits and _ only; a URDF name
-    may also hold ``. - /``: those become _, with a short hash of the name, so two stay apart)."""
-    if re.fullmatch(r"[A-Za-z0-9_]+", frame):
-        return f"{prefix}_{frame}"
-    return f"{prefix}_{re.sub(r'[^A-Za-z0-9_]', '_', frame)}_{hashlib.sha1(frame.encode()).hexdigest()[:8]}"
+    """A casadi Function name for ``frame`` (:func:`valid_function_name` of ``prefix_frame``)."""
+    return valid_function_name(f"{prefix}_{frame}")
+
+
+def valid_function_name(name: str) -> str:
+    """``name`` as casadi takes a Function's name (a letter first, then letters, digits and single
+    underscores): a name with ``. - /`` (a URDF's names may hold them) or ``__`` gets them replaced
+    by single underscores and a short hash of the name appended, so that two names stay apart."""
+    if cs.Function.check_name(name):
+        return name
+    clean = re.sub(r"_+", "_", re.sub(r"[^A-Za-z0-9]", "_", name)).strip("_")
+    if not clean[:1].isalpha():
+        clean = "f_" + clean
+    return f"{clean}_{hashlib.sha1(name.encode()).hexdigest()[:8]}"
 
 
 def base_transform(q):

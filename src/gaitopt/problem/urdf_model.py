@@ -29,15 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import LIMITS
+from ..config import LIMITS, MAX_NAME, NAME_PATTERN, NAME_RULE
 from ..errors import ConfigError, show
 
 MAX_BYTES = 20_000_000
 MAX_LINKS = 500
 MAX_JOINTS = 500
-MAX_NAME = 100
-NAME_PATTERN = re.compile(r"[A-Za-z0-9_.\-/]+")
-NAME_RULE = f"at most {MAX_NAME} characters of A-Z a-z 0-9 _ . - /"
 
 REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned"}

@@ -29,6 +29,7 @@ from typing import Callable
 import casadi as cs
 import numpy as np
 
+from ..models.dynamics import valid_function_name
 from . import derivcache
 from .layout import Constraints, Layout, Parameters
 
@@ -36,6 +37,8 @@ from .layout import Constraints, Layout, Parameters
 # repeated nodes merged), about 10 % fewer instructions (the stance dynamics' Hessian 10 718 ->
 # 9 834 per point, its Jacobian 5 046 -> 4 277)
 CSE = {"cse": True}
+
+
 
 
 @dataclass
@@ -111,7 +114,7 @@ class Structured:
         objective = cs.SX(0) if objective is None else cs.SX(objective)
         outs = [cs.vec(cs.SX(r[1])) for r in rows]
         allrows = cs.vertcat(*outs) if outs else cs.SX(0, 1)
-        fn = cs.Function(name, [z, p, c], outs + [objective], CSE)
+        fn = cs.Function(valid_function_name(name), [z, p, c], outs + [objective], CSE)
         jac, grad, hess, (jr, jc), (hr, hc), keep, key = _derivatives(fn, z, p, c, allrows, objective, index, m)
         # the MX graph: gather, map, register the rows
         z_mx = cs.reshape(self.x[index.ravel(order="F").tolist()], index.shape[0], m)

@@ -255,7 +255,8 @@ def write_torque_speed(run: Run, out_dir: str | Path, formats=("png", "svg"), dp
 
     paths = []
     for j, jd in joint_drives(run).items():
-        paths += style.save(torque_speed_figure(run, jd), Path(out_dir) / f"torque_speed_{j}", formats, dpi)
+        stem = Path(out_dir) / f"torque_speed_{style.file_stem(j)}"
+        paths += style.save(torque_speed_figure(run, jd), stem, formats, dpi)
     return paths
 
 

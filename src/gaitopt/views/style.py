@@ -46,6 +46,12 @@ RC = {
 }
 
 
+def file_stem(name: str) -> str:
+    """A joint's or type's name as part of a file name: a "/" (a namespace in a URDF's names)
+    becomes "_", so that the figure lands in the folder asked for, not in a subfolder."""
+    return name.replace("/", "_")
+
+
 def side(joint: str) -> str:
     """'left', 'right' or 'other' from the joint (or link) name (the side
     patterns of problem/robot.py: left_/right_, L_/R_, FL_/FR_, _l/_r)."""
@@ -103,7 +109,7 @@ def save(fig, stem, formats=("png", "svg"), dpi: int = 150) -> list:
     paths = []
     with plt.rc_context(RC):
         for i, fmt in enumerate(formats):
-            p = stem.with_suffix("." + fmt)
+            p = stem.with_name(f"{stem.name}.{fmt}")     # not with_suffix: a name may hold dots
             with atomic_file(p) as tmp:
                 fig.savefig(tmp, dpi=dpi, format=fmt, metadata={"Software": "gaitopt"} if fmt == "png" else None)
             paths.append(p)

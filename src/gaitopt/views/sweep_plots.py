@@ -171,5 +171,5 @@ def write_sweep_plots(rows: list[dict], axes: list[str], out_dir, formats=("png"
         fig = cost_figure(rs, axes, cost, UNITS[cost], leg_length, gravity)
         paths += style.save(fig, out / f"sweep_cost_{cost}", formats, dpi)
     for j in joints_of(rows):
-        paths += style.save(envelope_figure(rows, axes, j), out / f"sweep_envelope_{j}", formats, dpi)
+        paths += style.save(envelope_figure(rows, axes, j), out / f"sweep_envelope_{style.file_stem(j)}", formats, dpi)
     return paths
