@@ -47,7 +47,7 @@ from pathlib import Path
 import casadi as cs
 import numpy as np
 
-from .. import diskcache
+from .. import children, diskcache
 from ..transcription.jit import c_library
 
 SOURCE = Path(__file__).with_name("kkt_split.c")
@@ -144,9 +144,8 @@ def _shim(mumps: Path) -> Path | None:
         tmp = diskcache.workdir(where)
         src, out = tmp / "shim.c", tmp / lib.name
         src.write_text("int gaitopt_mumps_blas_shim;\n")
-        job = subprocess.run([gcc, "-shared", "-fPIC", str(src), "-o", str(out), "-Wl,--no-as-needed",
-                              str(blas), str(mumps), f"-Wl,-rpath,{blas.parent}:{mumps.parent}"],
-                             capture_output=True, text=True, timeout=60)
+        job = children.run([gcc, "-shared", "-fPIC", str(src), "-o", str(out), "-Wl,--no-as-needed",
+                            str(blas), str(mumps), f"-Wl,-rpath,{blas.parent}:{mumps.parent}"], timeout=60)
         if job.returncode != 0:
             return None
         diskcache.place(out, lib)

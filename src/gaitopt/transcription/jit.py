@@ -28,7 +28,9 @@ A first solve of a new robot or constraint set pays the compile; every later one
 cached libraries.
 
 Every compiler gaitopt starts is a child of this process that is waited for before its library
-is used (or killed when the compile is abandoned): nothing is left running when gaitopt returns.
+is used (or killed, with what it started, when the compile is abandoned): nothing is left running
+when gaitopt returns, and on Linux not when it is killed outright either (children.py).  There is
+no background build: the optimised one below runs only in the foreground, on request.
 The optimised build, gcc at ``-O1`` (OPT_FLAGS) of the code that tcc compiles, is made only on
 request, by ``gaitopt cache build`` (cache_command.py, :func:`build_optimised`); from then on
 every build of the same functions loads it from the cache instead of tcc's: the same numbers, the
@@ -51,7 +53,7 @@ from typing import Callable
 
 import casadi as cs
 
-from .. import diskcache
+from .. import children, diskcache
 
 CFLAGS = ("-O0", "-fPIC", "-shared")
 # The optimised build of what tcc compiles, made by `gaitopt cache build` (:func:`build_optimised`)
@@ -117,8 +119,8 @@ def c_library(source: Path, kind: str, stem: str, key: bytes, flags=(), libs=())
             try:
                 tmp = diskcache.workdir(where)
                 out = tmp / lib.name
-                job = subprocess.run([cc, "-shared", "-fPIC", "-O2", *flags, str(source), "-o", str(out), *libs],
-                                     capture_output=True, text=True, timeout=60)
+                job = children.run([cc, "-shared", "-fPIC", "-O2", *flags, str(source), "-o", str(out), *libs],
+                                   timeout=60)
                 if job.returncode != 0:
                     errors.append(f"{Path(cc).name}: {job.stderr.strip()[:200]}")
                     continue
@@ -264,9 +266,9 @@ class Compile:
                     src = Path(tmp) / f"{self.tag}_{k}.c"
                     src.write_bytes(self._sources[k])
                     out = Path(tmp) / self._libs[k].name
-                    self._jobs.append((k, out, subprocess.Popen([cc, *flags, str(src), "-o", str(out), "-lm"],
-                                                                stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                                                text=True)))
+                    self._jobs.append((k, out, children.popen([cc, *flags, str(src), "-o", str(out), "-lm"],
+                                                              stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                                              text=True)))
         except OSError as exc:                      # failed to start: no compiler left behind
             self._problem = str(exc)
             self._finish()
@@ -393,18 +395,16 @@ def build_optimised(compiles: list[Compile], done: Callable[[Path, str], None] |
             src, err = Path(tmp) / f"{i}.c", Path(tmp) / f"{i}.err"
             src.write_bytes(job._sources[k])
             with open(err, "wb") as stderr:
-                proc = subprocess.Popen([job._optimiser, *OPT_FLAGS, str(src), "-o", str(Path(tmp) / lib.name),
-                                         "-lm"], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                        stderr=stderr)
+                proc = children.popen([job._optimiser, *OPT_FLAGS, str(src), "-o", str(Path(tmp) / lib.name),
+                                       "-lm"], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                      stderr=stderr)
             running.append((lib, proc, err, time.perf_counter()))
         while running:
             finish(*running[0])
             running.pop(0)
     finally:                                    # interrupted or failed: no compiler left behind
         for _, proc, _, _ in running:
-            if proc.poll() is None:
-                proc.kill()
-            proc.wait()
+            children.kill(proc)
         shutil.rmtree(tmp, ignore_errors=True)
     diskcache.prune(cache_dir(), "*.so")
     return errors
@@ -413,8 +413,6 @@ def build_optimised(compiles: list[Compile], done: Callable[[Path, str], None] |
 def _abandon(left: dict) -> None:
     """Kills the compile's jobs still running and removes its temporary folder."""
     for _, _, job in left["jobs"]:
-        if job.poll() is None:
-            job.kill()
-            job.wait()
+        children.kill(job)
     if left["tmp"] is not None:
         shutil.rmtree(left["tmp"], ignore_errors=True)
