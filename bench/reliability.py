@@ -34,10 +34,13 @@ def snapshot(d: Path) -> dict:
 
 class Case:
     def __init__(self, group, name, args, code, *, stdin=None, signal_after=None, keep=None, setup=None,
-                 cache=False):
+                 cache=False, signal_at=None, watch=None, env=None):
         self.group, self.name, self.args, self.code = group, name, args, code
         self.stdin, self.signal_after, self.keep, self.setup = stdin, signal_after, keep, setup
         self.cache = cache          # run with the work folder's own cache (WORK/cache), which setup damages
+        self.signal_at = signal_at  # (signal, stage): sent when "gaitopt: stage STAGE" is logged (GAITOPT_LOG_STAGES)
+        self.watch = watch          # watch(process) while it runs: a list of what went wrong
+        self.env = env or {}        # more environment (values may hold {W})
 
 
 def run_case(c: Case, work: Path) -> tuple[bool, str]:
@@ -46,16 +49,40 @@ def run_case(c: Case, work: Path) -> tuple[bool, str]:
     args = [a.replace("{W}", str(work)) for a in c.args]
     before = snapshot(work / c.keep) if c.keep else None
     t0 = time.monotonic()
-    env = dict(os.environ, GAITOPT_CACHE=str(work / "cache")) if c.cache else None
+    env = dict(os.environ, GAITOPT_CACHE=str(work / "cache")) if c.cache else dict(os.environ)
+    env.update({k: v.replace("{W}", str(work)) for k, v in c.env.items()})
+    if c.signal_at:
+        env["GAITOPT_LOG_STAGES"] = "1"
     p = subprocess.Popen([*GAITOPT, *args], cwd=work, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, env=env)
+    why, took = [], ""
     if c.signal_after:
         sig, after = c.signal_after
         time.sleep(after)
         p.send_signal(sig)
-    out, err = p.communicate(input=(c.stdin or b""), timeout=300)
+    if c.signal_at:
+        sig, stage = c.signal_at
+        p.stdin.close()
+        lines, sent = [], None
+        for line in iter(p.stderr.readline, b""):
+            lines.append(line)
+            if sent is None and line.decode(errors="replace").strip() == f"gaitopt: stage {stage}":
+                p.send_signal(sig)
+                sent = time.monotonic()
+        p.wait(timeout=300)
+        out, err = p.stdout.read(), b"".join(lines)
+        if sent is None:
+            why.append(f"stage {stage} never logged")
+        else:
+            took = f"ended {time.monotonic() - sent:.2f} s after the signal; "
+    elif c.watch:
+        why += c.watch(p)
+        out, err = p.communicate(timeout=300)
+    else:
+        out, err = p.communicate(input=(c.stdin or b""), timeout=300)
     err = err.decode("utf-8", "replace")
-    why = []
+    if c.signal_at:
+        err = "\n".join(ln for ln in err.splitlines() if not ln.startswith("gaitopt: stage "))
     if p.returncode != c.code:
         why.append(f"exit {p.returncode}, expected {c.code}")
     if "Traceback" in err or "internal error" in err:
@@ -65,7 +92,7 @@ def run_case(c: Case, work: Path) -> tuple[bool, str]:
     if c.keep and snapshot(work / c.keep) != before:
         why.append(f"{c.keep} changed")
     last = err.strip().splitlines()[-1][:90] if err.strip() else "no message"
-    return not why, f"{time.monotonic() - t0:.1f} s; " + ("; ".join(why) + f" ({last})" if why else last)
+    return not why, f"{time.monotonic() - t0:.1f} s; {took}" + ("; ".join(why) + f" ({last})" if why else last)
 
 
 def good_result(name="good"):
@@ -212,7 +239,101 @@ def cases() -> list[Case]:
                        "plot of a missing DIR": ["plot", "nowhere"]}.items():
         cs.append(Case("view options", name, args, 2, setup=lambda w: (g(w), mkfile(w)), keep="good"))
     cs += damaged_cache_cases() + result_fault_cases(g) + hostile_urdf_cases()
+    cs += stage_signal_cases(g) + name_cases() + compiler_cases()
     return cs
+
+
+def _test_module(name: str):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, Path(__file__).resolve().parents[1] / "tests" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def stage_signal_cases(good) -> list[Case]:
+    """A signal at each stage of a solve over a verified result (sent when the stage's start is
+    logged): exit 128 + n, one line naming the stage, the verified result unchanged.  The model
+    build is the biped with a 40-link locked arm (tests/test_signal_stages.py), built afresh."""
+    group = "a signal at each stage (stopped there; the time from the signal to the exit)"
+    arm = _test_module("test_signal_stages").arm_urdf()
+
+    def setup(w: Path):
+        good(w)
+        (w / "arm.urdf").write_text(arm)
+        shutil.rmtree(w / "armcache", ignore_errors=True)
+    solve = ["solve", "-q", "--out", "good"]
+    out = []
+    for stage, sig, extra in [("model", signal.SIGTERM, ["--urdf", "arm.urdf"]),
+                              ("model", signal.SIGINT, ["--urdf", "arm.urdf"]),
+                              ("transcription", signal.SIGTERM, []), ("nlp setup", signal.SIGINT, []),
+                              ("solver", signal.SIGTERM, LONG), ("verification", signal.SIGINT, []),
+                              ("writing", signal.SIGTERM, [])]:
+        env = {"GAITOPT_CACHE": "{W}/armcache"} if extra[:1] == ["--urdf"] else {}
+        out.append(Case(group, f"{signal.Signals(sig).name} at the {stage}", [*solve, *extra], 128 + sig,
+                        setup=setup, keep="good", signal_at=(sig, stage), env=env))
+    return out
+
+
+def name_cases() -> list[Case]:
+    """Names a config gives with what no writer should have to escape: refused at input; names
+    with the characters a name may hold (dots, dashes, slashes): solved, reported, drawn."""
+    group = "names (refused at input, or written everywhere)"
+    out = []
+    hostile = {"newline": "a\nb", "control character": "a\x07b", "quote": 'a"b', "angle brackets": "<b>x</b>",
+               "MJCF include": '"/><include file="/etc/passwd"/><x a="', "101 characters": "d" * 101,
+               "100 000 characters": "d" * 100_000, "space": "my drive"}
+    import json
+
+    for k, (label, name) in enumerate(hostile.items()):
+        def setup(w: Path, name=name, k=k):
+            quoted = json.dumps(name)
+            (w / f"name{k}.toml").write_text(f"[robot.hip]\ndrive = {quoted}\n[robot.drives.{quoted}]\n")
+        out.append(Case(group, f"drive name: {label}", ["solve", f"name{k}.toml", "--out", "o", *SMALL], 2,
+                        setup=setup))
+    names = _test_module("test_names_written")
+
+    def renamed(w: Path):
+        text = (Path(__file__).resolve().parents[1] / "examples" / "five_link.urdf").read_text()
+        for old, new in names.RENAME.items():
+            text = text.replace(f'"{old}"', f'"{new}"')
+        (w / "robot_in.urdf").write_text(text)
+        (w / "names.toml").write_text(names.config_text())
+    out.append(Case(group, "names with . - / : solve --report, verified", ["solve", "names.toml", "-q", "--report",
+                                                                         "--out", "named"], 0, setup=renamed))
+    out.append(Case(group, "names with . - / : plot (a figure per joint)", ["plot", "named", "--formats", "png",
+                                                                          "--dpi", "40"], 0))
+    out.append(Case(group, "names with . - / : replay --export-mjcf", ["replay", "named", "--steps", "4",
+                                                                     "--export-mjcf", "named.xml"], 0))
+    return out
+
+
+def compiler_cases() -> list[Case]:
+    """gaitopt killed (SIGKILL) or stopped (SIGTERM) while gcc compiles a new robot's code: no
+    compiler process is left (children.py)."""
+    test = _test_module("test_compilers_die_with_gaitopt")
+    group = "compilers (none outlives the gaitopt that started it)"
+
+    def watch(sig):
+        def during(p) -> list[str]:
+            seen, end = set(), time.monotonic() + 240
+            while time.monotonic() < end and p.poll() is None:
+                seen |= test._descendants(p.pid)
+                if "cc1" in test._names(seen):
+                    break
+                time.sleep(0.02)
+            if "cc1" not in test._names(seen):
+                return ["gcc's cc1 never seen"]
+            p.send_signal(sig)
+            p.wait(timeout=120)
+            left = test._gone(seen)
+            return [f"left running: {', '.join(sorted(test._names(left)))}"] if left else []
+        return during
+    return [Case(group, f"{signal.Signals(sig).name} while gcc compiles", ["solve", "-q", "--out", "cc"], code,
+                 setup=lambda w: shutil.rmtree(w / "cccache", ignore_errors=True), watch=watch(sig),
+                 env={"GAITOPT_CACHE": "{W}/cccache", "CC": "gcc"})
+            for sig, code in ((signal.SIGKILL, -9), (signal.SIGTERM, 143))]
 
 
 def hostile_urdf_cases() -> list[Case]:
@@ -322,8 +443,11 @@ ABOUT = """
 Each case runs `gaitopt` in a subprocess, as a user would: bad values and keys, absurd sizes,
 damaged and odd config files, unusable output directories, solves stopped by an iteration or time
 limit or by a signal over a verified result, views of damaged result files, absurd view options,
-a damaged cache, faults in a result's files, and hostile URDF files (negative, NaN and huge masses
-and inertias, bad origins and axes, hostile names, too many links, duplicate feet, absurd locks).
+a damaged cache, faults in a result's files, hostile URDF files (negative, NaN and huge masses
+and inertias, bad origins and axes, hostile names, too many links, duplicate feet, absurd locks),
+a signal at each stage of a solve (sent when `GAITOPT_LOG_STAGES=1` logs the stage's start; the
+note gives the time from the signal to the exit), hostile names in a config and names with dots,
+dashes and slashes written everywhere, and gaitopt killed while gcc compiles (no compiler left).
 A case is as expected when the exit code is the one expected for it, an error is one line on
 stderr (no traceback, no "internal error"), and a verified result in the output directory is
 byte-for-byte unchanged afterwards. These are verdicts, not times: one run, whatever `--repeats`.

@@ -47,8 +47,17 @@ def solved(tmp_path_factory):
     for old, new in RENAME.items():
         text = text.replace(f'"{old}"', f'"{new}"')
     (d / "robot_in.urdf").write_text(text)
+    (d / "names.toml").write_text(config_text())
+    out = d / "out"
+    code = main(["solve", str(d / "names.toml"), "-q", "--report", "--keep-failed", "--out", str(out)])
+    assert code == 0        # solved and verified: the names change nothing of the solve
+    return out
+
+
+def config_text() -> str:
+    """The config of the renamed robot (its URDF: robot_in.urdf beside it)."""
     j = {k: RENAME[k] for k in ("left_hip", "right_hip", "left_knee", "right_knee")}
-    (d / "names.toml").write_text(f"""
+    return f"""
 [robot]
 urdf = "robot_in.urdf"
 feet = ["{RENAME['left_foot']}", "{RENAME['right_foot']}"]
@@ -71,11 +80,7 @@ speed_limit = 25.0
 drive = "{DRIVE}"
 [robot.drives."{DRIVE}"]
 {_builtin_drive()}
-""")
-    out = d / "out"
-    code = main(["solve", str(d / "names.toml"), "-q", "--report", "--keep-failed", "--out", str(out)])
-    assert code == 0        # solved and verified: the names change nothing of the solve
-    return out
+"""
 
 
 def test_the_csv_header_holds_each_joint_name_once(solved):
