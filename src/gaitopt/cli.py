@@ -410,6 +410,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:    # Ctrl-C before the command ran (the parser imports the commands)
+        print("gaitopt: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str] | None) -> int:
     from . import stop
 
     parser = build_parser()
