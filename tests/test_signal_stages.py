@@ -137,3 +137,26 @@ def test_a_scripts_loop_over_solves_ends_at_a_signal_in_a_model_build(tmp_path, 
     else:
         assert p.returncode in (-signal.SIGINT, 128 + signal.SIGINT), rest_err[-2000:]
         assert "gaitopt.stop.Interrupted: interrupted by SIGINT during the model build" in rest_err, rest_err[-2000:]
+
+
+def test_a_command_of_several_solves_ends_at_a_signal_in_the_first(monkeypatch, capsys):
+    """compare-gaits solves walking and running in turn: a Ctrl-C in the first solve's IPOPT
+    iterations ends the command (the next solve raises at its start), exit 130."""
+    import gaitopt.api
+    from gaitopt.cli import main
+
+    real, made = gaitopt.api.solve, []
+
+    def cb(it, obj, viol):
+        if it == 2 and len(made) == 1:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    def counted(cfg, progress=None):
+        made.append(cfg)
+        return real(cfg, progress=cb)
+    monkeypatch.setattr(gaitopt.api, "solve", counted)
+    code = main(["compare-gaits", "--costs", "positive-work", "--set", "solver.intervals_stance=20",
+                 "--set", "solver.intervals_flight=5"])
+    err = capsys.readouterr().err
+    assert code == 130, err
+    assert len(made) == 2 and "interrupted by SIGINT (Ctrl-C) during the start of the next solve" in err, err

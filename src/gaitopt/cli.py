@@ -429,7 +429,7 @@ def _main(argv: list[str] | None) -> int:
     shown = _warnings.showwarning
     _warnings.showwarning = one_line_warning       # e.g. solver.jit without a compiler: one line
     try:
-        with stop.Stopper():        # a signal raises at once outside IPOPT's iterations (stop.py)
+        with stop.Stopper(command=True):    # a signal raises at once outside IPOPT's iterations (stop.py)
             return int(args.func(args) or 0)
     except stop.STOPS as exc:     # stopped by a signal at a stage where nothing half-made is kept
         done = f"; {_WRITTEN[-1]} was written before it" if _WRITTEN else "; no result of this run was written"

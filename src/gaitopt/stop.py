@@ -86,7 +86,10 @@ def exception(sig: int, stage: str | None = None) -> BaseException:
 class Stopper:
     """Context manager: handles SIGINT/SIGTERM (in the main thread) and a deadline."""
 
-    def __init__(self, max_time: float | None = None):
+    def __init__(self, max_time: float | None = None, *, command: bool = False):
+        """``command``: the Stopper of a whole command (the CLI's), around its solves: a solve
+        begun inside it after an unacknowledged stop raises, as one begun outside any would."""
+        self.command = command
         self.deadline = None if max_time is None else time.monotonic() + max_time
         self.signal_number: int | None = None
         self.hard = False                 # a second signal came: leave without writing anything
@@ -129,7 +132,7 @@ class Stopper:
 
     def __enter__(self) -> "Stopper":
         global _active, _last_signal, _pending
-        if _pending is not None and _active is None:
+        if _pending is not None and (_active is None or _active.command):
             # an earlier solve was stopped by a signal that nobody acknowledged: honour it now
             sig, _pending = _pending, None
             raise exception(sig, "start of the next solve")
