@@ -11,6 +11,7 @@ intervals) so that the whole table takes a few minutes.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -476,4 +477,12 @@ def run(repeats: int = 1, quick: bool = False, verbose: bool = False) -> str:
     good = sum(ok for r in groups.values() for _, ok, _ in r)
     rows.append(["**all**", f"**{total}**", f"**{good}**", ""])
     who = "root (the unreadable-file case left out: root reads it)" if ROOT else "a user other than root"
-    return "\n".join([f"Run as {who}.", ""] + table(["group", "cases", "as expected", "not as expected"], rows))
+    lines = [f"Run as {who}.", ""] + table(["group", "cases", "as expected", "not as expected"], rows)
+    stops = [(n, re.search(r"ended ([0-9.]+) s after the signal", note), note) for rs in groups.values()
+             for n, _, note in rs]
+    stops = [(n, m.group(1), note.split("after the signal; ", 1)[1]) for n, m, note in stops if m]
+    if stops:
+        lines += ["", "The time from the signal to the exit, and the stage the last line names (a short stage may "
+                  "end before the signal lands):", ""]
+        lines += table(["case", "seconds", "the last line"], [[n, t, f"`{last[:110]}`"] for n, t, last in stops])
+    return "\n".join(lines)
