@@ -144,6 +144,9 @@ def _exit_code(sol) -> int:
     return 0 if sol.ok else 1
 
 
+_WRITTEN: list = []          # the result folder this command wrote (for the message of a later stop)
+
+
 def cmd_solve(args) -> int:
     from pathlib import Path
 
@@ -171,9 +174,12 @@ def cmd_solve(args) -> int:
             sol = solve(cfg, progress=cb)
     else:
         sol = solve(cfg)
+    from .timing import stage
     t_write = time.perf_counter()
-    paths = write_outputs(sol, out, keep_failed=args.keep_failed)
+    with stage("writing"):
+        paths = write_outputs(sol, out, keep_failed=args.keep_failed)
     t_write = time.perf_counter() - t_write
+    _WRITTEN.append(paths["solution"].parent)
     where = paths["solution"].parent
     if not args.quiet:
         print_summary(sol)
@@ -414,6 +420,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:    # Ctrl-C before the command ran (the parser imports the commands)
+        print("gaitopt: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str] | None) -> int:
     from . import stop
 
     parser = build_parser()
@@ -425,7 +439,13 @@ def main(argv: list[str] | None = None) -> int:
     shown = _warnings.showwarning
     _warnings.showwarning = one_line_warning       # e.g. solver.jit without a compiler: one line
     try:
-        return int(args.func(args) or 0)
+        with stop.Stopper(command=True):    # a signal raises at once outside IPOPT's iterations (stop.py)
+            return int(args.func(args) or 0)
+    except stop.STOPS as exc:     # stopped by a signal at a stage where nothing half-made is kept
+        done = f"; {_WRITTEN[-1]} was written before it" if _WRITTEN else "; no result of this run was written"
+        how = "SIGTERM" if isinstance(exc, stop.Terminated) else "SIGINT (Ctrl-C)"
+        print(f"gaitopt: interrupted by {how}{stop.where(exc.stage)}{done}", file=sys.stderr)
+        return 128 + exc.signal_number
     except ConfigError as exc:
         print(f"gaitopt: error: {exc}", file=sys.stderr)
         return 2
