@@ -246,6 +246,9 @@ class Robot:
     mirror: dict[str, str] = field(default_factory=dict)       # explicit left→right joint pairs
     # URDF robots: lock every joint off the paths from the root link to the feet (torso, arms, head)
     legs_only: bool = True
+    # planar: the sagittal model (base x, z, pitch; the pitch joints actuated, the others locked);
+    # floating: the 3-D free-floating base (x, y, z, roll, pitch, yaw) and every leg joint
+    base: Literal["planar", "floating"] = "planar"
 
     @property
     def leg_length(self) -> float:
@@ -266,6 +269,10 @@ class Gait:
     step_period: float = 0.5               # s, T: the duration of one step (speed S/T)
     alpha_min: float = 0.2                 # least support ratio α (running; stance lasts αT)
     alpha_max: float = 0.9                 # largest support ratio α, below 1 (running)
+    # m, 3-D (robot.base = "floating"): the lateral distance from one foothold to the next;
+    # unset: chosen by the optimiser (within 0 and step_width_max)
+    step_width: float | None = None
+    step_width_max: float = 0.5            # m, the largest free step width
 
     @property
     def speed(self) -> float:
@@ -866,6 +873,11 @@ def validate(cfg: Config) -> None:
                           f"{LIMITS['hip_width'][1]:g} m")
     _bounded("robot.gravity", r.gravity)
     g = cfg.gait
+    if g.step_width is not None and not 0.0 <= g.step_width <= g.step_width_max:
+        raise ConfigError("gait.step_width", f"got {show(g.step_width)}; need 0 <= step_width <= "
+                          f"gait.step_width_max ({g.step_width_max:g} m)")
+    if not 0.0 < g.step_width_max <= 2.0:
+        raise ConfigError("gait.step_width_max", f"got {show(g.step_width_max)}; need 0 < step_width_max <= 2 m")
     _bounded("gait.step_period", g.step_period)
     _bounded("gait.step_length", g.step_length)
     if not 0.0 < g.alpha_min < 1.0:

@@ -22,6 +22,7 @@ import numpy as np
 from ..config import FRICTION_SPEED, Config, resolved
 from ..costs import EnergyCost, all_costs, drive_losses
 from ..models.dynamics import PlanarDynamics, planar_dynamics
+from ..models.floating import floating_dynamics
 from .mirror_check import check_mirror_symmetry
 from .robot import RobotDescriptor, describe
 from .schedule import Phase, schedule
@@ -52,7 +53,8 @@ class GaitProblem:
         self.swing_foot = rb.swing_contact
         # the drives' reflected rotor inertia G² J_m on the joints' diagonal of M (config.Drive),
         # the actuators' parallel springs in h and the potential energy (config.Actuator)
-        self.dyn = planar_dynamics(self.urdf, tuple(rb.joints), tuple(rb.contacts), rb.gravity,
+        model = floating_dynamics if rb.base.name == "floating" else planar_dynamics
+        self.dyn = model(self.urdf, tuple(rb.joints), tuple(rb.contacts), rb.gravity,
                                    tuple(d.reflected_inertia for d in rb.drives),
                                    tuple((a.spring_stiffness, a.spring_rest_angle) for a in rb.actuators))
         check_mirror_symmetry(self.dyn, rb)
@@ -121,14 +123,31 @@ class GaitProblem:
         return self.robot.mirror_matrix
 
     @property
-    def step_vector(self) -> np.ndarray:
-        """Shift of q over one step (eq. 12): S along x."""
+    def three_d(self) -> bool:
+        """Whether the base floats in 3-D (models/floating.py)."""
+        return self.base.name == "floating"
+
+    @cached_property
+    def landing_side(self) -> float:
+        """3-D: the sign of the landing foot's lateral offset from the stance foot (−1 when the
+        first stance foot is the left one, REP-103 y left), from the feet at the zero posture."""
+        q = np.zeros(self.nq)
+        y = [float(np.array(self.dyn.point_pos[f](q)).ravel()[1]) for f in (self.stance_foot, self.swing_foot)]
+        return -1.0 if y[0] > y[1] else 1.0
+
+    def step_vector(self, width: float = 0.0) -> np.ndarray:
+        """Shift of q over one step (eq. 12): S along x and, in 3-D, the landing foot's lateral
+        offset ``landing_side · width`` along y."""
         e = np.zeros(self.nq)
         e[self.base.forward] = self.config.gait.step_length
+        if self.three_d:
+            e[self.base.coordinates.index("y")] = self.landing_side * width
         return e
 
-    @property
-    def landing_point(self) -> np.ndarray:
+    def landing_point(self, width: float = 0.0) -> np.ndarray:
+        """Where the landing foot touches down: (S, 0), in 3-D (S, landing_side · width, 0)."""
+        if self.three_d:
+            return np.array([self.config.gait.step_length, self.landing_side * width, 0.0])
         return np.array([self.config.gait.step_length, 0.0])
 
     def swing_height_profile(self, t):
@@ -139,10 +158,11 @@ class GaitProblem:
         s = t / self.config.gait.step_period
         return self.config.constraints.swing_height * 4 * s * (1 - s)
 
-    def next_step_start(self, q_end, v_plus):
-        """Eqs. (10)–(12) with (24)–(25): the state after landing, expressed as
-        the start of the next step (legs swapped, shifted back by S)."""
-        return self.K @ q_end - self.step_vector, self.K @ v_plus
+    def next_step_start(self, q_end, v_plus, width: float = 0.0):
+        """Eqs. (10)–(12) with (24)–(25): the state after landing, expressed as the start of
+        the next step (shifted back to the landing foot, legs swapped): K (q − shift), K v⁺.
+        (In the plane K leaves x alone, so this is K q − S e_x.)"""
+        return self.K @ (np.asarray(q_end, float) - self.step_vector(width)), self.K @ v_plus
 
     # ------------------------------------------------------------- limits
     def phase_duration(self, ph: Phase, alpha):

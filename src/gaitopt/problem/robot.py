@@ -198,7 +198,7 @@ def builtin(robot: Robot) -> RobotDescriptor:
     mirror = mirror_pairs(list(joints))
     feet = (biped.FEET["left"], biped.FEET["right"])
     return RobotDescriptor(
-        name="gaitopt_biped", urdf=biped.biped_urdf(robot), base=PLANAR, base_link=biped.BASE_LINK,
+        name="gaitopt_biped", urdf=biped.biped_urdf(robot), base=BASE_KINDS[robot.base], base_link=biped.BASE_LINK,
         joints=joints, contacts=feet, joint_mirror=mirror,
         joint_mirror_sign=tuple(1.0 for _ in joints), contact_mirror=mirror_pairs(list(feet), what="foot"),
         actuator_types=tuple(biped.ACTUATOR_TYPES[j] for j in joints), actuator_table=table,
@@ -480,8 +480,31 @@ def _fill_limits(table: dict, joint_types: dict, urdf_limits: dict, where: str) 
     return out
 
 
+def pitch_joints(urdf: str, joints) -> list[str]:
+    """Those of ``joints`` that turn about the pitch (y) axis of their parent link's frame in the
+    URDF text ``urdf`` (its ``<origin rpy>`` applied): the joints a planar model actuates."""
+    import xml.etree.ElementTree as ET
+
+    def rpy(r, p, y):
+        cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+        return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                         [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                         [-sp, cp * sr, cp * cr]])
+    out = []
+    wanted = set(joints)
+    for j in ET.fromstring(urdf).iter("joint"):
+        if j.get("name") not in wanted:
+            continue
+        o, ax = j.find("origin"), j.find("axis")
+        R = rpy(*(float(x) for x in (o.get("rpy") or "0 0 0").split())) if o is not None else np.eye(3)
+        a = R @ np.array([float(x) for x in (ax.get("xyz") if ax is not None else "1 0 0").split()])
+        if abs(abs(a[1]) / np.linalg.norm(a) - 1.0) < 1e-6:
+            out.append(j.get("name"))
+    return [jn for jn in joints if jn in out]
+
+
 def describe(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
     """The descriptor of ``config.robot``: its URDF if given, else the built-in biped."""
     if robot.urdf:
-        return from_urdf(robot, base_dir)
+        return from_urdf(robot, base_dir, BASE_KINDS[robot.base])
     return builtin(robot)

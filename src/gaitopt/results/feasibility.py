@@ -92,7 +92,7 @@ def figures(problem, raw: dict, samples: list[dict]) -> dict[str, float]:
     for ip, (ph, smp) in enumerate(zip(phases, samples)):
         if not (ph.contact and ip + 1 < len(phases) and ph.contact not in phases[ip + 1].contacts):
             continue
-        t, fz = smp["t"], smp["f"][1]
+        t, fz = smp["t"], smp["f"][-1]
         out["takeoff_ramp_s"] = takeoff_ramp_duration(t, fz, mg)
         if c.takeoff_ramp and c.unilateral:
             line = c.max_normal_force_rate * (t[-1] - t)
@@ -109,6 +109,6 @@ def figures(problem, raw: dict, samples: list[dict]) -> dict[str, float]:
     qT, vT = final["q"][:, -1], final["v"][:, -1]
     v_foot = np.asarray(dyn.point_jac[problem.schedule.landing](qT), float) @ vT
     out["touchdown_forward_velocity_m_s"] = float(v_foot[0])
-    out["touchdown_down_speed_m_s"] = float(-v_foot[1])
+    out["touchdown_down_speed_m_s"] = float(-v_foot[-1])
     out.update(drive_figures(problem, samples))
     return out

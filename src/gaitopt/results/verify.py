@@ -210,7 +210,7 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     qT, vT = raw[final]["q"][:, -1], raw[final]["v"][:, -1]
     v_plus, impulse = dyn.impact(qT, vT, sched.landing)
     loss = float(dyn.kinetic(qT, vT)) - float(dyn.kinetic(qT, v_plus))
-    q_next, v_next = problem.next_step_start(qT, v_plus)
+    q_next, v_next = problem.next_step_start(qT, v_plus, raw.get("step_width", 0.0))
     e0 = dyn.energy(q0, v0)
     e_end = dyn.energy(q_next, v_next)
     out["actuator_work_W"] = work / T
@@ -226,34 +226,34 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     last = len(problem.phases) - 1
     for ip, (ph, smp) in enumerate(zip(problem.phases, samples)):
         m = smp["q"].shape[1]
-        at = {foot: np.array(pos[foot].map(m)(smp["q"]))                  # (2, m) per foot
+        at = {foot: np.array(pos[foot].map(m)(smp["q"]))                  # (2 or 3, m) per foot
               for foot in dict.fromkeys((sched.landing,) + tuple(problem.contacts))}
         for foot in ph.contacts:
             drift = max(drift, float(np.max(np.abs(at[foot]))))
         if ph.contacts:
-            fx, fz = smp["f"]
+            ft, fz = np.linalg.norm(smp["f"][:-1], axis=0), smp["f"][-1]    # tangential, normal
             fz_min = min(fz_min, float(fz.min()))
-            fric = max(fric, float(np.max(np.abs(fx) / np.maximum(fz, 1e-9))))
+            fric = max(fric, float(np.max(ft / np.maximum(fz, 1e-9))))
         released = sched.released_before(ip)
         for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
             if foot == sched.landing:
                 cols = slice(0, m - DENSE) if ip == last else slice(0, m)   # not the landing interval
-                z = list(at[foot][1, cols])
+                z = list(at[foot][-1, cols])
                 z_free += z
                 z_margin += z
                 t_margin.append(smp["t"][cols])
             else:
                 cols = slice(DENSE if foot in released else 0, m)       # not the lift-off interval
-                z_free += list(at[foot][1, cols])
+                z_free += list(at[foot][-1, cols])
     out["stance_foot_drift"] = drift
     out["min_normal_force_N"] = float(fz_min)
     out["max_friction_ratio"] = float(fric)
-    out["landing_impulse_normal_Ns"] = float(impulse[1])
-    out["landing_friction_ratio"] = float(abs(impulse[0]) / max(impulse[1], 1e-9))
+    out["landing_impulse_normal_Ns"] = float(impulse[-1])
+    out["landing_friction_ratio"] = float(np.linalg.norm(impulse[:-1]) / max(impulse[-1], 1e-9))
     rel = sched.released_at_touchdown()
     if rel:
         out["min_release_speed_m_s"] = float(min(
-            float((np.array(dyn.point_jac[f](qT)) @ v_plus)[1]) for f in rel))
+            float((np.array(dyn.point_jac[f](qT)) @ v_plus)[-1]) for f in rel))
     out["min_foot_clearance_m"] = float(min(z_free)) if z_free else 0.0
     t_sw = np.concatenate(t_margin) if t_margin else np.zeros(0)
     out["min_swing_height_margin_m"] = (float(np.min(np.array(z_margin) - problem.swing_height_profile(t_sw)))

@@ -256,7 +256,7 @@ def phase_rows(problem, cons, ip: int, blocks, h, gear=None) -> None:
         mg = problem.dyn.total_mass * problem.dyn.gravity
         rem = _remaining_time(hrow, N)
         # the last point is liftoff.normal_force_zero (an equality): not repeated here
-        cons.add(f"{name}.takeoff_ramp", F[1, :P - 1] / mg - c.max_normal_force_rate * rem[:, :P - 1],
+        cons.add(f"{name}.takeoff_ramp", F[F.shape[0] - 1, :P - 1] / mg - c.max_normal_force_rate * rem[:, :P - 1],
                  -np.inf, 0.0)
 
     if c.pitch_limits and "pitch" in problem.base.coordinates:
@@ -290,4 +290,4 @@ def transition_rows(problem, cons, phase_blocks) -> None:
         v_foot = cs.mtimes(problem.dyn.point_jac[problem.schedule.landing](qT), vT)
         cons.add("landing.touchdown_forward_speed", v_foot[0], -c.touchdown_forward_speed,
                  c.touchdown_forward_speed)
-        cons.add("landing.touchdown_down_speed", v_foot[1], -c.touchdown_down_speed, np.inf)
+        cons.add("landing.touchdown_down_speed", v_foot[-1], -c.touchdown_down_speed, np.inf)

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..costs import part_value
 from ..problem.gait import GaitProblem
-from . import actuation, design, points
+from . import actuation, design, lateral, points
 from .guess import initial_guess
 from .layout import Constraints, Layout, Parameters
 from .structured import Structured
@@ -76,7 +76,7 @@ def robot_scales(problem: GaitProblem) -> dict[str, float]:
     T), so one built NLP serves every speed; exactly 1 for the built-in robot."""
     dyn = problem.dyn
     foot = np.array(dyn.point_pos[problem.stance_foot](np.zeros(problem.nq))).ravel()
-    leg = max(float(np.hypot(*foot)), 1e-3)
+    leg = max(float(np.hypot(foot[0], foot[-1])), 1e-3)      # in the sagittal plane (x, z)
     m, g = dyn.total_mass, dyn.gravity
     return {"torque": m * g * leg / (60.0 * 9.81 * 0.6),
             "power": m * g * np.sqrt(g * leg) / (60.0 * 9.81 * np.sqrt(9.81 * 0.6))}
@@ -217,10 +217,13 @@ class Transcription:
         out = {"alpha": alpha, "impulse": lay.view(x_opt, "impulse")[:, 0]}
         if self.design is not None and self.design.blocks:
             out["design"] = self.design.values(lay, x_opt)
+        if self.problem.three_d:
+            w = lateral.solved_width(self, x_opt)
+            out["step_width"] = float(self.problem.config.gait.step_width) if w is None else w
         for ph in self.problem.phases:
             d = {k: lay.view(x_opt, f"{ph.name}.{k}") for k in ("q", "v", "a", "tau")}
             d["f"] = (lay.view(x_opt, f"{ph.name}.f") if ph.contact
-                      else np.zeros((2, d["q"].shape[1])))
+                      else np.zeros((self.problem.dyn.contact_dim, d["q"].shape[1])))
             d["mesh"] = np.array(self.mesh[ph.name], float)
             out[ph.name] = d
         return out
@@ -239,6 +242,8 @@ class Transcription:
         if "alpha" in lay.blocks:
             put("alpha", [[raw["alpha"]]])
         put("impulse", np.asarray(raw["impulse"], float)[:, None])
+        if lateral.WIDTH in lay.blocks and "step_width" in raw:
+            put(lateral.WIDTH, [[raw["step_width"]]])
         if self.design is not None:       # raw's design values, else the configured design
             for name, col in self.design.columns(raw.get("design")).items():
                 put(name, col)
@@ -281,6 +286,8 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     sched = problem.schedule
     c = cfg.constraints
     mg = dyn.total_mass * dyn.gravity
+    nd = dyn.contact_dim                  # a contact force's rows: (x, z), in 3-D (x, y, z)
+    nz = nd - 1                           # its normal (z) row
     mesh = _check_mesh(problem, mesh or uniform_mesh(problem))
     guess = guess or initial_guess(problem, mesh=mesh)
     lay, cons, par = Layout(), Constraints(), Parameters()
@@ -315,17 +322,18 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         U = lay.add(f"{ph.name}.tau", n, P, -t_ub, t_ub, gs["tau"], scale=TORQUE_SCALE * rs["torque"])
         F = None
         if ph.contact:
-            f_lo = np.tile(np.array([[-np.inf], [0.0 if c.unilateral else -np.inf]]), (1, P))
+            f_lo = np.tile(np.array([[-np.inf]] * nz + [[0.0 if c.unilateral else -np.inf]]), (1, P))
             if lifts_off(problem, ph):
-                f_lo[1, -1] = -np.inf     # the lift-off rows fix it at zero (no bound beside them)
-            F = lay.add(f"{ph.name}.f", 2, P, f_lo, np.inf, gs["f"], scale=mg)
+                f_lo[nz, -1] = -np.inf    # the lift-off rows fix it at zero (no bound beside them)
+            F = lay.add(f"{ph.name}.f", nd, P, f_lo, np.inf, gs["f"], scale=mg)
         for i, sg in enumerate(slack_guess(problem.cost, gs["tau"], np.asarray(gs["v"], float)[nb:],
                                            slack_start(problem))):
             lay.add(f"{ph.name}.cost.slack{i}", 1, P, lb=0.0 if part_shape[i][1] else -np.inf, ub=np.inf,
                     guess=sg, scale=SLACK_SCALE * rs["power"])
         blocks.append((Q, V, A, U, F))
-    Lam = lay.add("impulse", 2, 1, np.array([-np.inf, 0.0 if c.unilateral else -np.inf]), np.inf,
+    Lam = lay.add("impulse", nd, 1, np.array([-np.inf] * nz + [0.0 if c.unilateral else -np.inf]), np.inf,
                   guess["impulse"], scale=dyn.total_mass)
+    width = lateral.declare(problem, lay, guess)     # 3-D: the step width (a variable unless fixed)
     des = design.declare(problem, lay, guess)      # gear ratios, springs ([design]); none by default
     dyn_in = des.piece_inputs(des.dynamics_blocks())
     cost_in = des.piece_inputs((design.GEAR,) if des.gear_types else ())
@@ -379,7 +387,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         # contact and clearance
         if ph.contact and c.friction:
             def cone(fv, p):
-                return cs.vertcat(fv[0] - p["mu"] * fv[1], -fv[0] - p["mu"] * fv[1])
+                return friction_cone(fv, p["mu"], mg)
             knots = pts[0:P - 1:2] if lifts_off(problem, ph) else pts[0::2]   # at lift-off F = 0
             st.piece(f"{name}_friction", [(f"{name}.f", knots)], len(knots), lambda v, p, cc, name=name: (
                 [(f"{name}.friction", cone(v[0], p), -np.inf, 0.0)], None))
@@ -399,7 +407,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             # without friction rows, the normal force's curve is kept ≥ 0 the same way
             iv = np.arange(N)
             st.piece(f"{name}_unilateral_between",
-                     [(f"{name}.f", 2 * iv, [1]), (f"{name}.f", 2 * iv + 1, [1]), (f"{name}.f", 2 * iv + 2, [1])],
+                     [(f"{name}.f", 2 * iv, [nz]), (f"{name}.f", 2 * iv + 1, [nz]), (f"{name}.f", 2 * iv + 2, [nz])],
                      N, lambda v, p, cc, name=name: (
                          [(f"{name}.unilateral", 2 * v[1] - (v[0] + v[2]) / 2, 0.0, np.inf)], None))
         if c.clearance:
@@ -462,9 +470,9 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             # Both components vanish (with friction, |F_x| ≤ μ F_z = 0); written as equalities
             # rather than the friction pair plus the bound F_z ≥ 0, which would be four active
             # rows on two variables (degenerate multipliers, IPOPT's dual infeasibility ~1e7)
-            cons.add("liftoff.normal_force_zero", Fa[1, -1] / mg)
+            cons.add("liftoff.normal_force_zero", Fa[nz, -1] / mg)
             if c.friction:
-                cons.add("liftoff.tangential_force_zero", Fa[0, -1] / mg)
+                cons.add("liftoff.tangential_force_zero", Fa[:nz, -1] / mg)
     # touchdown impact and periodicity
     K = cs.DM(problem.K)
     Q0, V0 = blocks[0][:2]
@@ -474,20 +482,17 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     land = sched.landing
     Jsw = dyn.point_jac[land](qT)
     MT = dyn.mass_matrix(qT, des.armature(des.mx[design.GEAR])) if des.gear_in_dynamics else dyn.M(qT)
-    cons.add("landing.position", dyn.point_pos[land](qT) - cs.vertcat(S, 0))
+    cons.add("landing.position", dyn.point_pos[land](qT) - lateral.landing_point(problem, S, width))
     cons.add("landing.impact", (cs.mtimes(MT, v_plus - vT) - cs.mtimes(Jsw.T, Lam)) / dyn.total_mass)
     cons.add("landing.foot_at_rest", cs.mtimes(Jsw, v_plus))
     if c.friction:
-        cons.add("landing.friction", cs.vertcat(Lam[0] - mu * Lam[1], -Lam[0] - mu * Lam[1]),
-                 -np.inf, 0.0)
+        cons.add("landing.friction", friction_cone(Lam, mu, dyn.total_mass), -np.inf, 0.0)
     if c.unilateral:
         for foot in sched.released_at_touchdown():
             # the support passes to the landing foot: the old stance foot leaves the ground
-            cons.add("landing.release_velocity", cs.mtimes(dyn.point_jac[foot](qT), v_plus)[1],
+            cons.add("landing.release_velocity", cs.mtimes(dyn.point_jac[foot](qT), v_plus)[nz],
                      0.0, np.inf)
-    forward = np.zeros(nq)
-    forward[problem.base.forward] = 1.0
-    cons.add("periodicity.q", Q0[:, 0] - (cs.mtimes(K, qT) - S * cs.DM(forward)))
+    cons.add("periodicity.q", Q0[:, 0] - (cs.mtimes(K, qT) - lateral.mirrored_shift(problem, S, width)))
     actuation.transition_rows(problem, cons, blocks)   # torque continuity, soft landing
 
     if net_power:
@@ -500,6 +505,17 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     derivatives = st.derivative_options(jit=cfg.solver.jit)     # first: it may re-express f and g
     return Transcription(problem, lay, cons, par, mesh, st.x, st.p, st.objective(), cons.vector(),
                          reg_total, derivatives, objective_scale(problem, rs), getattr(st, "compile", None), des)
+
+
+def friction_cone(f, mu, scale):
+    """Rows ≤ 0 keeping the contact force (or impulse) ``f`` in its friction cone: in the plane
+    the pair ±f_x − μ f_z; in 3-D the circular cone, smooth, √(f_x² + f_y² + ε²) − μ f_z with
+    ε = 10⁻³ ``scale`` (the robot's weight, or its mass for an impulse): a second-order cone
+    shrunk by ε at its apex (conservative; the verification checks the cone itself), convex, so
+    the Bézier control points argument holds."""
+    if f.shape[0] == 2:
+        return cs.vertcat(f[0] - mu * f[1], -f[0] - mu * f[1])
+    return cs.sqrt(f[0] ** 2 + f[1] ** 2 + (1e-3 * scale) ** 2) - mu * f[2]
 
 
 def lifts_off(problem: GaitProblem, ph) -> bool:

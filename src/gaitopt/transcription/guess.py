@@ -144,7 +144,10 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict |
     ``mesh[phase]``'s knots and interval centres where given, else uniform).
 
     Returns ``{"alpha": α, "impulse": Λ, PHASE: {...}, ...}`` with per phase
-    arrays ``t, q, v, a, tau, f`` (columns = points)."""
+    arrays ``t, q, v, a, tau, f`` (columns = points).  A 3-D problem starts from its sagittal
+    problem's guess (:func:`embedded_guess`)."""
+    if problem.three_d:
+        return embedded_guess(problem, alpha, mesh)
     cfg = problem.config
     g = cfg.gait
     sched = problem.schedule
@@ -208,7 +211,7 @@ def _fit_torques(problem: GaitProblem, q, v, a, contact):
     dyn = problem.dyn
     n, nq, N = dyn.n_joints, q.shape[0], q.shape[1]
     tau = np.zeros((n, N))
-    f = np.zeros((2, N))
+    f = np.zeros((dyn.contact_dim, N))
     # M, h and J at every point in one call each (mapped: the same numbers as point by point)
     Ms = np.array(dyn.M.map(N)(q))
     hs = np.array(dyn.h.map(N)(q, v))
@@ -225,5 +228,56 @@ def _fit_torques(problem: GaitProblem, q, v, a, contact):
             f[:, j] = sol[n:]
     lim = problem.tau_limit
     tau = np.clip(tau, -0.9 * lim[:, None], 0.9 * lim[:, None])
-    f[1] = np.maximum(f[1], 1.0)
+    f[-1] = np.maximum(f[-1], 1.0)
     return tau, f
+
+
+def sagittal_problem(problem: GaitProblem) -> GaitProblem:
+    """The planar problem of a 3-D one: the same robot, gait and limits with ``robot.base`` planar
+    (its pitch joints actuated, every other joint locked at 0)."""
+    import dataclasses
+
+    from ..problem.robot import pitch_joints
+
+    cfg, rb = problem.config, problem.robot
+    robot = dataclasses.replace(cfg.robot, base="planar")
+    if cfg.robot.urdf:
+        pitch = set(pitch_joints(rb.urdf, rb.joints))
+        robot = dataclasses.replace(
+            robot, lock={**cfg.robot.lock, **{j: 0.0 for j in rb.joints if j not in pitch}},
+            joint_types={j: t for j, t in cfg.robot.joint_types.items() if j in pitch})
+    return GaitProblem(dataclasses.replace(cfg, robot=robot), problem.base_dir)
+
+
+def embed(problem: GaitProblem, planar: GaitProblem, raw: dict) -> dict:
+    """A planar guess or solution ``raw`` of ``planar`` as one of the 3-D ``problem``: the base's
+    x, z, pitch and the pitch joints by name, y so that the stance foot is at the origin
+    (lateral 0), roll, yaw and the other joints 0; the torques and contact forces refitted to
+    the 3-D dynamics (least squares), the impulse (x, 0, z), the step width the feet's at the
+    zero posture."""
+    from . import lateral
+
+    rows = {f"base_{c}": i for i, c in enumerate(problem.base.coordinates)}
+    rows.update({j: problem.nb + i for i, j in enumerate(problem.joints)})
+    source = [f"base_{c}" for c in planar.base.coordinates] + list(planar.joints)
+    y0 = -float(np.array(problem.dyn.point_pos[problem.stance_foot](np.zeros(problem.nq))).ravel()[1])
+    out = {k: v for k, v in raw.items() if not isinstance(v, dict)}
+    for ph in problem.phases:
+        src = raw[ph.name]
+        n = np.asarray(src["q"]).shape[1]
+        q, v, a = (np.zeros((problem.nq, n)) for _ in range(3))
+        for i, name in enumerate(source):
+            q[rows[name]], v[rows[name]], a[rows[name]] = (np.asarray(src[k], float)[i] for k in ("q", "v", "a"))
+        q[rows["base_y"]] = y0
+        tau, f = _fit_torques(problem, q, v, a, ph.contact)
+        out[ph.name] = {"t": np.asarray(src["t"], float), "q": q, "v": v, "a": a, "tau": tau, "f": f}
+    imp = np.asarray(raw["impulse"], float).ravel()
+    out["impulse"] = np.array([imp[0], 0.0, imp[-1]])
+    out["step_width"] = lateral.natural_width(problem)
+    return out
+
+
+def embedded_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict | None = None) -> dict:
+    """The 3-D problem's guess: its sagittal problem's (:func:`sagittal_problem`), embedded."""
+    planar = sagittal_problem(problem)
+    return embed(problem, planar, initial_guess(planar, alpha, mesh))

@@ -48,7 +48,7 @@ def dynamics_residual(dyn: PlanarDynamics, contact: str | None, mg: float,
     if contact is None:
         return cs.Function("flight_dynamics", [q, v, a, u, *extra], [res / mg],
                            ["q", "v", "a", "tau", *extra_names], ["dynamics"])
-    f = cs.SX.sym("f", 2)
+    f = cs.SX.sym("f", dyn.contact_dim)
     Jc = dyn.point_jac[contact](q)
     res = res - cs.mtimes(Jc.T, f)
     acc = cs.mtimes(Jc, a) + dyn.point_jdotv[contact](q, v)
@@ -77,4 +77,4 @@ def cost_integrand(cost: EnergyCost, n: int) -> tuple[cs.Function, tuple[tuple[i
 def point_z(dyn: PlanarDynamics, foot: str) -> cs.Function:
     """Height of ``foot`` above the ground at one point."""
     q = cs.SX.sym("q", dyn.nq)
-    return cs.Function(function_name("height", foot), [q], [dyn.point_pos[foot](q)[1]])
+    return cs.Function(function_name("height", foot), [q], [dyn.point_pos[foot](q)[dyn.contact_dim - 1]])
