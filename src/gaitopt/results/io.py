@@ -6,6 +6,11 @@ flight), ``base_*`` for each base coordinate (planar: x, z, pitch),
 v_NAME, a_NAME, tau_NAME, power_NAME``, then ``grf_x, grf_z`` (ground force on
 the stance foot, world frame, zero in flight).  Both ends of each phase are
 rows; the last row is the state just before landing.
+
+A 3-D result (base x, y, z, roll, pitch, yaw: models/floating.py) has the same columns with
+``base_y, base_roll, base_yaw`` (and their rates and accelerations) among the base's, the
+ground force ``grf_x, grf_y, grf_z``, and last the base orientation as a unit quaternion
+``base_qw, base_qx, base_qy, base_qz`` (of R = R_z(yaw) R_y(pitch) R_x(roll), qw ≥ 0).
 """
 from __future__ import annotations
 
@@ -21,12 +26,31 @@ from .schema import check_solution
 from .outdir import RESULT_FILES, check_out_dir, replace_dir, target_dir
 from .solution import Solution, solution_dict
 
+QUATERNION = ("base_qw", "base_qx", "base_qy", "base_qz")
+
+
+def _three_d(base) -> bool:
+    return "roll" in tuple(base)
+
+
 def csv_header(joints, base=("x", "z", "pitch")) -> list[str]:
     cols = ["t", "phase", "stance_foot"]
     cols += [f"base_{b}" for b in base] + [f"v_base_{b}" for b in base] + [f"a_base_{b}" for b in base]
     for j in joints:
         cols += [f"q_{j}", f"v_{j}", f"a_{j}", f"tau_{j}", f"power_{j}"]
+    if _three_d(base):
+        return cols + ["grf_x", "grf_y", "grf_z", *QUATERNION]
     return cols + ["grf_x", "grf_z"]
+
+
+def quaternion(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """(w, x, y, z) of R = R_z(yaw) R_y(pitch) R_x(roll), w ≥ 0."""
+    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
+    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
+    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
+    q = np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+                  cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+    return q if q[0] >= 0 else -q
 
 
 def trajectory_rows(sol: Solution):
@@ -41,8 +65,11 @@ def trajectory_rows(sol: Solution):
         for i in range(len(sol.joints)):
             q, v, a, u = (s["q"][nb + i, k], s["v"][nb + i, k], s["a"][nb + i, k], s["tau"][i, k])
             row += [f"{q:.10g}", f"{v:.10g}", f"{a:.10g}", f"{u:.10g}", f"{u * v:.10g}"]
-        f = s["f"][:, k] if pinned.get(phase) else np.zeros(2)
-        row += [f"{f[0]:.10g}", f"{f[1]:.10g}"]
+        f = s["f"][:, k] if pinned.get(phase) else np.zeros(s["f"].shape[0])
+        row += [f"{x:.10g}" for x in f]
+        if _three_d(sol.base):
+            i = {b: j for j, b in enumerate(sol.base)}
+            row += [f"{x:.10g}" for x in quaternion(*(s["q"][i[b], k] for b in ("roll", "pitch", "yaw")))]
         yield row
 
 

@@ -149,6 +149,8 @@ def check_solution(sol: Any, path: str) -> dict:
                 mesh(ph["mesh"], f"phases[{i}].mesh")
         if "binding_limits" in sol:
             BINDING_LIMITS(sol["binding_limits"], "binding_limits")
+        if "step_width_m" in sol:                # 3-D results (optional)
+            number(sol["step_width_m"], "step_width_m")
         g = sol["config"]["gait"]
         if not 0 < float(NONFINITE.get(g["alpha_min"], g["alpha_min"])) <= 1:
             raise SchemaError("config.gait.alpha_min", f"must lie in (0, 1], got {show(g['alpha_min'])}")

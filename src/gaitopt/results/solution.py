@@ -58,6 +58,7 @@ class Solution:
     raw: dict = field(repr=False)
     message: str = ""
     base: tuple = ("x", "z", "pitch")   # base coordinates at the head of q
+    step_width: float | None = None     # m, 3-D: the lateral distance between footholds (None: planar)
     contacts: tuple = ()                # the robot's point feet
     contact_mirror: Mapping = field(default_factory=lambda: MappingProxyType({}))
     landing_foot: str = ""
@@ -201,6 +202,7 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
         worst_constraint=tuple(worst_constraint), urdf=problem.urdf, joints=tuple(problem.joints),
         stance_foot=problem.stance_foot, samples=_freeze(smp), raw=_freeze(raw), message=message,
         base=tuple(problem.base.coordinates), contacts=tuple(problem.contacts),
+        step_width=float(raw["step_width"]) if "step_width" in raw else None,
         contact_mirror=_freeze(dict(problem.robot.contact_mirror)), landing_foot=problem.schedule.landing,
         phases=_freeze(phases), gait=problem.schedule.kind, locked=_freeze(dict(problem.robot.locked)),
         joint_types=_freeze(dict(zip(problem.joints, problem.robot.actuator_types))),
@@ -262,6 +264,7 @@ def solution_dict(sol: Solution) -> dict:
         "stance_foot": sol.stance_foot,
         "gait": sol.gait,
         "base": list(sol.base),
+        **({"step_width_m": sol.step_width} if sol.step_width is not None else {}),
         "contacts": list(sol.contacts),
         "contact_mirror": sol.contact_mirror,
         "landing_foot": sol.landing_foot,

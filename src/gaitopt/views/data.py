@@ -38,10 +38,16 @@ class Run:
         from .kinematics import StickModel
 
         try:
-            return StickModel(self.urdf, self.joints, self.contacts, self._gravity(), *self._joint_terms())
+            return StickModel(self.urdf, self.joints, self.contacts, self._gravity(), *self._joint_terms(),
+                              three_d=self.three_d)
         except Exception as exc:  # noqa: BLE001 - any failure of a foreign URDF is bad input
             raise ConfigError("DIR", f"{str(self.directory / 'robot.urdf')!r} cannot be used as the robot "
                               f"of this solution ({type(exc).__name__}: {str(exc)[:120]})") from None
+
+    @property
+    def three_d(self) -> bool:
+        """Whether the solve's base floats in 3-D (its base coordinates include roll)."""
+        return "roll" in (self.solution.get("base") or ())
 
     def _gravity(self) -> float:
         """The solve's gravity (its cached model is then the one drawn from), else 9.81: the

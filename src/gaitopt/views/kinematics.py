@@ -15,6 +15,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..models.dynamics import PlanarDynamics, planar_dynamics
+from ..models.floating import floating_dynamics, rotation
+
+# the world axes each view draws (horizontal, vertical): the side view x–z, the front view y–z
+VIEWS = {"side": (0, 2), "front": (1, 2)}
 
 def _floats(text: str | None, n: int = 3) -> list[float]:
     return [float(x) for x in (text or " ".join(["0"] * n)).split()]
@@ -54,7 +58,9 @@ def _tree(urdf: str) -> tuple[str, list[tuple[str, str]]]:
 
 @dataclass
 class StickModel:
-    """Planar positions of the points of a stick figure for q = [x, z, pitch, joints...]."""
+    """Positions of the points of a stick figure in a view, for the planar q = [x, z, pitch,
+    joints...] or (``three_d``) the floating q = [x, y, z, roll, pitch, yaw, joints...]: the
+    side view (x, z), or for a 3-D robot also the front view (y, z)."""
 
     urdf: str
     joints: tuple[str, ...]
@@ -62,6 +68,7 @@ class StickModel:
     gravity: float = 9.81       # the solve's (only to share its cached model: drawing needs none)
     armature: tuple = ()        # the solve's, per joint (as gravity: drawing needs none)
     springs: tuple = ()         # the solve's, per joint (as gravity: drawing needs none)
+    three_d: bool = False       # the solve's base floats in 3-D (solution.json's base has roll)
     dyn: PlanarDynamics = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -69,27 +76,37 @@ class StickModel:
         self.feet = tuple(self.feet)
         # the model the solve built and cached on disk, if it is this one: 0.05 s, not ADAM's 0.5 s
         # (and in the solve's process that very object, when armature and springs are the solve's)
-        self.dyn = planar_dynamics(self.urdf, self.joints, self.feet, self.gravity, self.armature, self.springs)
+        model = floating_dynamics if self.three_d else planar_dynamics
+        self.dyn = model(self.urdf, self.joints, self.feet, self.gravity, self.armature, self.springs)
         self.base, self.edges = _tree(self.urdf)
         self.top = torso_top_offset(self.urdf, self.base)
         self._fns = self.dyn.link_points
 
-    def points(self, q) -> dict[str, np.ndarray]:
-        """World (x, z) of every link frame origin plus ``torso_top``."""
+    def points(self, q, view: str = "side") -> dict[str, np.ndarray]:
+        """World coordinates in ``view`` (side: x, z; front: y, z) of every link frame origin
+        plus ``torso_top``."""
         q = np.asarray(q, float)
         out = {name: np.array(f(q)).ravel() for name, f in self._fns.items()}
         for f in self.feet:
             out[f] = np.array(self.dyn.point_pos[f](q)).ravel()
-        c, s = np.cos(q[2]), np.sin(q[2])
-        out["torso_top"] = out[self.base] + self.top * np.array([s, c])  # +z axis of the base in world
-        return out
+        if not self.three_d:
+            if view != "side":
+                raise ValueError("a planar robot has the side view only")
+            c, s = np.cos(q[2]), np.sin(q[2])
+            out["torso_top"] = out[self.base] + self.top * np.array([s, c])  # +z axis of the base in world
+            return out
+        up = np.array(rotation(q[3], q[4], q[5]))[:, 2]                    # the base's +z in world
+        out["torso_top"] = out[self.base] + self.top * up
+        axes = list(VIEWS[view])
+        return {k: v[axes] for k, v in out.items()}
 
-    def segments(self, q) -> list[tuple[str, np.ndarray, np.ndarray]]:
-        """[(child link, start xz, end xz)] for every joint plus the torso."""
-        p = self.points(q)
+    def segments(self, q, view: str = "side") -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """[(child link, start, end)] in ``view`` for every joint plus the torso."""
+        p = self.points(q, view)
         segs = [(self.base, p[self.base], p["torso_top"])]
         segs += [(c, p[a], p[c]) for a, c in self.edges if a in p and c in p]
         return segs
 
-    def com(self, q) -> np.ndarray:
-        return np.array(self.dyn.com(np.asarray(q, float))).ravel()
+    def com(self, q, view: str = "side") -> np.ndarray:
+        c = np.array(self.dyn.com(np.asarray(q, float))).ravel()
+        return c[list(VIEWS[view])] if self.three_d else c

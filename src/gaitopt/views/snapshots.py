@@ -19,17 +19,18 @@ FEET_MARKER = dict(marker="^", markersize=8, markeredgecolor="k", markeredgewidt
 
 
 def figure_lines(model: StickModel, q, *, stance: str | None, dx: float = 0.0, alpha: float = 1.0,
-                 lw: float = 2.2, zorder: int = 3) -> list[tuple[list, list, dict]]:
-    """The lines of one stick figure for ``q`` shifted by ``dx`` in x: (xs, ys, matplotlib
-    keywords) for each link, the base point and the stance foot's marker."""
+                 lw: float = 2.2, zorder: int = 3, view: str = "side") -> list[tuple[list, list, dict]]:
+    """The lines of one stick figure for ``q`` in ``view`` shifted by ``dx`` along its
+    horizontal axis: (xs, ys, matplotlib keywords) for each link, the base point and the
+    stance foot's marker."""
     lines = []
-    for child, a, b in model.segments(q):
+    for child, a, b in model.segments(q, view):
         if np.allclose(a, b):
             continue
         colour = style.TORSO_COLOUR if child == model.base else style.leg_colour(child)
         lines.append(([a[0] + dx, b[0] + dx], [a[1], b[1]],
                       dict(color=colour, lw=lw, alpha=alpha, solid_capstyle="round", zorder=zorder)))
-    p = model.points(q)
+    p = model.points(q, view)
     lines.append(([p[model.base][0] + dx], [p[model.base][1]],
                   dict(marker="o", linestyle="none", color=style.TORSO_COLOUR, markersize=3.5, alpha=alpha,
                        zorder=zorder + 1)))
@@ -40,10 +41,10 @@ def figure_lines(model: StickModel, q, *, stance: str | None, dx: float = 0.0, a
 
 
 def draw_figure(ax, model: StickModel, q, *, stance: str | None, dx: float = 0.0, alpha: float = 1.0,
-                lw: float = 2.2, zorder: int = 3) -> list:
-    """Draw one stick figure for ``q`` shifted by ``dx`` in x; returns the artists."""
+                lw: float = 2.2, zorder: int = 3, view: str = "side") -> list:
+    """Draw one stick figure for ``q`` in ``view`` shifted by ``dx``; returns the artists."""
     artists = []
-    for xs, ys, kw in figure_lines(model, q, stance=stance, dx=dx, alpha=alpha, lw=lw, zorder=zorder):
+    for xs, ys, kw in figure_lines(model, q, stance=stance, dx=dx, alpha=alpha, lw=lw, zorder=zorder, view=view):
         artists += ax.plot(xs, ys, **kw)
     return artists
 
@@ -72,7 +73,13 @@ def snapshots_figure(run: Run, count: int = 1, frames: int = 9, spread: float = 
     lo, hi = min(xs) - 0.45, max(xs) + 0.45
     ztop = max(t[1] for t in tops) + 0.12
     width = 7.0
-    fig, (ax,) = style.figure(width, min(6.0, 1.3 + (width - 0.9) * (ztop + 0.06) / (hi - lo)))
+    height = min(6.0, 1.3 + (width - 0.9) * (ztop + 0.06) / (hi - lo))
+    if model.three_d:           # the front view beside the side view
+        fig = style.plt.figure(figsize=(width + 2.2, max(height, 2.6)), layout="constrained")
+        ax, front = fig.subplots(1, 2, width_ratios=[width, 2.0])
+        _front_view(front, run, model, states, ztop)
+    else:
+        fig, (ax,) = style.figure(width, height)
     gap = np.min(np.diff([t[0] for t in tops])) if frames > 1 else 1.0
     for i, (t, (q, k, phase)) in enumerate(zip(times, states)):
         stance = stance_foot_of_step(run, k) if run.is_pinned(phase) else None
@@ -108,6 +115,23 @@ def snapshots_figure(run: Run, count: int = 1, frames: int = 9, spread: float = 
     fig.legend(handles=handles, loc="outside lower center", ncols=5, frameon=False)
     ax.grid(False)
     return fig
+
+
+def _front_view(ax, run: Run, model: StickModel, states, ztop: float) -> None:
+    """Every snapshot seen from the front (y left, z up; the viewer looks along −x), overlaid:
+    the lateral sway and the legs' abduction."""
+    frames = len(states)
+    for i, (q, k, phase) in enumerate(states):
+        stance = stance_foot_of_step(run, k) if run.is_pinned(phase) else None
+        draw_figure(ax, model, q, stance=stance, alpha=0.25 + 0.75 * (i + 1) / frames, lw=1.6, view="front")
+    ys = [v[0] for q, _, _ in states for v in model.points(q, "front").values()]
+    half = max(0.15, max(abs(min(ys)), abs(max(ys))) + 0.05)
+    draw_ground(ax, -half, half)
+    ax.set_xlim(half, -half)              # y left on the viewer's right: seen from the front
+    ax.set_ylim(-0.06, ztop)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("y [m]  (front view)")
+    ax.grid(False)
 
 
 def write_snapshots(run: Run, out_dir: str | Path, count: int = 1, frames: int = 9, spread: float = 0.2,
