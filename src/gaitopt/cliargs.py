@@ -112,6 +112,8 @@ def _robot_options(args) -> dict:
         out.setdefault("lock", {})[name.strip()] = angle
     if getattr(args, "legs_only", None) is not None:
         out["legs_only"] = args.legs_only
+    if getattr(args, "base", None) is not None:
+        out["base"] = args.base
     return out
 
 
@@ -123,8 +125,11 @@ def add_problem_options(s, gait: bool = True) -> None:
     if gait:
         s.add_argument("--gait", metavar="{run,walk}", help="run: stance then flight (alpha free); walk: "
                        "single support, inelastic touchdown, no flight (alpha = 1) (overrides gait.kind)")
-    s.add_argument("--urdf", metavar="PATH", help="your robot's URDF (or example-robot-data:NAME), planar "
-                   "mode: joints not about the pitch axis are locked (overrides robot.urdf)")
+    s.add_argument("--urdf", metavar="PATH", help="your robot's URDF (or example-robot-data:NAME); with the "
+                   "planar base, joints not about the pitch axis are locked (overrides robot.urdf)")
+    s.add_argument("--base", choices=("planar", "floating"), help="planar: the sagittal model (x, z, pitch); "
+                   "floating: the 3-D free-floating base (x, y, z, roll, pitch, yaw), every leg joint actuated "
+                   "(overrides robot.base)")
     s.add_argument("--feet", metavar="LEFT,RIGHT", help="the two point-foot frames of --urdf (default: the "
                    "links named *foot*)")
     s.add_argument("--lock", action="append", metavar="JOINT=ANGLE",

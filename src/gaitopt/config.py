@@ -873,6 +873,9 @@ def validate(cfg: Config) -> None:
                           f"{LIMITS['hip_width'][1]:g} m")
     _bounded("robot.gravity", r.gravity)
     g = cfg.gait
+    if g.step_width is not None and r.base != "floating":
+        raise ConfigError("gait.step_width", "is a 3-D setting: give robot.base = \"floating\" (--base floating) "
+                          "or leave it out")
     if g.step_width is not None and not 0.0 <= g.step_width <= g.step_width_max:
         raise ConfigError("gait.step_width", f"got {show(g.step_width)}; need 0 <= step_width <= "
                           f"gait.step_width_max ({g.step_width_max:g} m)")

@@ -333,6 +333,10 @@ def from_urdf(robot: Robot, base_dir: Path | None = None, base: BaseKind = PLANA
 
     path, parsed = read_urdf(robot, base_dir)
     links = parsed.links
+    if parsed.root_link.lower() == "world":
+        raise ConfigError("robot.urdf", f"{path.name}'s root link is {parsed.root_link!r}: the robot is fixed to "
+                          "the world, and a biped needs a free-floating base; remove the world link and the "
+                          "joint that fixes the robot to it")
     names = [j.name for j in parsed.joints]
     fixed = [f.name for f in parsed.model.frames if str(f.type).endswith("FIXED_JOINT") and f.name != "universe"]
     for jn in robot.lock:

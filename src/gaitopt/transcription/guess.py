@@ -246,7 +246,8 @@ def sagittal_problem(problem: GaitProblem) -> GaitProblem:
         robot = dataclasses.replace(
             robot, lock={**cfg.robot.lock, **{j: 0.0 for j in rb.joints if j not in pitch}},
             joint_types={j: t for j, t in cfg.robot.joint_types.items() if j in pitch})
-    return GaitProblem(dataclasses.replace(cfg, robot=robot), problem.base_dir)
+    gait = dataclasses.replace(cfg.gait, step_width=None)
+    return GaitProblem(dataclasses.replace(cfg, robot=robot, gait=gait), problem.base_dir)
 
 
 def embed(problem: GaitProblem, planar: GaitProblem, raw: dict) -> dict:
