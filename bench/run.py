@@ -37,6 +37,8 @@ BENCHMARKS = {
     "reliability": ("reliability", "hostile and careless use of the CLI: exit codes, one-line errors, results kept"),
     "sweep": ("sweep", "20-point speed sweeps with 1 and 2 workers, with and without continuation; walk/run "
                        "cost of transport and their crossover"),
+    "three_d": ("three_d", "the solve from the planar five-link biped to Bolt in 3-D and a humanoid's legs: "
+                           "size, iterations, time per iteration, total time"),
     "adjoint": ("adjoint_vs_collocation", "the paper's adjoint/CG method against the collocation on the paper's case"),
 }
 PAGE = ROOT / "docs" / "benchmarks.md"

@@ -153,7 +153,8 @@ def configs(draw):
         joint_types=draw(st.dictionaries(NAMES, NAMES, max_size=3)),
         actuators=draw(st.dictionaries(NAMES, actuators(drive_names=names, limits=False), max_size=3)),
         drives=drive_table,
-        mirror=draw(st.dictionaries(NAMES, NAMES, max_size=3)), legs_only=draw(st.booleans()))))
+        mirror=draw(st.dictionaries(NAMES, NAMES, max_size=3)), legs_only=draw(st.booleans()),
+        base=draw(st.sampled_from(["planar", "floating"])))))
 
     kind = draw(st.sampled_from(["run", "walk"]))
     alpha_min, alpha_max = sorted(draw(_floats(0.0, 1.0, open_lo=True, open_hi=True)) for _ in range(2))
@@ -163,9 +164,11 @@ def configs(draw):
     step_length = draw(_floats(0.0, longest, open_lo=True))
     while alpha_min * step_length > 2 * robot.leg_length * 0.95 and not urdf and kind == "run":
         step_length = math.nextafter(step_length, 0.0)  # rounding of the product
+    width_max = draw(_floats(0.0, 2.0, open_lo=True))
+    width = draw(_optional(_floats(0.0, width_max))) if robot.base == "floating" else None
     gait = C.Gait(**_check_covers(C.Gait, dict(
         kind=kind, step_length=step_length, step_period=draw(_limited("step_period")),
-        alpha_min=alpha_min, alpha_max=alpha_max)))
+        alpha_min=alpha_min, alpha_max=alpha_max, step_width=width, step_width_max=width_max)))
 
     cost = C.Cost(**_check_covers(C.Cost, dict(
         name=draw(st.sampled_from(COST_NAMES)), regeneration=draw(st.booleans()),
