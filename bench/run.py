@@ -39,6 +39,8 @@ BENCHMARKS = {
                        "one solve (wall and CPU time)"),
     "walkrun": ("walk_run", "walk/run cost of transport at the optimal stride from 0.3 to 3 m/s, their crossover "
                             "and its Froude number"),
+    "three_d": ("three_d", "the solve from the planar five-link biped to Bolt in 3-D and a humanoid's legs: "
+                           "size, iterations, time per iteration, total time"),
     "adjoint": ("adjoint_vs_collocation", "the paper's adjoint/CG method against the collocation on the paper's case"),
 }
 PAGE = ROOT / "docs" / "benchmarks.md"
