@@ -28,6 +28,7 @@ nav:
   - Usage: usage.md
   - Configuration reference: config.md
   - Your robot and gait: robots.md
+  - "Gaits: phases and double support": gaits.md
   - "Drives: what the motors must deliver": drives.md
   - Method: method.md
   - The paper's adjoint solver: adjoint.md

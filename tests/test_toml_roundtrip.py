@@ -165,7 +165,8 @@ def configs(draw):
         step_length = math.nextafter(step_length, 0.0)  # rounding of the product
     gait = C.Gait(**_check_covers(C.Gait, dict(
         kind=kind, step_length=step_length, step_period=draw(_limited("step_period")),
-        alpha_min=alpha_min, alpha_max=alpha_max)))
+        alpha_min=alpha_min, alpha_max=alpha_max,
+        double_support=kind == "walk" and draw(st.booleans()))))
 
     cost = C.Cost(**_check_covers(C.Cost, dict(
         name=draw(st.sampled_from(COST_NAMES)), regeneration=draw(st.booleans()),

@@ -266,6 +266,9 @@ class Gait:
     step_period: float = 0.5               # s, T: the duration of one step (speed S/T)
     alpha_min: float = 0.2                 # least support ratio α (running; stance lasts αT)
     alpha_max: float = 0.9                 # largest support ratio α, below 1 (running)
+    # walk: begin each step with a double-support phase of (1 − α)T (α, the single-support share, free
+    # within [alpha_min, alpha_max]; solver.intervals_flight intervals); off: single support only, α = 1
+    double_support: bool = False
 
     @property
     def speed(self) -> float:
@@ -876,6 +879,9 @@ def validate(cfg: Config) -> None:
     if g.alpha_min > g.alpha_max:
         raise ConfigError("gait.alpha_min", f"alpha_min ({g.alpha_min}) must not exceed alpha_max "
                           f"({g.alpha_max})")
+    if g.double_support and g.kind != "walk":
+        raise ConfigError("gait.double_support", f"applies to walks only (gait.kind = \"{g.kind}\"); "
+                          "set gait.kind = \"walk\" or remove it")
     reach = 2 * r.leg_length * 0.95
     if not r.urdf and g.kind == "run" and g.alpha_min * g.step_length > reach:
         raise ConfigError("gait.step_length", f"{g.step_length} m cannot be reached: in the shortest "

@@ -118,8 +118,8 @@ def figures(sol: Solution) -> dict[str, tuple[float, str, str]]:
         out[f"{kind} peak speed"] = (a["peak_speed_rad_s"], "rad/s", "speed")
         out[f"{kind} peak positive power"] = (a["peak_positive_power_W"], "W", "power")
         out[f"{kind} peak negative power"] = (a["peak_negative_power_W"], "W", "power")
-    f = np.asarray(sol.samples["f"])
-    out["peak normal force"] = (float(np.max(f[1])) if f.size else 0.0, "N", "force")
+    f = np.asarray(sol.samples.get("f_contacts", sol.samples["f"]))    # each foot's
+    out["peak normal force"] = (float(np.max(f[1::2])) if f.size else 0.0, "N", "force")
     out["landing impulse"] = (float(sol.verification.get("landing_impulse_normal_Ns", np.nan)), "N s", "impulse")
     return out
 
@@ -191,7 +191,7 @@ def interval_errors(problem: GaitProblem, raw: dict) -> dict[str, np.ndarray]:
     for ph in problem.phases:
         d = raw[ph.name]
         h = np.diff(knot_times(d, problem.phase_start(ph, alpha), problem.phase_duration(ph, alpha)))
-        eq, ev = _shoot(problem, d, ph.contact, h, [(k, 1) for k in range(len(h))], {})
+        eq, ev = _shoot(problem, d, ph.contacts, h, [(k, 1) for k in range(len(h))], {})
         out[ph.name] = np.maximum(eq / tol, ev / (20 * tol))
     return out
 
@@ -359,7 +359,7 @@ def solve_adaptive(config=None, *, start: tuple[int, int] | None = None, rtol: f
     nf = s.intervals_flight or 12
     ns0, nf0 = start or (max(4, ns // 2), max(4, nf // 2))
     problem = GaitProblem(cfg)
-    mesh = {ph.name: np.linspace(0, 1, (ns0 if ph.contact else nf0) + 1) for ph in problem.phases}
+    mesh = {ph.name: np.linspace(0, 1, ((ns0, nf0)[ph.count]) + 1) for ph in problem.phases}
     rounds, meshes, history, sol = [], [], [], None
     how = "initial"
     converged, message = False, ""

@@ -74,8 +74,12 @@ def guess_from_run(run) -> dict | None:
               "a": np.array([at(f"a_base_{b}") for b in base] + [at(f"a_{j}") for j in joints]),
               "tau": np.array([at(f"tau_{j}") for j in joints]),
               "mesh": mesh}
-        ph["f"] = (np.array([at("grf_x"), at("grf_z")]) if p.get("contacts")
-                   else np.zeros((2, len(points))))
+        feet = p.get("contacts") or []
+        if len(feet) > 1:          # each pinned foot's own columns (double support)
+            ph["f"] = np.array([at(f"grf_{k}_{foot}") for foot in feet for k in ("x", "z")]) \
+                if all(f"grf_x_{foot}" in tr for foot in feet) else np.full((2 * len(feet), len(points)), np.nan)
+        else:
+            ph["f"] = (np.array([at("grf_x"), at("grf_z")]) if feet else np.zeros((2, len(points))))
         if not all(np.isfinite(v).all() for v in ph.values()):
             return None
         out[p["name"]] = ph

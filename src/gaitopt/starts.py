@@ -44,7 +44,7 @@ def start_problem(problem, cost: str, mesh: dict | None = None):
     s = problem.config.solver
     n = [s.intervals_stance, s.intervals_flight]
     for ph in reversed(problem.phases) if mesh else ():
-        n[0 if ph.contact else 1] = len(mesh[ph.name]) - 1
+        n[ph.count] = len(mesh[ph.name]) - 1
     return problem.with_cost(cost, (coarser(n[0]), coarser(n[1])))
 # a start that ended so (a signal, the wall-clock limit) ends the solve: no further start is made
 _FINAL = ("interrupted", "time-limit")

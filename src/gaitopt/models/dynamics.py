@@ -294,6 +294,20 @@ class PlanarDynamics:
         v_plus, lam = self.impact_map[contact](q, v_minus)
         return np.array(v_plus).ravel(), np.array(lam).ravel()
 
+    def impact_pinned(self, q, v_minus, contacts) -> tuple[np.ndarray, np.ndarray]:
+        """Perfectly inelastic impact with every point of ``contacts`` at rest afterwards (the
+        landing foot and any foot that stays on the ground): ``M (v⁺ − v⁻) = Jᵀ Λ``, ``J v⁺ = 0``
+        with J the points' Jacobians stacked, solved as one system.  Returns (v_plus, impulse),
+        the impulse 2 rows per contact in ``contacts``' order.  One contact: :meth:`impact`'s
+        numbers."""
+        contacts = (contacts,) if isinstance(contacts, str) else tuple(contacts)
+        M = np.array(self.M(q))
+        J = np.vstack([np.array(self.point_jac[c](q)) for c in contacts])
+        k = J.shape[0]
+        A = np.block([[M, -J.T], [J, np.zeros((k, k))]])
+        sol = np.linalg.solve(A, np.concatenate([M @ np.asarray(v_minus, float), np.zeros(k)]))
+        return sol[:self.nq], sol[self.nq:]
+
     def _pinned_terms(self, contact: str):
         """M, h, J and J̇v at (q, v) in one call (the same functions, called by one MX function:
         the same numbers as four calls, a quarter of the Python-to-casadi crossings)."""

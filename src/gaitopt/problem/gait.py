@@ -28,6 +28,16 @@ from .schedule import Phase, schedule
 __all__ = ["GaitProblem", "Phase"]
 
 
+def swing_profile(s, height, from_rest: bool = False):
+    """The least swing-foot height at swing fraction s ∈ [0, 1]: ``h·4s(1−s)`` (top h at mid-swing)
+    for a foot released at touchdown with an upward speed; ``h·(27/4)s²(1−s)`` (top h at s = 2/3,
+    zero slope at lift-off) for one lifted off a double support at rest, which cannot rise with
+    a speed at once.  Floats, arrays or casadi expressions."""
+    if from_rest:
+        return height * 6.75 * s * s * (1 - s)
+    return height * 4 * s * (1 - s)
+
+
 @dataclass
 class GaitProblem:
     """The problem descriptor: ``robot`` (joints, contacts, base, mirror,
@@ -56,7 +66,7 @@ class GaitProblem:
                                    tuple((a.spring_stiffness, a.spring_rest_angle) for a in rb.actuators))
         s = self.config.solver
         self.schedule = schedule(self.config.gait.kind, (self.stance_foot, self.swing_foot),
-                                 (s.intervals_stance, s.intervals_flight))
+                                 (s.intervals_stance, s.intervals_flight), self.config.gait.double_support)
         self.phases = self.schedule.phases
 
     def with_gait(self, step_length: float | None = None, step_period: float | None = None) -> "GaitProblem":
@@ -85,7 +95,8 @@ class GaitProblem:
         if intervals is not None:
             solver = dataclasses.replace(solver, intervals_stance=int(intervals[0]),
                                          intervals_flight=int(intervals[1]))
-            other.schedule = schedule(c.gait.kind, (self.stance_foot, self.swing_foot), tuple(intervals))
+            other.schedule = schedule(c.gait.kind, (self.stance_foot, self.swing_foot), tuple(intervals),
+                                      c.gait.double_support)
             other.phases = other.schedule.phases
         other.config = dataclasses.replace(c, cost=dataclasses.replace(c.cost, name=name), solver=solver)
         return other
@@ -129,13 +140,15 @@ class GaitProblem:
     def landing_point(self) -> np.ndarray:
         return np.array([self.config.gait.step_length, 0.0])
 
-    def swing_height_profile(self, t):
-        """Least height of the swing foot at time t of the step:
-        h·4s(1−s) with s = t/T (zero at lift-off of the previous step's
-        landing and at touchdown, ``constraints.swing_height`` at mid-step).
-        Works for floats, arrays and casadi expressions."""
-        s = t / self.config.gait.step_period
-        return self.config.constraints.swing_height * 4 * s * (1 - s)
+    def swing_height_profile(self, t, alpha=None):
+        """Least height of the swing foot at time t of the step: with s = (t − t_lo)/(T − t_lo)
+        (t_lo the swing's start, Schedule.swing_start at support ratio ``alpha``: 0 but after a
+        double support) :func:`swing_profile` of s, zero at lift-off and at touchdown and
+        ``constraints.swing_height`` at its top.  Works for floats, arrays and casadi expressions."""
+        T = self.config.gait.step_period
+        t_lo = self.schedule.swing_start(self.schedule.alpha_fixed if alpha is None else alpha) * T
+        return swing_profile((t - t_lo) / (T - t_lo), self.config.constraints.swing_height,
+                             self.schedule.swing_from_rest())
 
     def next_step_start(self, q_end, v_plus):
         """Eqs. (10)–(12) with (24)–(25): the state after landing, expressed as

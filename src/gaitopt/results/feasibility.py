@@ -89,10 +89,11 @@ def figures(problem, raw: dict, samples: list[dict]) -> dict[str, float]:
         on = np.isfinite(lim)
         out["max_torque_rate_ratio"] = float(np.max(rate[on] / lim[on]))
 
-    for ip, (ph, smp) in enumerate(zip(phases, samples)):
-        if not (ph.contact and ip + 1 < len(phases) and ph.contact not in phases[ip + 1].contacts):
-            continue
-        t, fz = smp["t"], smp["f"][1]
+    gone = [(ip, j) for ip, ph in enumerate(phases) for j, foot in enumerate(ph.contacts)
+            if foot in problem.schedule.released_after(ip)]
+    for ip, j in gone:                             # the normal force of each contact released at lift-off
+        smp = samples[ip]
+        t, fz = smp["t"], smp["f"][2 * j + 1]
         out["takeoff_ramp_s"] = takeoff_ramp_duration(t, fz, mg)
         if c.takeoff_ramp and c.unilateral:
             line = c.max_normal_force_rate * (t[-1] - t)

@@ -1,11 +1,13 @@
 """Output files: robot.urdf, trajectory.csv, solution.json (and reading them back).
 
-trajectory.csv columns: ``t, phase, stance_foot`` (the pinned frame, empty in
+trajectory.csv columns: ``t, phase, stance_foot`` (the pinned frames, comma-separated, empty in
 flight), ``base_*`` for each base coordinate (planar: x, z, pitch),
 ``v_base_*, a_base_*``, then per actuated joint NAME (URDF order) ``q_NAME,
 v_NAME, a_NAME, tau_NAME, power_NAME``, then ``grf_x, grf_z`` (ground force on
-the stance foot, world frame, zero in flight).  Both ends of each phase are
-rows; the last row is the state just before landing.
+the robot, world frame, summed over the pinned feet, zero in flight) and, for a gait with a
+phase of several contacts (double support), per contact FOOT ``grf_x_FOOT, grf_z_FOOT`` (that
+foot's, zero where it is free).  Both ends of each phase are rows; the last row is the state
+just before landing.
 """
 from __future__ import annotations
 
@@ -21,12 +23,20 @@ from .schema import check_solution
 from .outdir import RESULT_FILES, check_out_dir, replace_dir, target_dir
 from .solution import Solution, solution_dict
 
-def csv_header(joints, base=("x", "z", "pitch")) -> list[str]:
+def csv_header(joints, base=("x", "z", "pitch"), feet=()) -> list[str]:
+    """The columns of trajectory.csv; ``feet``: the contacts with columns of their own
+    (:func:`split_feet`)."""
     cols = ["t", "phase", "stance_foot"]
     cols += [f"base_{b}" for b in base] + [f"v_base_{b}" for b in base] + [f"a_base_{b}" for b in base]
     for j in joints:
         cols += [f"q_{j}", f"v_{j}", f"a_{j}", f"tau_{j}", f"power_{j}"]
-    return cols + ["grf_x", "grf_z"]
+    return cols + ["grf_x", "grf_z"] + [f"grf_{k}_{foot}" for foot in feet for k in ("x", "z")]
+
+
+def split_feet(sol: Solution) -> tuple[str, ...]:
+    """The contacts whose forces trajectory.csv holds apart: all of them where a phase pins
+    several, none otherwise (the total is the one foot's)."""
+    return tuple(sol.contacts) if any(len(p["contacts"]) > 1 for p in sol.phases) else ()
 
 
 def trajectory_rows(sol: Solution):
@@ -34,6 +44,7 @@ def trajectory_rows(sol: Solution):
     n = len(s["t"])
     nb = len(sol.base)
     pinned = {p["name"]: ",".join(p["contacts"]) for p in sol.phases}
+    feet = split_feet(sol)
     for k in range(n):
         phase = str(s["phase"][k])
         row = [f"{s['t'][k]:.10g}", phase, pinned.get(phase, "")]
@@ -43,6 +54,8 @@ def trajectory_rows(sol: Solution):
             row += [f"{q:.10g}", f"{v:.10g}", f"{a:.10g}", f"{u:.10g}", f"{u * v:.10g}"]
         f = s["f"][:, k] if pinned.get(phase) else np.zeros(2)
         row += [f"{f[0]:.10g}", f"{f[1]:.10g}"]
+        if feet:
+            row += [f"{x:.10g}" for x in s["f_contacts"][:, k]]
         yield row
 
 
@@ -78,7 +91,7 @@ def _write_files(sol: Solution, d: Path) -> list[str]:
     (d / "robot.urdf").write_text(sol.urdf, encoding="utf-8")
     with open(d / "trajectory.csv", "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
-        w.writerow(csv_header(sol.joints, sol.base))
+        w.writerow(csv_header(sol.joints, sol.base, split_feet(sol)))
         w.writerows(trajectory_rows(sol))
     (d / "solution.json").write_text(json_text(solution_dict(sol)), encoding="utf-8")
     return list(RESULT_FILES)

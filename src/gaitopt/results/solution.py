@@ -107,7 +107,9 @@ def _freeze(value):
 
 def dense_samples(problem: GaitProblem, raw: dict, per: int | None = None) -> dict:
     """Samples over the step: ``per`` per interval (default: enough for
-    MIN_ROWS rows) plus both ends of each phase."""
+    MIN_ROWS rows) plus both ends of each phase.  ``f`` is the ground force on the robot summed
+    over the pinned contacts (x, z; zero in flight), ``f_contacts`` each contact's (two rows
+    per contact of the robot, in ``problem.contacts``' order; zero where it is not pinned)."""
     a = raw["alpha"]
     total_intervals = sum((raw[ph.name]["q"].shape[1] - 1) // 2 for ph in problem.phases)
     per = per or max(2, math.ceil(MIN_ROWS / total_intervals))
@@ -116,6 +118,7 @@ def dense_samples(problem: GaitProblem, raw: dict, per: int | None = None) -> di
     for ph in problem.phases:
         dur = problem.phase_duration(ph, a)
         s = sample_phase(raw[ph.name], t0, dur, per)
+        s["f"], s["f_contacts"] = contact_forces(problem, ph, s["f"])
         parts.append(s)
         labels += [ph.name] * len(s["t"])
         t0 += dur
@@ -123,6 +126,17 @@ def dense_samples(problem: GaitProblem, raw: dict, per: int | None = None) -> di
            for k in parts[0]}
     out["phase"] = np.array(labels)
     return out
+
+
+def contact_forces(problem: GaitProblem, ph, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A phase's force rows (two per pinned contact, ``ph.contacts``' order) as (the total on the
+    robot (2 rows), every robot contact's (2 per contact of ``problem.contacts``, zero where free))."""
+    f = np.asarray(f, float)
+    per = np.zeros((2 * len(problem.contacts), f.shape[1]))
+    for j, foot in enumerate(ph.contacts):
+        k = list(problem.contacts).index(foot)
+        per[2 * k:2 * k + 2] = f[2 * j:2 * j + 2]
+    return per.reshape(-1, 2, f.shape[1]).sum(axis=0), per
 
 
 def cost_gap(reported: float, objective: float, regularization: float, floor: float = 0.0) -> dict:

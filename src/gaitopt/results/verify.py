@@ -137,7 +137,7 @@ def prepare(problem: GaitProblem) -> None:
     so that on a model's first solve the compiler runs beside IPOPT, which uses one core
     (0.19 s of the default problem's first CLI run); :func:`verify` collects them."""
     if problem.config.solver.jit:
-        for contact in dict.fromkeys(ph.contact for ph in problem.phases):
+        for contact in dict.fromkeys(ph.contacts for ph in problem.phases):
             _rhs_one(problem.dyn, contact, True, wait=False)
 
 
@@ -151,6 +151,7 @@ def _rhs_one(dyn, contact, compiled: bool = False, wait: bool = True):
     returned instead (:func:`prepare`)."""
     from ..transcription.jit import Compile
 
+    contact = (contact,) if isinstance(contact, str) else tuple(contact or ())
     cache = dyn.__dict__.setdefault("_verify_rhs", {})
     if (contact, compiled) in cache:
         got = cache[contact, compiled]
@@ -165,10 +166,12 @@ def _rhs_one(dyn, contact, compiled: bool = False, wait: bool = True):
     M = dyn.M(q)
     r = cs.mtimes(cs.DM(dyn.B), tau) - dyn.h(q, v)
     if contact:
-        J = dyn.point_jac[contact](q)
+        # every pinned contact's Jacobian and J̇v stacked (double support: two)
+        J = cs.vertcat(*[dyn.point_jac[c](q) for c in contact])
+        jdv = cs.vertcat(*[dyn.point_jdotv[c](q, v) for c in contact])
         both = cs.solve(M, cs.horzcat(J.T, r))          # M⁻¹[Jᵀ r], one factorisation
         MiJt, Mir = both[:, :-1], both[:, -1]
-        f = -cs.solve(cs.mtimes(J, MiJt), dyn.point_jdotv[contact](q, v) + cs.mtimes(J, Mir))
+        f = -cs.solve(cs.mtimes(J, MiJt), jdv + cs.mtimes(J, Mir))
         a = Mir + cs.mtimes(MiJt, f)
     else:
         a = cs.solve(M, r)
@@ -197,7 +200,7 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
         t0, dur = problem.phase_start(ph, alpha), problem.phase_duration(ph, alpha)
         smp = sample_phase(d, t0, dur, DENSE)
         samples.append(smp)
-        for name, (eq, ev) in phase_defects(problem, d, ph.contact, t0, dur, cfg.solver.verify_window).items():
+        for name, (eq, ev) in phase_defects(problem, d, ph.contacts, t0, dur, cfg.solver.verify_window).items():
             worst[name] = [max(worst[name][0], eq), max(worst[name][1], ev)]
         power = np.sum(smp["tau"] * smp["v"][nb:], axis=0)
         work += float(np.trapezoid(power, smp["t"]))
@@ -208,7 +211,11 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     first, final = problem.phases[0].name, problem.phases[-1].name
     q0, v0 = raw[first]["q"][:, 0], raw[first]["v"][:, 0]
     qT, vT = raw[final]["q"][:, -1], raw[final]["v"][:, -1]
-    v_plus, impulse = dyn.impact(qT, vT, sched.landing)
+    kept = sched.kept_at_touchdown()
+    if kept:   # the feet that stay on the ground are at rest after the impact too, their impulse in it
+        v_plus, impulse = dyn.impact_pinned(qT, vT, (sched.landing,) + kept)
+    else:
+        v_plus, impulse = dyn.impact(qT, vT, sched.landing)
     loss = float(dyn.kinetic(qT, vT)) - float(dyn.kinetic(qT, v_plus))
     q_next, v_next = problem.next_step_start(qT, v_plus)
     e0 = dyn.energy(q0, v0)
@@ -224,20 +231,23 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     drift, fz_min, fric = 0.0, np.inf, 0.0
     z_free, z_margin, t_margin = [], [], []
     last = len(problem.phases) - 1
+    footholds = {problem.phases[0].contact: np.zeros((2, 1))}
+    footholds.update({sched.swapped(c): np.array([[-cfg.gait.step_length], [0.0]]) for c in kept})
     for ip, (ph, smp) in enumerate(zip(problem.phases, samples)):
         m = smp["q"].shape[1]
         at = {foot: np.array(pos[foot].map(m)(smp["q"]))                  # (2, m) per foot
               for foot in dict.fromkeys((sched.landing,) + tuple(problem.contacts))}
-        for foot in ph.contacts:
-            drift = max(drift, float(np.max(np.abs(at[foot]))))
-        if ph.contacts:
-            fx, fz = smp["f"]
+        for foot in ph.contacts:      # from its foothold: (0, 0), the rear foot of a double support (−S, 0)
+            drift = max(drift, float(np.max(np.abs(at[foot] - footholds.get(foot, [[at[foot][0, 0]], [0.0]])))))
+        for j in range(len(ph.contacts)):          # each pinned contact's force (rows 2j, 2j + 1)
+            fx, fz = smp["f"][2 * j], smp["f"][2 * j + 1]
             fz_min = min(fz_min, float(fz.min()))
             fric = max(fric, float(np.max(np.abs(fx) / np.maximum(fz, 1e-9))))
         released = sched.released_before(ip)
         for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
             if foot == sched.landing:
-                cols = slice(0, m - DENSE) if ip == last else slice(0, m)   # not the landing interval
+                # not the landing interval, nor (after a double support) the lift-off interval
+                cols = slice(DENSE if foot in released else 0, m - DENSE if ip == last else m)
                 z = list(at[foot][1, cols])
                 z_free += z
                 z_margin += z
@@ -250,13 +260,17 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     out["max_friction_ratio"] = float(fric)
     out["landing_impulse_normal_Ns"] = float(impulse[1])
     out["landing_friction_ratio"] = float(abs(impulse[0]) / max(impulse[1], 1e-9))
+    if kept:
+        out["kept_impulse_normal_Ns"] = float(min(impulse[3::2]))
+        out["kept_impulse_friction_ratio"] = float(max(abs(impulse[2 * j]) / max(impulse[2 * j + 1], 1e-9)
+                                                       for j in range(1, len(kept) + 1)))
     rel = sched.released_at_touchdown()
     if rel:
         out["min_release_speed_m_s"] = float(min(
             float((np.array(dyn.point_jac[f](qT)) @ v_plus)[1]) for f in rel))
     out["min_foot_clearance_m"] = float(min(z_free)) if z_free else 0.0
     t_sw = np.concatenate(t_margin) if t_margin else np.zeros(0)
-    out["min_swing_height_margin_m"] = (float(np.min(np.array(z_margin) - problem.swing_height_profile(t_sw)))
+    out["min_swing_height_margin_m"] = (float(np.min(np.array(z_margin) - problem.swing_height_profile(t_sw, alpha)))
                                         if z_margin else 0.0)
     tau_all = np.hstack([smp["tau"] for smp in samples])
     om_all = np.hstack([smp["v"][nb:] for smp in samples])

@@ -225,10 +225,8 @@ def _remaining_time(hrow, N: int):
 
 
 def releases_contact(problem, ip: int) -> bool:
-    """Phase ip ends with a lift-off of its contact (the next phase does not pin it)."""
-    phases = problem.phases
-    ph = phases[ip]
-    return ip + 1 < len(phases) and ph.contact is not None and ph.contact not in phases[ip + 1].contacts
+    """Phase ip ends with a lift-off of one of its contacts (the next phase does not pin it)."""
+    return bool(problem.schedule.released_after(ip))
 
 
 def phase_rows(problem, cons, ip: int, blocks, h, gear=None) -> None:
@@ -256,8 +254,10 @@ def phase_rows(problem, cons, ip: int, blocks, h, gear=None) -> None:
         mg = problem.dyn.total_mass * problem.dyn.gravity
         rem = _remaining_time(hrow, N)
         # the last point is liftoff.normal_force_zero (an equality): not repeated here
-        cons.add(f"{name}.takeoff_ramp", F[1, :P - 1] / mg - c.max_normal_force_rate * rem[:, :P - 1],
-                 -np.inf, 0.0)
+        gone = problem.schedule.released_after(ip)
+        for j in (j for j, foot in enumerate(ph.contacts) if foot in gone):
+            cons.add(f"{name}.takeoff_ramp", F[2 * j + 1, :P - 1] / mg - c.max_normal_force_rate * rem[:, :P - 1],
+                     -np.inf, 0.0)
 
     if c.pitch_limits and "pitch" in problem.base.coordinates:
         k = problem.base.coordinates.index("pitch")

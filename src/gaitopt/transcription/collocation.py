@@ -37,7 +37,7 @@ import casadi as cs
 import numpy as np
 
 from ..costs import part_value
-from ..problem.gait import GaitProblem
+from ..problem.gait import GaitProblem, swing_profile
 from . import actuation, design, points
 from .guess import initial_guess
 from .layout import Constraints, Layout, Parameters
@@ -219,7 +219,7 @@ class Transcription:
             out["design"] = self.design.values(lay, x_opt)
         for ph in self.problem.phases:
             d = {k: lay.view(x_opt, f"{ph.name}.{k}") for k in ("q", "v", "a", "tau")}
-            d["f"] = (lay.view(x_opt, f"{ph.name}.f") if ph.contact
+            d["f"] = (lay.view(x_opt, f"{ph.name}.f") if ph.contacts
                       else np.zeros((2, d["q"].shape[1])))
             d["mesh"] = np.array(self.mesh[ph.name], float)
             out[ph.name] = d
@@ -238,7 +238,7 @@ class Transcription:
             x[b.offset:b.offset + n] = np.asarray(val, float).reshape(b.shape).ravel(order="F") / b.scale
         if "alpha" in lay.blocks:
             put("alpha", [[raw["alpha"]]])
-        put("impulse", np.asarray(raw["impulse"], float)[:, None])
+        put("impulse", impulse_guess(raw["impulse"], lay.blocks["impulse"].shape[0] // 2)[:, None])
         if self.design is not None:       # raw's design values, else the configured design
             for name, col in self.design.columns(raw.get("design")).items():
                 put(name, col)
@@ -246,7 +246,7 @@ class Transcription:
         start = slack_start(problem or self.problem)
         for ph in self.problem.phases:
             d = raw[ph.name]
-            for k in ("q", "v", "a", "tau") + (("f",) if ph.contact else ()):
+            for k in ("q", "v", "a", "tau") + (("f",) if ph.contacts else ()):
                 put(f"{ph.name}.{k}", d[k])
             for i, val in enumerate(slack_guess(cost, d["tau"], np.asarray(d["v"], float)[nb:], start)):
                 if f"{ph.name}.cost.slack{i}" in lay.blocks:
@@ -314,18 +314,22 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         t_ub[:, 1::2] = np.inf
         U = lay.add(f"{ph.name}.tau", n, P, -t_ub, t_ub, gs["tau"], scale=TORQUE_SCALE * rs["torque"])
         F = None
-        if ph.contact:
-            f_lo = np.tile(np.array([[-np.inf], [0.0 if c.unilateral else -np.inf]]), (1, P))
-            if lifts_off(problem, ph):
-                f_lo[1, -1] = -np.inf     # the lift-off rows fix it at zero (no bound beside them)
-            F = lay.add(f"{ph.name}.f", 2, P, f_lo, np.inf, gs["f"], scale=mg)
+        if ph.contacts:
+            # two rows (x, z) per pinned contact, in the phase's order
+            f_lo = np.tile(np.array([[-np.inf], [0.0 if c.unilateral else -np.inf]]), (len(ph.contacts), P))
+            for j in lifting_off(problem, ph):
+                f_lo[2 * j + 1, -1] = -np.inf   # the lift-off rows fix it at zero (no bound beside them)
+            F = lay.add(f"{ph.name}.f", 2 * len(ph.contacts), P, f_lo, np.inf, gs["f"], scale=mg)
         for i, sg in enumerate(slack_guess(problem.cost, gs["tau"], np.asarray(gs["v"], float)[nb:],
                                            slack_start(problem))):
             lay.add(f"{ph.name}.cost.slack{i}", 1, P, lb=0.0 if part_shape[i][1] else -np.inf, ub=np.inf,
                     guess=sg, scale=SLACK_SCALE * rs["power"])
         blocks.append((Q, V, A, U, F))
-    Lam = lay.add("impulse", 2, 1, np.array([-np.inf, 0.0 if c.unilateral else -np.inf]), np.inf,
-                  guess["impulse"], scale=dyn.total_mass)
+    # the landing foot's impulse, then each contact's that stays on the ground (two rows each)
+    at_rest = (sched.landing,) + sched.kept_at_touchdown()
+    Lam = lay.add("impulse", 2 * len(at_rest), 1,
+                  np.tile([-np.inf, 0.0 if c.unilateral else -np.inf], len(at_rest)), np.inf,
+                  impulse_guess(guess["impulse"], len(at_rest)), scale=dyn.total_mass)
     des = design.declare(problem, lay, guess)      # gear ratios, springs ([design]); none by default
     dyn_in = des.piece_inputs(des.dynamics_blocks())
     cost_in = des.piece_inputs((design.GEAR,) if des.gear_types else ())
@@ -349,11 +353,11 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             return (share[0] + share[1] * al) * p["step_period"], (start + start_slope * al) * p["step_period"]
 
         # dynamics at every point (implicit form)
-        fd = points.dynamics_residual(dyn, ph.contact, mg, armature_input=des.gear_in_dynamics,
+        fd = points.dynamics_residual(dyn, ph.contacts, mg, armature_input=des.gear_in_dynamics,
                                       spring_input=bool(des.spring_types))
-        keys = ("q", "v", "a", "tau") + (("f",) if ph.contact else ())
+        keys = ("q", "v", "a", "tau") + (("f",) if ph.contacts else ())
 
-        def dynamics(v, p, cc, fd=fd, name=name, contact=ph.contact, nk=len(keys)):
+        def dynamics(v, p, cc, fd=fd, name=name, contact=bool(ph.contacts), nk=len(keys)):
             out = fd(*v[:nk], *des.dynamics_args(v[nk:]))
             if contact:
                 return [(f"{name}.contact_acceleration", out[0], 0.0, 0.0),
@@ -376,32 +380,10 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                  [(f"{name}.{key}", cols) for key in ("q", "v", "a", "tau") for cols in (2 * k, 2 * k + 1, 2 * k + 2)]
                  + alpha_in, N, hs, consts=np.diff(m)[None, :])
 
-        # contact and clearance
-        if ph.contact and c.friction:
-            def cone(fv, p):
-                return cs.vertcat(fv[0] - p["mu"] * fv[1], -fv[0] - p["mu"] * fv[1])
-            knots = pts[0:P - 1:2] if lifts_off(problem, ph) else pts[0::2]   # at lift-off F = 0
-            st.piece(f"{name}_friction", [(f"{name}.f", knots)], len(knots), lambda v, p, cc, name=name: (
-                [(f"{name}.friction", cone(v[0], p), -np.inf, 0.0)], None))
-            # Between the points the force is the quadratic through f_k, f_m, f_{k+1}, whose Bézier
-            # control points are f_k, 2 f_m − (f_k + f_{k+1})/2 and f_{k+1}: the convex cone holds the
-            # whole curve if it holds the three (convex hull), so rows on the middle control point
-            # replace the midpoint's.  With rows at the points only, the force left the cone near
-            # lift-off (|F_x|/F_z 0.84–0.91 against μ 0.8: two grid problems and electrical at
-            # S 0.3 m, T 0.4 s failed verification); the condition is sufficient, conservative by
-            # the curve's bend, O(h²)
-            iv = np.arange(N)
-            st.piece(f"{name}_friction_between",
-                     [(f"{name}.f", 2 * iv), (f"{name}.f", 2 * iv + 1), (f"{name}.f", 2 * iv + 2)], N,
-                     lambda v, p, cc, name=name: (
-                         [(f"{name}.friction", cone(2 * v[1] - (v[0] + v[2]) / 2, p), -np.inf, 0.0)], None))
-        elif ph.contact and c.unilateral:
-            # without friction rows, the normal force's curve is kept ≥ 0 the same way
-            iv = np.arange(N)
-            st.piece(f"{name}_unilateral_between",
-                     [(f"{name}.f", 2 * iv, [1]), (f"{name}.f", 2 * iv + 1, [1]), (f"{name}.f", 2 * iv + 2, [1])],
-                     N, lambda v, p, cc, name=name: (
-                         [(f"{name}.unilateral", 2 * v[1] - (v[0] + v[2]) / 2, 0.0, np.inf)], None))
+        # contact and clearance, per pinned contact j (its rows 2j, 2j + 1 of the phase's f)
+        releasing = lifting_off(problem, ph)
+        for j in range(len(ph.contacts)):
+            contact_rows(st, name, j, pts, N, c, releasing)
         if c.clearance:
             released = sched.released_before(ip)
             fr = point_fractions(m)
@@ -413,14 +395,18 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                     # the first point where the foot was the support until touchdown (walking):
                     # a row there would repeat the contact's own zero height (nearly dependent
                     # rows, multipliers ~2e8 and 744 iterations for Kelly's walker)
-                    first = 1 if ip == 0 and foot in sched.on_ground_at_start() else 0
+                    # (and after a double support its lift-off point, where the profile is zero)
+                    first = 1 if (ip == 0 and foot in sched.on_ground_at_start()) or foot in released else 0
                     cols = pts[first:P - 1] if ip == last else pts[first:]
+                    lo0 = sched.swing_start(0.0)                        # t_lo / T = lo0 + lo1 α
+                    lo1 = sched.swing_start(1.0) - lo0
 
-                    def swing(v, p, cc, zf=zf, name=name, timing=timing):
+                    def swing(v, p, cc, zf=zf, name=name, timing=timing, lo0=lo0, lo1=lo1):
                         dur, t0 = timing(v, p)
-                        s = (t0 + cc[0] * dur) / p["step_period"]
-                        return [(f"{name}.swing_clearance", zf(v[0]) - p["swing_height"] * 4 * s * (1 - s),
-                                 0.0, np.inf)], None
+                        lo = lo0 + lo1 * (v[-1] if free_alpha else sched.alpha_fixed)
+                        s = ((t0 + cc[0] * dur) / p["step_period"] - lo) / (1 - lo)
+                        least = swing_profile(s, p["swing_height"], sched.swing_from_rest())
+                        return [(f"{name}.swing_clearance", zf(v[0]) - least, 0.0, np.inf)], None
                     st.piece(f"{name}_swing_clearance_{foot}", [(f"{name}.q", cols)] + alpha_in, len(cols),
                              swing, consts=fr[cols][None, :])
                 else:
@@ -457,14 +443,14 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             zip(problem.phases, blocks), list(zip(problem.phases, blocks))[1:]):
         cons.add("liftoff.continuity_q", Qb[:, 0] - Qa[:, -1])
         cons.add("liftoff.continuity_v", Vb[:, 0] - Va[:, -1])
-        if lifts_off(problem, prev):
+        for j in lifting_off(problem, prev):
             # rigid unilateral contact releases only when its force has gone to zero.
             # Both components vanish (with friction, |F_x| ≤ μ F_z = 0); written as equalities
             # rather than the friction pair plus the bound F_z ≥ 0, which would be four active
             # rows on two variables (degenerate multipliers, IPOPT's dual infeasibility ~1e7)
-            cons.add("liftoff.normal_force_zero", Fa[1, -1] / mg)
+            cons.add("liftoff.normal_force_zero", Fa[2 * j + 1, -1] / mg)
             if c.friction:
-                cons.add("liftoff.tangential_force_zero", Fa[0, -1] / mg)
+                cons.add("liftoff.tangential_force_zero", Fa[2 * j, -1] / mg)
     # touchdown impact and periodicity
     K = cs.DM(problem.K)
     Q0, V0 = blocks[0][:2]
@@ -473,13 +459,18 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     v_plus = cs.mtimes(K, V0[:, 0])
     land = sched.landing
     Jsw = dyn.point_jac[land](qT)
+    J_rest = cs.vertcat(*[dyn.point_jac[foot](qT) for foot in at_rest])
     MT = dyn.mass_matrix(qT, des.armature(des.mx[design.GEAR])) if des.gear_in_dynamics else dyn.M(qT)
     cons.add("landing.position", dyn.point_pos[land](qT) - cs.vertcat(S, 0))
-    cons.add("landing.impact", (cs.mtimes(MT, v_plus - vT) - cs.mtimes(Jsw.T, Lam)) / dyn.total_mass)
+    # M (v⁺ − v⁻) = Σ Jᵀ Λ over the landing foot and the feet that stay on the ground, all at rest after
+    cons.add("landing.impact", (cs.mtimes(MT, v_plus - vT) - cs.mtimes(J_rest.T, Lam)) / dyn.total_mass)
     cons.add("landing.foot_at_rest", cs.mtimes(Jsw, v_plus))
+    for j in range(1, len(at_rest)):
+        cons.add("landing.kept_foot_at_rest", cs.mtimes(dyn.point_jac[at_rest[j]](qT), v_plus))
     if c.friction:
-        cons.add("landing.friction", cs.vertcat(Lam[0] - mu * Lam[1], -Lam[0] - mu * Lam[1]),
-                 -np.inf, 0.0)
+        for j in range(len(at_rest)):
+            cons.add("landing.friction", cs.vertcat(Lam[2 * j] - mu * Lam[2 * j + 1],
+                                                    -Lam[2 * j] - mu * Lam[2 * j + 1]), -np.inf, 0.0)
     if c.unilateral:
         for foot in sched.released_at_touchdown():
             # the support passes to the landing foot: the old stance foot leaves the ground
@@ -503,9 +494,58 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
 
 
 def lifts_off(problem: GaitProblem, ph) -> bool:
-    """Whether phase ``ph`` ends with its unilateral contact released (a lift-off)."""
-    return bool(problem.config.constraints.unilateral
-                and actuation.releases_contact(problem, problem.phases.index(ph)))
+    """Whether phase ``ph`` ends with a unilateral contact released (a lift-off)."""
+    return bool(lifting_off(problem, ph))
+
+
+def lifting_off(problem: GaitProblem, ph) -> list[int]:
+    """Indices in ``ph.contacts`` of the unilateral contacts released at the phase's end."""
+    if not problem.config.constraints.unilateral:
+        return []
+    gone = problem.schedule.released_after(problem.phases.index(ph))
+    return [j for j, foot in enumerate(ph.contacts) if foot in gone]
+
+
+def impulse_guess(impulse, n: int) -> np.ndarray:
+    """A landing impulse of 2n rows from ``impulse`` (2 or 2n): the landing foot's, then zero for
+    the feet that stay on the ground where it has none for them."""
+    imp = np.asarray(impulse, float).ravel()
+    return imp if len(imp) == 2 * n else np.concatenate([imp[:2], np.zeros(2 * n - 2)])
+
+
+def contact_rows(st: Structured, name: str, j: int, pts: np.ndarray, N: int, c, releasing) -> None:
+    """Friction cone (with ``constraints.friction``) or else unilateral rows of the phase's
+    j-th pinned contact, on its force's rows 2j, 2j + 1 (``releasing``: the contacts, by index,
+    whose force the lift-off rows fix at zero at the last point)."""
+    P = 2 * N + 1
+    rows = [2 * j, 2 * j + 1]
+    tag = "" if j == 0 else f"_{j}"          # the first contact's pieces keep their names
+    if c.friction:
+        def cone(fv, p):
+            return cs.vertcat(fv[0] - p["mu"] * fv[1], -fv[0] - p["mu"] * fv[1])
+        knots = pts[0:P - 1:2] if j in releasing else pts[0::2]   # at lift-off F = 0
+        st.piece(f"{name}_friction{tag}", [(f"{name}.f", knots, rows)], len(knots), lambda v, p, cc, name=name: (
+            [(f"{name}.friction", cone(v[0], p), -np.inf, 0.0)], None))
+        # Between the points the force is the quadratic through f_k, f_m, f_{k+1}, whose Bézier
+        # control points are f_k, 2 f_m − (f_k + f_{k+1})/2 and f_{k+1}: the convex cone holds the
+        # whole curve if it holds the three (convex hull), so rows on the middle control point
+        # replace the midpoint's.  With rows at the points only, the force left the cone near
+        # lift-off (|F_x|/F_z 0.84–0.91 against μ 0.8: two grid problems and electrical at
+        # S 0.3 m, T 0.4 s failed verification); the condition is sufficient, conservative by
+        # the curve's bend, O(h²)
+        iv = np.arange(N)
+        st.piece(f"{name}_friction_between{tag}",
+                 [(f"{name}.f", 2 * iv, rows), (f"{name}.f", 2 * iv + 1, rows), (f"{name}.f", 2 * iv + 2, rows)], N,
+                 lambda v, p, cc, name=name: (
+                     [(f"{name}.friction", cone(2 * v[1] - (v[0] + v[2]) / 2, p), -np.inf, 0.0)], None))
+    elif c.unilateral:
+        # without friction rows, the normal force's curve is kept ≥ 0 the same way
+        iv = np.arange(N)
+        z = [2 * j + 1]
+        st.piece(f"{name}_unilateral_between{tag}",
+                 [(f"{name}.f", 2 * iv, z), (f"{name}.f", 2 * iv + 1, z), (f"{name}.f", 2 * iv + 2, z)],
+                 N, lambda v, p, cc, name=name: (
+                     [(f"{name}.unilateral", 2 * v[1] - (v[0] + v[2]) / 2, 0.0, np.inf)], None))
 
 
 def lay_alpha(lay: Layout, x):

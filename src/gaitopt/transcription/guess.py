@@ -152,14 +152,18 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict |
     if sched.alpha_fixed is not None:
         alpha = sched.alpha_fixed
     elif alpha is None:
-        alpha = float(np.clip(0.5, g.alpha_min, g.alpha_max))
+        # a run's stance half the step; a walk's double support a fifth of it
+        alpha = float(np.clip(0.8 if sched.kind == "walk" else 0.5, g.alpha_min, g.alpha_max))
+    reach_alpha = 1.0 if sched.kind == "walk" else alpha    # a walk's stance foot is down the whole step
     L, _ = _reach(problem)
     speed = S / T
-    half = 0.5 * alpha * S                      # hip–foot offset at touchdown
+    half = 0.5 * reach_alpha * S                # hip–foot offset at touchdown
     height = np.sqrt(max(L**2 * 0.92**2 - half**2, (0.5 * L) ** 2))
-    back = half + 0.5 * (1 - alpha) * S         # how far behind the hip the free foot ends
+    back = half + 0.5 * (1 - reach_alpha) * S   # how far behind the hip the free foot ends
     stance, swing = problem.stance_foot, problem.swing_foot
-    tc = alpha * T                              # end of the first stance
+    tc = reach_alpha * T                        # end of the first stance
+    t_lo = sched.swing_start(alpha) * T         # the landing foot's lift-off (after a double support)
+    x_lo = -back - speed * t_lo                 # its offset from the hip there
 
     def hip(t):
         return -half + speed * t
@@ -186,10 +190,14 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict |
         else:
             s = (t - tc) / (T - tc)
             first = np.vstack([-half - (back - half) * _smoothstep(s), -height + 0.04 * np.sin(0.5 * np.pi * s)])
-        # landing foot: from `back` behind the hip to `half` ahead, over a raised arc
-        s = t / T
-        second = np.vstack([-back + (back + half) * _smoothstep(s),
-                            -height + 0.04 + 0.12 * np.sin(np.pi * s) - 0.04 * s])
+        # landing foot: from `back` behind the hip (at its lift-off) to `half` ahead, over a raised
+        # arc; pinned at (−S, 0) in a double support
+        if swing in ph.contacts:
+            second = np.vstack([-S - hx, -height * np.ones(n)])
+        else:
+            s = (t - t_lo) / (T - t_lo)
+            second = np.vstack([x_lo + (half - x_lo) * _smoothstep(s),
+                                -height + 0.04 + 0.12 * np.sin(np.pi * s) - 0.04 * s])
         base = np.zeros((problem.nb, n))
         base[problem.base.forward] = hx
         base[1] = height * np.ones(n)
@@ -197,33 +205,31 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict |
         dt = t[1] - t[0] if uniform else t       # spacing, or the point times of a graded mesh
         v = np.gradient(q, dt, axis=1, edge_order=2)
         a = np.gradient(v, dt, axis=1, edge_order=2)
-        tau, f = _fit_torques(problem, q, v, a, ph.contact)
+        tau, f = _fit_torques(problem, q, v, a, ph.contacts)
         out[ph.name] = {"t": t, "q": q, "v": v, "a": a, "tau": tau, "f": f}
     out["impulse"] = np.array([0.0, problem.dyn.total_mass * 0.5])
     return out
 
 
-def _fit_torques(problem: GaitProblem, q, v, a, contact):
-    """Least-squares τ (and contact force) for M a + h = B τ + Jᵀ f."""
+def _fit_torques(problem: GaitProblem, q, v, a, contacts):
+    """Least-squares τ (and contact forces, two rows per pinned contact) for M a + h = B τ + Jᵀ f."""
     dyn = problem.dyn
+    contacts = (contacts,) if isinstance(contacts, str) else tuple(contacts or ())
     n, nq, N = dyn.n_joints, q.shape[0], q.shape[1]
     tau = np.zeros((n, N))
-    f = np.zeros((2, N))
+    f = np.zeros((2 * max(len(contacts), 1), N))
     # M, h and J at every point in one call each (mapped: the same numbers as point by point)
     Ms = np.array(dyn.M.map(N)(q))
     hs = np.array(dyn.h.map(N)(q, v))
-    Js = None if contact is None else np.array(dyn.point_jac[contact].map(N)(q))
+    Js = [np.array(dyn.point_jac[c].map(N)(q)) for c in contacts]
     for j in range(N):
         lhs = np.ascontiguousarray(Ms[:, j * nq:(j + 1) * nq]) @ a[:, j] + hs[:, j]
-        if contact is None:
-            A = dyn.B
-        else:
-            A = np.hstack([dyn.B, np.ascontiguousarray(Js[:, j * nq:(j + 1) * nq]).T])
+        A = np.hstack([dyn.B] + [np.ascontiguousarray(J[:, j * nq:(j + 1) * nq]).T for J in Js])
         sol = np.linalg.lstsq(A, lhs, rcond=None)[0]
         tau[:, j] = sol[:n]
-        if contact is not None:
+        if contacts:
             f[:, j] = sol[n:]
     lim = problem.tau_limit
     tau = np.clip(tau, -0.9 * lim[:, None], 0.9 * lim[:, None])
-    f[1] = np.maximum(f[1], 1.0)
+    f[1::2] = np.maximum(f[1::2], 1.0)
     return tau, f

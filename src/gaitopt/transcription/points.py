@@ -16,11 +16,13 @@ from ..costs import EnergyCost, max_rows
 from ..models.dynamics import PlanarDynamics, function_name
 
 
-def dynamics_residual(dyn: PlanarDynamics, contact: str | None, mg: float,
+def dynamics_residual(dyn: PlanarDynamics, contact, mg: float,
                       armature_input: bool = False, spring_input: bool = False) -> cs.Function:
     """Implicit dynamics at one point (eqs. 5–8 in descriptor form), rows scaled by 1/(m g):
     ``(M(q) a + h(q, v) − B τ − J_cᵀ f) / mg``; in stance also the pinned contact's
     acceleration ``J_c a + J̇_c v`` (eq. 4).  Inputs q, v, a, tau (and f in stance).
+    ``contact``: a frame, a tuple of frames (each pinned: J_c and f stack theirs, 2 rows per
+    frame in the tuple's order) or None / () in flight.
 
     ``M(q) a`` is written as ``M_links(q) a + armature ⊙ a`` on the joint rows (the drives'
     reflected rotor inertia, :class:`PlanarDynamics`): the model's armature, or with
@@ -45,15 +47,17 @@ def dynamics_residual(dyn: PlanarDynamics, contact: str | None, mg: float,
         extra, extra_names = [arm], ["armature"]
     if spring_input:
         extra, extra_names = extra + [k, rest], extra_names + ["spring_stiffness", "spring_rest_angle"]
-    if contact is None:
+    contacts = (contact,) if isinstance(contact, str) else tuple(contact or ())
+    if not contacts:
         return cs.Function("flight_dynamics", [q, v, a, u, *extra], [res / mg],
                            ["q", "v", "a", "tau", *extra_names], ["dynamics"])
-    f = cs.SX.sym("f", 2)
-    Jc = dyn.point_jac[contact](q)
+    f = cs.SX.sym("f", 2 * len(contacts))
+    Jc = cs.vertcat(*[dyn.point_jac[c](q) for c in contacts])
     res = res - cs.mtimes(Jc.T, f)
-    acc = cs.mtimes(Jc, a) + dyn.point_jdotv[contact](q, v)
-    return cs.Function(function_name("stance_dynamics", contact), [q, v, a, u, f, *extra], [acc, res / mg],
-                       ["q", "v", "a", "tau", "f", *extra_names], ["contact_acceleration", "dynamics"])
+    acc = cs.mtimes(Jc, a) + cs.vertcat(*[dyn.point_jdotv[c](q, v) for c in contacts])
+    return cs.Function(function_name("stance_dynamics", "_and_".join(contacts)), [q, v, a, u, f, *extra],
+                       [acc, res / mg], ["q", "v", "a", "tau", "f", *extra_names],
+                       ["contact_acceleration", "dynamics"])
 
 
 def cost_integrand(cost: EnergyCost, n: int) -> tuple[cs.Function, tuple[tuple[int, bool], ...], bool]:
