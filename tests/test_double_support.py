@@ -127,3 +127,42 @@ def test_default_robot_walks_with_double_support(tmp_path):
             assert total == pytest.approx(float(r[f"grf_{k}_{LEFT}"]) + float(r[f"grf_{k}_{RIGHT}"]), abs=1e-6)
     assert any(float(r[f"grf_z_{RIGHT}"]) > 10 for r in rows if r["phase"] == "double")
     assert all(float(r[f"grf_z_{RIGHT}"]) == 0 for r in rows if r["phase"] == "stance")
+    _pinocchio_checks(tmp_path)
+
+
+def _pinocchio_checks(d):
+    """trajectory.csv against Pinocchio alone: rnea(q, v, a) − Σ J_footᵀ f_foot − [0; τ] over the
+    pinned feet is zero at the collocation rows (to the CSV's digits) and within 1 % of the peak
+    torque between them; the touchdown with both feet pinned, the leg swap and the shift by −S
+    give back the first row."""
+    from gaitopt.results.io import read_solution, read_trajectory
+
+    tr, js = read_trajectory(d / "trajectory.csv"), read_solution(d / "solution.json")
+    o = Oracle.for_solution((d / "robot.urdf").read_text(), js)
+    joints = js["joints"]
+    base = ("x", "z", "pitch")
+    Q, V, A = (np.array([tr[f"{pre}base_{b}"] for b in base] + [tr[f"{k}_{j}"] for j in joints]).T
+               for pre, k in (("", "q"), ("v_", "v"), ("a_", "a")))
+    U = np.array([tr[f"tau_{j}"] for j in joints]).T
+    at_points, everywhere = 0.0, 0.0
+    for p in js["phases"]:
+        mesh = np.asarray(p["mesh"])
+        pts = np.sort(np.r_[mesh, (mesh[:-1] + mesh[1:]) / 2]) * p["duration_s"] + p["start_s"]
+        for k in np.flatnonzero(tr["phase"] == p["name"]):
+            r = o.rnea(Q[k], V[k], A[k])
+            r[3:] -= U[k]
+            for foot in p["contacts"]:
+                r -= o.foot_jac(Q[k], foot).T @ np.array([tr[f"grf_x_{foot}"][k], tr[f"grf_z_{foot}"][k]])
+            everywhere = max(everywhere, float(np.abs(r).max()))
+            if np.min(np.abs(pts - tr["t"][k])) < 1e-9:
+                at_points = max(at_points, float(np.abs(r).max()))
+    assert at_points < 1e-4 and everywhere < 0.01 * np.abs(U).max(), (at_points, everywhere)
+    q, vm = Q[-1], V[-1]
+    J = np.vstack([o.foot_jac(q, RIGHT), o.foot_jac(q, LEFT)])
+    M = o.M(q)
+    vp = np.linalg.solve(np.block([[M, -J.T], [J, np.zeros((4, 4))]]), np.r_[M @ vm, np.zeros(4)])[:7]
+    swap = [0, 1, 2] + [3 + joints.index(j.replace("left", "@").replace("right", "left").replace("@", "right"))
+                        for j in joints]
+    S = js["config"]["gait"]["step_length"]
+    np.testing.assert_allclose(q[swap] - np.r_[S, np.zeros(6)], Q[0], atol=1e-8)
+    np.testing.assert_allclose(vp[swap], V[0], atol=1e-7)

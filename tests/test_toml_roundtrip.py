@@ -163,10 +163,15 @@ def configs(draw):
     step_length = draw(_floats(0.0, longest, open_lo=True))
     while alpha_min * step_length > 2 * robot.leg_length * 0.95 and not urdf and kind == "run":
         step_length = math.nextafter(step_length, 0.0)  # rounding of the product
+    double_support = kind == "walk" and draw(st.booleans())
+    # a phase table of one's own (written as [gait.phases.NAME] tables, their order kept), or none
+    phases = {} if double_support or not draw(st.booleans()) else {
+        "down": C.PhaseSpec(["left_foot"], duration_min=draw(_floats(0.05, 0.5)), duration_max=0.9),
+        "air": C.PhaseSpec([], intervals=draw(st.none() | st.integers(1, 40)))}
     gait = C.Gait(**_check_covers(C.Gait, dict(
         kind=kind, step_length=step_length, step_period=draw(_limited("step_period")),
         alpha_min=alpha_min, alpha_max=alpha_max,
-        double_support=kind == "walk" and draw(st.booleans()))))
+        double_support=double_support, phases=phases)))
 
     cost = C.Cost(**_check_covers(C.Cost, dict(
         name=draw(st.sampled_from(COST_NAMES)), regeneration=draw(st.booleans()),

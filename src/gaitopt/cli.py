@@ -43,11 +43,18 @@ def mirror_lines(sol) -> list[str]:
     return out
 
 
-def _bound_note(alpha: float, gait) -> str:
-    if alpha >= gait.alpha_max - 1e-6:
-        return " (at its bound gait.alpha_max)"
-    if alpha <= gait.alpha_min + 1e-6:
-        return " (at its bound gait.alpha_min)"
+def _bound_note(alpha: float, sol) -> str:
+    """Where α stands: fixed by the gait, or at one of its bounds (naming the key that sets it)."""
+    from .problem.schedule import schedule_of
+
+    sched = schedule_of(sol.config.gait, tuple(sol.contacts[:2]), (1, 1))
+    if sched.alpha_bounds is None:
+        return " (fixed by the gait)"
+    (lo, hi), (lo_key, hi_key) = sched.alpha_bounds, sched.bound_keys
+    if alpha >= hi - 1e-6:
+        return f" (at its bound {hi_key})"
+    if alpha <= lo + 1e-6:
+        return f" (at its bound {lo_key})"
     return ""
 
 
@@ -68,7 +75,7 @@ def print_summary(sol, out=None) -> None:
     w(f"gait: {sol.gait}, phases " + " -> ".join(
         f"{p['name']} ({', '.join(p['contacts']) or 'no contact'}, {p['duration_s']:.4g} s)" for p in sol.phases)
       + f" -> touchdown of {sol.landing_foot}\n")
-    note = _bound_note(sol.alpha, cfg.gait) if len(sol.phases) > 1 else " (fixed by the gait)"
+    note = _bound_note(sol.alpha, sol)
     w(f"gait: S = {cfg.gait.step_length} m, T = {cfg.gait.step_period} s ({cfg.gait.speed:.3g} m/s), "
       f"support ratio alpha = {sol.alpha:.4f}{note}\n")
     w(f"cost minimised: {sol.cost_name} (objective {sol.objective:.6g}, incl. regularisation "

@@ -257,6 +257,23 @@ class Robot:
 
 
 @dataclass(frozen=True)
+class PhaseSpec:
+    """One phase of a gait written as data (``[gait.phases.NAME]``, in the file's order; NAME letters,
+    digits and single underscores).  Its duration, a share of the step period T, is fixed
+    (``duration``), free within bounds (``duration_min``/``duration_max``: the one timing variable
+    α) or, with none of the three, the rest of T.  The rules (problem/schedule.py): the first phase
+    pins the robot's first foot, the last one leaves the second foot (which lands at (S, 0)) free,
+    a phase pins no contact the phase before it left free, no two phases in a row are without
+    contact, at most one phase is free and one takes the rest, and the shares sum to 1."""
+
+    contacts: list[str]                  # the pinned contact frames (the robot's feet); [] for a flight
+    duration: float | None = None        # fixed share of T, in (0, 1)
+    duration_min: float | None = None    # free: the least share of T
+    duration_max: float | None = None    # free: the largest share of T
+    intervals: int | None = None         # unset: solver.intervals_stance (one contact), else intervals_flight
+
+
+@dataclass(frozen=True)
 class Gait:
     """Table II: step length S (m) and step period T (s); bounds on the
     support ratio α (stance duration αT)."""
@@ -269,6 +286,9 @@ class Gait:
     # walk: begin each step with a double-support phase of (1 − α)T (α, the single-support share, free
     # within [alpha_min, alpha_max]; solver.intervals_flight intervals); off: single support only, α = 1
     double_support: bool = False
+    # a phase sequence of your own ([gait.phases.NAME] tables, PhaseSpec), replacing the kind's built-in
+    # one (kind then only labels the gait); empty: the kind's (run, walk, walk with double support)
+    phases: dict[str, PhaseSpec] = field(default_factory=dict)
 
     @property
     def speed(self) -> float:
@@ -879,6 +899,9 @@ def validate(cfg: Config) -> None:
     if g.alpha_min > g.alpha_max:
         raise ConfigError("gait.alpha_min", f"alpha_min ({g.alpha_min}) must not exceed alpha_max "
                           f"({g.alpha_max})")
+    if g.double_support and g.phases:
+        raise ConfigError("gait.double_support", "set either gait.double_support or gait.phases (a phase "
+                          "sequence of your own, with its double support written as a phase)")
     if g.double_support and g.kind != "walk":
         raise ConfigError("gait.double_support", f"applies to walks only (gait.kind = \"{g.kind}\"); "
                           "set gait.kind = \"walk\" or remove it")

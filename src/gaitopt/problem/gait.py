@@ -23,7 +23,7 @@ from ..config import FRICTION_SPEED, Config, resolved
 from ..costs import EnergyCost, all_costs, drive_losses
 from ..models.dynamics import PlanarDynamics, planar_dynamics
 from .robot import RobotDescriptor, describe
-from .schedule import Phase, schedule
+from .schedule import Phase, schedule_of
 
 __all__ = ["GaitProblem", "Phase"]
 
@@ -65,8 +65,8 @@ class GaitProblem:
                                    tuple(d.reflected_inertia for d in rb.drives),
                                    tuple((a.spring_stiffness, a.spring_rest_angle) for a in rb.actuators))
         s = self.config.solver
-        self.schedule = schedule(self.config.gait.kind, (self.stance_foot, self.swing_foot),
-                                 (s.intervals_stance, s.intervals_flight), self.config.gait.double_support)
+        self.schedule = schedule_of(self.config.gait, (self.stance_foot, self.swing_foot),
+                                    (s.intervals_stance, s.intervals_flight))
         self.phases = self.schedule.phases
 
     def with_gait(self, step_length: float | None = None, step_period: float | None = None) -> "GaitProblem":
@@ -95,8 +95,7 @@ class GaitProblem:
         if intervals is not None:
             solver = dataclasses.replace(solver, intervals_stance=int(intervals[0]),
                                          intervals_flight=int(intervals[1]))
-            other.schedule = schedule(c.gait.kind, (self.stance_foot, self.swing_foot), tuple(intervals),
-                                      c.gait.double_support)
+            other.schedule = schedule_of(c.gait, (self.stance_foot, self.swing_foot), tuple(intervals))
             other.phases = other.schedule.phases
         other.config = dataclasses.replace(c, cost=dataclasses.replace(c.cost, name=name), solver=solver)
         return other

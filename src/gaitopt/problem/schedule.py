@@ -23,6 +23,7 @@ phase pins it (after the swap), and leaves the ground otherwise.
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from ..errors import ConfigError
@@ -55,6 +56,8 @@ class Schedule:
     landing: str                   # the contact that touches down at the end of the step
     alpha_fixed: float | None      # None: α is a decision variable
     swap: tuple[tuple[str, str], ...] = ()   # the leg swap K on the contacts (pairs, both ways)
+    alpha_bounds: tuple[float, float] | None = None   # a free α's bounds
+    bound_keys: tuple[str, str] | None = None         # the configuration keys that set them
 
     def starts(self, alpha) -> list:
         """Start of each phase as a fraction of T."""
@@ -121,19 +124,151 @@ class Schedule:
         return t
 
 
+NAME = re.compile(r"[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*")
+
+
+def builtin_phases(kind: str, contacts: tuple[str, str], gait) -> dict:
+    """The built-in gaits as phase tables of the form ``[gait.phases]`` takes (name → PhaseSpec):
+    ``run`` (stance free within [alpha_min, alpha_max], flight the rest), ``walk`` (single support
+    the whole step) and ``walk`` with ``double_support`` (double support the rest, single support
+    free within [alpha_min, alpha_max])."""
+    from ..config import PhaseSpec
+
+    stance, swing = contacts
+    if kind == "run":
+        return {"stance": PhaseSpec([stance], duration_min=gait.alpha_min, duration_max=gait.alpha_max),
+                "flight": PhaseSpec([])}
+    if kind == "walk" and gait.double_support:
+        return {"double": PhaseSpec([stance, swing]),
+                "stance": PhaseSpec([stance], duration_min=gait.alpha_min, duration_max=gait.alpha_max)}
+    if kind == "walk":
+        return {"stance": PhaseSpec([stance])}
+    raise ConfigError("gait.kind", f"unknown gait {kind!r}; allowed: {', '.join(GAITS)}")
+
+
+def schedule_of(gait, contacts: tuple[str, str], intervals: tuple[int, int]) -> Schedule:
+    """The schedule of ``gait`` (config.Gait) for feet ``contacts`` (the robot's, first stance
+    foot first): its ``phases`` where given (keys named ``gait.phases.NAME...`` in errors), else
+    the kind's built-in table (:func:`builtin_phases`; errors name ``gait.alpha_min``/``max``)."""
+    if gait.phases:
+        return from_phases(gait.kind, gait.phases, contacts, intervals, "gait.phases")
+    return from_phases(gait.kind, builtin_phases(gait.kind, contacts, gait), contacts, intervals, None)
+
+
 def schedule(kind: str, contacts: tuple[str, str], intervals: tuple[int, int],
              double_support: bool = False) -> Schedule:
-    """The phase schedule of gait ``kind`` for feet ``contacts`` (first stance foot first);
-    ``double_support``: a walk begins with a double-support phase (``intervals[1]`` intervals)."""
+    """The built-in schedule of gait ``kind`` (the default α bounds) for feet ``contacts`` (first
+    stance foot first); ``double_support``: a walk begins with a double-support phase."""
+    from ..config import Gait
+
+    if kind not in GAITS:
+        raise ConfigError("gait.kind", f"unknown gait {kind!r}; allowed: {', '.join(GAITS)}")
+    return schedule_of(Gait(kind=kind, double_support=double_support), contacts, intervals)
+
+
+def from_phases(kind: str, specs: dict, contacts: tuple[str, str], intervals: tuple[int, int],
+                where: str | None) -> Schedule:
+    """The schedule of a phase table (name → config.PhaseSpec, in order), checked: ConfigError
+    naming ``where.NAME.KEY`` (``where`` None: a built-in table, whose free bounds are
+    gait.alpha_min/alpha_max)."""
     stance, swing = contacts
     ns, nf = intervals
-    swap = ((stance, swing), (swing, stance))
-    if kind == "run":
-        return Schedule("run", (Phase("stance", (stance,), ns, (0.0, 1.0)),
-                                Phase("flight", (), nf, (1.0, -1.0), 1)), swing, None, swap)
-    if kind == "walk" and double_support:
-        return Schedule("walk", (Phase("double", (stance, swing), nf, (1.0, -1.0), 1),
-                                 Phase("stance", (stance,), ns, (0.0, 1.0))), swing, None, swap)
-    if kind == "walk":
-        return Schedule("walk", (Phase("stance", (stance,), ns, (1.0, 0.0)),), swing, 1.0, swap)
-    raise ConfigError("gait.kind", f"unknown gait {kind!r}; allowed: {', '.join(GAITS)}")
+    names = list(specs)
+
+    def key(name, field):
+        return f"{where}.{name}.{field}" if where else ("gait.alpha_max" if "max" in field else "gait.alpha_min")
+
+    if not names:
+        raise ConfigError(where or "gait.phases", "no phase: give at least one [gait.phases.NAME] table")
+    for i, name in enumerate(names):
+        sp = specs[name]
+        if not NAME.fullmatch(name):
+            raise ConfigError(f"{where}.{name}", "a phase name is letters, digits and single underscores, "
+                              "beginning with a letter")
+        for c in sp.contacts:
+            if c not in contacts:
+                raise ConfigError(f"{where}.{name}.contacts", f"unknown contact frame {c!r}; the robot's feet: "
+                                  f"{', '.join(contacts)}")
+        if len(set(sp.contacts)) != len(sp.contacts):
+            raise ConfigError(f"{where}.{name}.contacts", f"names a contact twice: {sp.contacts}")
+        if i > 0:
+            before = specs[names[i - 1]]
+            if not sp.contacts and not before.contacts:
+                raise ConfigError(f"{where}.{name}.contacts", f"no contact, and neither has phase {names[i - 1]!r} "
+                                  "before it: two flights in a row are one flight; merge them")
+            new = [c for c in sp.contacts if c not in before.contacts]
+            if new:
+                raise ConfigError(f"{where}.{name}.contacts", f"pins {new[0]!r}, which phase {names[i - 1]!r} "
+                                  "before it leaves free: a touchdown happens only at the end of the step")
+        if sp.intervals is not None and not 1 <= sp.intervals <= 2000:
+            raise ConfigError(f"{where}.{name}.intervals", f"got {sp.intervals}; must be between 1 and 2000")
+        for field in ("duration", "duration_min", "duration_max"):
+            v = getattr(sp, field)
+            if v is not None and not 0 < v < 1:
+                raise ConfigError(f"{where}.{name}.{field}", f"got {v}; a share of the step period lies in (0, 1)")
+        if sp.duration is not None and (sp.duration_min is not None or sp.duration_max is not None):
+            raise ConfigError(f"{where}.{name}.duration", "give a fixed duration or duration_min/duration_max "
+                              "bounds, not both")
+    if stance not in specs[names[0]].contacts:
+        raise ConfigError(f"{where}.{names[0]}.contacts" if where else "gait.kind",
+                          f"the first phase must pin the robot's first foot {stance!r} (the foot the last "
+                          "touchdown landed on)")
+    if swing in specs[names[-1]].contacts:
+        raise ConfigError(f"{where}.{names[-1]}.contacts" if where else "gait.kind",
+                          f"the last phase must leave {swing!r} free: it touches down at (S, 0) to end the step")
+    last_down = set(specs[names[-1]].contacts) | {swing}
+    for c in specs[names[0]].contacts:
+        other = {stance: swing, swing: stance}.get(c, c)
+        if other not in last_down:
+            raise ConfigError(f"{where}.{names[0]}.contacts", f"pins {c!r} at the step's start, but after the leg "
+                              f"swap it is {other!r}, which is not on the ground at the touchdown ending the step")
+    # durations: fixed, free (one timing variable α) or the rest of T
+    fixed = {n: specs[n].duration for n in names if specs[n].duration is not None}
+    free = [n for n in names if specs[n].duration_min is not None or specs[n].duration_max is not None]
+    rest = [n for n in names if n not in fixed and n not in free]
+    F = float(sum(fixed.values()))
+    if len(free) > 1 or len(rest) > 1:
+        extra = (free if len(free) > 1 else rest)[1]
+        raise ConfigError(f"{where}.{extra}.duration", "one timing variable: at most one phase with "
+                          "duration_min/duration_max and one without any duration (the rest of T); give this "
+                          "one a fixed duration")
+    shares: dict[str, tuple[float, float]] = {n: (d, 0.0) for n, d in fixed.items()}
+    alpha_fixed, bounds = None, None
+    if not free and not rest:
+        if abs(F - 1) > 1e-9:
+            raise ConfigError(f"{where}.{names[-1]}.duration", f"the phases' durations sum to {F:g} of the step "
+                              "period, not 1; let one phase take the rest (no duration)")
+        alpha_fixed = 1.0
+    elif not free:
+        if F >= 1 - 1e-9:
+            raise ConfigError(f"{where}.{rest[0]}.duration", f"the fixed durations take {F:g} of the step period, "
+                              f"leaving none for phase {rest[0]!r}")
+        shares[rest[0]] = (1 - F, 0.0)
+        alpha_fixed = 1.0
+    else:
+        sp = specs[free[0]]
+        lo = sp.duration_min if sp.duration_min is not None else 0.0
+        hi = sp.duration_max if sp.duration_max is not None else 1.0
+        if lo > hi:
+            raise ConfigError(key(free[0], "duration_min"), f"{lo:g} exceeds the largest share {hi:g}")
+        room = 1 - F
+        if rest:
+            if lo >= room - 1e-9:
+                raise ConfigError(key(free[0], "duration_min"), f"{lo:g} leaves no time for phase {rest[0]!r} "
+                                  f"(the fixed durations take {F:g} of the step period)")
+            shares[free[0]], shares[rest[0]] = (0.0, 1.0), (room, -1.0)
+            bounds = (lo, min(hi, room))
+        else:
+            if not lo - 1e-9 <= room <= hi + 1e-9:
+                raise ConfigError(key(free[0], "duration_min" if room < lo else "duration_max"),
+                                  f"the durations cannot sum to the step period: the fixed ones leave {room:g} "
+                                  f"of it for phase {free[0]!r}, outside [{lo:g}, {hi:g}]")
+            shares[free[0]] = (room, 0.0)
+            alpha_fixed = 1.0
+    # unset intervals: solver.intervals_stance with one contact, intervals_flight with none or several
+    # (a flight, a double support: the short phases)
+    count = {n: 0 if len(specs[n].contacts) == 1 else 1 for n in names}
+    phases = tuple(Phase(n, tuple(specs[n].contacts), specs[n].intervals or (ns, nf)[count[n]], shares[n],
+                         count[n]) for n in names)
+    keys = (key(free[0], "duration_min"), key(free[0], "duration_max")) if bounds else None
+    return Schedule(kind, phases, swing, alpha_fixed, ((stance, swing), (swing, stance)), bounds, keys)

@@ -293,7 +293,8 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     # ---------------------------------------------------------------- variables
     free_alpha = sched.alpha_fixed is None
     if free_alpha:
-        lay.add("alpha", 1, 1, lb=cfg.gait.alpha_min, ub=cfg.gait.alpha_max, guess=guess["alpha"])
+        lo, hi = sched.alpha_bounds       # gait.alpha_min/max, or a [gait.phases] phase's duration bounds
+        lay.add("alpha", 1, 1, lb=lo, ub=hi, guess=guess["alpha"])
     q_lo, q_hi = problem.q_bounds
     qlb = np.concatenate([problem.base.lower, q_lo])
     qub = np.concatenate([problem.base.upper, q_hi])

@@ -153,7 +153,7 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict |
         alpha = sched.alpha_fixed
     elif alpha is None:
         # a run's stance half the step; a walk's double support a fifth of it
-        alpha = float(np.clip(0.8 if sched.kind == "walk" else 0.5, g.alpha_min, g.alpha_max))
+        alpha = float(np.clip(0.8 if sched.kind == "walk" else 0.5, *sched.alpha_bounds))
     reach_alpha = 1.0 if sched.kind == "walk" else alpha    # a walk's stance foot is down the whole step
     L, _ = _reach(problem)
     speed = S / T

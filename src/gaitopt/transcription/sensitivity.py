@@ -178,9 +178,9 @@ def limits(problem, tr, x, p) -> list[Limit]:
 
     # the support ratio's bounds (a free α only)
     if "alpha" in lay.blocks:
-        g = problem.config.gait
-        add("gait.alpha_min", "alpha_min", g.alpha_min, [_bound_part(lay, "alpha", 0, 1.0, 0.0)])
-        add("gait.alpha_max", "alpha_max", g.alpha_max, [_bound_part(lay, "alpha", 0, 0.0, 1.0)])
+        (lo, hi), (lo_key, hi_key) = problem.schedule.alpha_bounds, problem.schedule.bound_keys
+        add(lo_key, "alpha_min", lo, [_bound_part(lay, "alpha", 0, 1.0, 0.0)])
+        add(hi_key, "alpha_max", hi, [_bound_part(lay, "alpha", 0, 0.0, 1.0)])
 
     # the gear ratios' bounds, where they are design variables (design.optimize: gear_ratio)
     des = getattr(tr, "design", None)
