@@ -60,12 +60,14 @@ BAD = {
          "again": {"contacts": ["left_foot"]}},
         "gait.phases.again.contacts", "touchdown happens only at the end"),
     "the landing foot pinned at the end": (
-        {"double": {"contacts": ["left_foot", "right_foot"]}}, "gait.phases.double.contacts", "must leave"),
+        {"double": {"contacts": ["left_foot", "right_foot"]}}, "gait.phases.double.contacts", "must leave", "walk"),
     "two free durations": (
         {"a": {"contacts": ["left_foot"], "duration_min": 0.3}, "b": {"contacts": [], "duration_max": 0.5}},
         "gait.phases.b.duration", "one timing variable"),
     "a phase name casadi cannot take": (
-        {"my__phase": {"contacts": ["left_foot"]}}, "gait.phases.my__phase", "letters, digits"),
+        {"my__phase": {"contacts": ["left_foot"]}}, "gait.phases.my__phase", "letters, digits", "walk"),
+    "a kind that does not label the phases": (
+        {"stance": {"contacts": ["left_foot"]}}, "gait.kind", 'set gait.kind = "walk"'),
 }
 
 
@@ -73,15 +75,23 @@ BAD = {
 def test_bad_phase_tables_fail_in_one_line(case, tmp_path, capsys):
     import tomli_w
 
-    phases, key, words = BAD[case]
+    phases, key, words, kind = (BAD[case] + ("run",))[:4]
     path = tmp_path / "bad.toml"
-    path.write_text(tomli_w.dumps({"gait": {"phases": phases}}))
+    path.write_text(tomli_w.dumps({"gait": {"kind": kind, "phases": phases}}))
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         schedule_of(config.load(path).gait, FEET, (30, 10))
     assert main(["solve", str(path), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and key in err[0] and words in err[0], err
     assert not (tmp_path / "out").exists()
+
+
+def test_compare_gaits_refuses_a_sequence_of_ones_own(tmp_path, capsys):
+    path = tmp_path / "own.toml"
+    path.write_text('[gait]\nkind = "walk"\n[gait.phases.stance]\ncontacts = ["left_foot"]\n')
+    assert main(["compare-gaits", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "gait.phases" in err[0]
 
 
 def test_phases_and_double_support_exclude_each_other():

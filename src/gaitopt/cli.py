@@ -307,6 +307,9 @@ def cmd_compare_gaits(args) -> int:
             for kind in ("walk", "run"):
                 check_out_dir(Path(args.out) / f"{kind}-{c}")
     g = cfg.gait
+    if g.phases:
+        raise ConfigError("gait.phases", "compare-gaits solves the built-in walk and run; a phase sequence of "
+                          "one's own is one gait: solve it with gaitopt solve")
     print(f"walk vs run at S = {g.step_length} m, T = {g.step_period} s ({g.speed:.3g} m/s); only results that "
           "converged and verified are compared")
     print(f"{'cost minimised':18s}{'walk':>14s}{'run':>14s}  cheaper")
@@ -314,7 +317,9 @@ def cmd_compare_gaits(args) -> int:
     for c in costs:
         sols = {}
         for kind in ("walk", "run"):
-            sol = solve(replace(cfg, gait=replace(g, kind=kind), cost=replace(cfg.cost, name=c)))
+            # the walk keeps a configured double support; the run has none
+            gait = replace(g, kind=kind, double_support=g.double_support and kind == "walk")
+            sol = solve(replace(cfg, gait=gait, cost=replace(cfg.cost, name=c)))
             ok &= sol.ok
             sols[kind] = sol
             if args.out:

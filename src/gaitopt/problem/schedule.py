@@ -265,6 +265,11 @@ def from_phases(kind: str, specs: dict, contacts: tuple[str, str], intervals: tu
                                   f"of it for phase {free[0]!r}, outside [{lo:g}, {hi:g}]")
             shares[free[0]] = (room, 0.0)
             alpha_fixed = 1.0
+    flight = any(not specs[n].contacts for n in names)
+    if where and kind != ("run" if flight else "walk"):
+        # gait.kind labels a sequence of one's own (solution.json's gait, the replay, compare-gaits)
+        raise ConfigError("gait.kind", f"{kind!r} does not label these phases ({'with' if flight else 'without'} "
+                          f"a flight): set gait.kind = \"{'run' if flight else 'walk'}\"")
     # unset intervals: solver.intervals_stance with one contact, intervals_flight with none or several
     # (a flight, a double support: the short phases)
     count = {n: 0 if len(specs[n].contacts) == 1 else 1 for n in names}
