@@ -170,10 +170,16 @@ def configs(draw):
     assume(period_min > C.LIMITS["step_period_min"][0])       # lo < v: the lower end is open
     width_max = draw(_floats(0.0, 2.0, open_lo=True))
     width = draw(_optional(_floats(0.0, width_max))) if robot.base == "floating" else None
+    double_support = kind == "walk" and draw(st.booleans())
+    # a phase table of one's own (written as [gait.phases.NAME] tables, their order kept), or none
+    phases = {} if double_support or not draw(st.booleans()) else {
+        "down": C.PhaseSpec(["left_foot"], duration_min=draw(_floats(0.05, 0.5)), duration_max=0.9),
+        "air": C.PhaseSpec([], intervals=draw(st.none() | st.integers(1, 40)))}
     gait = C.Gait(**_check_covers(C.Gait, dict(
         kind=kind, step_length=step_length, step_period=draw(_limited("step_period")),
         alpha_min=alpha_min, alpha_max=alpha_max, stride=draw(st.sampled_from(["fixed", "optimal"])),
-        step_period_min=period_min, step_period_max=period_max, step_width=width, step_width_max=width_max)))
+        step_period_min=period_min, step_period_max=period_max, step_width=width, step_width_max=width_max,
+        double_support=double_support, phases=phases)))
 
     cost = C.Cost(**_check_covers(C.Cost, dict(
         name=draw(st.sampled_from(COST_NAMES)), regeneration=draw(st.booleans()),

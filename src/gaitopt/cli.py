@@ -43,11 +43,18 @@ def mirror_lines(sol) -> list[str]:
     return out
 
 
-def _bound_note(alpha: float, gait) -> str:
-    if alpha >= gait.alpha_max - 1e-6:
-        return " (at its bound gait.alpha_max)"
-    if alpha <= gait.alpha_min + 1e-6:
-        return " (at its bound gait.alpha_min)"
+def _bound_note(alpha: float, sol) -> str:
+    """Where α stands: fixed by the gait, or at one of its bounds (naming the key that sets it)."""
+    from .problem.schedule import schedule_of
+
+    sched = schedule_of(sol.config.gait, tuple(sol.contacts[:2]), (1, 1))
+    if sched.alpha_bounds is None:
+        return " (fixed by the gait)"
+    (lo, hi), (lo_key, hi_key) = sched.alpha_bounds, sched.bound_keys
+    if alpha >= hi - 1e-6:
+        return f" (at its bound {hi_key})"
+    if alpha <= lo + 1e-6:
+        return f" (at its bound {lo_key})"
     return ""
 
 
@@ -68,7 +75,7 @@ def print_summary(sol, out=None) -> None:
     w(f"gait: {sol.gait}, phases " + " -> ".join(
         f"{p['name']} ({', '.join(p['contacts']) or 'no contact'}, {p['duration_s']:.4g} s)" for p in sol.phases)
       + f" -> touchdown of {sol.landing_foot}\n")
-    note = _bound_note(sol.alpha, cfg.gait) if len(sol.phases) > 1 else " (fixed by the gait)"
+    note = _bound_note(sol.alpha, sol)
     w(f"gait: S = {cfg.gait.step_length:.4g} m, T = {cfg.gait.step_period:.4g} s ({cfg.gait.speed:.3g} m/s), "
       f"support ratio alpha = {sol.alpha:.4f}{note}\n")
     if sol.stride:
@@ -312,6 +319,9 @@ def cmd_compare_gaits(args) -> int:
             for kind in ("walk", "run"):
                 check_out_dir(Path(args.out) / f"{kind}-{c}")
     g = cfg.gait
+    if g.phases:
+        raise ConfigError("gait.phases", "compare-gaits solves the built-in walk and run; a phase sequence of "
+                          "one's own is one gait: solve it with gaitopt solve")
     where = (f"{g.speed:.3g} m/s, each at its optimal stride (gait.stride; T within {g.step_period_min:g}-"
              f"{g.step_period_max:g} s)" if g.stride == "optimal" else
              f"S = {g.step_length:g} m, T = {g.step_period:g} s ({g.speed:.3g} m/s)")
@@ -321,7 +331,9 @@ def cmd_compare_gaits(args) -> int:
     for c in costs:
         sols = {}
         for kind in ("walk", "run"):
-            sol = solve(replace(cfg, gait=replace(g, kind=kind), cost=replace(cfg.cost, name=c)))
+            # the walk keeps a configured double support; the run has none
+            gait = replace(g, kind=kind, double_support=g.double_support and kind == "walk")
+            sol = solve(replace(cfg, gait=gait, cost=replace(cfg.cost, name=c)))
             ok &= sol.ok
             sols[kind] = sol
             if args.out:

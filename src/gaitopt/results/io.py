@@ -1,16 +1,19 @@
 """Output files: robot.urdf, trajectory.csv, solution.json (and reading them back).
 
-trajectory.csv columns: ``t, phase, stance_foot`` (the pinned frame, empty in
+trajectory.csv columns: ``t, phase, stance_foot`` (the pinned frames, comma-separated, empty in
 flight), ``base_*`` for each base coordinate (planar: x, z, pitch),
 ``v_base_*, a_base_*``, then per actuated joint NAME (URDF order) ``q_NAME,
 v_NAME, a_NAME, tau_NAME, power_NAME``, then ``grf_x, grf_z`` (ground force on
-the stance foot, world frame, zero in flight).  Both ends of each phase are
-rows; the last row is the state just before landing.
+the robot, world frame, summed over the pinned feet, zero in flight) and, for a gait with a
+phase of several contacts (double support), per contact FOOT ``grf_x_FOOT, grf_z_FOOT`` (that
+foot's, zero where it is free).  Both ends of each phase are rows; the last row is the state
+just before landing.
 
 A 3-D result (base x, y, z, roll, pitch, yaw: models/floating.py) has the same columns with
 ``base_y, base_roll, base_yaw`` (and their rates and accelerations) among the base's, the
-ground force ``grf_x, grf_y, grf_z``, and last the base orientation as a unit quaternion
-``base_qw, base_qx, base_qy, base_qz`` (of R = R_z(yaw) R_y(pitch) R_x(roll), qw ≥ 0).
+ground force ``grf_x, grf_y, grf_z`` (and per contact ``grf_x_FOOT, grf_y_FOOT, grf_z_FOOT``),
+and last the base orientation as a unit quaternion ``base_qw, base_qx, base_qy, base_qz`` (of
+R = R_z(yaw) R_y(pitch) R_x(roll), qw ≥ 0).
 """
 from __future__ import annotations
 
@@ -33,14 +36,22 @@ def _three_d(base) -> bool:
     return "roll" in tuple(base)
 
 
-def csv_header(joints, base=("x", "z", "pitch")) -> list[str]:
+def csv_header(joints, base=("x", "z", "pitch"), feet=()) -> list[str]:
+    """The columns of trajectory.csv; ``feet``: the contacts with columns of their own
+    (:func:`split_feet`)."""
     cols = ["t", "phase", "stance_foot"]
     cols += [f"base_{b}" for b in base] + [f"v_base_{b}" for b in base] + [f"a_base_{b}" for b in base]
     for j in joints:
         cols += [f"q_{j}", f"v_{j}", f"a_{j}", f"tau_{j}", f"power_{j}"]
-    if _three_d(base):
-        return cols + ["grf_x", "grf_y", "grf_z", *QUATERNION]
-    return cols + ["grf_x", "grf_z"]
+    axes = ("x", "y", "z") if _three_d(base) else ("x", "z")
+    cols += [f"grf_{k}" for k in axes] + [f"grf_{k}_{foot}" for foot in feet for k in axes]
+    return cols + list(QUATERNION) if _three_d(base) else cols
+
+
+def split_feet(sol: Solution) -> tuple[str, ...]:
+    """The contacts whose forces trajectory.csv holds apart: all of them where a phase pins
+    several, none otherwise (the total is the one foot's)."""
+    return tuple(sol.contacts) if any(len(p["contacts"]) > 1 for p in sol.phases) else ()
 
 
 def quaternion(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -58,6 +69,7 @@ def trajectory_rows(sol: Solution):
     n = len(s["t"])
     nb = len(sol.base)
     pinned = {p["name"]: ",".join(p["contacts"]) for p in sol.phases}
+    feet = split_feet(sol)
     for k in range(n):
         phase = str(s["phase"][k])
         row = [f"{s['t'][k]:.10g}", phase, pinned.get(phase, "")]
@@ -67,6 +79,8 @@ def trajectory_rows(sol: Solution):
             row += [f"{q:.10g}", f"{v:.10g}", f"{a:.10g}", f"{u:.10g}", f"{u * v:.10g}"]
         f = s["f"][:, k] if pinned.get(phase) else np.zeros(s["f"].shape[0])
         row += [f"{x:.10g}" for x in f]
+        if feet:
+            row += [f"{x:.10g}" for x in s["f_contacts"][:, k]]
         if _three_d(sol.base):
             i = {b: j for j, b in enumerate(sol.base)}
             row += [f"{x:.10g}" for x in quaternion(*(s["q"][i[b], k] for b in ("roll", "pitch", "yaw")))]
@@ -105,7 +119,7 @@ def _write_files(sol: Solution, d: Path) -> list[str]:
     (d / "robot.urdf").write_text(sol.urdf, encoding="utf-8")
     with open(d / "trajectory.csv", "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
-        w.writerow(csv_header(sol.joints, sol.base))
+        w.writerow(csv_header(sol.joints, sol.base, split_feet(sol)))
         w.writerows(trajectory_rows(sol))
     (d / "solution.json").write_text(json_text(solution_dict(sol)), encoding="utf-8")
     return list(RESULT_FILES)

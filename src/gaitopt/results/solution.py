@@ -111,7 +111,9 @@ def _freeze(value):
 
 def dense_samples(problem: GaitProblem, raw: dict, per: int | None = None) -> dict:
     """Samples over the step: ``per`` per interval (default: enough for
-    MIN_ROWS rows) plus both ends of each phase."""
+    MIN_ROWS rows) plus both ends of each phase.  ``f`` is the ground force on the robot summed
+    over the pinned contacts (x, z, in 3-D x, y, z; zero in flight), ``f_contacts`` each contact's (its rows
+    per contact of the robot, in ``problem.contacts``' order; zero where it is not pinned)."""
     a = raw["alpha"]
     total_intervals = sum((raw[ph.name]["q"].shape[1] - 1) // 2 for ph in problem.phases)
     per = per or max(2, math.ceil(MIN_ROWS / total_intervals))
@@ -120,6 +122,7 @@ def dense_samples(problem: GaitProblem, raw: dict, per: int | None = None) -> di
     for ph in problem.phases:
         dur = problem.phase_duration(ph, a)
         s = sample_phase(raw[ph.name], t0, dur, per)
+        s["f"], s["f_contacts"] = contact_forces(problem, ph, s["f"])
         parts.append(s)
         labels += [ph.name] * len(s["t"])
         t0 += dur
@@ -127,6 +130,18 @@ def dense_samples(problem: GaitProblem, raw: dict, per: int | None = None) -> di
            for k in parts[0]}
     out["phase"] = np.array(labels)
     return out
+
+
+def contact_forces(problem: GaitProblem, ph, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A phase's force rows (contact_dim per pinned contact, ``ph.contacts``' order) as (the total on
+    the robot, every robot contact's (per contact of ``problem.contacts``, zero where free))."""
+    f = np.asarray(f, float)
+    nd = problem.dyn.contact_dim                 # rows per contact: (x, z), in 3-D (x, y, z)
+    per = np.zeros((nd * len(problem.contacts), f.shape[1]))
+    for j, foot in enumerate(ph.contacts):
+        k = list(problem.contacts).index(foot)
+        per[nd * k:nd * k + nd] = f[nd * j:nd * j + nd]
+    return per.reshape(-1, nd, f.shape[1]).sum(axis=0), per
 
 
 def cost_gap(reported: float, objective: float, regularization: float, floor: float = 0.0) -> dict:

@@ -137,7 +137,7 @@ def prepare(problem: GaitProblem) -> None:
     so that on a model's first solve the compiler runs beside IPOPT, which uses one core
     (0.19 s of the default problem's first CLI run); :func:`verify` collects them."""
     if problem.config.solver.jit:
-        for contact in dict.fromkeys(ph.contact for ph in problem.phases):
+        for contact in dict.fromkeys(ph.contacts for ph in problem.phases):
             _rhs_one(problem.dyn, contact, True, wait=False)
 
 
@@ -151,6 +151,7 @@ def _rhs_one(dyn, contact, compiled: bool = False, wait: bool = True):
     returned instead (:func:`prepare`)."""
     from ..transcription.jit import Compile
 
+    contact = (contact,) if isinstance(contact, str) else tuple(contact or ())
     cache = dyn.__dict__.setdefault("_verify_rhs", {})
     if (contact, compiled) in cache:
         got = cache[contact, compiled]
@@ -165,10 +166,12 @@ def _rhs_one(dyn, contact, compiled: bool = False, wait: bool = True):
     M = dyn.M(q)
     r = cs.mtimes(cs.DM(dyn.B), tau) - dyn.h(q, v)
     if contact:
-        J = dyn.point_jac[contact](q)
+        # every pinned contact's Jacobian and J̇v stacked (double support: two)
+        J = cs.vertcat(*[dyn.point_jac[c](q) for c in contact])
+        jdv = cs.vertcat(*[dyn.point_jdotv[c](q, v) for c in contact])
         both = cs.solve(M, cs.horzcat(J.T, r))          # M⁻¹[Jᵀ r], one factorisation
         MiJt, Mir = both[:, :-1], both[:, -1]
-        f = -cs.solve(cs.mtimes(J, MiJt), dyn.point_jdotv[contact](q, v) + cs.mtimes(J, Mir))
+        f = -cs.solve(cs.mtimes(J, MiJt), jdv + cs.mtimes(J, Mir))
         a = Mir + cs.mtimes(MiJt, f)
     else:
         a = cs.solve(M, r)
@@ -197,7 +200,7 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
         t0, dur = problem.phase_start(ph, alpha), problem.phase_duration(ph, alpha)
         smp = sample_phase(d, t0, dur, DENSE)
         samples.append(smp)
-        for name, (eq, ev) in phase_defects(problem, d, ph.contact, t0, dur, cfg.solver.verify_window).items():
+        for name, (eq, ev) in phase_defects(problem, d, ph.contacts, t0, dur, cfg.solver.verify_window).items():
             worst[name] = [max(worst[name][0], eq), max(worst[name][1], ev)]
         power = np.sum(smp["tau"] * smp["v"][nb:], axis=0)
         work += float(np.trapezoid(power, smp["t"]))
@@ -208,7 +211,11 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     first, final = problem.phases[0].name, problem.phases[-1].name
     q0, v0 = raw[first]["q"][:, 0], raw[first]["v"][:, 0]
     qT, vT = raw[final]["q"][:, -1], raw[final]["v"][:, -1]
-    v_plus, impulse = dyn.impact(qT, vT, sched.landing)
+    kept = sched.kept_at_touchdown()
+    if kept:   # the feet that stay on the ground are at rest after the impact too, their impulse in it
+        v_plus, impulse = dyn.impact_pinned(qT, vT, (sched.landing,) + kept)
+    else:
+        v_plus, impulse = dyn.impact(qT, vT, sched.landing)
     loss = float(dyn.kinetic(qT, vT)) - float(dyn.kinetic(qT, v_plus))
     q_next, v_next = problem.next_step_start(qT, v_plus, raw.get("step_width", 0.0))
     e0 = dyn.energy(q0, v0)
@@ -224,20 +231,26 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     drift, fz_min, fric = 0.0, np.inf, 0.0
     z_free, z_margin, t_margin = [], [], []
     last = len(problem.phases) - 1
+    nd = dyn.contact_dim                          # a point's rows: (x, z), in 3-D (x, y, z)
+    footholds = {problem.phases[0].contact: np.zeros((nd, 1))}
+    footholds.update({sched.swapped(c): -problem.landing_at(raw.get("step_width", 0.0))[:, None] for c in kept})
     for ip, (ph, smp) in enumerate(zip(problem.phases, samples)):
         m = smp["q"].shape[1]
         at = {foot: np.array(pos[foot].map(m)(smp["q"]))                  # (2 or 3, m) per foot
               for foot in dict.fromkeys((sched.landing,) + tuple(problem.contacts))}
-        for foot in ph.contacts:
-            drift = max(drift, float(np.max(np.abs(at[foot]))))
-        if ph.contacts:
-            ft, fz = np.linalg.norm(smp["f"][:-1], axis=0), smp["f"][-1]    # tangential, normal
+        for foot in ph.contacts:      # from its foothold: the origin, the rear foot of a double support −(S, 0)
+            start = np.vstack([at[foot][:nd - 1, :1], [[0.0]]])         # (a foot pinned later: where it landed)
+            drift = max(drift, float(np.max(np.abs(at[foot] - footholds.get(foot, start)))))
+        for j in range(len(ph.contacts)):          # each pinned contact's force (rows nd j … nd j + nd − 1)
+            ft = np.linalg.norm(smp["f"][nd * j:nd * j + nd - 1], axis=0)   # tangential
+            fz = smp["f"][nd * j + nd - 1]                                  # normal
             fz_min = min(fz_min, float(fz.min()))
             fric = max(fric, float(np.max(ft / np.maximum(fz, 1e-9))))
         released = sched.released_before(ip)
         for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
             if foot == sched.landing:
-                cols = slice(0, m - DENSE) if ip == last else slice(0, m)   # not the landing interval
+                # not the landing interval, nor (after a double support) the lift-off interval
+                cols = slice(DENSE if foot in released else 0, m - DENSE if ip == last else m)
                 z = list(at[foot][-1, cols])
                 z_free += z
                 z_margin += z
@@ -248,15 +261,20 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     out["stance_foot_drift"] = drift
     out["min_normal_force_N"] = float(fz_min)
     out["max_friction_ratio"] = float(fric)
-    out["landing_impulse_normal_Ns"] = float(impulse[-1])
-    out["landing_friction_ratio"] = float(np.linalg.norm(impulse[:-1]) / max(impulse[-1], 1e-9))
+    out["landing_impulse_normal_Ns"] = float(impulse[nd - 1])
+    out["landing_friction_ratio"] = float(np.linalg.norm(impulse[:nd - 1]) / max(impulse[nd - 1], 1e-9))
+    if kept:
+        out["kept_impulse_normal_Ns"] = float(min(impulse[2 * nd - 1::nd]))
+        out["kept_impulse_friction_ratio"] = float(max(
+            np.linalg.norm(impulse[nd * j:nd * j + nd - 1]) / max(impulse[nd * j + nd - 1], 1e-9)
+            for j in range(1, len(kept) + 1)))
     rel = sched.released_at_touchdown()
     if rel:
         out["min_release_speed_m_s"] = float(min(
             float((np.array(dyn.point_jac[f](qT)) @ v_plus)[-1]) for f in rel))
     out["min_foot_clearance_m"] = float(min(z_free)) if z_free else 0.0
     t_sw = np.concatenate(t_margin) if t_margin else np.zeros(0)
-    out["min_swing_height_margin_m"] = (float(np.min(np.array(z_margin) - problem.swing_height_profile(t_sw)))
+    out["min_swing_height_margin_m"] = (float(np.min(np.array(z_margin) - problem.swing_height_profile(t_sw, alpha)))
                                         if z_margin else 0.0)
     tau_all = np.hstack([smp["tau"] for smp in samples])
     om_all = np.hstack([smp["v"][nb:] for smp in samples])
