@@ -145,7 +145,17 @@ class GaitProblem:
         y = [float(np.array(self.dyn.point_pos[f](q)).ravel()[1]) for f in (self.stance_foot, self.swing_foot)]
         return -1.0 if y[0] > y[1] else 1.0
 
-    def step_vector(self, width: float = 0.0) -> np.ndarray:
+    @property
+    def step_vector(self) -> np.ndarray:
+        """Shift of q over one step (eq. 12): S along x (:meth:`step_shift` at width 0)."""
+        return self.step_shift(0.0)
+
+    @property
+    def landing_point(self) -> np.ndarray:
+        """Where the landing foot touches down at width 0 (:meth:`landing_at`)."""
+        return self.landing_at(0.0)
+
+    def step_shift(self, width: float = 0.0) -> np.ndarray:
         """Shift of q over one step (eq. 12): S along x and, in 3-D, the landing foot's lateral
         offset ``landing_side · width`` along y."""
         e = np.zeros(self.nq)
@@ -154,7 +164,7 @@ class GaitProblem:
             e[self.base.coordinates.index("y")] = self.landing_side * width
         return e
 
-    def landing_point(self, width: float = 0.0) -> np.ndarray:
+    def landing_at(self, width: float = 0.0) -> np.ndarray:
         """Where the landing foot touches down: (S, 0), in 3-D (S, landing_side · width, 0)."""
         if self.three_d:
             return np.array([self.config.gait.step_length, self.landing_side * width, 0.0])
@@ -174,7 +184,7 @@ class GaitProblem:
         """Eqs. (10)–(12) with (24)–(25): the state after landing, expressed as the start of
         the next step (shifted back to the landing foot, legs swapped): K (q − shift), K v⁺.
         (In the plane K leaves x alone, so this is K q − S e_x.)"""
-        return self.K @ (np.asarray(q_end, float) - self.step_vector(width)), self.K @ v_plus
+        return self.K @ (np.asarray(q_end, float) - self.step_shift(width)), self.K @ v_plus
 
     # ------------------------------------------------------------- limits
     def phase_duration(self, ph: Phase, alpha):
