@@ -305,7 +305,12 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         P = 2 * (len(mesh[ph.name]) - 1) + 1
         gs = guess[ph.name]
         Q = lay.add(f"{ph.name}.q", nq, P, qlb, qub, gs["q"])
-        V = lay.add(f"{ph.name}.v", nq, P, -vlim, vlim, gs["v"], scale=3.0)
+        # joint speeds bounded at the knots and, between them, by speed_between_rows (the
+        # midpoint's speed is a mean of the interval's Bézier control points: a bound on it too
+        # would make the rows of a saturated interval linearly dependent)
+        v_ub = np.tile(vlim[:, None], (1, P))
+        v_ub[nb + speed_limited_joints(problem), 1::2] = np.inf
+        V = lay.add(f"{ph.name}.v", nq, P, -v_ub, v_ub, gs["v"], scale=3.0)
         A = lay.add(f"{ph.name}.a", nq, P, -np.inf, np.inf, gs["a"], scale=30.0)
         # torque bounds at the knots only: a midpoint's torque is its knots' mean (the
         # linear_control rows), inside the bounds already; bounding it too would make three
@@ -402,6 +407,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                      [(f"{name}.f", 2 * iv, [1]), (f"{name}.f", 2 * iv + 1, [1]), (f"{name}.f", 2 * iv + 2, [1])],
                      N, lambda v, p, cc, name=name: (
                          [(f"{name}.unilateral", 2 * v[1] - (v[0] + v[2]) / 2, 0.0, np.inf)], None))
+        speed_between_rows(st, problem, name, N, np.diff(m), timing, alpha_in)
         if c.clearance:
             released = sched.released_before(ip)
             fr = point_fractions(m)
@@ -500,6 +506,40 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     derivatives = st.derivative_options(jit=cfg.solver.jit)     # first: it may re-express f and g
     return Transcription(problem, lay, cons, par, mesh, st.x, st.p, st.objective(), cons.vector(),
                          reg_total, derivatives, objective_scale(problem, rs), getattr(st, "compile", None), des)
+
+
+def speed_limited_joints(problem: GaitProblem) -> np.ndarray:
+    """The joints whose speed is bounded (a finite ``speed_limit``, ``constraints.speed_limits`` on)."""
+    return np.flatnonzero(np.isfinite(problem.speed_limit))
+
+
+def speed_between_rows(st: Structured, problem: GaitProblem, name: str, N: int, dmesh: np.ndarray,
+                       timing, alpha_in: list) -> None:
+    """|ω| ≤ ω_max on the whole of every interval of phase ``name``, not only at its points.
+
+    On an interval of length h the joint speed is the cubic with ω(0) = ω_k, ω(h) = ω_{k+1},
+    ω'(0) = a_k, ω'(h) = a_{k+1} (Hermite–Simpson; the interpolant the verification and
+    trajectory.csv sample, transcription/sampling.py).  Its Bézier control points are ω_k,
+    ω_k + h a_k/3, ω_{k+1} − h a_{k+1}/3, ω_{k+1}: the knots are bounded as variables, and one
+    group of rows per limited joint, ``NAME.speed_between``, bounds the two inner control points
+    of every interval to [−ω_max, ω_max].  The curve lies in the hull of its control points, so
+    the bound holds everywhere on it (sufficient; conservative by the curve's bend, O(h²))."""
+    joints = speed_limited_joints(problem)
+    if not len(joints):
+        return
+    lim = problem.speed_limit[joints]
+    rows = problem.nb + joints
+    iv = np.arange(N)
+
+    def body(v, p, cc):
+        w0, w1, a0, a1 = v[:4]
+        h = cc[0] * timing(v, p)[0]
+        _, (_, c1, c2, _) = actuation.bezier_points(0, 0, w0, w1, a0, a1, h)
+        return [(f"{name}.speed_between", cs.vertcat(c1[j], c2[j]), -float(lim[j]), float(lim[j]))
+                for j in range(len(joints))], None
+    st.piece(f"{name}_speed_between", [(f"{name}.v", 2 * iv, rows), (f"{name}.v", 2 * iv + 2, rows),
+                                       (f"{name}.a", 2 * iv, rows), (f"{name}.a", 2 * iv + 2, rows)]
+             + alpha_in, N, body, consts=dmesh[None, :])
 
 
 def lifts_off(problem: GaitProblem, ph) -> bool:

@@ -42,7 +42,7 @@ import numpy as np
 
 from ..config import LIMITS, drive_ratio_bounds
 from . import actuation
-from .collocation import point_fractions
+from .collocation import point_fractions, speed_limited_joints
 from .design import GEAR
 
 # the units of the limits that config.LIMITS does not name
@@ -169,12 +169,25 @@ def limits(problem, tr, x, p) -> list[Limit]:
                 "speed_limit": (c.speed_limits, "v", nb, -1.0, 1.0),
                 "lower": (c.joint_limits, "q", nb, 1.0, 0.0),
                 "upper": (c.joint_limits, "q", nb, 0.0, 1.0)}
+    # the speed limit bounds the knots' speeds and the rows between them (collocation.speed_between_rows:
+    # one group per phase and limited joint, in joint order)
+    between = {}
+    limited = list(speed_limited_joints(problem))
+    for ph in phases:
+        groups = _groups(cons, f"{ph.name}.speed_between")
+        if len(groups) not in (0, len(limited)):
+            raise ValueError(f"{len(groups)} {ph.name}.speed_between groups for {len(limited)} limited joints")
+        for i, idx in zip(limited, groups):
+            between.setdefault(int(i), []).append(idx)
     for i, (joint, t) in enumerate(zip(problem.joints, problem.robot.actuator_types)):
         act = problem.robot.actuator_table[t]
         for key, (on, block, first, lower, upper) in switches.items():
             if on:
-                add(f"{_type_path(problem, t)}.{key}", key, getattr(act, key),
-                    [_bound_part(lay, f"{ph.name}.{block}", first + i, lower, upper, joint) for ph in phases])
+                parts = [_bound_part(lay, f"{ph.name}.{block}", first + i, lower, upper, joint) for ph in phases]
+                if key == "speed_limit":
+                    parts += [Part("g", idx, -np.ones(len(idx)), np.ones(len(idx)), joint=joint)
+                              for idx in between.get(i, [])]
+                add(f"{_type_path(problem, t)}.{key}", key, getattr(act, key), parts)
 
     # the support ratio's bounds (a free α only)
     if "alpha" in lay.blocks:
