@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from gaitopt.config import Link, Robot, effective_drive, from_dict
+from gaitopt.config import Actuator, Link, Robot, effective_drive, from_dict
 from gaitopt.models.biped import FEET, JOINTS, biped_urdf
 
 # a robot with every parameter changed, so that nothing only works for the defaults
@@ -157,7 +157,9 @@ def solution_armature(solution: dict) -> tuple[float, ...]:
     robot = from_dict(solution["config"]).robot
     table = {"hip": robot.hip, "knee": robot.knee, **robot.actuators}
     types = solution["joint_types"]
-    return tuple(effective_drive(robot, table[types[j]]).reflected_inertia for j in solution["joints"])
+    # a joint whose actuator comes from its URDF <limit> alone (no table entry) has no drive
+    return tuple(effective_drive(robot, table.get(types[j], Actuator())).reflected_inertia
+                 for j in solution["joints"])
 
 
 def perturbed_urdf(urdf: str, link: str, factor: float) -> str:

@@ -104,20 +104,19 @@ def _rounding_bound(o, q, v, a, tau, f, stance: bool):
 
 
 def _phases(run):
-    """Per phase: (row indices, start time, duration, number of intervals)."""
-    js, cfg, ph = run["js"], run["cfg"], run["phase"]
-    T, alpha = cfg["gait"]["step_period"], js["alpha"]
-    n = {"stance": cfg["solver"]["intervals_stance"], "flight": cfg["solver"]["intervals_flight"]}
-    start = {"stance": 0.0, "flight": alpha * T}
-    dur = {"stance": alpha * T, "flight": (1 - alpha) * T}
-    return {name: (np.where(ph == name)[0], start[name], dur[name], n[name]) for name in ("stance", "flight")}
+    """Per phase: (row indices, start time, duration, its knots' times from solution.json's mesh)."""
+    js, ph = run["js"], run["phase"]
+    return {p["name"]: (np.where(ph == p["name"])[0], p["start_s"], p["duration_s"],
+                        p["start_s"] + np.asarray(p["mesh"], float) * p["duration_s"]) for p in js["phases"]}
 
 
-def _collocation_rows(idx, t, t0, duration, N):
-    """Rows whose time is a knot or an interval midpoint of the phase."""
-    x = (t[idx] - t0) / (duration / (2 * N))   # in units of half intervals
-    hit = np.abs(x - np.round(x)) < 1e-6
-    return idx[hit], np.round(x[hit]).astype(int)
+def _collocation_rows(idx, t, t0, duration, knots):
+    """Rows whose time is a knot or an interval midpoint of the phase, and which point each is."""
+    points = np.empty(2 * len(knots) - 1)
+    points[0::2], points[1::2] = knots, (knots[:-1] + knots[1:]) / 2
+    nearest = np.abs(t[idx][:, None] - points[None, :]).argmin(axis=1)
+    hit = np.abs(t[idx] - points[nearest]) < 1e-6 * duration / len(knots)
+    return idx[hit], nearest[hit]
 
 
 # --------------------------------------------------------------------------- layout
@@ -138,9 +137,9 @@ def test_rows_phases_and_time_grid(run):
     assert all(s == "" for s in run["tr"]["stance_foot"][fl])
     assert np.all(run["F"][fl] == 0.0)
     # every knot and midpoint of each phase is a row (the CSV samples ≥ 2 points per interval, even)
-    for name, (idx, t0, dur, N) in _phases(run).items():
-        rows, half = _collocation_rows(idx, t, t0, dur, N)
-        assert sorted(half) == list(range(2 * N + 1)), f"{name}: knots/midpoints missing from the CSV"
+    for name, (idx, t0, dur, knots) in _phases(run).items():
+        rows, half = _collocation_rows(idx, t, t0, dur, knots)
+        assert sorted(half) == list(range(2 * len(knots) - 1)), f"{name}: knots/midpoints missing from the CSV"
 
 
 def test_power_columns_are_tau_times_v(run):
@@ -158,9 +157,9 @@ def test_equations_of_motion_at_collocation_rows(run):
     mg = o.mass * cfg["robot"]["gravity"]
     solver_part = 2 * mg * float(js["worst_constraint"]["violation"])
     worst_ratio, worst_abs, count = 0.0, 0.0, 0
-    for name, (idx, t0, dur, N) in _phases(run).items():
+    for name, (idx, t0, dur, knots) in _phases(run).items():
         stance = name == "stance"
-        rows, _ = _collocation_rows(idx, t, t0, dur, N)
+        rows, _ = _collocation_rows(idx, t, t0, dur, knots)
         for k in rows:
             args = (Q[k], V[k], A[k], U[k], F[k], stance)
             r = _residual(o, *args)
@@ -176,8 +175,8 @@ def test_equations_of_motion_at_collocation_rows(run):
     # the drives' reflected inertia is in these dynamics: without Pinocchio's armature they fail
     if any(o.armature):
         bare = Oracle(run["urdf"], cfg["robot"]["gravity"])
-        idx, t0, dur, N = _phases(run)["flight"]
-        rows, _ = _collocation_rows(idx, t, t0, dur, N)
+        idx, t0, dur, knots = _phases(run)["flight"]
+        rows, _ = _collocation_rows(idx, t, t0, dur, knots)
         assert any(np.any(np.abs(_residual(bare, Q[k], V[k], A[k], U[k], F[k], False))
                           > 2 * _rounding_bound(bare, Q[k], V[k], A[k], U[k], F[k], False) + solver_part + 1e-9)
                    for k in rows)
@@ -187,10 +186,12 @@ def test_equations_of_motion_at_all_rows(run):
     o, Q, V, A, U, F, ph, t = (run[k] for k in ("o", "Q", "V", "A", "U", "F", "phase", "t"))
     cfg = run["cfg"]
     limit_dv = 20 * cfg["solver"]["verify_state_tol"]
-    for name, (idx, t0, dur, N) in _phases(run).items():
+    for name, (idx, t0, dur, knots) in _phases(run).items():
         stance = name == "stance"
-        h = dur / N
         for k in idx:
+            # the length of the interval the row is in (the mesh may be graded)
+            j = int(np.clip(np.searchsorted(knots, t[k], side="right") - 1, 0, len(knots) - 2))
+            h = knots[j + 1] - knots[j]
             r = _residual(o, Q[k], V[k], A[k], U[k], F[k], stance)
             M = o.M(Q[k])
             if stance:
@@ -274,11 +275,11 @@ def test_csv_power_integrates_to_actuator_work(run):
     tr, t, js, cfg = run["tr"], run["t"], run["js"], run["cfg"]
     P = sum(tr[f"power_{j}"] for j in run["joints"])
     work = 0.0
-    for name, (idx, t0, dur, N) in _phases(run).items():
-        rows, half = _collocation_rows(idx, t, t0, dur, N)
+    for name, (idx, t0, dur, knots) in _phases(run).items():
+        rows, half = _collocation_rows(idx, t, t0, dur, knots)
         p = P[rows[np.argsort(half)]]
-        h = dur / N
-        work += h / 6 * float(np.sum(p[0:-1:2] + 4 * p[1::2] + p[2::2]))
+        h = np.diff(knots)
+        work += float(np.sum(h / 6 * (p[0:-1:2] + 4 * p[1::2] + p[2::2])))
     T = cfg["gait"]["step_period"]
     expected = js["verification"]["actuator_work_W"]
     # Simpson on the collocation points vs gaitopt's trapezoid on 24 samples per interval: both

@@ -140,14 +140,20 @@ def _screened(problem: GaitProblem) -> GaitProblem | None:
     third of the NLP's inequality rows and about 25 % of a default solve's time, and at most
     gaits no drive is near its voltage or current (the default: 40 % of the supply)."""
     from .transcription.actuation import drive_limit_list
+    from .transcription.collocation import speed_limited_joints
 
-    if not problem.config.solver.screen_drive_limits or not drive_limit_list(problem):
+    if not problem.config.solver.screen_drive_limits or not (drive_limit_list(problem)
+                                                             or len(speed_limited_joints(problem))):
         return None
     import copy
 
+    # the speed limits' rows between the points (collocation.speed_between_rows) are screened the
+    # same way: with them in the NLP from the start, the default walk took 3212 iterations
+    # instead of 172 (none of them active); the knots keep their bounds, the midpoints get theirs back
     out = copy.copy(problem)
     c = problem.config
-    out.config = dataclasses.replace(c, constraints=dataclasses.replace(c.constraints, drive_limits=False))
+    out.config = dataclasses.replace(c, constraints=dataclasses.replace(c.constraints, drive_limits=False,
+                                                                        speed_between_points=False))
     return out
 
 
@@ -162,22 +168,28 @@ def _drive_limits_checked(problem: GaitProblem, tr, res, p, starts: tuple, progr
     tighter.  ``full``: () -> (transcription, NlpSolver) of ``problem`` with the rows (default: the
     thread's cached build, :func:`_built`).  Returns (transcription, result, p, starts)."""
     from .transcription.actuation import drive_limit_excess
+    from .transcription.collocation import speed_between_excess
     from .transcription.warmstart import raw_on_mesh
 
     raw = tr.unpack(res.x)
     worst = drive_limit_excess(problem, raw, problem.config.gait.step_period)
-    if not res.success or worst <= 1.0 + SCREEN_TOL:
+    speed = speed_between_excess(problem, raw, problem.config.gait.step_period)
+    if not res.success or max(worst, speed) <= 1.0 + SCREEN_TOL:
         note = (f"drive limits checked on the solution: inactive (largest ratio {worst:.3g}); " if res.success
                 else f"solved without the drive limits' rows (solver.screen_drive_limits; largest ratio "
                      f"{worst:.3g}); ")
+        if res.success and speed > 0:
+            note += f"speed limits between the points checked: inactive (largest ratio {speed:.3g}); "
         return tr, dataclasses.replace(res, note=res.note + note), p, starts
     full_tr, nlp = full() if full is not None else _built(problem)[:2]
     full_p = full_tr.parameter_values(problem)
     x0 = full_tr.pack(raw_on_mesh(problem, raw, full_tr.mesh), problem)
     again = _runner(nlp, full_tr, full_p, progress)(x0, res.iterations + len(starts) + sum(
         r["start_iterations"] > 0 for r in starts))
-    note = (f"solved without the drive limits' rows first ({res.iterations} iterations; a drive limit broken, "
-            f"largest ratio {worst:.4g}), then with them from that solution: ")
+    broken = (f"a drive limit broken, largest ratio {worst:.4g}" if worst > 1.0 + SCREEN_TOL else
+              f"a speed limit broken between the points, largest ratio {speed:.4g}")
+    note = (f"solved without the drive limits' and between-point speed rows first ({res.iterations} "
+            f"iterations; {broken}), then with them from that solution: ")
     starts = tuple(dict(r, iterations=r["iterations"] + again.iterations,
                         solve_time_s=r["solve_time_s"] + again.solve_time, status=again.status) if r["kept"] else r
                    for r in starts)

@@ -337,6 +337,9 @@ class Constraints:
     joint_limits: bool = True   # joint angles within each actuator's [lower, upper]
     torque_limits: bool = True  # |τ| ≤ each actuator's torque_limit
     speed_limits: bool = True   # |joint speed| ≤ each actuator's speed_limit
+    # the speed limits on the whole Hermite–Simpson cubic of each interval (rows on its Bézier control
+    # points, transcription/collocation.py: speed_between_rows); false: at the knots and midpoints only
+    speed_between_points: bool = True
     torque_continuity: bool = True          # torques continuous at lift-off and at landing (leg swap K)
     max_torque_rate: float | None = None    # N m/s, |dτ/dt| of every joint; unset: no limit
     takeoff_ramp: bool = True               # F_n ≤ max_normal_force_rate·m g·(t_liftoff − t)
@@ -402,6 +405,10 @@ class Solver:
     # solution at the same points, and solves again with them only if one breaks (api.py:
     # _screened); false: the rows are in the NLP throughout
     screen_drive_limits: bool = True
+    # the collocation mesh's first interval at each end of a phase (a touchdown or lift-off) over an
+    # interior one, the next ones 1.5 times longer each (transcription/collocation.py: graded_knots);
+    # 1: uniform
+    mesh_grading: float = 1.0
     verify_state_tol: float = 1e-3     # m / rad: per-interval re-integration defect (20x for rad/s)
     # m / rad: re-integration over windows of verify_window s, each from the solution's state at
     # its start (multiple shooting; 20x for rad/s).  Until 0.2 it bounded the whole-phase open-loop
@@ -919,6 +926,9 @@ def validate(cfg: Config) -> None:
     if s.max_time is not None:
         _bounded("solver.max_time", s.max_time)
     _bounded("solver.tol", s.tol)
+    if not 0.05 <= s.mesh_grading <= 1.0:
+        raise ConfigError("solver.mesh_grading", f"got {s.mesh_grading!r}; must be between 0.05 and 1 (1: a "
+                          "uniform mesh)")
     for key in ("verify_state_tol", "verify_open_loop_tol", "verify_power_tol", "verify_window",
                 "verify_cost_gap_tol"):
         _positive(f"solver.{key}", getattr(s, key))

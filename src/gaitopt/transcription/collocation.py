@@ -106,6 +106,29 @@ def uniform_mesh(problem: GaitProblem) -> dict[str, np.ndarray]:
     return {ph.name: np.linspace(0.0, 1.0, ph.intervals + 1) for ph in problem.phases}
 
 
+GRADING_GROWTH = 1.5    # each interval's length over the previous one's, from a phase's end inwards
+
+
+def graded_knots(N: int, first: float, growth: float = GRADING_GROWTH) -> np.ndarray:
+    """N+1 knots in [0, 1] with short intervals at both ends: the interval d intervals from the
+    nearer end is ``first·growth^d`` times as long as an interior one (at most 1), the lengths
+    then scaled to fill the phase.  ``first`` 1: uniform."""
+    d = np.minimum(np.arange(N), np.arange(N)[::-1])
+    widths = np.minimum(1.0, first * growth ** d.astype(float))
+    knots = np.concatenate([[0.0], np.cumsum(widths)])
+    knots /= knots[-1]
+    knots[-1] = 1.0
+    return knots
+
+
+def default_mesh(problem: GaitProblem) -> dict[str, np.ndarray]:
+    """Every phase's knots (``solver.intervals_*`` intervals), graded towards both ends by
+    ``solver.mesh_grading`` (:func:`graded_knots`): each end of a phase is a touchdown or a
+    lift-off, where the contact force and the accelerations change fastest."""
+    first = problem.config.solver.mesh_grading
+    return {ph.name: graded_knots(ph.intervals, first) for ph in problem.phases}
+
+
 def point_fractions(mesh: np.ndarray) -> np.ndarray:
     """Positions in [0, 1] of the 2N+1 collocation points (knots and interval centres)."""
     out = np.empty(2 * len(mesh) - 1)
@@ -273,7 +296,7 @@ def _check_mesh(problem: GaitProblem, mesh: dict) -> dict:
 
 
 def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = None) -> Transcription:
-    """The collocation NLP of ``problem`` on ``mesh`` (default: uniform), started from
+    """The collocation NLP of ``problem`` on ``mesh`` (default: :func:`default_mesh`), started from
     ``guess`` (raw arrays on the mesh's points; default: the built-in guess)."""
     cfg = problem.config
     dyn = problem.dyn
@@ -281,7 +304,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     sched = problem.schedule
     c = cfg.constraints
     mg = dyn.total_mass * dyn.gravity
-    mesh = _check_mesh(problem, mesh or uniform_mesh(problem))
+    mesh = _check_mesh(problem, mesh or default_mesh(problem))
     guess = guess or initial_guess(problem, mesh=mesh)
     lay, cons, par = Layout(), Constraints(), Parameters()
     prm = {name: par.add(name, rows or n, get) for name, (rows, get) in PARAMETERS.items()}
@@ -509,8 +532,33 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
 
 
 def speed_limited_joints(problem: GaitProblem) -> np.ndarray:
-    """The joints whose speed is bounded (a finite ``speed_limit``, ``constraints.speed_limits`` on)."""
+    """The joints whose speed is bounded between the points (:func:`speed_between_rows`): a finite
+    ``speed_limit``, ``constraints.speed_limits`` and ``speed_between_points`` on."""
+    if not problem.config.constraints.speed_between_points:
+        return np.zeros(0, dtype=int)
     return np.flatnonzero(np.isfinite(problem.speed_limit))
+
+
+def speed_between_excess(problem: GaitProblem, raw: dict, step_period: float) -> float:
+    """The largest |ω| / speed_limit of ``raw`` (a solution's arrays: Transcription.unpack) at the
+    inner Bézier control points of every interval's speed cubic (:func:`speed_between_rows`; 0
+    where no speed is limited): at most 1 where the rows hold."""
+    c = problem.config.constraints
+    if not c.speed_limits or not c.speed_between_points:
+        return 0.0
+    joints = np.flatnonzero(np.isfinite(problem.speed_limit))
+    lim = problem.speed_limit[joints][:, None]
+    worst = 0.0
+    for ph in problem.phases:
+        d = raw[ph.name]
+        w = np.asarray(d["v"], float)[problem.nb + joints]
+        a = np.asarray(d["a"], float)[problem.nb + joints]
+        h = float(ph.fraction(raw["alpha"])) * step_period * np.diff(np.asarray(d["mesh"], float))
+        _, (_, c1, c2, _) = actuation.bezier_points(0, 0, w[:, 0:-1:2], w[:, 2::2], a[:, 0:-1:2], a[:, 2::2],
+                                                    h[None, :])
+        if len(joints):
+            worst = max(worst, float(np.max(np.abs(np.hstack([c1, c2])) / lim)))
+    return worst
 
 
 def speed_between_rows(st: Structured, problem: GaitProblem, name: str, N: int, dmesh: np.ndarray,
