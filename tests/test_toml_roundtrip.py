@@ -177,6 +177,7 @@ def configs(draw):
         unilateral=draw(st.booleans()), friction=draw(st.booleans()), mu=draw(_limited("mu")),
         clearance=draw(st.booleans()), swing_height=draw(_floats(0.0, swing_top, open_hi=True)),
         joint_limits=joint_limits, torque_limits=draw(st.booleans()), speed_limits=draw(st.booleans()),
+        speed_between_points=draw(st.booleans()),
         torque_continuity=draw(st.booleans()), max_torque_rate=draw(_optional(_limited("max_torque_rate"))),
         takeoff_ramp=draw(st.booleans()), max_normal_force_rate=draw(_limited("max_normal_force_rate")),
         pitch_limits=draw(st.booleans()), pitch_min=pitch_min, pitch_max=pitch_max,
@@ -194,6 +195,7 @@ def configs(draw):
         tol=draw(_limited("tol")), linear_solver=draw(st.sampled_from(["mumps", "spral"])),
         hessian_shift=draw(st.sampled_from(["ipopt", "carry"])), kkt_split=draw(st.booleans()),
         starts=starts, jit=draw(st.booleans()), screen_drive_limits=draw(st.booleans()),
+        mesh_grading=draw(st.floats(0.05, 1.0)) if name == "collocation" else 1.0,
         verify_state_tol=draw(POSITIVE),
         verify_open_loop_tol=draw(POSITIVE), verify_window=draw(POSITIVE),
         verify_power_tol=draw(POSITIVE), verify_cost_gap_tol=draw(POSITIVE))))

@@ -929,6 +929,9 @@ def validate(cfg: Config) -> None:
     if not 0.05 <= s.mesh_grading <= 1.0:
         raise ConfigError("solver.mesh_grading", f"got {s.mesh_grading!r}; must be between 0.05 and 1 (1: a "
                           "uniform mesh)")
+    if s.mesh_grading != 1.0 and s.name != "collocation":
+        raise ConfigError("solver.mesh_grading", f"grades the collocation mesh, not {s.name!r}'s: remove it or "
+                          "use solver.name = \"collocation\"")
     for key in ("verify_state_tol", "verify_open_loop_tol", "verify_power_tol", "verify_window",
                 "verify_cost_gap_tol"):
         _positive(f"solver.{key}", getattr(s, key))

@@ -112,7 +112,9 @@ GRADING_GROWTH = 1.5    # each interval's length over the previous one's, from a
 def graded_knots(N: int, first: float, growth: float = GRADING_GROWTH) -> np.ndarray:
     """N+1 knots in [0, 1] with short intervals at both ends: the interval d intervals from the
     nearer end is ``first·growth^d`` times as long as an interior one (at most 1), the lengths
-    then scaled to fill the phase.  ``first`` 1: uniform."""
+    then scaled to fill the phase.  ``first`` 1: uniform (``linspace``'s knots exactly)."""
+    if first >= 1.0:
+        return np.linspace(0.0, 1.0, N + 1)
     d = np.minimum(np.arange(N), np.arange(N)[::-1])
     widths = np.minimum(1.0, first * growth ** d.astype(float))
     knots = np.concatenate([[0.0], np.cumsum(widths)])
