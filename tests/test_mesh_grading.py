@@ -48,7 +48,7 @@ def test_the_default_mesh_of_a_problem_is_graded_by_its_config():
 @pytest.mark.parametrize("settings, words", [
     ({"solver": {"mesh_grading": 0.0}}, "between 0.05 and 1"),
     ({"solver": {"mesh_grading": 1.5}}, "between 0.05 and 1"),
-    ({"solver": {"mesh_grading": float("nan")}}, "between 0.05 and 1"),
+    ({"solver": {"mesh_grading": float("nan")}}, "finite number"),
     ({"solver": {"mesh_grading": 0.5, "name": "adjoint-cg"}}, "grades the collocation mesh"),
 ])
 def test_bad_grading_is_refused(settings, words):

@@ -105,8 +105,11 @@ FIGURES: tuple[Figure, ...] = (
     Figure("stance_foot_drift", "drift of the pinned foot", "m", "max", lambda c: _s(c).verify_state_tol),
     Figure("min_normal_force_N", "least normal force", "N", "min", lambda c: -1e-3,
            lambda c: _c(c).unilateral),
-    Figure("max_friction_ratio", "largest friction ratio |F_x|/F_z (pinned foot)", "–", "max",
+    Figure("max_friction_ratio", "largest friction ratio |F_x|/F_z (pinned foot, F_z >= 1 mN)", "–", "max",
            lambda c: _c(c).mu + 1e-3, lambda c: _c(c).friction),
+    # |F_x| − μ F_z over every sample, where F_z is zero too (results/verify.py: FORCE_RESOLUTION)
+    Figure("friction_cone_excess_N", "friction force beyond the cone, |F_x| - mu F_z", "N", "max",
+           lambda c: 1e-3, lambda c: _c(c).friction),
     Figure("landing_impulse_normal_Ns", "landing impulse, normal", "N s", "min", lambda c: -1e-6,
            lambda c: _c(c).unilateral),
     Figure("landing_friction_ratio", "landing friction ratio", "–", "max", lambda c: _c(c).mu + 1e-6,

@@ -11,7 +11,8 @@
   over the step (zero for an exact solution), in W;
 - periodicity through the numerically recomputed impact map (eq. 50) and K;
 - worst constraint values: least normal force, largest friction ratio, least
-  foot clearance, largest torque/speed relative to its limit.
+  foot clearance, largest torque/speed relative to its limit; the friction ratio where the normal
+  force reaches FORCE_RESOLUTION, the cone's excess |F_x| − μ F_z (N) everywhere.
 """
 from __future__ import annotations
 
@@ -24,6 +25,11 @@ from . import checks, feasibility
 from .integrate import dopri5, stepper
 
 DENSE = 24  # samples per interval for quadratures and defects
+# N: a normal force below this is zero to the verification (the least normal force's tolerance):
+# the friction ratio is taken where F_z reaches it; below, the cone's excess |F_x| − μ F_z in N is
+# what is checked.  A ratio of forces both zero within the solver's tolerances (1e-8 N against
+# 1e-7 N where a walk unloads its stance foot) measures nothing: it read 0.855 against μ = 0.8
+FORCE_RESOLUTION = 1e-3
 
 
 def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cache: dict,
@@ -221,7 +227,8 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     out["periodicity_v"] = float(np.max(np.abs(v_next - v0)))
 
     pos = dyn.point_pos
-    drift, fz_min, fric = 0.0, np.inf, 0.0
+    drift, fz_min, fric, excess = 0.0, np.inf, 0.0, -np.inf
+    mu = cfg.constraints.mu
     z_free, z_margin, t_margin = [], [], []
     last = len(problem.phases) - 1
     for ip, (ph, smp) in enumerate(zip(problem.phases, samples)):
@@ -233,7 +240,10 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
         if ph.contacts:
             fx, fz = smp["f"]
             fz_min = min(fz_min, float(fz.min()))
-            fric = max(fric, float(np.max(np.abs(fx) / np.maximum(fz, 1e-9))))
+            loaded = fz >= FORCE_RESOLUTION
+            if loaded.any():
+                fric = max(fric, float(np.max(np.abs(fx[loaded]) / fz[loaded])))
+            excess = max(excess, float(np.max(np.abs(fx) - mu * fz)))
         released = sched.released_before(ip)
         for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
             if foot == sched.landing:
@@ -248,6 +258,8 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     out["stance_foot_drift"] = drift
     out["min_normal_force_N"] = float(fz_min)
     out["max_friction_ratio"] = float(fric)
+    if np.isfinite(excess):
+        out["friction_cone_excess_N"] = float(excess)
     out["landing_impulse_normal_Ns"] = float(impulse[1])
     out["landing_friction_ratio"] = float(abs(impulse[0]) / max(impulse[1], 1e-9))
     rel = sched.released_at_touchdown()
