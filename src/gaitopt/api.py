@@ -1,6 +1,7 @@
 """``gaitopt.solve(config) -> Solution``: the one entry point; the CLI is a thin layer."""
 from __future__ import annotations
 
+import copy
 import dataclasses
 import os
 import threading
@@ -181,15 +182,39 @@ def _drive_limits_checked(problem: GaitProblem, tr, res, p, starts: tuple, progr
         if res.success and speed > 0:
             note += f"speed limits between the points checked: inactive (largest ratio {speed:.3g}); "
         return tr, dataclasses.replace(res, note=res.note + note), p, starts
-    full_tr, nlp = full() if full is not None else _built(problem)[:2]
+    T = problem.config.gait.step_period
+    # only a drive limit broken: the re-solve without the speed rows, which are added (a third solve)
+    # only where its solution breaks one (the default walk at 120 stance intervals ended at IPOPT's
+    # acceptable level, not optimal, with both sets of rows in its re-solve)
+    drives_only = full is None and speed <= 1.0 + SCREEN_TOL and problem.config.constraints.speed_between_points
+    if drives_only:
+        c = problem.config
+        first_problem = copy.copy(problem)
+        first_problem.config = dataclasses.replace(c, constraints=dataclasses.replace(
+            c.constraints, speed_between_points=False))
+        full_tr, nlp = _built(first_problem)[:2]
+    else:
+        full_tr, nlp = full() if full is not None else _built(problem)[:2]
     full_p = full_tr.parameter_values(problem)
     x0 = full_tr.pack(raw_on_mesh(problem, raw, full_tr.mesh), problem)
-    again = _runner(nlp, full_tr, full_p, progress)(x0, res.iterations + len(starts) + sum(
-        r["start_iterations"] > 0 for r in starts))
+    first_iteration = res.iterations + len(starts) + sum(r["start_iterations"] > 0 for r in starts)
+    again = _runner(nlp, full_tr, full_p, progress)(x0, first_iteration)
     broken = (f"a drive limit broken, largest ratio {worst:.4g}" if worst > 1.0 + SCREEN_TOL else
               f"a speed limit broken between the points, largest ratio {speed:.4g}")
     note = (f"solved without the drive limits' and between-point speed rows first ({res.iterations} "
-            f"iterations; {broken}), then with them from that solution: ")
+            f"iterations; {broken}), then with them from that solution: " if not drives_only else
+            f"solved without the drive limits' rows first ({res.iterations} iterations; {broken}), then "
+            f"with them from that solution: ")
+    if drives_only and again.success:
+        raw2 = full_tr.unpack(again.x)
+        speed2 = speed_between_excess(problem, raw2, T)
+        if speed2 > 1.0 + SCREEN_TOL:
+            full_tr, nlp = _built(problem)[:2]
+            full_p = full_tr.parameter_values(problem)
+            x0 = full_tr.pack(raw_on_mesh(problem, raw2, full_tr.mesh), problem)
+            third = _runner(nlp, full_tr, full_p, progress)(x0, first_iteration + again.iterations)
+            again = after(again, third, f"a speed limit then broken between the points (largest ratio "
+                                        f"{speed2:.4g}), solved with those rows too from that solution: ")
     starts = tuple(dict(r, iterations=r["iterations"] + again.iterations,
                         solve_time_s=r["solve_time_s"] + again.solve_time, status=again.status) if r["kept"] else r
                    for r in starts)
