@@ -107,6 +107,31 @@ def uniform_mesh(problem: GaitProblem) -> dict[str, np.ndarray]:
     return {ph.name: np.linspace(0.0, 1.0, ph.intervals + 1) for ph in problem.phases}
 
 
+GRADING_GROWTH = 1.5    # each interval's length over the previous one's, from a phase's end inwards
+
+
+def graded_knots(N: int, first: float, growth: float = GRADING_GROWTH) -> np.ndarray:
+    """N+1 knots in [0, 1] with short intervals at both ends: the interval d intervals from the
+    nearer end is ``first·growth^d`` times as long as an interior one (at most 1), the lengths
+    then scaled to fill the phase.  ``first`` 1: uniform (``linspace``'s knots exactly)."""
+    if first >= 1.0:
+        return np.linspace(0.0, 1.0, N + 1)
+    d = np.minimum(np.arange(N), np.arange(N)[::-1])
+    widths = np.minimum(1.0, first * growth ** d.astype(float))
+    knots = np.concatenate([[0.0], np.cumsum(widths)])
+    knots /= knots[-1]
+    knots[-1] = 1.0
+    return knots
+
+
+def default_mesh(problem: GaitProblem) -> dict[str, np.ndarray]:
+    """Every phase's knots (``solver.intervals_*`` intervals), graded towards both ends by
+    ``solver.mesh_grading`` (:func:`graded_knots`): each end of a phase is a touchdown or a
+    lift-off, where the contact force and the accelerations change fastest."""
+    first = problem.config.solver.mesh_grading
+    return {ph.name: graded_knots(ph.intervals, first) for ph in problem.phases}
+
+
 def point_fractions(mesh: np.ndarray) -> np.ndarray:
     """Positions in [0, 1] of the 2N+1 collocation points (knots and interval centres)."""
     out = np.empty(2 * len(mesh) - 1)
@@ -286,7 +311,7 @@ def _check_mesh(problem: GaitProblem, mesh: dict) -> dict:
 
 
 def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = None) -> Transcription:
-    """The collocation NLP of ``problem`` on ``mesh`` (default: uniform), started from
+    """The collocation NLP of ``problem`` on ``mesh`` (default: :func:`default_mesh`), started from
     ``guess`` (raw arrays on the mesh's points; default: the built-in guess)."""
     cfg = problem.config
     dyn = problem.dyn
@@ -296,7 +321,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     mg = dyn.total_mass * dyn.gravity
     nd = dyn.contact_dim                  # a contact force's rows: (x, z), in 3-D (x, y, z)
     nz = nd - 1                           # its normal (z) row
-    mesh = _check_mesh(problem, mesh or uniform_mesh(problem))
+    mesh = _check_mesh(problem, mesh or default_mesh(problem))
     guess = guess or initial_guess(problem, mesh=mesh)
     lay, cons, par = Layout(), Constraints(), Parameters()
     prm = {name: par.add(name, rows or n, get) for name, (rows, get) in PARAMETERS.items()}
@@ -321,7 +346,12 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         P = 2 * (len(mesh[ph.name]) - 1) + 1
         gs = guess[ph.name]
         Q = lay.add(f"{ph.name}.q", nq, P, qlb, qub, gs["q"])
-        V = lay.add(f"{ph.name}.v", nq, P, -vlim, vlim, gs["v"], scale=3.0)
+        # joint speeds bounded at the knots and, between them, by speed_between_rows (the
+        # midpoint's speed is a mean of the interval's Bézier control points: a bound on it too
+        # would make the rows of a saturated interval linearly dependent)
+        v_ub = np.tile(vlim[:, None], (1, P))
+        v_ub[nb + speed_limited_joints(problem), 1::2] = np.inf
+        V = lay.add(f"{ph.name}.v", nq, P, -v_ub, v_ub, gs["v"], scale=3.0)
         A = lay.add(f"{ph.name}.a", nq, P, -np.inf, np.inf, gs["a"], scale=30.0)
         # torque bounds at the knots only: a midpoint's torque is its knots' mean (the
         # linear_control rows), inside the bounds already; bounding it too would make three
@@ -410,6 +440,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         releasing = lifting_off(problem, ph)
         for j in range(len(ph.contacts)):
             contact_rows(st, name, j, pts, N, c, releasing, nd, mg)
+        speed_between_rows(st, problem, name, N, np.diff(m), timing, alpha_in)
         if c.clearance:
             released = sched.released_before(ip)
             fr = point_fractions(m)
@@ -525,6 +556,65 @@ def friction_cone(f, mu, scale):
     if f.shape[0] == 2:
         return cs.vertcat(f[0] - mu * f[1], -f[0] - mu * f[1])
     return cs.sqrt(f[0] ** 2 + f[1] ** 2 + (1e-3 * scale) ** 2) - mu * f[2]
+
+
+def speed_limited_joints(problem: GaitProblem) -> np.ndarray:
+    """The joints whose speed is bounded between the points (:func:`speed_between_rows`): a finite
+    ``speed_limit``, ``constraints.speed_limits`` and ``speed_between_points`` on."""
+    if not problem.config.constraints.speed_between_points:
+        return np.zeros(0, dtype=int)
+    return np.flatnonzero(np.isfinite(problem.speed_limit))
+
+
+def speed_between_excess(problem: GaitProblem, raw: dict, step_period: float) -> float:
+    """The largest |ω| / speed_limit of ``raw`` (a solution's arrays: Transcription.unpack) at the
+    inner Bézier control points of every interval's speed cubic (:func:`speed_between_rows`; 0
+    where no speed is limited): at most 1 where the rows hold."""
+    c = problem.config.constraints
+    if not c.speed_limits or not c.speed_between_points:
+        return 0.0
+    joints = np.flatnonzero(np.isfinite(problem.speed_limit))
+    lim = problem.speed_limit[joints][:, None]
+    worst = 0.0
+    for ph in problem.phases:
+        d = raw[ph.name]
+        w = np.asarray(d["v"], float)[problem.nb + joints]
+        a = np.asarray(d["a"], float)[problem.nb + joints]
+        h = float(ph.fraction(raw["alpha"])) * step_period * np.diff(np.asarray(d["mesh"], float))
+        _, (_, c1, c2, _) = actuation.bezier_points(0, 0, w[:, 0:-1:2], w[:, 2::2], a[:, 0:-1:2], a[:, 2::2],
+                                                    h[None, :])
+        if len(joints):
+            worst = max(worst, float(np.max(np.abs(np.hstack([c1, c2])) / lim)))
+    return worst
+
+
+def speed_between_rows(st: Structured, problem: GaitProblem, name: str, N: int, dmesh: np.ndarray,
+                       timing, alpha_in: list) -> None:
+    """|ω| ≤ ω_max on the whole of every interval of phase ``name``, not only at its points.
+
+    On an interval of length h the joint speed is the cubic with ω(0) = ω_k, ω(h) = ω_{k+1},
+    ω'(0) = a_k, ω'(h) = a_{k+1} (Hermite–Simpson; the interpolant the verification and
+    trajectory.csv sample, transcription/sampling.py).  Its Bézier control points are ω_k,
+    ω_k + h a_k/3, ω_{k+1} − h a_{k+1}/3, ω_{k+1}: the knots are bounded as variables, and one
+    group of rows per limited joint, ``NAME.speed_between``, bounds the two inner control points
+    of every interval to [−ω_max, ω_max].  The curve lies in the hull of its control points, so
+    the bound holds everywhere on it (sufficient; conservative by the curve's bend, O(h²))."""
+    joints = speed_limited_joints(problem)
+    if not len(joints):
+        return
+    lim = problem.speed_limit[joints]
+    rows = problem.nb + joints
+    iv = np.arange(N)
+
+    def body(v, p, cc):
+        w0, w1, a0, a1 = v[:4]
+        h = cc[0] * timing(v, p)[0]
+        _, (_, c1, c2, _) = actuation.bezier_points(0, 0, w0, w1, a0, a1, h)
+        return [(f"{name}.speed_between", cs.vertcat(c1[j], c2[j]), -float(lim[j]), float(lim[j]))
+                for j in range(len(joints))], None
+    st.piece(f"{name}_speed_between", [(f"{name}.v", 2 * iv, rows), (f"{name}.v", 2 * iv + 2, rows),
+                                       (f"{name}.a", 2 * iv, rows), (f"{name}.a", 2 * iv + 2, rows)]
+             + alpha_in, N, body, consts=dmesh[None, :])
 
 
 def lifts_off(problem: GaitProblem, ph) -> bool:
