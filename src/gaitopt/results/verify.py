@@ -12,7 +12,8 @@
 - periodicity through the numerically recomputed impact map (eq. 50) and K;
 - worst constraint values: least normal force, largest friction ratio, least
   foot clearance, largest torque/speed relative to its limit; the friction ratio where the normal
-  force reaches FORCE_RESOLUTION, the cone's excess |F_t| − μ F_z (N, F_t the tangential force: F_x, in 3-D (F_x, F_y)) everywhere.
+  force reaches FORCE_RESOLUTION, the cone's excess |F_t| − μ F_z (N; F_t the tangential force,
+  F_x, in 3-D (F_x, F_y)) everywhere.
 """
 from __future__ import annotations
 
