@@ -439,6 +439,30 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def _stop_within(exc: BaseException):
+    """The signal's stop exception (stop.STOPS) that ``exc`` was raised from or during (a C
+    extension that met it in a call wraps it, e.g. casadi's SystemError), or None."""
+    from . import stop
+
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, stop.STOPS):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def _stopped(exc) -> int:
+    """The one line and exit code of a command stopped by a signal (stop.STOPS ``exc``)."""
+    from . import stop
+
+    done = f"; {_WRITTEN[-1]} was written before it" if _WRITTEN else "; no result of this run was written"
+    how = "SIGTERM" if isinstance(exc, stop.Terminated) else "SIGINT (Ctrl-C)"
+    print(f"gaitopt: interrupted by {how}{stop.where(exc.stage)}{done}", file=sys.stderr)
+    return 128 + exc.signal_number
+
+
 def _main(argv: list[str] | None) -> int:
     from . import stop
 
@@ -454,10 +478,7 @@ def _main(argv: list[str] | None) -> int:
         with stop.Stopper(command=True):    # a signal raises at once outside IPOPT's iterations (stop.py)
             return int(args.func(args) or 0)
     except stop.STOPS as exc:     # stopped by a signal at a stage where nothing half-made is kept
-        done = f"; {_WRITTEN[-1]} was written before it" if _WRITTEN else "; no result of this run was written"
-        how = "SIGTERM" if isinstance(exc, stop.Terminated) else "SIGINT (Ctrl-C)"
-        print(f"gaitopt: interrupted by {how}{stop.where(exc.stage)}{done}", file=sys.stderr)
-        return 128 + exc.signal_number
+        return _stopped(exc)
     except ConfigError as exc:
         print(f"gaitopt: error: {exc}", file=sys.stderr)
         return 2
@@ -476,6 +497,9 @@ def _main(argv: list[str] | None) -> int:
         print(f"gaitopt: error: {one_line(where + (exc.strerror or str(exc)))}", file=sys.stderr)
         return 1
     except Exception as exc:  # noqa: BLE001 - one line for users, traceback on --debug
+        inner = _stop_within(exc)
+        if inner is not None:     # the stop raised inside a C call (casadi's), which wrapped it
+            return _stopped(inner)
         if args.debug:
             raise
         print(f"gaitopt: internal error: {type(exc).__name__}: {one_line(exc)} (rerun with --debug for "
