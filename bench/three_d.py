@@ -7,7 +7,6 @@ iteration and the whole solve from scratch.
 from __future__ import annotations
 
 import statistics
-from pathlib import Path
 
 from common import ROOT, log, spread, table, timed
 
@@ -46,6 +45,7 @@ def _size(cfg) -> tuple[int, int, int]:
 
 def run(repeats: int = 3, quick: bool = False) -> str:
     import gaitopt
+    from gaitopt.costs import UNITS
 
     rows, base_time = [], None
     for label, cfg in _cases(quick).items():
@@ -57,14 +57,12 @@ def run(repeats: int = 3, quick: bool = False) -> str:
         base_time = base_time or wall
         rows.append([label, f"{n}", f"{m}", f"{nnz}", sol.status, "yes" if sol.verified else "**no**",
                      sol.iterations, f"{1e3 * ipopt / max(sol.iterations, 1):.1f}", f"{wall:.2f}", spread(times),
-                     f"{wall / base_time:.1f}×", f"{sol.costs[sol.cost_name]:.4g}"])
+                     f"{wall / base_time:.1f}×", f"{sol.costs[sol.cost_name]:.4g} {UNITS[sol.cost_name]}"])
         log(rows[-1])
     head = ["problem", "variables", "constraints", "Jacobian non-zeros", "status", "verified", "iterations",
-            "ms / iteration", "wall [s] (median)", "range [s]", "against the default", "cost [W]"]
+            "ms / iteration", "wall [s] (median)", "range [s]", "against the default", "cost"]
     return "\n".join(table(head, rows) + [
         "", "Against the default: the median wall time over the planar default problem's, on the same machine "
         "in the same run."])
 
 
-if __name__ == "__main__":                                  # pragma: no cover - bench/run.py runs it
-    print(run(int(Path(__file__).stem and 1)))
