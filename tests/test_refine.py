@@ -179,8 +179,11 @@ def test_every_band_contains_the_figure_of_a_twice_finer_uniform_mesh(case):
     assert a.converged, a.message
     assert a.rounds[-1]["refinement"] == "halved"
     last = a.rounds[-1]["intervals"]
-    fine = Solver(R(cfg, solver=R(cfg.solver, intervals_stance=2 * last["stance"],
-                                  intervals_flight=2 * last["flight"]))).solve()
+    solver = Solver(R(cfg, solver=R(cfg.solver, intervals_stance=2 * last["stance"],
+                                    intervals_flight=2 * last["flight"])))
+    fine = solver.solve()
+    if not fine.success:          # the reference must be converged: an IPOPT stop at its acceptable
+        fine = solver.solve(guess=fine)   # level (rate-limited, 180 + 48) goes on from where it stopped
     assert fine.success
     for key, (value, _, _) in figures(fine).items():
         f = a.figures[key]
