@@ -5,7 +5,7 @@ signal, the interpreter's exit).  A process killed outright (SIGKILL, the out-of
 runs none of that, so on Linux each compiler also runs under a small shell that the kernel sends
 SIGTERM when gaitopt dies (``prctl(PR_SET_PDEATHSIG)``), and that shell then kills its whole process
 group: the compiler driver and what it started (gcc's ``cc1``, ``as``).  Each child has a process
-group of its own (a new session: a Ctrl-C at the terminal reaches gaitopt, which kills them).
+group of its own (started with setsid: a Ctrl-C at the terminal reaches gaitopt, which kills them).
 Elsewhere the compilers run plainly (and are still waited for or killed as above).
 """
 from __future__ import annotations

@@ -274,11 +274,20 @@ class PlanarDynamics:
         self.kinetic = cs.Function("kinetic", [q, v], [ke], opts).expand()
         self.impact_map = {name: self._impact_function(name, M, q, v) for name in self.points}
 
+    def _base_transform(self, q):
+        """The base link's 4×4 transform for q (the planar base's; models/floating.py has its own)."""
+        return base_transform(q)
+
+    @staticmethod
+    def _position(T):
+        """A frame's world position as this model reports points: (x, z) in the plane."""
+        return cs.vertcat(T[0, 3], T[2, 3])
+
     @cached_property
     def link_points(self) -> dict[str, cs.Function]:
-        """World (x, z) of every link frame origin, for drawing stick figures."""
-        H = base_transform(self._q_sym)
-        s = self._q_sym[3:]
+        """World position (:meth:`_position`) of every link frame origin, for drawing stick figures."""
+        H = self._base_transform(self._q_sym)
+        s = self._q_sym[self.BASE_DOF:]
         out = {}
         for link in self._kd.rbdalgos.model.links:
             name = link if isinstance(link, str) else getattr(link, "name", str(link))
@@ -286,7 +295,7 @@ class PlanarDynamics:
                 T = self._kd.forward_kinematics(name, H, s)
             except Exception:  # noqa: BLE001 - frames ADAM cannot place are skipped
                 continue
-            out[name] = cs.Function(function_name("p", name), [self._q_sym], [cs.vertcat(T[0, 3], T[2, 3])]).expand()
+            out[name] = cs.Function(function_name("p", name), [self._q_sym], [self._position(T)]).expand()
         return out
 
     # ------------------------------------------------------------ numerics

@@ -23,8 +23,6 @@ with 3-D points: their positions, Jacobians and J̇v have rows x, y, z.
 """
 from __future__ import annotations
 
-from functools import cached_property
-
 import casadi as cs
 import numpy as np
 
@@ -87,7 +85,7 @@ class FloatingDynamics(PlanarDynamics):
         n = self.n_joints
         q = cs.SX.sym("q", self.nq)
         v = cs.SX.sym("v", self.nq)
-        H = floating_base_transform(q)
+        H = self._base_transform(q)
         s, sd = q[6:], v[6:]
         P, Pdot_v = self._velocity_map(q, v)
         nu = cs.mtimes(P, v)
@@ -106,26 +104,19 @@ class FloatingDynamics(PlanarDynamics):
             Jd_nu = kd.jacobian_dot(name, H, s, nu[:6], sd)[0:3, :]
             J = cs.mtimes(J_nu, P)
             jdv = cs.mtimes(Jd_nu, nu) + cs.mtimes(J_nu, Pdot_v)
-            self.point_pos[name] = cs.Function(function_name("pos", name), [q], [T[0:3, 3]], opts).expand()
+            self.point_pos[name] = cs.Function(function_name("pos", name), [q], [self._position(T)], opts).expand()
             self.point_jac[name] = cs.Function(function_name("J", name), [q], [J], opts).expand()
             self.point_jdotv[name] = cs.Function(function_name("Jdv", name), [q, v], [jdv], opts).expand()
         com = kd.CoM_position(H, s)
         self._finish_build(q, v, M, com[0:3], com[2])
 
-    @cached_property
-    def link_points(self) -> dict[str, cs.Function]:
-        """World (x, y, z) of every link frame origin, for drawing."""
-        H = floating_base_transform(self._q_sym)
-        s = self._q_sym[6:]
-        out = {}
-        for link in self._kd.rbdalgos.model.links:
-            name = link if isinstance(link, str) else getattr(link, "name", str(link))
-            try:
-                T = self._kd.forward_kinematics(name, H, s)
-            except Exception:  # noqa: BLE001 - frames ADAM cannot place are skipped
-                continue
-            out[name] = cs.Function(function_name("p", name), [self._q_sym], [T[0:3, 3]]).expand()
-        return out
+    def _base_transform(self, q):
+        return floating_base_transform(q)
+
+    @staticmethod
+    def _position(T):
+        """A frame's world position: (x, y, z)."""
+        return T[0:3, 3]
 
 
 def floating_dynamics(urdf: str, joints: tuple[str, ...], points: tuple[str, ...],
