@@ -376,3 +376,16 @@ def test_a_point_whose_solve_raises_is_recorded_as_an_error_and_the_sweep_goes_o
     assert rows["p0000"]["ok"] and rows["p0002"]["ok"] and rows["p0002"]["start"] == "warm-left"
     assert "p0001 error" in capsys.readouterr().err
     assert main(["sweep-plot", str(out), "--out", str(tmp_path / "fig")]) == 0
+
+
+def test_a_cold_attempt_over_its_budget_is_recorded_over_budget_not_solved_on(tmp_path, capsys):
+    out = tmp_path / "b"
+    assert main(["sweep", "--out", str(out), "-q", "--speed", "1.0", "--cold-budget", "5", *COARSE]) == 1
+    row = _by_point(out)["p0000"]
+    assert row["status"] == "over-budget" and not row["converged"] and not row["ok"]
+    assert row["start"] == "cold" and row["iterations"] <= 3 * 6      # each start's solve stopped at 5
+    assert "p0000 over-budget" in capsys.readouterr().err
+    assert (out / "points" / "p0000" / "solution.json").is_file()     # what it had, written
+    with pytest.raises(SystemExit) as stop:
+        main(["sweep", "--out", str(tmp_path / "c"), "--speed", "1.0", "--cold-budget", "0"])
+    assert stop.value.code == 2 and "--cold-budget must be between 1 and" in capsys.readouterr().err

@@ -288,11 +288,12 @@ def solve_adjoint(problem: GaitProblem, progress: Progress | None = None, *, opt
     return build_solution(problem, raw, **fields)
 
 
-def _runner(nlp, tr, p, progress):
-    """``(x0, first_iteration) -> NlpResult``: a cold solve of ``tr``'s NLP at parameters ``p``."""
+def _runner(nlp, tr, p, progress, budget: int | None = None):
+    """``(x0, first_iteration) -> NlpResult``: a cold solve of ``tr``'s NLP at parameters ``p``
+    (``budget``: its iterations, or their time at the pace of the first ones; None: max_iter)."""
     lay, cons = tr.layout, tr.cons
     return lambda x0, first: nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, progress=progress,
-                                       first_iteration=first)
+                                       first_iteration=first, budget=budget)
 
 
 def _nlp_solver(tr, s: _config.Solver):
@@ -426,8 +427,9 @@ class Solver:
             self._others[cost] = other
         return self._others[cost]
 
-    def _from_starts(self, problem: GaitProblem, tr, p, settings, progress, first_iteration=0):
-        """A solve of ``problem`` (on ``tr``, parameters ``p``) from its config's starts."""
+    def _from_starts(self, problem: GaitProblem, tr, p, settings, progress, first_iteration=0, budget=None):
+        """A solve of ``problem`` (on ``tr``, parameters ``p``) from its config's starts, each of
+        its NLP solves within ``budget`` (None: solver.max_iter)."""
         gait = problem.config.gait
 
         def built(cost):
@@ -435,8 +437,8 @@ class Solver:
             base, other_tr = other._variant(settings)
             other_problem = base.with_gait(gait.step_length, gait.step_period)
             return other_problem, other_tr, _runner(other._nlp, other_tr, other_tr.parameter_values(other_problem),
-                                                    progress)
-        return solve_from_starts(problem, tr, _runner(self._nlp, tr, p, progress), built,
+                                                    progress, budget)
+        return solve_from_starts(problem, tr, _runner(self._nlp, tr, p, progress, budget), built,
                                  first_iteration=first_iteration)
 
     def _with_rows(self, problem: GaitProblem, settings: dict | None) -> tuple:
@@ -514,7 +516,7 @@ class Solver:
 
     def solve(self, step_length: float | None = None, step_period: float | None = None, *,
               guess=None, progress: Progress | None = None, settings: dict | None = None,
-              fallback: bool = True) -> Solution:
+              fallback: bool = True, cold_budget: int | None = None) -> Solution:
         """The optimal gait at ``step_length`` (m) and ``step_period`` (s) (unset: the
         config's).  ``guess``: None (the previous solve's solution with its multipliers,
         or from scratch on the first solve), a Solution or raw dict, or "cold" (from scratch:
@@ -525,9 +527,16 @@ class Solver:
         which is checked: anything else is a ConfigError.
         ``fallback``: a warm start (from any guess but "cold") that fails or has not converged
         within ``WARM_BUDGET`` iterations is solved again from scratch (True), or returned as it
-        ended (False: the caller chooses the next start, as a sweep does)."""
+        ended (False: the caller chooses the next start, as a sweep does).
+        ``cold_budget``: the iterations each NLP solve from scratch may take, or the time that many
+        take at the pace of its first ones (status ``over-budget`` beyond; a sweep's cold attempts
+        have ``sweep.point.COLD_BUDGET``); None: ``solver.max_iter``."""
         if not isinstance(fallback, bool):
             raise ConfigError("fallback", f"expected True or False, got {show(fallback)}")
+        if cold_budget is not None and (isinstance(cold_budget, bool) or not isinstance(cold_budget, int)
+                                        or cold_budget < 1):
+            raise ConfigError("cold_budget", f"expected a positive whole number of iterations or None, got "
+                              f"{show(cold_budget)}")
         step_length = apiargs.length("step_length", step_length, "m")
         step_period = apiargs.length("step_period", step_period, "s")
         apiargs.progress(progress)
@@ -539,15 +548,15 @@ class Solver:
             prepare_verification(problem)
             starts = ()
             if (isinstance(guess, str) and guess == "cold") or (guess is None and self._last is None):
-                res, starts = self._from_starts(problem, tr, p, settings, progress)
+                res, starts = self._from_starts(problem, tr, p, settings, progress, budget=cold_budget)
             else:
                 x0, lam_x, lam_g = self._start(problem, guess, tr)
                 lay, cons = tr.layout, tr.cons
                 res = self._nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, lam_x0=lam_x, lam_g0=lam_g,
                                       progress=progress, budget=WARM_BUDGET)
                 if fallback and not res.success and res.status not in ("interrupted", "time-limit"):
-                    cold, starts = self._from_starts(problem, tr, p, settings, progress,
-                                                     first_iteration=res.iterations + 1)  # after the warm ones
+                    cold, starts = self._from_starts(problem, tr, p, settings, progress,  # after the warm ones
+                                                     first_iteration=res.iterations + 1, budget=cold_budget)
                     whence = "the previous solution" if lam_g is not None else "the guess (primal values)"
                     res = after(res, cold, f"the warm start from {whence} stopped after "
                                            f"{res.iterations} iterations ({res.status}); solved again from "

@@ -9,6 +9,7 @@ from pathlib import Path
 from ..cliargs import positive_int
 from ..errors import ConfigError
 from . import axes as A
+from . import point as P
 
 SPEC_HELP = "FROM:TO:STEP (TO included when the steps reach it) or a list a,b,c"
 
@@ -79,7 +80,7 @@ def plan(args):
             where = ", ".join(f"{a.key} = {v}" for a, v in zip(axes, p.values))
             raise ConfigError(exc.field, f"{exc.message} (at the point {where})") from None
         jobs[p.id] = {"id": p.id, "config_json": json.dumps(to_dict(cfg), sort_keys=True),
-                      "step_length": float(s), "step_period": float(t),
+                      "step_length": float(s), "step_period": float(t), "cold_budget": args.cold_budget,
                       "inputs": {a.key: v for a, v in zip(axes, p.values)}}
     chains = [[jobs[p.id] for p in chain] for chain in A.chains(axes, points, not args.no_continuation)]
     spec = {"config": base_dict, "axes": [{"key": a.key, "values": list(a.values)} for a in axes]}
@@ -211,6 +212,10 @@ def register(sub) -> None:
     s.add_argument("--out", "-o", default="sweep", help="results folder (default: sweep); re-run to resume")
     s.add_argument("--restart", action="store_true", help="discard the points of another configuration in --out")
     s.add_argument("--no-continuation", action="store_true", help="solve every point cold (no warm starts)")
+    s.add_argument("--cold-budget", type=positive_int("--cold-budget", 100000), default=P.COLD_BUDGET,
+                   metavar="N", help="iterations each solve of a point from scratch may take, or the time that "
+                   f"many take at its first ones' pace (default: {P.COLD_BUDGET}); beyond, the point is recorded "
+                   "over-budget (a warm start has gaitopt.api.WARM_BUDGET)")
     s.add_argument("--workers", type=positive_int("--workers", 512), help="start a local Dask cluster of N "
                    "worker processes (closed when the sweep ends)")
     s.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="submit to the Dask cluster of this scheduler")

@@ -18,6 +18,13 @@ the Solver's iteration budget (``api.WARM_BUDGET``) and no fallback of its own: 
 has not converged within it (an infeasible point, a neighbour too far) is left to ``repair``.  A
 point's solve is stopped by a signal only in the process that took it (a serial sweep): that
 raises KeyboardInterrupt instead of recording an interrupted point.
+
+A cold attempt has a budget too (the job's ``cold_budget``, ``gaitopt sweep --cold-budget``,
+default COLD_BUDGET): each of its NLP solves (a start's optimum, then the point's own) stops
+after that many iterations, or the time they take at the pace of its first ones, and the point
+is recorded ``over-budget``.  Without one, an infeasible point runs to ``solver.max_iter``: the
+default robot walking at 1.2 m/s took 1740 iterations to find the torque-squared start
+infeasible and 15 minutes in all.
 """
 from __future__ import annotations
 
@@ -30,6 +37,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+COLD_BUDGET = 600                  # iterations of each solve of a cold attempt (default: 81; positive work: up to 620)
 _SOLVERS = threading.local()       # per thread: config key → gaitopt.Solver (the latest 4)
 
 
@@ -112,7 +120,8 @@ def _solved(job: dict, start: str, guess) -> dict:
     solver, built = _solver(job)
     t0 = time.perf_counter()
     # a warm start over its budget (api.WARM_BUDGET) ends here: repair chooses the next start
-    sol = solver.solve(job["step_length"], job["step_period"], guess=guess, fallback=False)
+    sol = solver.solve(job["step_length"], job["step_period"], guess=guess, fallback=False,
+                       cold_budget=job.get("cold_budget", COLD_BUDGET))
     if sol.status == "interrupted":
         _leave()
     wall = time.perf_counter() - t0
