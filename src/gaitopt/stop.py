@@ -13,6 +13,10 @@ SIGTERM is acted on according to the stage in progress (``timing.stage``):
   casadi calls of the transcription): :class:`Interrupted` for SIGINT (a ``KeyboardInterrupt``),
   :class:`Terminated` for SIGTERM (a ``SystemExit`` with code 143).  Its ``stage`` says where.
 
+If a C extension swallows that exception (casadi's SWIG layer does when the signal lands in
+its argument conversion: it reports a wrong argument type, or goes on with the next overload),
+the Stopper raises it again when the solve's block ends, with what became of it as its cause.
+
 A second signal means "leave now": it raises the same exception wherever Python runs, and since
 casadi swallows exceptions raised inside IPOPT's callback, ``NlpSolver.solve`` raises it again
 once IPOPT has returned (``hard``).  ``last_signal()`` tells the CLI which signal it was (exit
@@ -93,6 +97,7 @@ class Stopper:
         self.deadline = None if max_time is None else time.monotonic() + max_time
         self.signal_number: int | None = None
         self.hard = False                 # a second signal came: leave without writing anything
+        self._raised: BaseException | None = None     # the stop exception the handler raised
         self._old: dict[int, object] = {}
 
     def reason(self) -> str | None:
@@ -114,7 +119,8 @@ class Stopper:
             if where in POLLED:
                 return                    # the solver's loop ends the solve at its next iteration
             _pending = None               # honoured now
-            raise exception(signum, where)
+            self._raised = exception(signum, where)
+            raise self._raised
         self.hard = True
         self.leave()
 
@@ -143,10 +149,17 @@ class Stopper:
         self._outer, _active = _active, self
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, exc_type, exc, tb) -> None:
         global _active
         self._restore()
         _active = self._outer
+        lost = self._raised
+        if lost is not None and exc is not lost and not isinstance(exc, STOPS):
+            # the handler's exception was raised inside a C extension's call, which swallowed it
+            # (SWIG's overload dispatch turns it into "Wrong number or type of arguments", or
+            # tries the next overload and goes on): the stop, with what became of it as its cause
+            self._raised = None
+            raise lost from exc
 
 
 def current() -> Stopper | None:
