@@ -288,3 +288,19 @@ def test_the_guess_torques_fitted_at_all_points_at_once_are_those_point_by_point
         lim = problem.tau_limit
         np.testing.assert_array_equal(tau[:, j], np.clip(sol[:dyn.n_joints], -0.9 * lim, 0.9 * lim))
         assert f[0, j] == sol[dyn.n_joints] and f[1, j] == max(sol[dyn.n_joints + 1], 1.0)
+
+
+def test_a_cold_budget_holds_over_a_stalled_solves_robust_rerun(monkeypatch):
+    """Solver.solve(cold_budget=N): each solve from scratch stops within N iterations, the rerun
+    on the robust instance after a stall (here: every iteration counts as one) included."""
+    from gaitopt.solvers import ipopt
+
+    monkeypatch.setattr(ipopt, "STALL_FACTOR", 0.0)
+    monkeypatch.setattr(ipopt, "STALL_MIN_S", 0.0)
+    monkeypatch.setattr(ipopt, "STALL_AFTER", 3)
+    cfg = C.Config(solver=R(C.Config().solver, intervals_stance=12, intervals_flight=4, starts=("guess",)))
+    sol = gaitopt.Solver(cfg).solve(guess="cold", cold_budget=15)
+    assert "stalled" in sol.message and sol.status == "over-budget" and not sol.success
+    assert sol.iterations <= 15 + 1
+    with pytest.raises(gaitopt.ConfigError, match="cold_budget"):
+        gaitopt.Solver(cfg).solve(cold_budget=0)

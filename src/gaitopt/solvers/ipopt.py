@@ -353,7 +353,8 @@ class NlpSolver:
         many take at the pace of the first ones (status ``over-budget``); ``first_iteration``:
         the number ``progress`` gives the first iteration (a retry continues the count).
         A cold solve whose iteration stalls (STALL_FACTOR) is begun again from ``x0`` on the
-        robust instance; the result's ``note`` says so, and its counts include both runs."""
+        robust instance, within what is left of ``budget``; the result's ``note`` says so, and its
+        counts include both runs."""
         warm = lam_g0 is not None
         solver = self._instance("robust" if robust else "warm" if warm else "cold")
         cb = self.callback
@@ -391,7 +392,8 @@ class NlpSolver:
         stalled = cb.stalled
         if stalled and not res.success and not stop.reason():
             again = self.solve(x0, lbx, ubx, lbg, ubg, p, progress=progress, robust=True,
-                               first_iteration=first_iteration + res.iterations + 1)
+                               first_iteration=first_iteration + res.iterations + 1,
+                               budget=None if budget is None else max(budget - res.iterations, 1))
             res = after(res, again, f"IPOPT's linear solves stalled (iteration {res.iterations} took "
                                     f"{stalled[0]:.1f} s, the median {1e3 * stalled[1]:.0f} ms); begun again "
                                     "with MUMPS's pivot tolerance at 1e-8: ")
