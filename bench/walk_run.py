@@ -50,6 +50,25 @@ def run(repeats: int = 1, quick: bool = False) -> str:
                        f"{cpu:.0f} s CPU (load average {load0} before, {load()} after).", figure=not quick)
 
 
+def failures(pts: list[dict]) -> list[str]:
+    """Lines naming the points that did not converge and verify (their status and attempts), and the
+    limits that bind at the fastest verified point of each gait that has such points."""
+    out = []
+    for g in ("walk", "run"):
+        bad = sorted((r for r in pts if r["gait"] == g and not r["ok"]), key=lambda r: r["speed_m_s"])
+        if not bad:
+            continue
+        good = [r for r in pts if r["gait"] == g and r["ok"] and r["speed_m_s"] < bad[0]["speed_m_s"]]
+        each = [f"{r['speed_m_s']:g} m/s ({r['status']}, {r['iterations']} iterations: {r['attempts']})"
+                for r in bad]
+        out += ["", f"{g.capitalize()} not solved at " + ", ".join(each) + "."]
+        if good:
+            last = max(good, key=lambda r: r["speed_m_s"])
+            out.append(f"At {last['speed_m_s']:g} m/s, the fastest verified {g}, the limits that bind: "
+                       f"{last.get('binding_limits') or 'none'}.")
+    return out
+
+
 def report(pts: list[dict], head: str, figure: bool = True) -> str:
     """The section's table, crossover and figure link from the sweep's rows ``pts``."""
     sys.path.insert(0, str(ROOT / "src"))
@@ -74,6 +93,7 @@ def report(pts: list[dict], head: str, figure: bool = True) -> str:
              "solved step period (* not converged or not verified: left out of the crossover; (bound): T at "
              "gait.step_period_min or max):", ""]
     lines += table(["v [m/s]", "walk CoT", "walk T [s]", "run CoT", "run T [s]", "Froude v²/(g l)"], rows)
+    lines += failures(pts)
     lines += ["", (f"Running is cheaper than walking above **{v:.3g} m/s** (Froude number {v * v / (9.81 * 0.6):.2f}); "
                    if v is not None else "Walk and run do not cross among the verified points; ")
               + f"humans switch at a Froude number of about 0.5, {froude_v:.2f} m/s for this leg."]
