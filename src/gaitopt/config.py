@@ -219,6 +219,24 @@ BUILTIN_DRIVE = Drive(
 
 
 @dataclass(frozen=True)
+class Sole:
+    """A flat foot (``[robot.sole]``; planar robots only): the sole of each foot link, from its heel
+    to its toe, as two points (x, z) in the foot link's own frame (the link ``robot.feet`` names; x
+    forward, z up).  Both feet share it (they are mirror images).  A foot with a sole in contact is
+    pinned flat: the heel in x and z, the toe in z, its ground force a tangential force and two
+    normal forces (heel and toe, each ≥ 0), so that the centre of pressure stays on the sole; the
+    friction cone bounds the tangential force by μ times their sum.  The heel must lie behind the
+    toe and the foot frame's origin between them along x (heel x ≤ 0 ≤ toe x).  Unset: point feet."""
+
+    heel: list[float] | None = None      # [x, z] (m) in the foot link's frame; unset: point feet
+    toe: list[float] | None = None       # [x, z] (m) in the foot link's frame; unset: point feet
+
+    @property
+    def flat(self) -> bool:
+        return self.heel is not None or self.toe is not None
+
+
+@dataclass(frozen=True)
 class Robot:
     """The built-in planar five-link biped (torso, two thighs, two shins).
 
@@ -250,6 +268,8 @@ class Robot:
     # planar: the sagittal model (base x, z, pitch; the pitch joints actuated, the others locked);
     # floating: the 3-D free-floating base (x, y, z, roll, pitch, yaw) and every leg joint
     base: Literal["planar", "floating"] = "planar"
+    # flat feet: the sole of each foot link (heel and toe), docs/feet.md; unset: point feet
+    sole: Sole = Sole()
 
     @property
     def leg_length(self) -> float:
@@ -904,6 +924,44 @@ def _check_names(r: "Robot", d: "Design") -> None:
         check_name(f"design.spring_types[{i}]", t)
 
 
+SOLE_LENGTH = (1e-3, 2.0)   # m: a sole's heel-to-toe distance, least and largest
+
+
+def _check_sole(r: "Robot") -> None:
+    """robot.sole: heel and toe both given, 2 finite numbers each, the heel behind the toe, the
+    foot frame's origin between them along x, a planar robot."""
+    s = r.sole
+    if not s.flat:
+        return
+    for key in ("heel", "toe"):
+        v = getattr(s, key)
+        if v is None:
+            other = "toe" if key == "heel" else "heel"
+            raise ConfigError(f"robot.sole.{key}", f"missing: a sole needs both heel and toe (robot.sole.{other} "
+                              "is given); give [x, z] in the foot link's frame, or neither for point feet")
+        if len(v) != 2:
+            raise ConfigError(f"robot.sole.{key}", f"got {show(v)}; expected [x, z] (m) in the foot link's frame")
+    (hx, hz), (tx, tz) = s.heel, s.toe
+    length = math.hypot(tx - hx, tz - hz)
+    if not hx < tx:
+        raise ConfigError("robot.sole.toe", f"toe {show(s.toe)} is not ahead of heel {show(s.heel)} along x "
+                          "(the foot link's forward axis): give heel x < toe x")
+    if not length >= SOLE_LENGTH[0] or length > SOLE_LENGTH[1]:
+        raise ConfigError("robot.sole.toe", f"the sole from heel {show(s.heel)} to toe {show(s.toe)} is "
+                          f"{length:g} m long; need {SOLE_LENGTH[0]:g} to {SOLE_LENGTH[1]:g} m")
+    if not hx <= 0.0 <= tx:
+        raise ConfigError("robot.sole.heel" if hx > 0 else "robot.sole.toe",
+                          f"the sole (heel x {hx:g}, toe x {tx:g}) does not contain the foot frame's origin along "
+                          "x: need heel x <= 0 <= toe x (points in the foot link's frame)")
+    for key, z in (("heel", hz), ("toe", tz)):
+        if not abs(z) <= SOLE_LENGTH[1]:
+            raise ConfigError(f"robot.sole.{key}", f"z {z:g} m is more than {SOLE_LENGTH[1]:g} m from the foot "
+                              "frame")
+    if r.base != "planar":
+        raise ConfigError("robot.sole", "flat feet are planar only (robot.base = \"planar\"); leave robot.sole "
+                          "out for the floating base's point feet")
+
+
 def _check_urdf_keys(r: "Robot") -> None:
     """robot.feet: two different links; robot.lock: finite angles within one turn.  (Names are
     checked against the URDF's own, which problem/urdf_model.py bounds, when it is read.)"""
@@ -943,6 +1001,7 @@ def validate(cfg: Config) -> None:
                 raise ConfigError(f"robot.{name}.{key}", "missing (required for the built-in robot's joints)")
         validate_actuator(a, f"robot.{name}", r.drives)
     _check_urdf_keys(r)
+    _check_sole(r)
     if not r.urdf and r.knee.lower < 0 and cfg.constraints.joint_limits:
         raise ConfigError("robot.knee.lower", f"got {r.knee.lower}; must be >= 0 (a knee cannot hyperextend)")
     if not 0 <= r.hip_width <= LIMITS["hip_width"][1]:

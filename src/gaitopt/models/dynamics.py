@@ -24,6 +24,16 @@ Parallel springs (``springs``, per joint a stiffness k and rest angle θ_0: conf
 ``h = h_links + [0; k ⊙ (θ − θ_0)]``, ``V = V_links + Σ ½ k (θ − θ_0)²``, so that
 ``M v̇ + h = B τ + Jᵀ f`` keeps τ the drive's torque, and everything built on ``h`` and the
 energy (the forward dynamics, the verification's re-integration and energy balance) has them.
+
+Contacts.  Each foot frame of ``points`` is a point (``point_pos``, ``point_jac``, ``point_jdotv``:
+its (x, z)) and a *contact*: the coordinates a pinned foot holds still (``contact_pos``,
+``contact_jac``, ``contact_jdotv``; ``contact_dim`` rows, :class:`ContactLayout` says which are
+tangential and which normal).  A point foot's contact is its point.  A foot with a sole
+(``soles``: foot → heel (x, z) and toe (x, z) in the foot frame, config.Sole) is a *flat foot*:
+its contact is the heel's x and z and the toe's z (three independent rows for the foot's three
+planar degrees of freedom), its force rows (F_x at the heel, F_z at the heel, F_z at the toe),
+and ``sole_points`` gives the heel's and toe's world (x, z).  The impact maps, the pinned
+dynamics and everything that pins a foot use the contact's rows.
 """
 from __future__ import annotations
 
@@ -58,6 +68,32 @@ def valid_function_name(name: str) -> str:
     if not clean[:1].isalpha():
         clean = "f_" + clean
     return f"{clean}_{hashlib.sha1(name.encode()).hexdigest()[:8]}"
+
+
+@dataclass(frozen=True)
+class ContactLayout:
+    """The rows of one contact's force (and of its pinned coordinates): ``dim`` rows, of which
+    ``tangent`` are along the ground and ``normal`` normal to it (each ≥ 0 for a unilateral
+    contact).  ``total`` maps them to the force on the robot (x, z; in 3-D x, y, z): the sum of
+    the tangential rows per axis and of the normal rows."""
+
+    dim: int
+    tangent: tuple[int, ...]
+    normal: tuple[int, ...]
+
+    @property
+    def total(self) -> np.ndarray:
+        """(force axes) × dim: the contact's rows summed to its force on the robot."""
+        out = np.zeros((len(self.tangent) + 1, self.dim))
+        for i, r in enumerate(self.tangent):
+            out[i, r] = 1.0
+        out[-1, list(self.normal)] = 1.0
+        return out
+
+
+POINT_PLANAR = ContactLayout(2, (0,), (1,))         # (F_x, F_z)
+POINT_3D = ContactLayout(3, (0, 1), (2,))           # (F_x, F_y, F_z)
+FLAT_PLANAR = ContactLayout(3, (0,), (1, 2))        # (F_x at the heel, F_z at the heel, F_z at the toe)
 
 
 def base_transform(q):
@@ -98,14 +134,27 @@ class PlanarDynamics:
     gravity: float = 9.81
     armature: tuple[float, ...] = ()
     springs: tuple[tuple[float, float], ...] = ()
+    soles: tuple = ()     # ((foot, (heel x, heel z, toe x, toe z)), ...): flat feet; empty: point feet
 
     BASE_DOF = 3          # x, z, pitch
-    contact_dim = 2       # a point's (x, z)
+    force_dim = 2         # a force's (x, z)
+    POINT_LAYOUT = POINT_PLANAR
     CACHE_PREFIX = "planar"
+
+    @property
+    def layout(self) -> ContactLayout:
+        """Every contact's rows (the robot's feet are all point feet or all flat)."""
+        return FLAT_PLANAR if self.soles else self.POINT_LAYOUT
+
+    @property
+    def contact_dim(self) -> int:
+        """Rows of one contact's force and pinned coordinates (:attr:`layout`)."""
+        return self.layout.dim
 
     def __post_init__(self):
         self.joints = tuple(self.joints)
         self.points = tuple(self.points)
+        self.soles = sole_tuple(self.soles)
         self.n_joints = len(self.joints)
         self.nq = self.BASE_DOF + self.n_joints
         self.armature = joint_armature(self.armature, self.n_joints)
@@ -123,7 +172,8 @@ class PlanarDynamics:
 
     # ------------------------------------------------------------ on-disk form
     FUNCTIONS = ("M_links", "h_links", "com", "kinetic_links", "potential_links")
-    PER_POINT = ("point_pos", "point_jac", "point_jdotv", "impact_map_links")
+    PER_POINT = ("point_pos", "point_jac", "point_jdotv", "impact_map_links", "contact_pos", "contact_jac",
+                 "contact_jdotv")
 
     def to_json(self) -> str:
         """The model's casadi Functions without the armature (ADAM's links alone, valid for every
@@ -133,16 +183,18 @@ class PlanarDynamics:
         d = {"nq": self.nq, "n_joints": self.n_joints, "total_mass": self.total_mass,
              "B": self.B.tolist(), "functions": {k: getattr(self, k).serialize() for k in self.FUNCTIONS},
              "per_point": {k: {p: f.serialize() for p, f in getattr(self, k).items()} for k in self.PER_POINT},
+             "sole_points": {p: f.serialize() for p, f in self.sole_points.items()},
              "link_points": {name: f.serialize() for name, f in self.link_points.items()}}
         return json.dumps(d)
 
     @classmethod
     def from_json(cls, text: str, urdf: str, joints, points, gravity: float, armature=(),
-                  springs=()) -> "PlanarDynamics":
+                  springs=(), soles=()) -> "PlanarDynamics":
         """The model :meth:`to_json` wrote, without ADAM, with ``armature`` and ``springs`` added."""
         d = json.loads(text)
         self = cls.__new__(cls)
         self.urdf, self.joints, self.points, self.gravity = urdf, tuple(joints), tuple(points), float(gravity)
+        self.soles = sole_tuple(soles)
         self.nq, self.n_joints, self.total_mass = int(d["nq"]), int(d["n_joints"]), float(d["total_mass"])
         if self.n_joints != len(self.joints):
             raise ValueError("cached model has other joints")
@@ -153,6 +205,7 @@ class PlanarDynamics:
             setattr(self, k, cs.Function.deserialize(d["functions"][k]))
         for k in cls.PER_POINT:
             setattr(self, k, {p: cs.Function.deserialize(f) for p, f in d["per_point"][k].items()})
+        self.sole_points = {p: cs.Function.deserialize(f) for p, f in d["sole_points"].items()}
         self.__dict__["link_points"] = {name: cs.Function.deserialize(f) for name, f in d["link_points"].items()}
         self._q_sym, self._v_sym = cs.SX.sym("q", self.nq), cs.SX.sym("v", self.nq)
         if set(self.point_pos) != set(self.points):
@@ -197,7 +250,8 @@ class PlanarDynamics:
         (``com`` as reported, ``com_height`` its z) in the symbols q, v: ``impact_map_links``,
         ``com``, ``total_mass``, ``kinetic_links``, ``potential_links``."""
         opts = dict(cse=True)
-        # the perfectly inelastic impact at each point (Appendix, eqs. 48–50), written once:
+        self._contacts(q, v)
+        # the perfectly inelastic impact at each contact (Appendix, eqs. 48–50), written once:
         # M (v⁺ − v⁻) = Jᵀ Λ, J v⁺ = 0  ⇒  v⁺ = v⁻ − M⁻¹Jᵀ (J M⁻¹Jᵀ)⁻¹ J v⁻
         self.impact_map_links = {name: self._impact_function(name, M, q, v) for name in self.points}
         self.com = cs.Function("com", [q], [com], opts).expand()
@@ -209,11 +263,38 @@ class PlanarDynamics:
         # joint-space frames of every link (for drawing) are in ``link_points``
         self._q_sym, self._v_sym = q, v
 
+    def _contacts(self, q, v) -> None:
+        """``contact_pos``, ``contact_jac``, ``contact_jdotv`` of every foot (a point foot's: its
+        point's Functions) and ``sole_points`` of the flat ones (module docstring), in the symbols
+        q, v.  A sole point is the foot frame's origin plus its rotation times the point's offset;
+        the planar v is q̇, so J = ∂p/∂q and J̇v = ∂(J v)/∂q v."""
+        self.contact_pos, self.contact_jac, self.contact_jdotv = (dict(d) for d in (
+            self.point_pos, self.point_jac, self.point_jdotv))
+        self.sole_points = {}
+        if not self.soles:
+            return
+        opts = dict(cse=True)
+        H = self._base_transform(q)
+        s = q[self.BASE_DOF:]
+        for foot, (hx, hz, tx, tz) in self.soles:
+            T = self._kd.forward_kinematics(foot, H, s)
+            R, o = T[0:3, 0:3], T[0:3, 3]
+            heel, toe = (o + cs.mtimes(R, cs.DM([x, 0.0, z])) for x, z in ((hx, hz), (tx, tz)))
+            pos = cs.vertcat(heel[0], heel[2], toe[2])
+            J = cs.jacobian(pos, q)
+            jdv = cs.mtimes(cs.jacobian(cs.mtimes(J, v), q), v)
+            self.contact_pos[foot] = cs.Function(function_name("contact", foot), [q], [pos], opts).expand()
+            self.contact_jac[foot] = cs.Function(function_name("Jc", foot), [q], [J], opts).expand()
+            self.contact_jdotv[foot] = cs.Function(function_name("Jcdv", foot), [q, v], [jdv], opts).expand()
+            self.sole_points[foot] = cs.Function(function_name("sole", foot), [q], [
+                cs.vertcat(heel[0], heel[2], toe[0], toe[2])], opts).expand()
+
     def _impact_function(self, name: str, M, q, v) -> cs.Function:
         """The perfectly inelastic impact at point ``name`` (Appendix, eqs. 48–50) for the mass
         matrix expression ``M`` of the symbols q, v:
-        M (v⁺ − v⁻) = Jᵀ Λ, J v⁺ = 0  ⇒  v⁺ = v⁻ − M⁻¹Jᵀ (J M⁻¹Jᵀ)⁻¹ J v⁻."""
-        J = self.point_jac[name](q)
+        M (v⁺ − v⁻) = Jᵀ Λ, J v⁺ = 0  ⇒  v⁺ = v⁻ − M⁻¹Jᵀ (J M⁻¹Jᵀ)⁻¹ J v⁻ (J the contact's
+        Jacobian: a flat foot lands flat, heel and toe at once)."""
+        J = self.contact_jac[name](q)
         MiJt = cs.solve(M, J.T)
         lam = -cs.solve(cs.mtimes(J, MiJt), cs.mtimes(J, v))
         v_plus = v + cs.mtimes(MiJt, lam)
@@ -331,7 +412,7 @@ class PlanarDynamics:
         numbers."""
         contacts = (contacts,) if isinstance(contacts, str) else tuple(contacts)
         M = np.array(self.M(q))
-        J = np.vstack([np.array(self.point_jac[c](q)) for c in contacts])
+        J = np.vstack([np.array(self.contact_jac[c](q)) for c in contacts])
         k = J.shape[0]
         A = np.block([[M, -J.T], [J, np.zeros((k, k))]])
         sol = np.linalg.solve(A, np.concatenate([M @ np.asarray(v_minus, float), np.zeros(k)]))
@@ -344,8 +425,8 @@ class PlanarDynamics:
         if contact not in made:
             q, v = cs.MX.sym("q", self.nq), cs.MX.sym("v", self.nq)
             made[contact] = cs.Function(function_name("pinned", contact), [q, v],
-                                        [self.M(q), self.h(q, v), self.point_jac[contact](q),
-                                         self.point_jdotv[contact](q, v)])
+                                        [self.M(q), self.h(q, v), self.contact_jac[contact](q),
+                                         self.contact_jdotv[contact](q, v)])
         return made[contact]
 
     def energy(self, q, v) -> float:
@@ -373,8 +454,14 @@ def joint_springs(springs, n_joints: int) -> tuple[tuple[float, float], ...]:
     return tuple((k + 0.0, r + 0.0) if k else (0.0, 0.0) for k, r in pairs)
 
 
+def sole_tuple(soles) -> tuple:
+    """``soles`` (a mapping or pairs foot → (heel x, heel z, toe x, toe z)) as sorted pairs of floats."""
+    items = soles.items() if isinstance(soles, dict) else (soles or ())
+    return tuple(sorted((str(f), tuple(float(x) + 0.0 for x in s)) for f, s in items))
+
+
 def planar_dynamics(urdf: str, joints: tuple[str, ...], points: tuple[str, ...],
-                    gravity: float = 9.81, armature=(), springs=()) -> PlanarDynamics:
+                    gravity: float = 9.81, armature=(), springs=(), soles=()) -> PlanarDynamics:
     """A shared PlanarDynamics per model (URDF text, joints, points, gravity, armature, springs:
     an empty armature is all zeros, empty springs none, the same model): building one takes about 0.1 s, which a
     process that solves the same robot many times pays once.  Its Functions are immutable;
@@ -387,28 +474,29 @@ def planar_dynamics(urdf: str, joints: tuple[str, ...], points: tuple[str, ...],
     scipy.spatial and mujoco) and building (0.09 s), a tenth of a command-line solve; the
     armature and springs are added after loading, so one file serves every armature and spring.
     A damaged or unreadable entry is rebuilt."""
-    return shared_dynamics(PlanarDynamics, urdf, joints, points, gravity, armature, springs)
+    return shared_dynamics(PlanarDynamics, urdf, joints, points, gravity, armature, springs, soles)
 
 
-def shared_dynamics(kind: type, urdf: str, joints, points, gravity: float = 9.81, armature=(), springs=()):
+def shared_dynamics(kind: type, urdf: str, joints, points, gravity: float = 9.81, armature=(), springs=(),
+                    soles=()):
     """The shared model of class ``kind`` (PlanarDynamics or a subclass: :func:`planar_dynamics`)."""
     joints = tuple(joints)
     return _shared_dynamics(kind, urdf, joints, tuple(points), float(gravity), joint_armature(armature, len(joints)),
-                            joint_springs(springs, len(joints)))
+                            joint_springs(springs, len(joints)), sole_tuple(soles))
 
 
 @lru_cache(maxsize=8)
 def _shared_dynamics(kind: type, urdf: str, joints: tuple[str, ...], points: tuple[str, ...], gravity: float,
-                     armature: tuple[float, ...], springs: tuple = ()) -> PlanarDynamics:
-    path = _cache_path(kind, urdf, joints, points, gravity)
+                     armature: tuple[float, ...], springs: tuple = (), soles: tuple = ()) -> PlanarDynamics:
+    path = _cache_path(kind, urdf, joints, points, gravity, soles)
     if diskcache.intact(path):
         try:
-            dyn = kind.from_json(path.read_text(), urdf, joints, points, gravity, armature, springs)
+            dyn = kind.from_json(path.read_text(), urdf, joints, points, gravity, armature, springs, soles)
             os.utime(path)
             return dyn
         except (OSError, ValueError, KeyError, TypeError, RuntimeError):
             pass                                   # rebuilt (and rewritten) below
-    dyn = kind(urdf, joints, points, gravity, armature, springs)
+    dyn = kind(urdf, joints, points, gravity, armature, springs, soles)
     try:
         diskcache.write(path, dyn.to_json().encode())   # atomic and sealed: a concurrent run reads all or nothing
         diskcache.prune(path.parent, f"{kind.CACHE_PREFIX}_*.json")
@@ -420,7 +508,7 @@ def _shared_dynamics(kind: type, urdf: str, joints: tuple[str, ...], points: tup
 planar_dynamics.cache_clear = _shared_dynamics.cache_clear   # forget the shared models (tests)
 
 
-def _cache_path(kind: type, urdf: str, joints, points, gravity: float):
+def _cache_path(kind: type, urdf: str, joints, points, gravity: float, soles=()):
     """Where the model's on-disk form (without the armature) lives: keyed by the model, the
     source of this module and of ``kind``'s, and the casadi and ADAM versions."""
     from importlib import metadata
@@ -434,6 +522,6 @@ def _cache_path(kind: type, urdf: str, joints, points, gravity: float):
             [__file__, inspect.getsourcefile(kind)]))   # these modules' source: a change rebuilds
     except (OSError, TypeError):                   # pragma: no cover - e.g. a zipped install
         from .._version import __version__ as code
-    key = hashlib.sha256("\0".join([urdf, repr(joints), repr(points), repr(gravity), cs.__version__,
+    key = hashlib.sha256("\0".join([urdf, repr(joints), repr(points), repr(gravity), repr(tuple(soles)), cs.__version__,
                                      adam_version, code]).encode()).hexdigest()[:20]
     return diskcache.folder("models") / f"{kind.CACHE_PREFIX}_{key}.json"

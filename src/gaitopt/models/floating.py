@@ -26,7 +26,7 @@ from __future__ import annotations
 import casadi as cs
 import numpy as np
 
-from .dynamics import PlanarDynamics, function_name, shared_dynamics
+from .dynamics import POINT_3D, PlanarDynamics, function_name, shared_dynamics
 
 
 def rotation(roll, pitch, yaw):
@@ -65,7 +65,8 @@ class FloatingDynamics(PlanarDynamics):
     """
 
     BASE_DOF = 6          # x, y, z, roll, pitch, yaw
-    contact_dim = 3       # a point's (x, y, z)
+    force_dim = 3         # a force's (x, y, z); a point foot's contact is its (x, y, z)
+    POINT_LAYOUT = POINT_3D
     CACHE_PREFIX = "floating"
 
     def _velocity_map(self, q, v):

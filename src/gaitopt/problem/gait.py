@@ -66,7 +66,8 @@ class GaitProblem:
         model = floating_dynamics if rb.base.name == "floating" else planar_dynamics
         self.dyn = model(self.urdf, tuple(rb.joints), tuple(rb.contacts), rb.gravity,
                                    tuple(d.reflected_inertia for d in rb.drives),
-                                   tuple((a.spring_stiffness, a.spring_rest_angle) for a in rb.actuators))
+                                   tuple((a.spring_stiffness, a.spring_rest_angle) for a in rb.actuators),
+                                   **({"soles": rb.soles} if rb.soles else {}))
         check_mirror_symmetry(self.dyn, rb)
         s = self.config.solver
         self.schedule = schedule_of(self.config.gait, (self.stance_foot, self.swing_foot),

@@ -55,8 +55,8 @@ def mirror_defects(dyn, K: np.ndarray, contact_mirror: dict) -> dict[str, float]
     """The largest relative defect of M and h under K and the largest foot mismatch (m) over
     :data:`STATES` fixed states (base at 0.8 m, angles and rates within ±0.5)."""
     rng = np.random.default_rng(20240613)
-    height = 2 if dyn.contact_dim == 3 else 1
-    Y = np.diag([1.0, -1.0, 1.0]) if dyn.contact_dim == 3 else np.eye(2)
+    height = 2 if dyn.force_dim == 3 else 1
+    Y = np.diag([1.0, -1.0, 1.0]) if dyn.force_dim == 3 else np.eye(2)
     worst = {"M": 0.0, "h": 0.0, "foot": 0.0}
     for _ in range(STATES):
         q = rng.uniform(-0.5, 0.5, dyn.nq)

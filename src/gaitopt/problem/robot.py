@@ -149,6 +149,17 @@ class RobotDescriptor:
         return [f"base_{b}" for b in self.base.coordinates] + list(self.joints)
 
     drive_table: dict = field(default_factory=dict)   # type name → Drive (config.effective_drive)
+    sole: tuple[float, float, float, float] | None = None   # flat feet: heel x, z, toe x, z (config.Sole)
+
+    @property
+    def sole_length(self) -> float:
+        """The sole's heel-to-toe distance (m); 0 for point feet."""
+        return math.hypot(self.sole[2] - self.sole[0], self.sole[3] - self.sole[1]) if self.sole else 0.0
+
+    @property
+    def soles(self) -> dict:
+        """Foot → its sole (heel x, heel z, toe x, toe z in its frame); empty for point feet."""
+        return {foot: self.sole for foot in self.contacts} if self.sole else {}
 
     @property
     def actuators(self) -> list[Actuator]:
@@ -202,7 +213,7 @@ def builtin(robot: Robot) -> RobotDescriptor:
         joints=joints, contacts=feet, joint_mirror=mirror,
         joint_mirror_sign=tuple(1.0 for _ in joints), contact_mirror=mirror_pairs(list(feet), what="foot"),
         actuator_types=tuple(biped.ACTUATOR_TYPES[j] for j in joints), actuator_table=table,
-        locked={}, gravity=robot.gravity, drive_table=_drives(robot, table))
+        locked={}, gravity=robot.gravity, drive_table=_drives(robot, table), sole=sole_of(robot))
 
 
 # ----------------------------------------------------------------------------- from URDF
@@ -444,7 +455,13 @@ def from_urdf(robot: Robot, base_dir: Path | None = None, base: BaseKind = PLANA
         joint_mirror_sign=tuple(sign), contact_mirror=cm,
         actuator_types=tuple(joint_types[jn] for jn in actuated),
         actuator_table=table, locked=locked, gravity=robot.gravity, source=str(path),
-        drive_table=_drives(robot, table))
+        drive_table=_drives(robot, table), sole=sole_of(robot))
+
+
+def sole_of(robot: Robot) -> tuple[float, float, float, float] | None:
+    """``robot.sole`` (validated by config.py) as (heel x, heel z, toe x, toe z), None for point feet."""
+    s = robot.sole
+    return (*map(float, s.heel), *map(float, s.toe)) if s.flat else None
 
 
 def _check_table(table: dict, joint_types: dict, drives: dict) -> None:

@@ -105,6 +105,10 @@ FIGURES: tuple[Figure, ...] = (
     Figure("stance_foot_drift", "drift of the pinned foot", "m", "max", lambda c: _s(c).verify_state_tol),
     Figure("min_normal_force_N", "least normal force", "N", "min", lambda c: -1e-3,
            lambda c: _c(c).unilateral),
+    # a flat foot (robot.sole): its centre of pressure's distance to the nearer end of the sole, over
+    # every sample where the foot bears F_z >= 1 mN (negative: outside the sole)
+    Figure("min_cop_margin_m", "centre of pressure inside the sole by (flat feet, F_z >= 1 mN)", "m", "min",
+           lambda c: -1e-4, lambda c: _c(c).unilateral),
     Figure("max_friction_ratio", "largest friction ratio |F_x|/F_z (pinned foot, F_z >= 1 mN)", "–", "max",
            lambda c: _c(c).mu + 1e-3, lambda c: _c(c).friction),
     # |F_x| − μ F_z over every sample, where F_z is zero too (results/verify.py: FORCE_RESOLUTION)

@@ -94,7 +94,7 @@ def figures(problem, raw: dict, samples: list[dict]) -> dict[str, float]:
             if foot in problem.schedule.released_after(ip)]
     for ip, j in gone:                             # the normal force of each contact released at lift-off
         smp = samples[ip]
-        t, fz = smp["t"], smp["f"][nd * j + nd - 1]
+        t, fz = smp["t"], sum(smp["f"][nd * j + r] for r in problem.dyn.layout.normal)   # the normal force
         out["takeoff_ramp_s"] = takeoff_ramp_duration(t, fz, mg)
         if c.takeoff_ramp and c.unilateral:
             line = c.max_normal_force_rate * (t[-1] - t)

@@ -6,7 +6,10 @@ flight), ``base_*`` for each base coordinate (planar: x, z, pitch),
 v_NAME, a_NAME, tau_NAME, power_NAME``, then ``grf_x, grf_z`` (ground force on
 the robot, world frame, summed over the pinned feet, zero in flight) and, for a gait with a
 phase of several contacts (double support), per contact FOOT ``grf_x_FOOT, grf_z_FOOT`` (that
-foot's, zero where it is free).  Both ends of each phase are rows; the last row is the state
+foot's, zero where it is free).  With flat feet (``robot.sole``) per contact FOOT
+``grf_x_FOOT, grf_z_heel_FOOT, grf_z_toe_FOOT`` (its tangential force at the heel and its normal
+forces at the heel and the toe) and ``cop_x_FOOT``, its centre of pressure's world x (empty, NaN,
+where it bears less than 1 mN), for every gait.  Both ends of each phase are rows; the last row is the state
 just before landing.
 
 A 3-D result (base x, y, z, roll, pitch, yaw: models/floating.py) has the same columns with
@@ -36,22 +39,30 @@ def _three_d(base) -> bool:
     return "roll" in tuple(base)
 
 
-def csv_header(joints, base=("x", "z", "pitch"), feet=()) -> list[str]:
+def csv_header(joints, base=("x", "z", "pitch"), feet=(), flat: bool = False) -> list[str]:
     """The columns of trajectory.csv; ``feet``: the contacts with columns of their own
-    (:func:`split_feet`)."""
+    (:func:`split_feet`); ``flat``: they are flat feet (heel and toe rows, the centre of pressure)."""
     cols = ["t", "phase", "stance_foot"]
     cols += [f"base_{b}" for b in base] + [f"v_base_{b}" for b in base] + [f"a_base_{b}" for b in base]
     for j in joints:
         cols += [f"q_{j}", f"v_{j}", f"a_{j}", f"tau_{j}", f"power_{j}"]
     axes = ("x", "y", "z") if _three_d(base) else ("x", "z")
-    cols += [f"grf_{k}" for k in axes] + [f"grf_{k}_{foot}" for foot in feet for k in axes]
+    rows = ("x", "z_heel", "z_toe") if flat else axes
+    cols += [f"grf_{k}" for k in axes] + [f"grf_{k}_{foot}" for foot in feet for k in rows]
+    cols += [f"cop_x_{foot}" for foot in feet] if flat else []
     return cols + list(QUATERNION) if _three_d(base) else cols
 
 
 def split_feet(sol: Solution) -> tuple[str, ...]:
     """The contacts whose forces trajectory.csv holds apart: all of them where a phase pins
-    several, none otherwise (the total is the one foot's)."""
-    return tuple(sol.contacts) if any(len(p["contacts"]) > 1 for p in sol.phases) else ()
+    several or the feet are flat, none otherwise (the total is the one foot's)."""
+    several = any(len(p["contacts"]) > 1 for p in sol.phases)
+    return tuple(sol.contacts) if several or flat_feet(sol) else ()
+
+
+def flat_feet(sol: Solution) -> bool:
+    """Whether the solution's robot has flat feet (``robot.sole``)."""
+    return sol.config.robot.sole.flat
 
 
 def quaternion(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -81,6 +92,8 @@ def trajectory_rows(sol: Solution):
         row += [f"{x:.10g}" for x in f]
         if feet:
             row += [f"{x:.10g}" for x in s["f_contacts"][:, k]]
+        if feet and "cop_x" in s:
+            row += [f"{x:.10g}" for x in s["cop_x"][:, k]]
         if _three_d(sol.base):
             i = {b: j for j, b in enumerate(sol.base)}
             row += [f"{x:.10g}" for x in quaternion(*(s["q"][i[b], k] for b in ("roll", "pitch", "yaw")))]
@@ -119,7 +132,7 @@ def _write_files(sol: Solution, d: Path) -> list[str]:
     (d / "robot.urdf").write_text(sol.urdf, encoding="utf-8")
     with open(d / "trajectory.csv", "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
-        w.writerow(csv_header(sol.joints, sol.base, split_feet(sol)))
+        w.writerow(csv_header(sol.joints, sol.base, split_feet(sol), flat_feet(sol)))
         w.writerows(trajectory_rows(sol))
     (d / "solution.json").write_text(json_text(solution_dict(sol)), encoding="utf-8")
     return list(RESULT_FILES)

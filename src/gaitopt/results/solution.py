@@ -123,6 +123,8 @@ def dense_samples(problem: GaitProblem, raw: dict, per: int | None = None) -> di
         dur = problem.phase_duration(ph, a)
         s = sample_phase(raw[ph.name], t0, dur, per)
         s["f"], s["f_contacts"] = contact_forces(problem, ph, s["f"])
+        if problem.dyn.soles:
+            s["cop_x"] = centres_of_pressure(problem, s["q"], s["f_contacts"])
         parts.append(s)
         labels += [ph.name] * len(s["t"])
         t0 += dur
@@ -136,12 +138,27 @@ def contact_forces(problem: GaitProblem, ph, f: np.ndarray) -> tuple[np.ndarray,
     """A phase's force rows (contact_dim per pinned contact, ``ph.contacts``' order) as (the total on
     the robot, every robot contact's (per contact of ``problem.contacts``, zero where free))."""
     f = np.asarray(f, float)
-    nd = problem.dyn.contact_dim                 # rows per contact: (x, z), in 3-D (x, y, z)
+    nd = problem.dyn.contact_dim                 # rows per contact: (x, z), in 3-D (x, y, z), flat (x, z_heel, z_toe)
     per = np.zeros((nd * len(problem.contacts), f.shape[1]))
     for j, foot in enumerate(ph.contacts):
         k = list(problem.contacts).index(foot)
         per[nd * k:nd * k + nd] = f[nd * j:nd * j + nd]
-    return per.reshape(-1, nd, f.shape[1]).sum(axis=0), per
+    total = problem.dyn.layout.total             # a contact's rows summed to its force on the robot
+    return np.einsum("ij,kjn->in", total, per.reshape(-1, nd, f.shape[1])), per
+
+
+def centres_of_pressure(problem: GaitProblem, q: np.ndarray, per: np.ndarray) -> np.ndarray:
+    """Each flat foot's centre of pressure, world x (one row per contact of ``problem.contacts``),
+    from the samples' q and every contact's force rows ``per`` (:func:`contact_forces`); NaN where
+    the foot bears less than 1 mN (free, or lifting off)."""
+    from ..transcription.soles import cop_x
+
+    dyn, nd = problem.dyn, problem.dyn.contact_dim
+    out = np.full((len(problem.contacts), q.shape[1]), np.nan)
+    for k, foot in enumerate(problem.contacts):
+        sole = np.array(dyn.sole_points[foot].map(q.shape[1])(q))
+        out[k] = cop_x(sole, per[nd * k:nd * k + nd], dyn.layout)
+    return out
 
 
 def cost_gap(reported: float, objective: float, regularization: float, floor: float = 0.0) -> dict:

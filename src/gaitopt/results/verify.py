@@ -21,6 +21,7 @@ import casadi as cs
 import numpy as np
 
 from ..problem.gait import GaitProblem
+from ..transcription import soles
 from ..transcription.sampling import knot_times, sample_phase
 from . import checks, feasibility
 from .integrate import dopri5, stepper
@@ -174,8 +175,8 @@ def _rhs_one(dyn, contact, compiled: bool = False, wait: bool = True):
     r = cs.mtimes(cs.DM(dyn.B), tau) - dyn.h(q, v)
     if contact:
         # every pinned contact's Jacobian and J̇v stacked (double support: two)
-        J = cs.vertcat(*[dyn.point_jac[c](q) for c in contact])
-        jdv = cs.vertcat(*[dyn.point_jdotv[c](q, v) for c in contact])
+        J = cs.vertcat(*[dyn.contact_jac[c](q) for c in contact])
+        jdv = cs.vertcat(*[dyn.contact_jdotv[c](q, v) for c in contact])
         both = cs.solve(M, cs.horzcat(J.T, r))          # M⁻¹[Jᵀ r], one factorisation
         MiJt, Mir = both[:, :-1], both[:, -1]
         f = -cs.solve(cs.mtimes(J, MiJt), jdv + cs.mtimes(J, Mir))
@@ -234,57 +235,69 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     out["periodicity_q"] = float(np.max(np.abs(q_next - q0)))
     out["periodicity_v"] = float(np.max(np.abs(v_next - v0)))
 
-    pos = dyn.point_pos
-    drift, fz_min, fric, excess = 0.0, np.inf, 0.0, -np.inf
+    pos = dyn.contact_pos                         # each contact's pinned coordinates (models/dynamics.py)
+    lay = dyn.layout                              # which rows are tangential, which normal
+    normal = list(lay.normal)
+    drift, fz_min, fric, excess, cop = 0.0, np.inf, 0.0, -np.inf, np.inf
     mu = cfg.constraints.mu
     z_free, z_margin, t_margin = [], [], []
     last = len(problem.phases) - 1
-    nd = dyn.contact_dim                          # a point's rows: (x, z), in 3-D (x, y, z)
+    nd = dyn.contact_dim                          # a contact's rows: (x, z), in 3-D (x, y, z), flat (x, z, z)
     footholds = {problem.phases[0].contact: np.zeros((nd, 1))}
-    footholds.update({sched.swapped(c): -problem.landing_at(raw.get("step_width", 0.0))[:, None] for c in kept})
+    land_at = np.array(cs.DM(soles.contact_target(lay, problem.landing_at(raw.get("step_width", 0.0))))).ravel()
+    footholds.update({sched.swapped(c): -land_at[:, None] for c in kept})
     for ip, (ph, smp) in enumerate(zip(problem.phases, samples)):
         m = smp["q"].shape[1]
-        at = {foot: np.array(pos[foot].map(m)(smp["q"]))                  # (2 or 3, m) per foot
+        at = {foot: np.array(pos[foot].map(m)(smp["q"]))                  # (contact_dim, m) per foot
               for foot in dict.fromkeys((sched.landing,) + tuple(problem.contacts))}
         for foot in ph.contacts:      # from its foothold: the origin, the rear foot of a double support −(S, 0)
-            start = np.vstack([at[foot][:nd - 1, :1], [[0.0]]])         # (a foot pinned later: where it landed)
-            drift = max(drift, float(np.max(np.abs(at[foot] - footholds.get(foot, start)))))
+            start = np.where(np.isin(np.arange(nd), normal)[:, None], 0.0, at[foot][:, :1])   # (a foot pinned
+            drift = max(drift, float(np.max(np.abs(at[foot] - footholds.get(foot, start)))))   # later: where it landed)
         for j in range(len(ph.contacts)):          # each pinned contact's force (rows nd j … nd j + nd − 1)
-            ft = np.linalg.norm(smp["f"][nd * j:nd * j + nd - 1], axis=0)   # tangential
-            fz = smp["f"][nd * j + nd - 1]                                  # normal
-            fz_min = min(fz_min, float(fz.min()))
+            fj = smp["f"][nd * j:nd * j + nd]
+            ft = np.linalg.norm(soles.tangential(fj, lay), axis=0)          # tangential
+            fz = soles.normal_total(fj, lay)                                # normal
+            fz_min = min(fz_min, float(fj[normal].min()))                   # each normal row (heel, toe)
             loaded = fz >= FORCE_RESOLUTION
             if loaded.any():
                 fric = max(fric, float(np.max(ft[loaded] / fz[loaded])))
+                if len(normal) > 1:                # a flat foot: its centre of pressure to the sole's ends
+                    cop = min(cop, float(np.nanmin(soles.cop_margin(fj, lay, problem.robot.sole_length,
+                                                                    FORCE_RESOLUTION))))
             excess = max(excess, float(np.max(ft - mu * fz)))
         released = sched.released_before(ip)
         for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
             if foot == sched.landing:
                 # not the landing interval, nor (after a double support) the lift-off interval
                 cols = slice(DENSE if foot in released else 0, m - DENSE if ip == last else m)
-                z = list(at[foot][-1, cols])
+                z = list(at[foot][normal][:, cols].min(axis=0))
                 z_free += z
                 z_margin += z
                 t_margin.append(smp["t"][cols])
             else:
                 cols = slice(DENSE if foot in released else 0, m)       # not the lift-off interval
-                z_free += list(at[foot][-1, cols])
+                z_free += list(at[foot][normal][:, cols].min(axis=0))
     out["stance_foot_drift"] = drift
     out["min_normal_force_N"] = float(fz_min)
     out["max_friction_ratio"] = float(fric)
     if np.isfinite(excess):
         out["friction_cone_excess_N"] = float(excess)
-    out["landing_impulse_normal_Ns"] = float(impulse[nd - 1])
-    out["landing_friction_ratio"] = float(np.linalg.norm(impulse[:nd - 1]) / max(impulse[nd - 1], 1e-9))
+    if np.isfinite(cop):
+        out["min_cop_margin_m"] = float(cop)
+
+    def ratio(lam):                                # one contact's impulse: |tangential| / normal
+        return float(np.linalg.norm(soles.tangential(lam, lay)) / max(soles.normal_total(lam, lay), 1e-9))
+    out["landing_impulse_normal_Ns"] = float(min(impulse[normal]))      # each normal row (heel, toe)
+    out["landing_friction_ratio"] = ratio(impulse[:nd])
     if kept:
-        out["kept_impulse_normal_Ns"] = float(min(impulse[2 * nd - 1::nd]))
-        out["kept_impulse_friction_ratio"] = float(max(
-            np.linalg.norm(impulse[nd * j:nd * j + nd - 1]) / max(impulse[nd * j + nd - 1], 1e-9)
-            for j in range(1, len(kept) + 1)))
+        out["kept_impulse_normal_Ns"] = float(min(impulse[nd * j + r] for j in range(1, len(kept) + 1)
+                                                  for r in normal))
+        out["kept_impulse_friction_ratio"] = float(max(ratio(impulse[nd * j:nd * j + nd])
+                                                       for j in range(1, len(kept) + 1)))
     rel = sched.released_at_touchdown()
     if rel:
         out["min_release_speed_m_s"] = float(min(
-            float((np.array(dyn.point_jac[f](qT)) @ v_plus)[-1]) for f in rel))
+            float((np.array(dyn.contact_jac[f](qT)) @ v_plus)[r]) for f in rel for r in normal))
     out["min_foot_clearance_m"] = float(min(z_free)) if z_free else 0.0
     t_sw = np.concatenate(t_margin) if t_margin else np.zeros(0)
     out["min_swing_height_margin_m"] = (float(np.min(np.array(z_margin) - problem.swing_height_profile(t_sw, alpha)))

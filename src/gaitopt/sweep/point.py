@@ -106,7 +106,7 @@ def _attempt(job: dict, start: str, guess) -> dict:
 
 
 def _solved(job: dict, start: str, guess) -> dict:
-    from ..results.io import csv_header, json_text, split_feet, trajectory_rows
+    from ..results.io import csv_header, flat_feet, json_text, split_feet, trajectory_rows
     from ..results.solution import solution_dict
 
     solver, built = _solver(job)
@@ -118,7 +118,7 @@ def _solved(job: dict, start: str, guess) -> dict:
     wall = time.perf_counter() - t0
     buf = io.StringIO()
     w = csv.writer(buf)
-    w.writerow(csv_header(sol.joints, sol.base, split_feet(sol)))
+    w.writerow(csv_header(sol.joints, sol.base, split_feet(sol), flat_feet(sol)))
     w.writerows(trajectory_rows(sol))
     files = {"robot.urdf": sol.urdf, "trajectory.csv": buf.getvalue(), "solution.json": json_text(solution_dict(sol))}
     dyn = solver.problem.dyn

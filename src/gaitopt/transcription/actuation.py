@@ -257,7 +257,9 @@ def phase_rows(problem, cons, ip: int, blocks, h, gear=None) -> None:
         gone = problem.schedule.released_after(ip)
         nd = problem.dyn.contact_dim
         for j in (j for j, foot in enumerate(ph.contacts) if foot in gone):
-            cons.add(f"{name}.takeoff_ramp", F[nd * j + nd - 1, :P - 1] / mg - c.max_normal_force_rate * rem[:, :P - 1],
+            normal = problem.dyn.layout.normal          # the normal force: its rows' sum (a flat foot's two)
+            fz = sum((F[nd * j + r, :P - 1] for r in normal[1:]), F[nd * j + normal[0], :P - 1])
+            cons.add(f"{name}.takeoff_ramp", fz / mg - c.max_normal_force_rate * rem[:, :P - 1],
                      -np.inf, 0.0)
 
     if c.pitch_limits and "pitch" in problem.base.coordinates:

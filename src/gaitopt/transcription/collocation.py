@@ -39,7 +39,7 @@ import numpy as np
 
 from ..costs import part_value
 from ..problem.gait import GaitProblem, swing_profile
-from . import actuation, design, lateral, points, stride
+from . import actuation, design, lateral, points, soles, stride
 from .guess import initial_guess
 from .layout import Constraints, Layout, Parameters
 from .structured import Structured
@@ -319,8 +319,10 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     sched = problem.schedule
     c = cfg.constraints
     mg = dyn.total_mass * dyn.gravity
-    nd = dyn.contact_dim                  # a contact force's rows: (x, z), in 3-D (x, y, z)
-    nz = nd - 1                           # its normal (z) row
+    nd = dyn.contact_dim                  # a contact force's rows: (x, z), in 3-D (x, y, z), flat (x, z_heel, z_toe)
+    lay_c = dyn.layout                    # which of them are tangential and which normal (soles.py)
+    normal, tangent = list(lay_c.normal), list(lay_c.tangent)
+    one_lo = np.array([0.0 if (r in normal and c.unilateral) else -np.inf for r in range(nd)])
     mesh = _check_mesh(problem, mesh or default_mesh(problem))
     guess = guess or initial_guess(problem, mesh=mesh)
     lay, cons, par = Layout(), Constraints(), Parameters()
@@ -362,9 +364,9 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         F = None
         if ph.contacts:
             # nd rows ((x, z), in 3-D (x, y, z)) per pinned contact, in the phase's order
-            f_lo = np.tile(np.array([[-np.inf]] * nz + [[0.0 if c.unilateral else -np.inf]]), (len(ph.contacts), P))
+            f_lo = np.tile(one_lo[:, None], (len(ph.contacts), P))
             for j in lifting_off(problem, ph):
-                f_lo[nd * j + nz, -1] = -np.inf   # the lift-off rows fix it at zero (no bound beside them)
+                f_lo[[nd * j + r for r in normal], -1] = -np.inf   # the lift-off rows fix it at zero (no bound beside them)
             F = lay.add(f"{ph.name}.f", nd * len(ph.contacts), P, f_lo, np.inf, gs["f"], scale=mg)
         for i, sg in enumerate(slack_guess(problem.cost, gs["tau"], np.asarray(gs["v"], float)[nb:],
                                            slack_start(problem))):
@@ -373,8 +375,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         blocks.append((Q, V, A, U, F))
     # the landing foot's impulse, then each contact's that stays on the ground (nd rows each)
     at_rest = (sched.landing,) + sched.kept_at_touchdown()
-    Lam = lay.add("impulse", nd * len(at_rest), 1,
-                  np.tile([-np.inf] * nz + [0.0 if c.unilateral else -np.inf], len(at_rest)), np.inf,
+    Lam = lay.add("impulse", nd * len(at_rest), 1, np.tile(one_lo, len(at_rest)), np.inf,
                   impulse_guess(guess["impulse"], len(at_rest), nd), scale=dyn.total_mass)
     width = lateral.declare(problem, lay, guess)     # 3-D: the step width (a variable unless fixed)
     des = design.declare(problem, lay, guess)      # gear ratios, springs ([design]); none by default
@@ -439,7 +440,9 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         # contact and clearance, per pinned contact j (its rows nd j … nd j + nd − 1 of the phase's f)
         releasing = lifting_off(problem, ph)
         for j in range(len(ph.contacts)):
-            contact_rows(st, name, j, pts, N, c, releasing, nd, mg)
+            contact_rows(st, name, j, pts, N, c, releasing, lay_c, mg)
+            if c.unilateral:
+                soles.cop_between_rows(st, name, j, N, lay_c, nd)
         speed_between_rows(st, problem, name, N, np.diff(m), timing, alpha_in)
         if c.clearance:
             released = sched.released_before(ip)
@@ -505,9 +508,9 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             # Both components vanish (with friction, |F_x| ≤ μ F_z = 0); written as equalities
             # rather than the friction pair plus the bound F_z ≥ 0, which would be four active
             # rows on two variables (degenerate multipliers, IPOPT's dual infeasibility ~1e7)
-            cons.add("liftoff.normal_force_zero", Fa[nd * j + nz, -1] / mg)
+            cons.add("liftoff.normal_force_zero", cs.vertcat(*[Fa[nd * j + r, -1] for r in normal]) / mg)
             if c.friction:
-                cons.add("liftoff.tangential_force_zero", Fa[nd * j:nd * j + nz, -1] / mg)
+                cons.add("liftoff.tangential_force_zero", cs.vertcat(*[Fa[nd * j + r, -1] for r in tangent]) / mg)
     # touchdown impact and periodicity
     K = cs.DM(problem.K)
     Q0, V0 = blocks[0][:2]
@@ -515,23 +518,25 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     qT, vT = QT[:, -1], VT[:, -1]
     v_plus = cs.mtimes(K, V0[:, 0])
     land = sched.landing
-    Jsw = dyn.point_jac[land](qT)
-    J_rest = cs.vertcat(*[dyn.point_jac[foot](qT) for foot in at_rest])
+    Jsw = dyn.contact_jac[land](qT)
+    J_rest = cs.vertcat(*[dyn.contact_jac[foot](qT) for foot in at_rest])
     MT = dyn.mass_matrix(qT, des.armature(des.mx[design.GEAR])) if des.gear_in_dynamics else dyn.M(qT)
-    cons.add("landing.position", dyn.point_pos[land](qT) - lateral.landing_point(problem, S, width))
+    cons.add("landing.position", dyn.contact_pos[land](qT)
+             - soles.contact_target(lay_c, lateral.landing_point(problem, S, width)))
     # M (v⁺ − v⁻) = Σ Jᵀ Λ over the landing foot and the feet that stay on the ground, all at rest after
     cons.add("landing.impact", (cs.mtimes(MT, v_plus - vT) - cs.mtimes(J_rest.T, Lam)) / dyn.total_mass)
     cons.add("landing.foot_at_rest", cs.mtimes(Jsw, v_plus))
     for j in range(1, len(at_rest)):
-        cons.add("landing.kept_foot_at_rest", cs.mtimes(dyn.point_jac[at_rest[j]](qT), v_plus))
+        cons.add("landing.kept_foot_at_rest", cs.mtimes(dyn.contact_jac[at_rest[j]](qT), v_plus))
     if c.friction:
         for j in range(len(at_rest)):
-            cons.add("landing.friction", friction_cone(Lam[nd * j:nd * j + nd], mu, dyn.total_mass), -np.inf, 0.0)
+            cons.add("landing.friction", soles.friction_cone(Lam[nd * j:nd * j + nd], mu, dyn.total_mass, lay_c),
+                     -np.inf, 0.0)
     if c.unilateral:
         for foot in sched.released_at_touchdown():
             # the support passes to the landing foot: the old stance foot leaves the ground
-            cons.add("landing.release_velocity", cs.mtimes(dyn.point_jac[foot](qT), v_plus)[nz],
-                     0.0, np.inf)
+            up = cs.mtimes(dyn.contact_jac[foot](qT), v_plus)
+            cons.add("landing.release_velocity", cs.vertcat(*[up[r] for r in normal]), 0.0, np.inf)
     cons.add("periodicity.q", Q0[:, 0] - (cs.mtimes(K, qT) - lateral.mirrored_shift(problem, S, width)))
     actuation.transition_rows(problem, cons, blocks)   # torque continuity, soft landing
 
@@ -545,17 +550,6 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     derivatives = st.derivative_options(jit=cfg.solver.jit)     # first: it may re-express f and g
     return Transcription(problem, lay, cons, par, mesh, st.x, st.p, st.objective(), cons.vector(),
                          reg_total, derivatives, objective_scale(problem, rs), getattr(st, "compile", None), des)
-
-
-def friction_cone(f, mu, scale):
-    """Rows ≤ 0 keeping the contact force (or impulse) ``f`` in its friction cone: in the plane
-    the pair ±f_x − μ f_z; in 3-D the circular cone, smooth, √(f_x² + f_y² + ε²) − μ f_z with
-    ε = 10⁻³ ``scale`` (the robot's weight, or its mass for an impulse): a second-order cone
-    shrunk by ε at its apex (conservative; the verification checks the cone itself), convex, so
-    the Bézier control points argument holds."""
-    if f.shape[0] == 2:
-        return cs.vertcat(f[0] - mu * f[1], -f[0] - mu * f[1])
-    return cs.sqrt(f[0] ** 2 + f[1] ** 2 + (1e-3 * scale) ** 2) - mu * f[2]
 
 
 def speed_limited_joints(problem: GaitProblem) -> np.ndarray:
@@ -637,18 +631,19 @@ def impulse_guess(impulse, n: int, nd: int = 2) -> np.ndarray:
     return imp if len(imp) == nd * n else np.concatenate([imp[:nd], np.zeros(nd * n - nd)])
 
 
-def contact_rows(st: Structured, name: str, j: int, pts: np.ndarray, N: int, c, releasing, nd: int = 2,
+def contact_rows(st: Structured, name: str, j: int, pts: np.ndarray, N: int, c, releasing, layout,
                  mg: float = 1.0) -> None:
-    """Friction cone (with ``constraints.friction``; :func:`friction_cone`) or else unilateral
-    rows of the phase's j-th pinned contact, on its force's rows nd j … nd j + nd − 1 (nd: 2 in
-    the plane, 3 in 3-D; ``releasing``: the contacts, by index, whose force the lift-off rows fix
-    at zero at the last point)."""
+    """Friction cone (with ``constraints.friction``; :func:`soles.friction_cone`) or else unilateral
+    rows of the phase's j-th pinned contact, on its force's rows nd j … nd j + nd − 1 (nd =
+    ``layout.dim``: 2 in the plane, 3 in 3-D and for a flat foot; ``releasing``: the contacts, by
+    index, whose force the lift-off rows fix at zero at the last point)."""
     P = 2 * N + 1
+    nd = layout.dim
     rows = list(range(nd * j, nd * j + nd))
     tag = "" if j == 0 else f"_{j}"          # the first contact's pieces keep their names
     if c.friction:
         def cone(fv, p):
-            return friction_cone(fv, p["mu"], mg)
+            return soles.friction_cone(fv, p["mu"], mg, layout)
         knots = pts[0:P - 1:2] if j in releasing else pts[0::2]   # at lift-off F = 0
         st.piece(f"{name}_friction{tag}", [(f"{name}.f", knots, rows)], len(knots), lambda v, p, cc, name=name: (
             [(f"{name}.friction", cone(v[0], p), -np.inf, 0.0)], None))
@@ -664,10 +659,11 @@ def contact_rows(st: Structured, name: str, j: int, pts: np.ndarray, N: int, c, 
                  [(f"{name}.f", 2 * iv, rows), (f"{name}.f", 2 * iv + 1, rows), (f"{name}.f", 2 * iv + 2, rows)], N,
                  lambda v, p, cc, name=name: (
                      [(f"{name}.friction", cone(2 * v[1] - (v[0] + v[2]) / 2, p), -np.inf, 0.0)], None))
-    elif c.unilateral:
-        # without friction rows, the normal force's curve is kept ≥ 0 the same way
+    elif c.unilateral and len(layout.normal) == 1:
+        # without friction rows, the normal force's curve is kept ≥ 0 the same way (a flat foot's
+        # two normal rows: soles.cop_between_rows)
         iv = np.arange(N)
-        z = [nd * j + nd - 1]
+        z = [nd * j + layout.normal[0]]
         st.piece(f"{name}_unilateral_between{tag}",
                  [(f"{name}.f", 2 * iv, z), (f"{name}.f", 2 * iv + 1, z), (f"{name}.f", 2 * iv + 2, z)],
                  N, lambda v, p, cc, name=name: (

@@ -115,19 +115,26 @@ class FeetIK:
     def _one(self, base: np.ndarray, targets: dict[str, np.ndarray]) -> np.ndarray:
         dyn, nb = self.p.dyn, self.p.nb
         th = (self.seed if self.last is None else self.last).copy()
-        origin = np.array([base[self.p.base.forward], base[1]])
+        # a contact's rows from the base origin: its tangential rows (x) from base x, its normal
+        # rows (z; a flat foot's heel and toe) from base z
+        origin = np.array([base[1] if r in dyn.layout.normal else base[self.p.base.forward]
+                           for r in range(dyn.contact_dim)])
         for _ in range(100):
             q = np.concatenate([base, th])
-            r = np.concatenate([np.array(dyn.point_pos[f](q)).ravel() - origin - targets[f] for f in targets])
+            r = np.concatenate([np.array(dyn.contact_pos[f](q)).ravel() - origin - targets[f] for f in targets])
             if np.max(np.abs(r)) < 1e-13:
                 break
-            J = np.vstack([np.array(dyn.point_jac[f](q))[:, nb:] for f in targets])
+            J = np.vstack([np.array(dyn.contact_jac[f](q))[:, nb:] for f in targets])
             th = th + np.linalg.solve(J.T @ J + 1e-10 * np.eye(len(th)), -J.T @ r)
         self.last = th
         return th
 
     def __call__(self, base: np.ndarray, targets: dict[str, np.ndarray]) -> np.ndarray:
-        """base (nb, n), targets foot → (2, n) offsets from the base origin; returns (n_joints, n)."""
+        """base (nb, n), targets foot → (2, n) offsets (x, z) of its contact from the base origin (a
+        flat foot's heel, its toe at the heel's height); returns (n_joints, n)."""
+        dim = self.p.dyn.contact_dim
+        if dim == 3:          # a flat foot: the toe's z row the heel's
+            targets = {f: np.vstack([v[0], v[1], v[1]]) for f, v in targets.items()}
         return np.column_stack([self._one(base[:, j], {f: v[:, j] for f, v in targets.items()})
                                 for j in range(base.shape[1])])
 
@@ -172,7 +179,7 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict |
         return -half + speed * t
 
     out = {"alpha": alpha}
-    legs = two_link_legs(problem)
+    legs = two_link_legs(problem) if not problem.dyn.soles else None   # flat feet: FeetIK holds them flat
     ik = TwoLinkIK(problem, legs) if legs else FeetIK(problem)
     starts = sched.starts(alpha)
     for ip, ph in enumerate(problem.phases):
@@ -210,12 +217,15 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict |
         a = np.gradient(v, dt, axis=1, edge_order=2)
         tau, f = _fit_torques(problem, q, v, a, ph.contacts)
         out[ph.name] = {"t": t, "q": q, "v": v, "a": a, "tau": tau, "f": f}
-    out["impulse"] = np.array([0.0, problem.dyn.total_mass * 0.5])
+    lay = problem.dyn.layout
+    imp = np.zeros(lay.dim)
+    imp[list(lay.normal)] = problem.dyn.total_mass * 0.5 / len(lay.normal)
+    out["impulse"] = imp
     return out
 
 
 def _fit_torques(problem: GaitProblem, q, v, a, contacts):
-    """Least-squares τ (and contact forces, two rows per pinned contact) for M a + h = B τ + Jᵀ f."""
+    """Least-squares τ (and contact forces, contact_dim rows per pinned contact) for M a + h = B τ + Jᵀ f."""
     dyn = problem.dyn
     contacts = (contacts,) if isinstance(contacts, str) else tuple(contacts or ())
     n, nq, N = dyn.n_joints, q.shape[0], q.shape[1]
@@ -224,7 +234,7 @@ def _fit_torques(problem: GaitProblem, q, v, a, contacts):
     # M, h and J at every point in one call each (mapped: the same numbers as point by point)
     Ms = np.array(dyn.M.map(N)(q))
     hs = np.array(dyn.h.map(N)(q, v))
-    Js = [np.array(dyn.point_jac[c].map(N)(q)) for c in contacts]
+    Js = [np.array(dyn.contact_jac[c].map(N)(q)) for c in contacts]
     for j in range(N):
         lhs = np.ascontiguousarray(Ms[:, j * nq:(j + 1) * nq]) @ a[:, j] + hs[:, j]
         A = np.hstack([dyn.B] + [np.ascontiguousarray(J[:, j * nq:(j + 1) * nq]).T for J in Js])
@@ -234,7 +244,8 @@ def _fit_torques(problem: GaitProblem, q, v, a, contacts):
             f[:, j] = sol[n:]
     lim = problem.tau_limit
     tau = np.clip(tau, -0.9 * lim[:, None], 0.9 * lim[:, None])
-    f[dyn.contact_dim - 1::dyn.contact_dim] = np.maximum(f[dyn.contact_dim - 1::dyn.contact_dim], 1.0)
+    for r in dyn.layout.normal:           # each normal row at least 1 N
+        f[r::dyn.contact_dim] = np.maximum(f[r::dyn.contact_dim], 1.0)
     return tau, f
 
 

@@ -21,8 +21,9 @@ def dynamics_residual(dyn: PlanarDynamics, contact, mg: float,
     """Implicit dynamics at one point (eqs. 5–8 in descriptor form), rows scaled by 1/(m g):
     ``(M(q) a + h(q, v) − B τ − J_cᵀ f) / mg``; in stance also the pinned contact's
     acceleration ``J_c a + J̇_c v`` (eq. 4).  Inputs q, v, a, tau (and f in stance).
-    ``contact``: a frame, a tuple of frames (each pinned: J_c and f stack theirs, 2 rows per
-    frame in the tuple's order) or None / () in flight.
+    ``contact``: a frame, a tuple of frames (each pinned: J_c and f stack theirs, ``contact_dim``
+    rows per frame in the tuple's order: a point foot's (x, z), a flat foot's heel x, heel z and
+    toe z) or None / () in flight.
 
     ``M(q) a`` is written as ``M_links(q) a + armature ⊙ a`` on the joint rows (the drives'
     reflected rotor inertia, :class:`PlanarDynamics`): the model's armature, or with
@@ -52,9 +53,9 @@ def dynamics_residual(dyn: PlanarDynamics, contact, mg: float,
         return cs.Function("flight_dynamics", [q, v, a, u, *extra], [res / mg],
                            ["q", "v", "a", "tau", *extra_names], ["dynamics"])
     f = cs.SX.sym("f", dyn.contact_dim * len(contacts))
-    Jc = cs.vertcat(*[dyn.point_jac[c](q) for c in contacts])
+    Jc = cs.vertcat(*[dyn.contact_jac[c](q) for c in contacts])
     res = res - cs.mtimes(Jc.T, f)
-    acc = cs.mtimes(Jc, a) + cs.vertcat(*[dyn.point_jdotv[c](q, v) for c in contacts])
+    acc = cs.mtimes(Jc, a) + cs.vertcat(*[dyn.contact_jdotv[c](q, v) for c in contacts])
     return cs.Function(function_name("stance_dynamics", "_and_".join(contacts)), [q, v, a, u, f, *extra],
                        [acc, res / mg], ["q", "v", "a", "tau", "f", *extra_names],
                        ["contact_acceleration", "dynamics"])
@@ -79,6 +80,8 @@ def cost_integrand(cost: EnergyCost, n: int) -> tuple[cs.Function, tuple[tuple[i
 
 
 def point_z(dyn: PlanarDynamics, foot: str) -> cs.Function:
-    """Height of ``foot`` above the ground at one point."""
+    """Height of ``foot`` above the ground at one point: of its contact's normal rows (a point
+    foot's z; a flat foot's heel and toe z, a column of two)."""
     q = cs.SX.sym("q", dyn.nq)
-    return cs.Function(function_name("height", foot), [q], [dyn.point_pos[foot](q)[dyn.contact_dim - 1]])
+    pos = dyn.contact_pos[foot](q)
+    return cs.Function(function_name("height", foot), [q], [cs.vertcat(*[pos[r] for r in dyn.layout.normal])])
