@@ -29,6 +29,7 @@ nav:
   - Configuration reference: config.md
   - Your robot and gait: robots.md
   - "Gaits: phases and double support": gaits.md
+  - "Feet: points and flat soles": feet.md
   - "Drives: what the motors must deliver": drives.md
   - Method: method.md
   - The paper's adjoint solver: adjoint.md

@@ -6,6 +6,11 @@ the residual of every row
 
     r = M(q) a + h(q, v) − Sᵀτ − J_cᵀ f        (Pinocchio's RNEA; J_c of the row's pinned foot)
 
+(with several pinned feet, double support, each foot's own columns ``grf_x_FOOT, grf_z_FOOT``; with
+flat feet, ``robot.sole``, each foot's ``grf_x_FOOT, grf_z_heel_FOOT`` at its heel and
+``grf_z_toe_FOOT`` at its toe, the heel's and toe's Jacobians those of the sole's points in the
+foot frame, from solution.json's config)
+
 relative to the peak |τ| of the trajectory.  At the collocation points it is the solver's
 constraint violation; between them (the CSV's rows at fractions of an interval) it is what the
 Hermite–Simpson interpolants of the solution miss of the physics: the figure that measures
@@ -48,7 +53,16 @@ def trajectory_arrays(out_dir: Path) -> dict:
     A = np.array([tr[f"a_base_{b}"] for b in base] + [tr[f"a_{j}"] for j in joints]).T
     U = np.array([tr[f"tau_{j}"] for j in joints]).T
     F = np.array([tr["grf_x"], tr["grf_z"]]).T
+    sole = js["config"]["robot"].get("sole") or {}
+    flat = sole.get("heel") is not None
+    per_foot = {}
+    for foot in js["contacts"]:
+        keys = ([f"grf_x_{foot}", f"grf_z_heel_{foot}", f"grf_z_toe_{foot}"] if flat
+                else [f"grf_x_{foot}", f"grf_z_{foot}"])
+        if all(k in tr for k in keys):
+            per_foot[foot] = np.array([tr[k] for k in keys]).T
     return dict(js=js, base=base, joints=joints, Q=Q, V=V, A=A, U=U, F=F, t=np.asarray(tr["t"], float),
+                per_foot=per_foot, sole=(tuple(sole["heel"]), tuple(sole["toe"])) if flat else None,
                 phase=np.asarray(tr["phase"]), pinned=np.asarray(tr["stance_foot"]),
                 urdf=(out_dir / "robot.urdf").read_text())
 
@@ -66,11 +80,16 @@ def residuals(out_dir: Path) -> tuple[np.ndarray, dict]:
         q, v, a = d["Q"][k], d["V"][k], d["A"][k]
         r = oracle.rnea(q, v, a)
         r[nb:] -= d["U"][k]
-        foot = str(d["pinned"][k])
-        if foot:
-            if "," in foot:
-                raise NotImplementedError(f"row {k} pins several feet ({foot}): one force per row in the CSV")
-            r -= oracle.foot_jac(q, foot).T @ d["F"][k]
+        pinned = [f for f in str(d["pinned"][k]).split(",") if f]
+        for foot in pinned:
+            if d["sole"] is not None:              # a flat foot: F_x, F_z at the heel, F_z at the toe
+                heel, toe = (oracle.sole_point_jac(q, foot, p) for p in d["sole"])
+                fx, fh, ft = d["per_foot"][foot][k]
+                r -= heel.T @ np.array([fx, fh]) + toe[1] * ft
+            elif len(pinned) > 1:
+                r -= oracle.foot_jac(q, foot).T @ d["per_foot"][foot][k]
+            else:
+                r -= oracle.foot_jac(q, foot).T @ d["F"][k]
         R[k] = r
     return R, d
 

@@ -108,6 +108,14 @@ class Oracle:
         J = pin.computeFrameJacobian(self.model, self.data, self.to_pin(q), self.fid[foot], LWA)
         return J[ROWS_XZ][:, self.perm].copy()
 
+    def sole_point_jac(self, q, foot, offset) -> np.ndarray:
+        """(x, z) rows of the Jacobian of the point at ``offset`` (x, z) in the foot frame (a flat
+        foot's heel or toe): v_p = v_o + ω × (R r), so J_p = J_v − [R r]× J_ω."""
+        J = pin.computeFrameJacobian(self.model, self.data, self.to_pin(q), self.fid[foot], LWA)
+        r = self.data.oMf[self.fid[foot]].rotation @ np.array([offset[0], 0.0, offset[1]])
+        Jp = J[:3] - pin.skew(r) @ J[3:]
+        return Jp[ROWS_XZ][:, self.perm].copy()
+
     def foot_jdotv(self, q, v, foot) -> np.ndarray:
         """Classical (spatial-to-point) acceleration of the foot point at zero q̈."""
         z = np.zeros(self.model.nv)

@@ -103,31 +103,55 @@ class FeetIK:
     base origin, for a given base pose: damped Gauss–Newton on the model's own
     foot kinematics, warm-started along the trajectory (no joint layout
     assumed).  The first solve starts from the middle of the joint limits,
-    which picks the knee branch the limits allow.  A robot model may bring a
+    which picks the knee branch the limits allow (flat feet: from the zero posture, where the feet
+    are flat; each step is kept within the joint limits).  A robot model may bring a
     closed form instead (:class:`TwoLinkIK`)."""
 
     def __init__(self, problem: GaitProblem):
         self.p = problem
         lo, hi = problem.q_bounds
-        self.seed = 0.5 * (np.maximum(lo, -np.pi) + np.minimum(hi, np.pi))
+        self.lo, self.hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
+        self.seed = 0.5 * (self.lo + self.hi)
+        if problem.dyn.soles:     # flat feet: from the zero posture (legs straight, feet flat), within the limits
+            self.seed = np.clip(np.zeros_like(self.lo), self.lo, self.hi)
         self.last = None
 
     def _one(self, base: np.ndarray, targets: dict[str, np.ndarray]) -> np.ndarray:
+        if self.last is not None:
+            th, _ = self._solve(base, targets, self.last)
+        else:                     # the first: from the seed (flat feet: also the limits' middle; the better)
+            seeds = [self.seed] + ([0.5 * (self.lo + self.hi)] if self.p.dyn.soles else [])
+            th, _ = min((self._solve(base, targets, s) for s in seeds), key=lambda tr: tr[1])
+        self.last = th
+        return th
+
+    def _solve(self, base: np.ndarray, targets: dict[str, np.ndarray], th0: np.ndarray) -> tuple[np.ndarray, float]:
+        """Gauss–Newton from ``th0``: the joint angles and the largest residual left (m)."""
         dyn, nb = self.p.dyn, self.p.nb
-        th = (self.seed if self.last is None else self.last).copy()
+        th = th0.copy()
         # a contact's rows from the base origin: its tangential rows (x) from base x, its normal
         # rows (z; a flat foot's heel and toe) from base z
         origin = np.array([base[1] if r in dyn.layout.normal else base[self.p.base.forward]
                            for r in range(dyn.contact_dim)])
-        for _ in range(100):
+
+        def residual(th):
             q = np.concatenate([base, th])
-            r = np.concatenate([np.array(dyn.contact_pos[f](q)).ravel() - origin - targets[f] for f in targets])
+            return q, np.concatenate([np.array(dyn.contact_pos[f](q)).ravel() - origin - targets[f] for f in targets])
+        for _ in range(1000 if self.p.dyn.soles else 100):
+            q, r = residual(th)
             if np.max(np.abs(r)) < 1e-13:
                 break
             J = np.vstack([np.array(dyn.contact_jac[f](q))[:, nb:] for f in targets])
-            th = th + np.linalg.solve(J.T @ J + 1e-10 * np.eye(len(th)), -J.T @ r)
-        self.last = th
-        return th
+            if dyn.soles:             # a flat foot's toe height weighs less than its heel's place: a foot the
+                w = np.tile([1.0, 1.0, 0.3], len(targets))   # ankle's limits cannot hold flat gets near it
+                r, J = w * r, w[:, None] * J
+            step = np.linalg.solve(J.T @ J + 1e-10 * np.eye(len(th)), -J.T @ r)
+            if self.p.dyn.soles:      # flat feet: steps of at most 0.2 rad, within the joint limits
+                step *= min(1.0, 0.2 / max(float(np.max(np.abs(step))), 1e-300))
+                th = np.clip(th + step, self.lo, self.hi)
+            else:
+                th = th + step
+        return th, float(np.max(np.abs(residual(th)[1])))
 
     def __call__(self, base: np.ndarray, targets: dict[str, np.ndarray]) -> np.ndarray:
         """base (nb, n), targets foot → (2, n) offsets (x, z) of its contact from the base origin (a
@@ -140,9 +164,10 @@ class FeetIK:
 
 
 def _reach(problem: GaitProblem) -> tuple[float, float]:
-    """Leg length (base to foot, straight legs) and the foot's x offset at zero joint angles."""
+    """Leg length (base to foot, straight legs; a flat foot's: to its heel) and the foot's x offset at
+    zero joint angles."""
     q = np.zeros(problem.nq)
-    p = np.array(problem.dyn.point_pos[problem.stance_foot](q)).ravel()
+    p = np.array(problem.dyn.contact_pos[problem.stance_foot](q)).ravel()
     return float(-p[1]), float(p[0])
 
 
