@@ -25,7 +25,8 @@ from eom_check import worst_residual
 from pin_oracle import Oracle
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "kelly_walker_feet.toml"
-HEEL, TOE = (-0.05, 0.0), (0.15, 0.0)        # the example's sole
+SOLE = C.load(EXAMPLE).robot.sole
+HEEL, TOE = tuple(SOLE.heel), tuple(SOLE.toe)       # the example's sole (x, z) in the foot frame
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +56,7 @@ def test_the_contact_rows_are_the_heel_x_z_and_the_toe_z_per_pinocchio():
             sole = np.array(dyn.sole_points[foot](q)).ravel()
             pos = np.array(dyn.contact_pos[foot](q)).ravel()
             assert np.allclose(pos, [sole[0], sole[1], sole[3]])
-            assert np.hypot(sole[2] - sole[0], sole[3] - sole[1]) == pytest.approx(0.2)
+            assert np.hypot(sole[2] - sole[0], sole[3] - sole[1]) == pytest.approx(problem.robot.sole_length)
 
 
 def test_a_flat_foot_walk_is_verified_with_its_ankles_actuated(walk):

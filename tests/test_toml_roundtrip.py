@@ -135,6 +135,16 @@ def actuators(draw, min_lower: float = -C.JOINT_RANGE, drive_names=(), limits: b
 
 
 @st.composite
+def soles(draw):
+    """No sole (point feet) or a valid one: heel x ≤ 0 ≤ toe x, at least 1 mm long (config.Sole)."""
+    if not draw(st.booleans()):
+        return C.Sole()
+    hx, tx = draw(_floats(-0.5, 0.0)), draw(_floats(0.0, 0.5))
+    assume(math.hypot(tx - hx, 0.0) >= 2e-3)
+    return C.Sole(heel=[hx, draw(_floats(-0.2, 0.2))], toe=[tx, draw(_floats(-0.2, 0.2))])
+
+
+@st.composite
 def configs(draw):
     urdf = draw(_optional(TEXT))
     joint_limits = draw(st.booleans())
@@ -156,7 +166,7 @@ def configs(draw):
         actuators=draw(st.dictionaries(NAMES, actuators(drive_names=names, limits=False), max_size=3)),
         drives=drive_table,
         mirror=draw(st.dictionaries(NAMES, NAMES, max_size=3)), legs_only=draw(st.booleans()),
-        base=draw(st.sampled_from(["planar", "floating"])))))
+        base=draw(st.sampled_from(["planar", "floating"])), sole=draw(soles()))))
 
     kind = draw(st.sampled_from(["run", "walk"]))
     alpha_min, alpha_max = sorted(draw(_floats(0.0, 1.0, open_lo=True, open_hi=True)) for _ in range(2))
@@ -202,6 +212,8 @@ def configs(draw):
     allowed = ["guess"] + [c for c in COST_NAMES if c != cost.name]
     starts = draw(_optional(st.lists(st.sampled_from(allowed), min_size=1, unique=True))) \
         if name == "collocation" else None
+    if robot.base != "planar" or name != "collocation":       # flat feet: planar collocation only
+        robot = dataclasses.replace(robot, sole=C.Sole())
     intervals = _optional(st.integers(4, C.MAX_INTERVALS))
     solver = C.Solver(**_check_covers(C.Solver, dict(
         name=name, intervals_stance=draw(intervals), intervals_flight=draw(intervals),

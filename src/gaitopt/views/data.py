@@ -38,8 +38,10 @@ class Run:
         from .kinematics import StickModel
 
         try:
+            sole = ((self.solution.get("config") or {}).get("robot") or {}).get("sole") or {}
+            soles = tuple((f, (*sole["heel"], *sole["toe"])) for f in self.contacts) if sole.get("heel") else ()
             return StickModel(self.urdf, self.joints, self.contacts, self._gravity(), *self._joint_terms(),
-                              three_d=self.three_d)
+                              three_d=self.three_d, soles=soles)
         except Exception as exc:  # noqa: BLE001 - any failure of a foreign URDF is bad input
             raise ConfigError("DIR", f"{str(self.directory / 'robot.urdf')!r} cannot be used as the robot "
                               f"of this solution ({type(exc).__name__}: {str(exc)[:120]})") from None

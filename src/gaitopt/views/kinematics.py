@@ -69,6 +69,7 @@ class StickModel:
     armature: tuple = ()        # the solve's, per joint (as gravity: drawing needs none)
     springs: tuple = ()         # the solve's, per joint (as gravity: drawing needs none)
     three_d: bool = False       # the solve's base floats in 3-D (solution.json's base has roll)
+    soles: tuple = ()           # flat feet: the solve's ((foot, (heel x, z, toe x, z)), ...); drawn heel to toe
     dyn: PlanarDynamics = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -77,7 +78,8 @@ class StickModel:
         # the model the solve built and cached on disk, if it is this one: 0.05 s, not ADAM's 0.5 s
         # (and in the solve's process that very object, when armature and springs are the solve's)
         model = floating_dynamics if self.three_d else planar_dynamics
-        self.dyn = model(self.urdf, self.joints, self.feet, self.gravity, self.armature, self.springs)
+        self.dyn = model(self.urdf, self.joints, self.feet, self.gravity, self.armature, self.springs,
+                         **({"soles": self.soles} if self.soles else {}))
         self.base, self.edges = _tree(self.urdf)
         self.top = torso_top_offset(self.urdf, self.base)
         self._fns = self.dyn.link_points
@@ -105,6 +107,9 @@ class StickModel:
         p = self.points(q, view)
         segs = [(self.base, p[self.base], p["torso_top"])]
         segs += [(c, p[a], p[c]) for a, c in self.edges if a in p and c in p]
+        for foot, sole in self.dyn.sole_points.items():          # a flat foot's sole, heel to toe
+            hx, hz, tx, tz = np.array(sole(np.asarray(q, float))).ravel()
+            segs.append((foot, np.array([hx, hz]), np.array([tx, tz])))
         return segs
 
     def com(self, q, view: str = "side") -> np.ndarray:
