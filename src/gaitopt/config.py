@@ -1003,8 +1003,8 @@ def validate(cfg: Config) -> None:
     _check_urdf_keys(r)
     _check_sole(r)
     if r.sole.flat and cfg.solver.name != "collocation":
-        raise ConfigError("robot.sole", f"flat feet are transcribed by the collocation method, not {cfg.solver.name!r}: "
-                          "use solver.name = \"collocation\" or leave robot.sole out")
+        raise ConfigError("robot.sole", "flat feet are transcribed by the collocation method, not "
+                          f"{cfg.solver.name!r}: use solver.name = \"collocation\" or leave robot.sole out")
     if not r.urdf and r.knee.lower < 0 and cfg.constraints.joint_limits:
         raise ConfigError("robot.knee.lower", f"got {r.knee.lower}; must be >= 0 (a knee cannot hyperextend)")
     if not 0 <= r.hip_width <= LIMITS["hip_width"][1]:

@@ -366,7 +366,8 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             # nd rows ((x, z), in 3-D (x, y, z)) per pinned contact, in the phase's order
             f_lo = np.tile(one_lo[:, None], (len(ph.contacts), P))
             for j in lifting_off(problem, ph):
-                f_lo[[nd * j + r for r in normal], -1] = -np.inf   # the lift-off rows fix it at zero (no bound beside them)
+                # the lift-off rows fix them at zero (no bound beside them)
+                f_lo[[nd * j + r for r in normal], -1] = -np.inf
             F = lay.add(f"{ph.name}.f", nd * len(ph.contacts), P, f_lo, np.inf, gs["f"], scale=mg)
         for i, sg in enumerate(slack_guess(problem.cost, gs["tau"], np.asarray(gs["v"], float)[nb:],
                                            slack_start(problem))):
