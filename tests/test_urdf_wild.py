@@ -254,26 +254,54 @@ def test_damaged_urdf_never_gives_a_traceback(data, tmp_path, capsys):
 
 # ----------------------------------------------------------------------------- the examples solve
 
+POINT_FEET_LOCKS = {"talos_legs.toml": ("leg_left_5_joint", "leg_right_5_joint"),
+                    "g1_legs.toml": ("left_ankle_pitch_joint", "right_ankle_pitch_joint")}
+
+
+def _point_feet(example: str, folder) -> str:
+    """The example with point feet: its [robot.sole] table left out, its ankle pitch joints locked."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "examples" / example).read_text()
+    text = re.sub(r"\[robot\.sole\]\nheel = .*\ntoe = .*\n", "", text)
+    locks = ", ".join(f"{j} = 0.0" for j in POINT_FEET_LOCKS[example])
+    text = text.replace('[robot]\n', f'[robot]\nlock = {{{locks}}}\n', 1)
+    assert "[robot.sole]" not in text and "heel =" not in text
+    out = Path(folder) / example
+    out.write_text(text)
+    return str(out)
+
+
 @needs_erd
 @pytest.mark.slow
 @pytest.mark.parametrize("example", ["talos_legs.toml", "g1_legs.toml"])
 def test_legs_only_examples_walk_verified(example, tmp_path, capsys):
+    """The examples walk with flat feet, verified; the MuJoCo replay (point feet) refuses them in
+    one line and replays the same robots with point feet 20 of 20 steps."""
+    import json
     from pathlib import Path
 
     from gaitopt.cli import main
 
     f = Path(__file__).parents[1] / "examples" / example
-    import json
-
     assert main(["solve", str(f), "--out", str(tmp_path / "out"), "--quiet"]) == 0   # 0: solved, verified
     sol = json.loads((tmp_path / "out" / "solution.json").read_text())
     assert sol["status"] == "optimal" and sol["verified"] is True
-    # the actuators take their limits from the URDF's <limit>: the replay and the drive check
-    # read them from the same URDF (no [robot.actuators] table names them)
-    assert main(["replay", str(tmp_path / "out")]) == 0
-    rep = json.loads((tmp_path / "out" / "replay.json").read_text())
-    assert rep["passed"] and rep["metrics"]["steps_completed"] == rep["metrics"]["steps_requested"] == 20
+    assert sol["verification"]["min_cop_margin_m"] >= -1e-4
     assert main(["check-drives", str(tmp_path / "out")]) == 0
+    capsys.readouterr()
+    assert main(["replay", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "flat feet" in err[0], err
+    # with point feet: the actuators take their limits from the URDF's <limit>, and the replay and
+    # the drive check read them from the same URDF (no [robot.actuators] table names them)
+    point = _point_feet(example, tmp_path)
+    assert main(["solve", point, "--out", str(tmp_path / "point"), "--quiet"]) == 0
+    assert main(["replay", str(tmp_path / "point")]) == 0
+    rep = json.loads((tmp_path / "point" / "replay.json").read_text())
+    assert rep["passed"] and rep["metrics"]["steps_completed"] == rep["metrics"]["steps_requested"] == 20
+    assert main(["check-drives", str(tmp_path / "point")]) == 0
 
 
 def test_a_closed_loop_is_named_in_one_line(tmp_path, capsys):
