@@ -147,3 +147,12 @@ def test_the_cli_names_the_sole_in_one_line_and_exits_2(tmp_path):
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     lines = [line for line in r.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "robot.sole.heel" in lines[0], r.stderr
+
+
+def test_the_replay_refuses_flat_feet_in_one_line(walk, capsys):
+    from gaitopt.cli import main
+
+    capsys.readouterr()
+    assert main(["replay", str(walk[1])]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "flat feet" in err[0], err

@@ -73,6 +73,9 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     from .simulate import Plan, other_foot, replay
 
     run = load_run(directory)
+    if ((run.solution.get("config") or {}).get("robot") or {}).get("sole", {}).get("heel") is not None:
+        raise ConfigError("DIR", f"the solution in {str(run.directory)!r} has flat feet (robot.sole): the MuJoCo "
+                          "replay models point feet only")
     for name, col in run.traj.items():          # a plan with gaps is no reference to track (--force or not)
         if col.dtype.kind == "f" and not np.all(np.isfinite(col)):
             row = int(np.flatnonzero(~np.isfinite(col))[0]) + 2
@@ -87,9 +90,6 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     if not good:
         log(f"warning: replaying a solution that {'did not converge' if not sol.get('success') else 'is not verified'}"
             " (--force)")
-    if ((sol.get("config") or {}).get("robot") or {}).get("sole", {}).get("heel") is not None:
-        raise ConfigError("DIR", f"the solution in {str(run.directory)!r} has flat feet (robot.sole): the MuJoCo "
-                          "replay models point feet only")
     plan = Plan.from_run(run)
     contact = contact or Contact(mu=plan.mu)
     # fail fast (exit 2) if the robot cannot be exported
