@@ -156,3 +156,16 @@ def test_the_replay_refuses_flat_feet_in_one_line(walk, capsys):
     assert main(["replay", str(walk[1])]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "flat feet" in err[0], err
+
+
+@pytest.mark.slow
+def test_a_double_support_on_two_flat_feet_obeys_the_equations_of_motion(tmp_path):
+    """Both feet flat on the ground at once (friction off: with it the walker's double support is
+    infeasible, docs/gaits.md): verified, each foot's heel and toe forces in trajectory.csv."""
+    cfg = C.with_settings(C.load(EXAMPLE), {"robot": {"urdf": str(EXAMPLE.parent / "kelly_walker_feet.urdf")},
+                                            "gait": {"double_support": True}, "constraints": {"friction": False}})
+    sol = gaitopt.solve(cfg)
+    assert sol.success and sol.verified, (sol.status, sol.failed_checks)
+    assert any(len(p["contacts"]) == 2 for p in sol.phases)
+    gaitopt.write_outputs(sol, tmp_path / "ds")
+    assert worst_residual(tmp_path / "ds").relative <= 0.01
