@@ -68,7 +68,9 @@ def print_summary(sol, out=None) -> None:
     if sol.message:
         w(f"  {sol.message}\n")
     cfg = sol.config
+    sole = cfg.robot.sole
     w(f"robot: {len(sol.joints)} joints ({', '.join(sol.joints)}), feet {', '.join(sol.contacts)}"
+      + (f" (flat: sole from heel {list(sole.heel)} to toe {list(sole.toe)} m)" if sole.flat else "")
       + (f"; locked: {', '.join(f'{j} = {a:g} rad' for j, a in sol.locked.items())}" if sol.locked else "")
       + "\n")
     w("mirror map: " + "; ".join(mirror_lines(sol)) + "\n")

@@ -121,8 +121,12 @@ def figures(sol: Solution) -> dict[str, tuple[float, str, str]]:
         out[f"{kind} peak positive power"] = (a["peak_positive_power_W"], "W", "power")
         out[f"{kind} peak negative power"] = (a["peak_negative_power_W"], "W", "power")
     f = np.asarray(sol.samples.get("f_contacts", sol.samples["f"]))    # each foot's
-    nd = 3 if "roll" in sol.base else 2                                 # rows per foot: the normal last
-    out["peak normal force"] = (float(np.max(f[nd - 1::nd])) if f.size else 0.0, "N", "force")
+    if sol.config.robot.sole.flat:         # a flat foot's rows: F_x, F_z at the heel, F_z at the toe
+        normal = f[1::3] + f[2::3] if "f_contacts" in sol.samples else f[-1:]
+    else:
+        nd = 3 if "roll" in sol.base else 2                             # rows per foot: the normal last
+        normal = f[nd - 1::nd]
+    out["peak normal force"] = (float(np.max(normal)) if f.size else 0.0, "N", "force")
     out["landing impulse"] = (float(sol.verification.get("landing_impulse_normal_Ns", np.nan)), "N s", "impulse")
     if sol.stride:                # an optimal stride: its solved period is a figure of the mesh too
         out["step period"] = (float(sol.stride["step_period_s"]), "s", "period")

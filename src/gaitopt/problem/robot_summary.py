@@ -46,6 +46,10 @@ def summary_lines(desc: RobotDescriptor) -> list[str]:
     """The robot's joints, feet, mirror map and mass, one fact a line."""
     lines = [f"{desc.name} from {desc.source}: base link {desc.base_link}, feet {desc.contacts[0]} (first "
              f"stance), {desc.contacts[1]}"]
+    if desc.sole:
+        hx, hz, tx, tz = desc.sole
+        lines.append(f"flat feet: sole from heel ({hx:g}, {hz:g}) to toe ({tx:g}, {tz:g}) m in each foot's frame, "
+                     f"{desc.sole_length:g} m long")
     lines.append(f"actuated joints ({len(desc.joints)}), in q order:")
     for jn, t in zip(desc.joints, desc.actuator_types):
         a = desc.actuator_table[t]
