@@ -73,6 +73,9 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     from .simulate import Plan, other_foot, replay
 
     run = load_run(directory)
+    if ((run.solution.get("config") or {}).get("robot") or {}).get("sole", {}).get("heel") is not None:
+        raise ConfigError("DIR", f"the solution in {str(run.directory)!r} has flat feet (robot.sole): the MuJoCo "
+                          "replay models point feet only")
     for name, col in run.traj.items():          # a plan with gaps is no reference to track (--force or not)
         if col.dtype.kind == "f" and not np.all(np.isfinite(col)):
             row = int(np.flatnonzero(~np.isfinite(col))[0]) + 2

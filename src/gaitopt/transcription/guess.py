@@ -103,39 +103,71 @@ class FeetIK:
     base origin, for a given base pose: damped Gauss–Newton on the model's own
     foot kinematics, warm-started along the trajectory (no joint layout
     assumed).  The first solve starts from the middle of the joint limits,
-    which picks the knee branch the limits allow.  A robot model may bring a
+    which picks the knee branch the limits allow (flat feet: from the zero posture, where the feet
+    are flat; each step is kept within the joint limits).  A robot model may bring a
     closed form instead (:class:`TwoLinkIK`)."""
 
     def __init__(self, problem: GaitProblem):
         self.p = problem
         lo, hi = problem.q_bounds
-        self.seed = 0.5 * (np.maximum(lo, -np.pi) + np.minimum(hi, np.pi))
+        self.lo, self.hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
+        self.seed = 0.5 * (self.lo + self.hi)
+        if problem.dyn.soles:     # flat feet: from the zero posture (legs straight, feet flat), within the limits
+            self.seed = np.clip(np.zeros_like(self.lo), self.lo, self.hi)
         self.last = None
 
     def _one(self, base: np.ndarray, targets: dict[str, np.ndarray]) -> np.ndarray:
-        dyn, nb = self.p.dyn, self.p.nb
-        th = (self.seed if self.last is None else self.last).copy()
-        origin = np.array([base[self.p.base.forward], base[1]])
-        for _ in range(100):
-            q = np.concatenate([base, th])
-            r = np.concatenate([np.array(dyn.point_pos[f](q)).ravel() - origin - targets[f] for f in targets])
-            if np.max(np.abs(r)) < 1e-13:
-                break
-            J = np.vstack([np.array(dyn.point_jac[f](q))[:, nb:] for f in targets])
-            th = th + np.linalg.solve(J.T @ J + 1e-10 * np.eye(len(th)), -J.T @ r)
+        if self.last is not None:
+            th, _ = self._solve(base, targets, self.last)
+        else:                     # the first: from the seed (flat feet: also the limits' middle; the better)
+            seeds = [self.seed] + ([0.5 * (self.lo + self.hi)] if self.p.dyn.soles else [])
+            th, _ = min((self._solve(base, targets, s) for s in seeds), key=lambda tr: tr[1])
         self.last = th
         return th
 
+    def _solve(self, base: np.ndarray, targets: dict[str, np.ndarray], th0: np.ndarray) -> tuple[np.ndarray, float]:
+        """Gauss–Newton from ``th0``: the joint angles and the largest residual left (m)."""
+        dyn, nb = self.p.dyn, self.p.nb
+        th = th0.copy()
+        # a contact's rows from the base origin: its tangential rows (x) from base x, its normal
+        # rows (z; a flat foot's heel and toe) from base z
+        origin = np.array([base[1] if r in dyn.layout.normal else base[self.p.base.forward]
+                           for r in range(dyn.contact_dim)])
+
+        def residual(th):
+            q = np.concatenate([base, th])
+            return q, np.concatenate([np.array(dyn.contact_pos[f](q)).ravel() - origin - targets[f] for f in targets])
+        for _ in range(1000 if self.p.dyn.soles else 100):
+            q, r = residual(th)
+            if np.max(np.abs(r)) < 1e-13:
+                break
+            J = np.vstack([np.array(dyn.contact_jac[f](q))[:, nb:] for f in targets])
+            if dyn.soles:             # a flat foot's toe height weighs less than its heel's place: a foot the
+                w = np.tile([1.0, 1.0, 0.3], len(targets))   # ankle's limits cannot hold flat gets near it
+                r, J = w * r, w[:, None] * J
+            step = np.linalg.solve(J.T @ J + 1e-10 * np.eye(len(th)), -J.T @ r)
+            if self.p.dyn.soles:      # flat feet: steps of at most 0.2 rad, within the joint limits
+                step *= min(1.0, 0.2 / max(float(np.max(np.abs(step))), 1e-300))
+                th = np.clip(th + step, self.lo, self.hi)
+            else:
+                th = th + step
+        return th, float(np.max(np.abs(residual(th)[1])))
+
     def __call__(self, base: np.ndarray, targets: dict[str, np.ndarray]) -> np.ndarray:
-        """base (nb, n), targets foot → (2, n) offsets from the base origin; returns (n_joints, n)."""
+        """base (nb, n), targets foot → (2, n) offsets (x, z) of its contact from the base origin (a
+        flat foot's heel, its toe at the heel's height); returns (n_joints, n)."""
+        dim = self.p.dyn.contact_dim
+        if dim == 3:          # a flat foot: the toe's z row the heel's
+            targets = {f: np.vstack([v[0], v[1], v[1]]) for f, v in targets.items()}
         return np.column_stack([self._one(base[:, j], {f: v[:, j] for f, v in targets.items()})
                                 for j in range(base.shape[1])])
 
 
 def _reach(problem: GaitProblem) -> tuple[float, float]:
-    """Leg length (base to foot, straight legs) and the foot's x offset at zero joint angles."""
+    """Leg length (base to foot, straight legs; a flat foot's: to its heel) and the foot's x offset at
+    zero joint angles."""
     q = np.zeros(problem.nq)
-    p = np.array(problem.dyn.point_pos[problem.stance_foot](q)).ravel()
+    p = np.array(problem.dyn.contact_pos[problem.stance_foot](q)).ravel()
     return float(-p[1]), float(p[0])
 
 
@@ -172,7 +204,7 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict |
         return -half + speed * t
 
     out = {"alpha": alpha}
-    legs = two_link_legs(problem)
+    legs = two_link_legs(problem) if not problem.dyn.soles else None   # flat feet: FeetIK holds them flat
     ik = TwoLinkIK(problem, legs) if legs else FeetIK(problem)
     starts = sched.starts(alpha)
     for ip, ph in enumerate(problem.phases):
@@ -210,12 +242,15 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict |
         a = np.gradient(v, dt, axis=1, edge_order=2)
         tau, f = _fit_torques(problem, q, v, a, ph.contacts)
         out[ph.name] = {"t": t, "q": q, "v": v, "a": a, "tau": tau, "f": f}
-    out["impulse"] = np.array([0.0, problem.dyn.total_mass * 0.5])
+    lay = problem.dyn.layout
+    imp = np.zeros(lay.dim)
+    imp[list(lay.normal)] = problem.dyn.total_mass * 0.5 / len(lay.normal)
+    out["impulse"] = imp
     return out
 
 
 def _fit_torques(problem: GaitProblem, q, v, a, contacts):
-    """Least-squares τ (and contact forces, two rows per pinned contact) for M a + h = B τ + Jᵀ f."""
+    """Least-squares τ (and contact forces, contact_dim rows per pinned contact) for M a + h = B τ + Jᵀ f."""
     dyn = problem.dyn
     contacts = (contacts,) if isinstance(contacts, str) else tuple(contacts or ())
     n, nq, N = dyn.n_joints, q.shape[0], q.shape[1]
@@ -224,7 +259,7 @@ def _fit_torques(problem: GaitProblem, q, v, a, contacts):
     # M, h and J at every point in one call each (mapped: the same numbers as point by point)
     Ms = np.array(dyn.M.map(N)(q))
     hs = np.array(dyn.h.map(N)(q, v))
-    Js = [np.array(dyn.point_jac[c].map(N)(q)) for c in contacts]
+    Js = [np.array(dyn.contact_jac[c].map(N)(q)) for c in contacts]
     for j in range(N):
         lhs = np.ascontiguousarray(Ms[:, j * nq:(j + 1) * nq]) @ a[:, j] + hs[:, j]
         A = np.hstack([dyn.B] + [np.ascontiguousarray(J[:, j * nq:(j + 1) * nq]).T for J in Js])
@@ -234,7 +269,8 @@ def _fit_torques(problem: GaitProblem, q, v, a, contacts):
             f[:, j] = sol[n:]
     lim = problem.tau_limit
     tau = np.clip(tau, -0.9 * lim[:, None], 0.9 * lim[:, None])
-    f[dyn.contact_dim - 1::dyn.contact_dim] = np.maximum(f[dyn.contact_dim - 1::dyn.contact_dim], 1.0)
+    for r in dyn.layout.normal:           # each normal row at least 1 N
+        f[r::dyn.contact_dim] = np.maximum(f[r::dyn.contact_dim], 1.0)
     return tau, f
 
 
