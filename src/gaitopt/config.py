@@ -250,6 +250,10 @@ class Robot:
     # planar: the sagittal model (base x, z, pitch; the pitch joints actuated, the others locked);
     # floating: the 3-D free-floating base (x, y, z, roll, pitch, yaw) and every leg joint
     base: Literal["planar", "floating"] = "planar"
+    # with the floating base: free (the 3-D gait), or guided (an ideal guide holds y, roll and yaw
+    # at 0 and reports its force and moments; the joints not about the pitch axis locked: the
+    # 3-D model's sagittal solution, models/guided.py)
+    lateral: Literal["free", "guided"] = "free"
 
     @property
     def leg_length(self) -> float:
@@ -953,6 +957,12 @@ def validate(cfg: Config) -> None:
     if g.step_width is not None and r.base != "floating":
         raise ConfigError("gait.step_width", "is a 3-D setting: give robot.base = \"floating\" (--base floating) "
                           "or leave it out")
+    if r.lateral == "guided" and r.base != "floating":
+        raise ConfigError("robot.lateral", "\"guided\" holds the 3-D floating base in its sagittal plane: give "
+                          "robot.base = \"floating\" (--base floating) or leave robot.lateral out")
+    if r.lateral == "guided" and g.step_width is not None:
+        raise ConfigError("gait.step_width", "with robot.lateral = \"guided\" the feet keep their lateral "
+                          "positions: leave gait.step_width out")
     if g.step_width is not None and not 0.0 <= g.step_width <= g.step_width_max:
         raise ConfigError("gait.step_width", f"got {show(g.step_width)}; need 0 <= step_width <= "
                           f"gait.step_width_max ({g.step_width_max:g} m)")

@@ -103,6 +103,11 @@ class PlanarDynamics:
     contact_dim = 2       # a point's (x, z)
     CACHE_PREFIX = "planar"
 
+    @staticmethod
+    def SOURCES() -> tuple[str, ...]:
+        """Source files besides this module's and the class's own that the model is built from."""
+        return ()
+
     def __post_init__(self):
         self.joints = tuple(self.joints)
         self.points = tuple(self.points)
@@ -431,7 +436,7 @@ def _cache_path(kind: type, urdf: str, joints, points, gravity: float):
     import inspect
     try:
         code = "".join(Path(f).read_text() for f in dict.fromkeys(
-            [__file__, inspect.getsourcefile(kind)]))   # these modules' source: a change rebuilds
+            [__file__, inspect.getsourcefile(kind), *kind.SOURCES()]))   # these modules' source: a change rebuilds
     except (OSError, TypeError):                   # pragma: no cover - e.g. a zipped install
         from .._version import __version__ as code
     key = hashlib.sha256("\0".join([urdf, repr(joints), repr(points), repr(gravity), cs.__version__,

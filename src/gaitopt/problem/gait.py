@@ -23,6 +23,7 @@ from ..config import FRICTION_SPEED, Config, resolved
 from ..costs import EnergyCost, all_costs, drive_losses
 from ..models.dynamics import PlanarDynamics, planar_dynamics
 from ..models.floating import floating_dynamics
+from ..models.guided import guided_dynamics
 from .mirror_check import check_mirror_symmetry
 from .robot import RobotDescriptor, describe
 from .schedule import Phase, schedule_of
@@ -63,7 +64,8 @@ class GaitProblem:
         self.swing_foot = rb.swing_contact
         # the drives' reflected rotor inertia G² J_m on the joints' diagonal of M (config.Drive),
         # the actuators' parallel springs in h and the potential energy (config.Actuator)
-        model = floating_dynamics if rb.base.name == "floating" else planar_dynamics
+        model = (floating_dynamics if rb.base.name == "floating"
+                 else guided_dynamics if self.config.robot.lateral == "guided" else planar_dynamics)
         self.dyn = model(self.urdf, tuple(rb.joints), tuple(rb.contacts), rb.gravity,
                                    tuple(d.reflected_inertia for d in rb.drives),
                                    tuple((a.spring_stiffness, a.spring_rest_angle) for a in rb.actuators))

@@ -189,6 +189,12 @@ class RobotDescriptor:
 
 # ----------------------------------------------------------------------------- built-in
 
+def _base_kind(robot: Robot) -> BaseKind:
+    """``robot.base``'s coordinates; a guided 3-D base (``robot.lateral``) has the planar ones
+    (and, from a URDF, the planar base's joints)."""
+    return PLANAR if robot.lateral == "guided" else BASE_KINDS[robot.base]
+
+
 def builtin(robot: Robot) -> RobotDescriptor:
     """Descriptor of the built-in five-link biped of ``config.robot``."""
     from ..models import biped
@@ -198,7 +204,7 @@ def builtin(robot: Robot) -> RobotDescriptor:
     mirror = mirror_pairs(list(joints))
     feet = (biped.FEET["left"], biped.FEET["right"])
     return RobotDescriptor(
-        name="gaitopt_biped", urdf=biped.biped_urdf(robot), base=BASE_KINDS[robot.base], base_link=biped.BASE_LINK,
+        name="gaitopt_biped", urdf=biped.biped_urdf(robot), base=_base_kind(robot), base_link=biped.BASE_LINK,
         joints=joints, contacts=feet, joint_mirror=mirror,
         joint_mirror_sign=tuple(1.0 for _ in joints), contact_mirror=mirror_pairs(list(feet), what="foot"),
         actuator_types=tuple(biped.ACTUATOR_TYPES[j] for j in joints), actuator_table=table,
@@ -510,5 +516,5 @@ def pitch_joints(urdf: str, joints) -> list[str]:
 def describe(robot: Robot, base_dir: Path | None = None) -> RobotDescriptor:
     """The descriptor of ``config.robot``: its URDF if given, else the built-in biped."""
     if robot.urdf:
-        return from_urdf(robot, base_dir, BASE_KINDS[robot.base])
+        return from_urdf(robot, base_dir, _base_kind(robot))
     return builtin(robot)

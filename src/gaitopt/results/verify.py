@@ -22,7 +22,7 @@ import numpy as np
 
 from ..problem.gait import GaitProblem
 from ..transcription.sampling import knot_times, sample_phase
-from . import checks, feasibility
+from . import checks, feasibility, guide
 from .integrate import dopri5, stepper
 
 DENSE = 24  # samples per interval for quadratures and defects
@@ -301,6 +301,7 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     out["max_joint_limit_violation_rad"] = float(np.max(np.maximum(lo[:, None] - q_all, 0)
                                                         + np.maximum(q_all - hi[:, None], 0)))
     out.update(feasibility.figures(problem, raw, samples))   # actuators, take-off, posture, touchdown
+    out.update(guide.figures(problem, raw))                  # the lateral guide's reaction (guided 3-D)
     return out
 
 
