@@ -60,11 +60,25 @@ def parse_gains(text: str):
     return Gains(*vals)
 
 
+def parse_placement(text: str | None):
+    """``--foot-placement K_Y,K_V`` as (k_y, k_v s) (None: unset)."""
+    if text is None:
+        return None
+    try:
+        vals = [float(x) for x in text.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) != 2 or not all(np.isfinite(v) and 0 <= v <= 100 for v in vals):
+        raise ConfigError("--foot-placement", f"got {text!r}; expected K_Y,K_V (two numbers from 0 to 100: "
+                          "1,0.3 by default, 0,0 off)")
+    return tuple(vals)
+
+
 def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool = False, gains="auto",
                contact=None, floquet_h: float = 5e-4, write: bool = True, log=print, fps: float = 30.0,
                push=None, angle_noise: float = 0.0, control_rate: float | None = None,
                latency: float = 0.0, export_mjcf=None, export_controller=None, margins: bool = False,
-               mujoco_multipliers: bool = False) -> dict:
+               mujoco_multipliers: bool = False, foot_placement: tuple | None = None) -> dict:
     """Replay DIR's solution; returns (and writes to DIR/replay.json) the report."""
     from ..views.data import load_run
     from .controller import GAIN_SET, Gains
@@ -87,6 +101,17 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     if not good:
         log(f"warning: replaying a solution that {'did not converge' if not sol.get('success') else 'is not verified'}"
             " (--force)")
+    if run.three_d:     # the floating base: floating_command.py (no Floquet analysis, fewer options)
+        from .floating_command import refuse_unsupported, replay_3d_dir
+
+        refuse_unsupported(dict(push=push, angle_noise=angle_noise, control_rate=control_rate, latency=latency,
+                                margins=margins, mujoco_multipliers=mujoco_multipliers,
+                                export_controller=export_controller, gains=gains))
+        return replay_3d_dir(run, steps, video, gains, contact, fps, export_mjcf, write, force and not good, log,
+                             foot_placement)
+    if foot_placement is not None:
+        raise ConfigError("--foot-placement", "is for 3-D solutions (robot.base = \"floating\"); a planar robot "
+                          "has no lateral motion to balance")
     plan = Plan.from_run(run)
     contact = contact or Contact(mu=plan.mu)
     # fail fast (exit 2) if the robot cannot be exported
@@ -182,6 +207,10 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
 
 
 def summary_lines(rep: dict) -> list[str]:
+    if rep.get("base") == "floating":
+        from .floating_command import summary_lines_3d
+
+        return summary_lines_3d(rep)
     m, fl = rep["metrics"], rep["floquet"]
     e = m.get("energy_per_metre", {})
     lines = [f"replay: {m['steps_completed']} of {m['steps_requested']} steps"
@@ -310,7 +339,8 @@ def cmd_replay(args) -> int:
     rep = replay_dir(args.dir, steps=args.steps, video=args.video, force=args.force, gains=gains, contact=contact,
                      fps=args.fps, push=push, angle_noise=args.angle_noise, control_rate=args.control_rate,
                      latency=args.latency, export_mjcf=args.export_mjcf, export_controller=args.export_controller,
-                     margins=args.margins, mujoco_multipliers=args.mujoco_multipliers)
+                     margins=args.margins, mujoco_multipliers=args.mujoco_multipliers,
+                     foot_placement=parse_placement(args.foot_placement))
     for line in summary_lines(rep):
         print(line)
     print(f"wrote {Path(args.dir) / REPLAY_FILE}"
@@ -389,6 +419,10 @@ def register(sub) -> None:
     p.add_argument("--export-mjcf", metavar="FILE.xml", help="also write the MuJoCo model the replay runs (MJCF)")
     p.add_argument("--export-controller", metavar="FILE", help="also write the controller the replay runs: the "
                    "phase-indexed reference table and the chosen gains, as FILE.json or FILE.csv")
+    p.add_argument("--foot-placement", metavar="K_Y,K_V", default=None,
+                   help="3-D solutions: the lateral foot placement's gains, the swing foot moved sideways by "
+                   "K_Y times the base's lateral offset from the plan plus K_V s times its lateral speed's "
+                   "(default: 1,0.3; 0,0 off)")
     p.add_argument("--angle-noise", type=positive_float("--angle-noise", 0, 1), default=0.0, metavar="RAD",
                    help="standard deviation of the noise on the joint angles the controller measures (default: 0)")
     p.set_defaults(func=cmd_replay)

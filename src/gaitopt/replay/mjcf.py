@@ -45,6 +45,7 @@ import numpy as np
 from ..errors import ConfigError
 
 BASE_JOINTS = ("base_x", "base_z", "base_pitch")
+FREE_JOINT = "base_free"       # the 3-D replay's base (model_spec's ``floating``)
 
 
 @dataclass(frozen=True)
@@ -197,17 +198,22 @@ def _compilable_urdf(urdf: str) -> str:
 
 
 def model_spec(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, name: str = "gaitopt_replay",
-               torque_limits: dict | None = None, armature: dict | None = None, springs: dict | None = None):
+               torque_limits: dict | None = None, armature: dict | None = None, springs: dict | None = None,
+               floating: bool = False):
     """``mujoco.MjSpec`` of the planar robot in ``urdf``: MuJoCo's own URDF compiler reads the
     links and joints, then these edits make the replay's model:
 
-    - the base joints ``base_x``, ``base_z``, ``base_pitch`` on the root body;
+    - the base joints ``base_x``, ``base_z``, ``base_pitch`` on the root body (``floating``: a
+      free joint ``base_free`` instead, for a 3-D solution: qpos the base origin's position and
+      its orientation's quaternion, qvel its linear velocity in world and angular velocity in the
+      base frame);
     - each hinge's armature (``armature``: joint → kg m², the drive's reflected rotor inertia),
       parallel spring (``springs``: joint → (stiffness N m/rad, rest angle rad)) and its URDF
       range as a limit as stiff as the contact;
     - a contact sphere of ``contact.foot_radius`` and a site at each of ``feet``, a floor one
       radius below z = 0, the contact's solver settings and friction;
-    - visual capsules and end sites of the URDF's cylinders (the fall test's points);
+    - visual capsules and end sites of the URDF's cylinders (the fall test's points); a link
+      without cylinders (its geometry meshes) a visual capsule to each child's origin, no sites;
     - a motor per hinge, its control range ``torque_limits`` (joint → N m; unset: the URDF's
       ``effort``)."""
     import mujoco
@@ -243,11 +249,16 @@ def model_spec(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9
     spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[200, 2, 0.1], pos=[0, 0, -r],
                             material="grid", condim=3, friction=fric, **sol)
     base = spec.body(root)
-    base.add_joint(name="base_x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
-    base.add_joint(name="base_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
-    base.add_joint(name="base_pitch", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0])
+    if floating:
+        base.add_freejoint(name=FREE_JOINT)
+    else:
+        base.add_joint(name="base_x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
+        base.add_joint(name="base_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
+        base.add_joint(name="base_pitch", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0])
     by_name = {j.name: j for j in joints}
     for jt in spec.joints:
+        if jt.name == FREE_JOINT:
+            continue
         if jt.name in BASE_JOINTS:
             jt.limited = mujoco.mjtLimited.mjLIMITED_FALSE
             continue
@@ -279,6 +290,11 @@ def model_spec(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9
             body.add_geom(name=f"{link}_marker", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.025, 0, 0], contype=0,
                           conaffinity=0, group=1, rgba=[.8, .2, .2, .6], mass=0.0)
             body.add_site(name=link, pos=[0, 0, 0], size=[0.004, 0, 0])
+    for j in joints:     # a link without cylinders (meshes in its URDF) drawn as capsules to its children
+        if not links[j.parent].segments and np.linalg.norm(j.xyz) > 1e-3:
+            spec.body(j.parent).add_geom(name=f"{j.parent}_to_{j.child}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                                         fromto=[0.0, 0.0, 0.0, *(float(c) for c in j.xyz)], size=[0.012, 0, 0],
+                                         contype=0, conaffinity=0, group=1, rgba=_colour(j.parent), mass=0.0)
     for j in joints:
         if j.kind not in ("revolute", "continuous"):
             continue
@@ -291,9 +307,10 @@ def model_spec(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9
 
 
 def mjcf(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, name: str = "gaitopt_replay",
-         torque_limits: dict | None = None, armature: dict | None = None, springs: dict | None = None) -> str:
+         torque_limits: dict | None = None, armature: dict | None = None, springs: dict | None = None,
+         floating: bool = False) -> str:
     """MJCF text of :func:`model_spec`'s model (what ``--export-mjcf`` writes)."""
-    spec = model_spec(urdf, feet, contact, gravity, name, torque_limits, armature, springs)
+    spec = model_spec(urdf, feet, contact, gravity, name, torque_limits, armature, springs, floating)
     _compile(spec)
     return spec.to_xml()
 
@@ -306,10 +323,10 @@ def _compile(spec):
 
 
 def build_model(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, torque_limits=None,
-                armature=None, springs=None):
+                armature=None, springs=None, floating: bool = False):
     """Compiled ``mujoco.MjModel`` of :func:`model_spec` (ConfigError if MuJoCo rejects it)."""
     return _compile(model_spec(urdf, feet, contact, gravity, torque_limits=torque_limits, armature=armature,
-                               springs=springs))
+                               springs=springs, floating=floating))
 
 
 @dataclass(frozen=True)

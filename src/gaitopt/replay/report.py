@@ -70,7 +70,17 @@ def section(directory) -> str:
             ("gains (hip/knee)", html.escape(f"Kp {rep['gains']['kp_hip']:g}/{rep['gains']['kp_knee']:g} N m/rad, "
                                              f"Kd {rep['gains']['kd_hip']:g}/{rep['gains']['kd_knee']:g} N m s/rad "
                                              f"({rep.get('gains_mode')})"))]
-    if m.get("settled_steps"):
+    planar = rep.get("base") != "floating"
+    if not planar:          # a 3-D replay (floating_command.py): its own figures
+        rows.append(("base roll, yaw, lateral position (largest)",
+                     f"{_f(m.get('max_abs_roll_rad'))} rad, {_f(m.get('max_abs_yaw_rad'))} rad, "
+                     f"{_f(m.get('max_abs_base_y_m'))} m (plan {_f(m.get('max_abs_roll_plan_rad'))} rad, "
+                     f"{_f(m.get('max_abs_yaw_plan_rad'))} rad, {_f(m.get('max_abs_base_y_plan_m'))} m)"))
+    if m.get("settled_steps") and not planar:
+        rows += [("settled speed / step time", f"{_f(m['settled_speed_m_s'])} m/s / {_f(m['settled_step_time_s'])} s "
+                  f"(plan {_f(rep['plan']['speed_m_s'])} m/s / {_f(rep['plan']['step_period_s'])} s)"),
+                 ("joint RMS tracking error", f"{_f(1e3 * m['joint_rms_error_rad'])} mrad")]
+    if m.get("settled_steps") and planar:
         rows += [("settled speed / step time", f"{_f(m['settled_speed_m_s'])} m/s / {_f(m['settled_step_time_s'])} s "
                   f"(plan {_f(rep['plan']['speed_m_s'])} m/s / {_f(rep['plan']['step_period_s'])} s)"),
                  ("settled cycle", html.escape({1: "one step", 2: "two steps (limping)"}.get(m.get("cycle_steps"),
@@ -90,7 +100,7 @@ def section(directory) -> str:
         rows.append(("landing vs rigid impact map", f"velocity error {_f(100 * lc['velocity_error_rel'], '{:.2g}')} % "
                      f"of the jump, impulse {_f(lc['impulse_Ns'])} N s (rigid {_f(lc['impulse_rigid_Ns'])}), "
                      f"{'rebound' if lc['rebound'] else 'no rebound'}"))
-    if m.get("settled_steps"):
+    if m.get("settled_steps") and planar:
         rows.insert(5, ("torso pitch against the plan", f"{_f(1e3 * m['pitch_rms_error_rad'])} mrad RMS, "
                         f"{_f(1e3 * m['pitch_max_error_rad'])} mrad at most"))
     crows = ["<tr><th>check</th><th>passed</th><th>what left the plan</th></tr>"]

@@ -95,14 +95,15 @@ class Plan:
     walking: bool = False     # single support for the whole step, then the touchdown (no flight)
 
     @classmethod
-    def from_run(cls, run) -> "Plan":
+    def from_run(cls, run, three_d: bool = False) -> "Plan":
+        """The plan of ``run``; a 3-D one (floating base) only with ``three_d`` (floating_replay.py)."""
         try:
             cfg = from_dict(run.solution["config"])
         except ConfigError as exc:
             raise ConfigError("DIR", f"solution.json config is not valid ({exc})") from None
         sol = run.solution
         base = sol.get("base", ["x", "z", "pitch"])
-        if list(base) != ["x", "z", "pitch"]:
+        if list(base) != (["x", "y", "z", "roll", "pitch", "yaw"] if three_d else ["x", "z", "pitch"]):
             raise ConfigError("DIR", f"the replay needs a planar base (x, z, pitch); this solution's base is {base}")
         phases = sol.get("phases") or [{"contacts": [run.stance_foot]}, {"contacts": []}]
         pinned = [list(p.get("contacts", [])) for p in phases]
@@ -211,14 +212,16 @@ class ReplayResult:
 
 
 class _Video:
-    def __init__(self, model, path, fps: float, width: int = 480, height: int = 320):
+    def __init__(self, model, path, fps: float, width: int = 480, height: int = 320, azimuth: float = 90.0,
+                 elevation: float = -8.0, distance: float = 2.6, look_z: float = 0.55):
         import mujoco
 
         self.path, self.fps = path, fps
         self.renderer = mujoco.Renderer(model, height=height, width=width)
         self.cam = mujoco.MjvCamera()
         self.cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-        self.cam.distance, self.cam.azimuth, self.cam.elevation = 2.6, 90.0, -8.0
+        self.cam.distance, self.cam.azimuth, self.cam.elevation = distance, azimuth, elevation
+        self.look_z = look_z
         self.frames = []
         self.next_t = 0.0
 
@@ -226,7 +229,7 @@ class _Video:
         if t + 1e-12 < self.next_t:
             return
         self.next_t += 1.0 / self.fps
-        self.cam.lookat[:] = [data.qpos[0], 0.0, 0.55]
+        self.cam.lookat[:] = [data.qpos[0], 0.0, self.look_z]
         self.renderer.update_scene(data, camera=self.cam)
         self.frames.append(self.renderer.render().copy())
 

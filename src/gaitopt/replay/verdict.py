@@ -136,3 +136,67 @@ def verdict(plan, m: dict, spectral_radius: float | None, mujoco: dict | None = 
     line = ("follows the plan" if not reasons else "left the plan: " + reasons[0]
             + (f" (and {len(reasons) - 1} more)" if len(reasons) > 1 else ""))
     return {"passed": not reasons, "verdict": line, "reasons": reasons, "checks": cs, "tolerances": TOLERANCES}
+
+
+ROLL_TOL = 0.05          # rad: the base's largest |roll| in MuJoCo beyond the plan's (3-D)
+
+
+def checks_3d(plan, m: dict) -> list[dict]:
+    """The checks of a 3-D replay (floating_replay.py): steps, step time, speed, energy per metre,
+    joint tracking, roll, torque saturation and joint limits, as in the plane.  No rigid-model
+    stability, posture (pitch), friction or slip check is made in 3-D (floating_command.py)."""
+    out = []
+
+    def add(name, passed, value, planned, tol, reason):
+        out.append({"name": name, "passed": bool(passed), "value": value, "plan": planned, "tolerance": tol,
+                    "reason": "" if passed else reason})
+
+    done, want = m["steps_completed"], m["steps_requested"]
+    ran = not m["fell"] and not m["stalled"] and done >= want
+    add("steps", ran, done, want, None,
+        f"fell in step {done + 1} of {want} ({m['fall_reason']})" if m["fell"] else
+        f"stalled in step {done + 1} of {want} (no touchdown for 3 step periods)" if m["stalled"] else
+        f"ran {done} of {want} steps")
+    settled = m.get("settled_steps", 0) >= 2
+    na = "the settled figures are not measured (fewer than 3 steps ran)"
+    for name, key, planned, tol, unit in (("step time", "settled_step_time_s", plan.T, STEP_TIME_TOL, "s"),
+                                          ("speed", "settled_speed_m_s", plan.S / plan.T, SPEED_TOL, "m/s")):
+        v = m.get(key, float("nan"))
+        add(name, settled and _ok(v) and abs(v / planned - 1) <= tol, v, planned, tol, na if not settled else
+            f"settled {name} {v:.4g} {unit}, {100 * (v / planned - 1):+.1f} % of the plan's {planned:.4g} "
+            f"(tolerance ±{100 * tol:g} %)")
+    for k in JUDGED_ENERGIES:
+        e = m.get("energy_per_metre", {}).get(k)
+        if e is None and k == "battery":
+            continue
+        r = e["ratio"] if e else float("nan")
+        add(f"energy: {k}", settled and _ok(r) and abs(r - 1) <= ENERGY_TOL, e["sim_J_per_m"] if e else None,
+            e["plan_J_per_m"] if e else None, ENERGY_TOL, na if not settled or e is None else
+            f"{k} energy {e['sim_J_per_m']:.4g} J/m, {100 * (r - 1):+.1f} % of the plan's {e['plan_J_per_m']:.4g} "
+            f"(tolerance ±{100 * ENERGY_TOL:g} %)")
+    v = m.get("joint_rms_error_rad", float("nan"))
+    add("joint tracking", settled and _ok(v) and v <= JOINT_RMS_TOL, v, 0.0, JOINT_RMS_TOL,
+        na if not settled else f"joint RMS tracking error {1e3 * v:.3g} mrad (tolerance {1e3 * JOINT_RMS_TOL:g} mrad)")
+    v, planned = m.get("max_abs_roll_rad", float("nan")), m.get("max_abs_roll_plan_rad", 0.0)
+    add("roll", _ok(v) and v <= planned + ROLL_TOL, v, planned, ROLL_TOL,
+        f"base roll reached {v:.3g} rad against the plan's {planned:.3g} rad (tolerance +{ROLL_TOL:g} rad)")
+    v = m.get("torque_clipping_fraction_settled", float("nan"))
+    add("torque saturation", settled and _ok(v) and v <= CLIP_TOL, v, 0.0, CLIP_TOL,
+        na if not settled else f"torque at the drive's limit {100 * v:.3g} % of the settled time (tolerance "
+        f"{100 * CLIP_TOL:g} %)")
+    past, where = plan.joint_range_violation()
+    add("joint limits (plan)", past <= PLAN_LIMIT_TOL, past, 0.0, PLAN_LIMIT_TOL, f"the plan's {where}")
+    v = m.get("joint_limit_excess_rad", 0.0)
+    add("joint limits (replay)", v <= LIMIT_TOL, v, 0.0, LIMIT_TOL,
+        f"a joint pressed {1e3 * v:.3g} mrad past its limit in MuJoCo")
+    return out
+
+
+def verdict_3d(plan, m: dict) -> dict:
+    """:func:`verdict` of a 3-D replay (:func:`checks_3d`)."""
+    cs = checks_3d(plan, m)
+    reasons = list(dict.fromkeys(c["reason"] for c in cs if not c["passed"]))
+    line = ("follows the plan" if not reasons else "left the plan: " + reasons[0]
+            + (f" (and {len(reasons) - 1} more)" if len(reasons) > 1 else ""))
+    return {"passed": not reasons, "verdict": line, "reasons": reasons, "checks": cs,
+            "tolerances": dict(TOLERANCES, roll_rad=ROLL_TOL)}
