@@ -51,20 +51,31 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
     model = model or run.model
     times = frame_times(run, count, fps, speed)
     states = [state_at(run, float(t)) for t in times]
-    com = np.array([model.com(q) for q, _, _ in states])
-    x_lo = min(q[0] for q, _, _ in states) - 0.55
-    x_hi = max(q[0] for q, _, _ in states) + 0.55
-    z_hi = 1.35
+    view = "oblique" if model.three_d else "side"     # a 3-D solution: seen from the oblique camera
+    com = np.array([model.com(q, view) for q, _, _ in states])
     width = 7.2
-    fig, (ax,) = style.figure(width, min(5.0, 0.9 + width * (z_hi + 0.08) / (x_hi - x_lo)))
+    if model.three_d:
+        (x_lo, x_hi), (z_lo, z_hi), ground = _oblique_frame(model, states)
+    else:
+        x_lo = min(q[0] for q, _, _ in states) - 0.55
+        x_hi = max(q[0] for q, _, _ in states) + 0.55
+        z_lo, z_hi, ground = -0.08, 1.35, None
+    fig, (ax,) = style.figure(width, min(5.0, 0.9 + width * (z_hi - z_lo) / (x_hi - x_lo)))
     fig.set_dpi(dpi)
     ax.set_xlim(x_lo, x_hi)
-    ax.set_ylim(-0.08, z_hi)
+    ax.set_ylim(z_lo, z_hi)
     ax.set_aspect("equal", adjustable="box")
     ax.grid(False)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("z [m]")
-    draw_ground(ax, x_lo, x_hi)
+    if ground is None:
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("z [m]")
+        draw_ground(ax, x_lo, x_hi)
+    else:
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.set_xlabel("oblique view: from the front right, 20° above the ground (floor grid 0.1 m)")
+        for xs, ys in ground:
+            ax.plot(xs, ys, color=style.GROUND_COLOUR, lw=0.5, alpha=0.6, zorder=1)
     (trail,) = ax.plot([], [], color="#1b7837", lw=1.0, ls=(0, (3, 1.5)), zorder=2)
     caption = ax.text(0.01, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=10,
                       family="monospace")
@@ -95,7 +106,7 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
     frames, drawn, kinds = [], [], None
     for i, (q, k, phase) in enumerate(states):
         foot = stance_foot_of_step(run, k) if run.is_pinned(phase) else None
-        lines = figure_lines(model, q, stance=foot, lw=3.0, zorder=4)
+        lines = figure_lines(model, q, stance=foot, lw=3.0, zorder=4, view=view)
         if kinds == [kw for _, _, kw in lines]:          # the same links and markers: moved
             for a, (xs, ys, _) in zip(drawn, lines):
                 a.set_data(xs, ys)
@@ -119,6 +130,29 @@ def render_frames(run: Run, count: int = 4, fps: float = 25.0, speed: float = 1.
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
     plt.close(fig)
     return frames
+
+
+def _oblique_frame(model: StickModel, states, cell: float = 0.1):
+    """The oblique view's (horizontal, vertical) limits and the floor grid's projected lines
+    (every ``cell`` m in x and y under the whole run)."""
+    from .kinematics import OBLIQUE
+
+    world = np.array([v for q, _, _ in states for v in model.points(q, "front").values()])   # (y, z)
+    xs = np.array([q[0] for q, _, _ in states])
+    height = max(float(world[:, 1].max()), 0.1)
+    y_half = max(float(np.abs(world[:, 0]).max()) + cell, 2 * cell)
+    x0, x1 = np.floor((xs.min() - 0.5 * height) / cell) * cell, np.ceil((xs.max() + 0.5 * height) / cell) * cell
+    ys = np.arange(-np.ceil(y_half / cell), np.ceil(y_half / cell) + 1) * cell
+    grid = []
+    for x in np.arange(x0, x1 + cell / 2, cell):
+        grid.append(OBLIQUE @ np.array([[x, x], [ys[0], ys[-1]], [0.0, 0.0]]))
+    for y in ys:
+        grid.append(OBLIQUE @ np.array([[x0, x1], [y, y], [0.0, 0.0]]))
+    robot = np.array([v for q, _, _ in states for v in model.points(q, "oblique").values()])
+    flat = np.hstack(grid)
+    lo = np.minimum(flat.min(axis=1), robot.min(axis=0)) - 0.05 * height
+    hi = np.maximum(flat.max(axis=1), robot.max(axis=0)) + np.array([0.05, 0.25]) * height
+    return (lo[0], hi[0]), (lo[1], hi[1]), [(g[0], g[1]) for g in grid]
 
 
 LEGEND_MARGIN_PT = 3.5   # a link's half width (3 pt lines) and anti-aliased edge beyond its data extent

@@ -82,6 +82,17 @@ class Run:
     def mirror(self) -> dict:
         return dict(self.solution["mirror"])
 
+    @cached_property
+    def mirror_signs(self) -> dict[str, float]:
+        """Joint → the leg swap's sign: −1 for a 3-D robot's joints not about the pitch axis
+        (abduction, rotation, ankle roll), else +1."""
+        if not self.three_d:
+            return {j: 1.0 for j in self.joints}
+        from ..problem.robot import pitch_joints
+
+        pitch = set(pitch_joints(self.urdf, self.joints))
+        return {j: 1.0 if j in pitch else -1.0 for j in self.joints}
+
     @property
     def step_length(self) -> float:
         return float(self.solution["config"]["gait"]["step_length"])
@@ -208,19 +219,34 @@ def load_run(directory: str | Path) -> Run:
     return Run(directory=d, traj=traj, solution=sol, urdf=urdf, warnings=tuple(warnings))
 
 
+# 3-D: the columns the leg swap negates (y → −y: the base's lateral motion, roll and yaw, the
+# lateral force; the quaternion's x and z), besides the joints not about the pitch axis
+MIRRORED_3D = tuple(f"{p}base_{c}" for p in ("", "v_", "a_") for c in ("y", "roll", "yaw")) + (
+    "grf_y", "base_qx", "base_qz")
+
+
 def step(run: Run, k: int) -> dict:
     """Columns of step ``k`` (k = 0 is the solved step): time shifted by kT,
     base_x by kS, and for odd k every joint column taken from its mirror joint
-    and the stance foot swapped.  Adds ``step`` (k per row)."""
+    and the stance foot swapped.  In 3-D an odd step is the leg swap's mirror image: the
+    columns of ``MIRRORED_3D`` and of the joints not about the pitch axis negated, and base_y
+    shifted by the step's lateral offset, base_y(T) + base_y(0) (from the periodicity
+    q₀ = K (q_T − S e_x − σ w e_y)).  Adds ``step`` (k per row)."""
     tr, S, T = run.traj, run.step_length, run.step_period
     out = {name: np.array(col, copy=True) for name, col in tr.items()}
     out["t"] = tr["t"] + k * T
     out["base_x"] = tr["base_x"] + k * S
     if k % 2:
+        sign = run.mirror_signs
         for j, m in run.mirror.items():
             for p in ("q", "v", "a", "tau", "power"):
                 if f"{p}_{m}" in tr:
-                    out[f"{p}_{j}"] = np.array(tr[f"{p}_{m}"], copy=True)
+                    out[f"{p}_{j}"] = np.array(tr[f"{p}_{m}"], copy=True) * (1.0 if p == "power" else sign[j])
+        if run.three_d:
+            for c in MIRRORED_3D:
+                if c in tr:
+                    out[c] = -np.asarray(tr[c], float)
+            out["base_y"] = out["base_y"] + float(tr["base_y"][-1] + tr["base_y"][0])
         if "stance_foot" in tr:
             out["stance_foot"] = np.array([run.other_foot(f) if f else f for f in tr["stance_foot"]])
     out["step"] = np.full(len(tr["t"]), k)

@@ -20,6 +20,20 @@ from ..models.floating import floating_dynamics, rotation
 # the world axes each view draws (horizontal, vertical): the side view x–z, the front view y–z
 VIEWS = {"side": (0, 2), "front": (1, 2)}
 
+
+def oblique_projection(azimuth_deg: float = -60.0, elevation_deg: float = 20.0) -> np.ndarray:
+    """2 × 3: world points onto the screen (right, up) of an orthographic camera at ``azimuth``
+    about z from +x (−90°: the side view, looking along +y) and ``elevation`` above the ground."""
+    a, e = np.radians(azimuth_deg), np.radians(elevation_deg)
+    c = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])    # towards the camera
+    right = np.array([-c[1], c[0], 0.0]) / np.hypot(c[0], c[1])
+    up = np.cross(right, -c)
+    return np.vstack([right, up])
+
+
+# the 3-D animation's camera: in front of the robot's right side, looking down 20°
+OBLIQUE = oblique_projection()
+
 def _floats(text: str | None, n: int = 3) -> list[float]:
     return [float(x) for x in (text or " ".join(["0"] * n)).split()]
 
@@ -60,7 +74,8 @@ def _tree(urdf: str) -> tuple[str, list[tuple[str, str]]]:
 class StickModel:
     """Positions of the points of a stick figure in a view, for the planar q = [x, z, pitch,
     joints...] or (``three_d``) the floating q = [x, y, z, roll, pitch, yaw, joints...]: the
-    side view (x, z), or for a 3-D robot also the front view (y, z)."""
+    side view (x, z), or for a 3-D robot also the front view (y, z) and the oblique view
+    (:data:`OBLIQUE`)."""
 
     urdf: str
     joints: tuple[str, ...]
@@ -83,8 +98,8 @@ class StickModel:
         self._fns = self.dyn.link_points
 
     def points(self, q, view: str = "side") -> dict[str, np.ndarray]:
-        """World coordinates in ``view`` (side: x, z; front: y, z) of every link frame origin
-        plus ``torso_top``."""
+        """World coordinates in ``view`` (side: x, z; front: y, z; oblique: the screen's right
+        and up, :data:`OBLIQUE`) of every link frame origin plus ``torso_top``."""
         q = np.asarray(q, float)
         out = {name: np.array(f(q)).ravel() for name, f in self._fns.items()}
         for f in self.feet:
@@ -97,6 +112,8 @@ class StickModel:
             return out
         up = np.array(rotation(q[3], q[4], q[5]))[:, 2]                    # the base's +z in world
         out["torso_top"] = out[self.base] + self.top * up
+        if view == "oblique":
+            return {k: OBLIQUE @ v for k, v in out.items()}
         axes = list(VIEWS[view])
         return {k: v[axes] for k, v in out.items()}
 
@@ -109,4 +126,6 @@ class StickModel:
 
     def com(self, q, view: str = "side") -> np.ndarray:
         c = np.array(self.dyn.com(np.asarray(q, float))).ravel()
-        return c[list(VIEWS[view])] if self.three_d else c
+        if not self.three_d:
+            return c
+        return OBLIQUE @ c if view == "oblique" else c[list(VIEWS[view])]

@@ -94,6 +94,8 @@ def grf_plot(run: Run, count: int = 1):
     fig, (ax,) = style.figure(6.4, 3.8)
     h = [ax.plot(t, fz, color="#1b7837", label="normal $F_z$", zorder=3)[0],
          ax.plot(t, fx, color="#762a83", label="tangential $F_x$", zorder=3)[0]]
+    if "grf_y" in cols:          # 3-D: the lateral force (the cone bounds √(F_x² + F_y²))
+        h.append(ax.plot(t, cols["grf_y"], color="#e08214", label="lateral $F_y$", zorder=3)[0])
     ax.fill_between(t, -mu * fz, mu * fz, color="#762a83", alpha=0.12, lw=0, zorder=1)
     h.append(ax.plot(t, mu * fz, color="#762a83", lw=1.0, ls=(0, (2, 2)), zorder=2,
                      label=f"friction cone $\\pm\\mu F_z$ (μ = {mu:g})")[0])
@@ -108,13 +110,26 @@ def grf_plot(run: Run, count: int = 1):
 
 @style.styled
 def base_plot(run: Run, count: int = 1):
-    """Base (hip) height and torso pitch."""
+    """Base (hip) height and torso pitch; in 3-D also the lateral position and the roll and yaw."""
     cols = _broken(run_steps(run, count))
-    fig, (az, ap) = style.figure(6.4, 4.6, nrows=2)
+    three_d = run.three_d
+    fig, axes = style.figure(6.4, 8.0 if three_d else 4.6, nrows=4 if three_d else 2)
+    az, ap = axes[0], axes[1]
     az.plot(cols["t"], cols["base_z"], color=style.TORSO_COLOUR, zorder=3)
     ap.plot(cols["t"], cols["base_pitch"], color=style.TORSO_COLOUR, zorder=3)
     h = _phases(az, run, count)
-    _phases(ap, run, count)
+    for a in axes[1:]:
+        _phases(a, run, count)
+    for a in axes[:-1]:
+        a.set_xlabel("")
+    if three_d:
+        ay, ar = axes[2], axes[3]
+        ay.plot(cols["t"], cols["base_y"], color=style.TORSO_COLOUR, zorder=3)
+        ay.set_ylabel("lateral $y$ [m]")
+        ar.plot(cols["t"], cols["base_roll"], color="#b2182b", zorder=3, label="roll")
+        ar.plot(cols["t"], cols["base_yaw"], color="#2166ac", ls=(0, (4, 1.5)), zorder=3, label="yaw")
+        ar.set_ylabel("roll, yaw [rad]")
+        ar.legend(fontsize=7, loc="best", frameon=False)
     az.set_xlabel("")
     az.set_ylabel("hip height $z$ [m]")
     ap.set_ylabel("torso pitch [rad]")
