@@ -31,6 +31,8 @@ def _cases(quick: bool) -> dict:
              "Bolt, 3-D (examples/bolt_3d.toml)": C.load(EXAMPLES / "bolt_3d.toml")}
     if not quick:
         cases["G1 legs, 3-D walk (examples/g1_legs_3d.toml)"] = C.load(EXAMPLES / "g1_legs_3d.toml")
+        cases["Talos legs, planar walk (examples/talos_legs.toml)"] = C.load(EXAMPLES / "talos_legs.toml")
+        cases["Talos legs, 3-D walk (examples/talos_legs_3d.toml)"] = C.load(EXAMPLES / "talos_legs_3d.toml")
     return cases
 
 
