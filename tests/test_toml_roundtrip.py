@@ -156,7 +156,8 @@ def configs(draw):
         actuators=draw(st.dictionaries(NAMES, actuators(drive_names=names, limits=False), max_size=3)),
         drives=drive_table,
         mirror=draw(st.dictionaries(NAMES, NAMES, max_size=3)), legs_only=draw(st.booleans()),
-        base=draw(st.sampled_from(["planar", "floating"])))))
+        base=(base_kind := draw(st.sampled_from(["planar", "floating"]))),
+        lateral=draw(st.sampled_from(["free", "guided"])) if base_kind == "floating" else "free")))
 
     kind = draw(st.sampled_from(["run", "walk"]))
     alpha_min, alpha_max = sorted(draw(_floats(0.0, 1.0, open_lo=True, open_hi=True)) for _ in range(2))
@@ -169,7 +170,7 @@ def configs(draw):
     period_min, period_max = _pair(draw, *C.LIMITS["step_period_min"][:2])
     assume(period_min > C.LIMITS["step_period_min"][0])       # lo < v: the lower end is open
     width_max = draw(_floats(0.0, 2.0, open_lo=True))
-    width = draw(_optional(_floats(0.0, width_max))) if robot.base == "floating" else None
+    width = draw(_optional(_floats(0.0, width_max))) if robot.base == "floating" and robot.lateral == "free" else None
     double_support = kind == "walk" and draw(st.booleans())
     # a phase table of one's own (written as [gait.phases.NAME] tables, their order kept), or none
     phases = {} if double_support or not draw(st.booleans()) else {
