@@ -16,7 +16,7 @@ import pytest
 import gaitopt
 from gaitopt import config as C
 from gaitopt.errors import ConfigError
-from gaitopt.problem.gait import GaitProblem
+from gaitopt.problem.gait import GaitProblem, release_speed_least, swing_from_rest
 from gaitopt.results.checks import failed_checks
 from gaitopt.results.io import read_solution, read_trajectory
 from gaitopt.results.verify import verify
@@ -169,3 +169,43 @@ def test_a_double_support_on_two_flat_feet_obeys_the_equations_of_motion(tmp_pat
     assert any(len(p["contacts"]) == 2 for p in sol.phases)
     gaitopt.write_outputs(sol, tmp_path / "ds")
     assert worst_residual(tmp_path / "ds").relative <= 0.01
+
+
+def test_a_flat_foot_released_at_touchdown_starts_its_swing_profile_at_rest(walk):
+    """The released flat foot leaves with the speed the impact gives it (below the slope 4h/T of
+    h·4s(1−s)), so its profile h·(27/4)s²(1−s) starts with zero slope; the verification reports
+    the release speed over that slope, and the solve meets it."""
+    sol, _ = walk
+    problem = GaitProblem(sol.config, EXAMPLE.parent)
+    assert swing_from_rest(problem)
+    assert release_speed_least(problem, 0.05, 0.7) == 0
+    T, h = problem.config.gait.step_period, problem.config.constraints.swing_height
+    assert problem.swing_height_profile(np.array([1e-6]))[0] < 1e-9 * h
+    assert problem.swing_height_profile(np.array([2 * T / 3]))[0] == pytest.approx(h)
+    assert sol.verification["release_speed_over_profile_m_s"] >= -1e-6
+
+
+def test_a_point_foot_released_at_touchdown_must_rise_at_the_profiles_slope():
+    """Point feet keep h·4s(1−s): the released foot must leave at 4h/T at least (a continuous
+    motion meets the profile from z(0) = 0 on only so)."""
+    cfg = C.with_settings(C.load(EXAMPLE.parent / "kelly_walker_point_feet.toml"),
+                          {"robot": {"urdf": str(EXAMPLE.parent / "kelly_walker_feet.urdf")}})
+    problem = GaitProblem(cfg, EXAMPLE.parent)
+    assert not swing_from_rest(problem)
+    assert release_speed_least(problem, 0.05, 0.7) == pytest.approx(4 * 0.05 / 0.7)
+
+
+@pytest.mark.slow
+def test_the_flat_foot_walk_converges_under_mesh_refinement_ankle_peaks_included():
+    """``--refine``: every figure, the ankle's peak torque and powers and the peak normal force
+    among them, moves by less than the tolerance when every interval is halved."""
+    from gaitopt.refine import solve_adaptive
+
+    cfg = C.with_settings(C.load(EXAMPLE), {"robot": {"urdf": str(EXAMPLE.parent / "kelly_walker_feet.urdf")}})
+    ad = solve_adaptive(cfg, rtol=0.03)
+    assert ad.converged, ad.message
+    assert ad.rounds[-1]["refinement"] == "halved"
+    old, new = ad.rounds[-2]["figures"], ad.rounds[-1]["figures"]
+    for key in ("left_ankle+right_ankle peak torque", "left_ankle+right_ankle peak positive power",
+                "left_ankle+right_ankle peak negative power", "peak normal force"):
+        assert abs(new[key] - old[key]) <= 0.03 * abs(new[key]), (key, old[key], new[key])

@@ -358,7 +358,8 @@ def solve_adaptive(config=None, *, start: tuple[int, int] | None = None, rtol: f
     less than ``rtol`` (relative; with small absolute floors) between the last two meshes; then
     on that mesh with every interval halved, again until a halving changes them by less than
     ``rtol`` (converged).  ``start``: the first mesh's stance and flight intervals (default: half
-    the config's).  ``max_rounds`` counts every solve, the halvings too."""
+    the config's).  ``max_rounds`` counts every solve, the halvings too, except the halving
+    check of figures that settled on the ``max_rounds``-th mesh, which runs as one more solve."""
     from . import api
     from .api import Solver
 
@@ -372,7 +373,7 @@ def solve_adaptive(config=None, *, start: tuple[int, int] | None = None, rtol: f
     rounds, meshes, history, sol = [], [], [], None
     how = "initial"
     converged, message = False, ""
-    for r in range(max_rounds):
+    for r in range(max_rounds + 1):        # the last: only the halving check of figures settled on the last mesh
         t0 = time.perf_counter()
         sol = Solver(config, mesh=mesh).solve(progress=progress)
         wall = time.perf_counter() - t0
@@ -411,9 +412,9 @@ def solve_adaptive(config=None, *, start: tuple[int, int] | None = None, rtol: f
             message = (f"not converged: stopped at {n_int} intervals, the next mesh ({nxt}) would exceed "
                        f"max_intervals = {max_intervals}")
             break
-        if r == max_rounds - 1:
-            message = f"not converged within {max_rounds} meshes" + (
-                " (the figures had settled; the halving check did not run)" if settled else "")
+        if r >= max_rounds - 1 and not (settled and r == max_rounds - 1):
+            message = f"not converged within {r + 1} meshes" + (
+                " (the halving check moved the figures)" if r == max_rounds else "")
             break
         mesh, how = new, nxt
     changes = _estimate(history, rtol) if history else {}

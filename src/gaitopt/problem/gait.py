@@ -41,6 +41,30 @@ def swing_profile(s, height, from_rest: bool = False):
     return height * 4 * s * (1 - s)
 
 
+def swing_from_rest(problem) -> bool:
+    """Whether the swing-height profile starts with zero slope (:func:`swing_profile`'s
+    ``from_rest``): for a foot lifted off a double support at rest, and for a flat foot released
+    at touchdown.  The profile holds from the release on, z(t) ≥ p(t) with z(0) = p(0) = 0, so a
+    continuous motion meets it only if the foot leaves with ż(0⁺) ≥ p'(0) (at every normal row:
+    a flat foot's heel and toe).  A flat foot lifting off flat at the other foot's touchdown
+    leaves with the speed the impact gives it (Kelly's walker with flat feet: 0.128 m/s, below
+    the slope 4h/T = 0.286 m/s of h·4s(1−s)); with that profile the continuous problem has no
+    solution (adding the row ż(0⁺) ≥ 4h/T, IPOPT reports it infeasible), and the collocation met
+    the profile at its first point after touchdown by a whip of the free foot's ankle inside the
+    first interval, whose torque and power grew without bound as the mesh was refined."""
+    return problem.schedule.swing_from_rest() or bool(getattr(problem.dyn, "soles", ()))
+
+
+def release_speed_least(problem, height, period):
+    """The least upward speed (m/s) of a foot released at touchdown at each of its contact's
+    normal rows, for the swing-height profile it starts under to hold from the release on
+    (:func:`swing_from_rest`): the slope 4h/T of h·4s(1−s) at s = 0, or 0 where the profile
+    starts at rest.  ``height`` and ``period`` floats or casadi."""
+    if swing_from_rest(problem):
+        return 0 * height
+    return 4 * height / period
+
+
 @dataclass
 class GaitProblem:
     """The problem descriptor: ``robot`` (joints, contacts, base, mirror,
@@ -181,7 +205,7 @@ class GaitProblem:
         T = self.config.gait.step_period
         t_lo = self.schedule.swing_start(self.schedule.alpha_fixed if alpha is None else alpha) * T
         return swing_profile((t - t_lo) / (T - t_lo), self.config.constraints.swing_height,
-                             self.schedule.swing_from_rest())
+                             swing_from_rest(self))
 
     def next_step_start(self, q_end, v_plus, width: float = 0.0):
         """Eqs. (10)–(12) with (24)–(25): the state after landing, expressed as the start of

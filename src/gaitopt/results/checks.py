@@ -124,6 +124,8 @@ FIGURES: tuple[Figure, ...] = (
            lambda c: _c(c).friction),
     Figure("min_release_speed_m_s", "upward speed of the foot released at touchdown", "m/s", "min",
            lambda c: -1e-6, lambda c: _c(c).unilateral),
+    Figure("release_speed_over_profile_m_s", "  above its swing profile's initial slope by", "m/s", "min",
+           lambda c: -1e-6, lambda c: _c(c).unilateral and _c(c).clearance),
     Figure("min_foot_clearance_m", "least foot clearance", "m", "min", lambda c: -1e-3,
            lambda c: _c(c).clearance),
     Figure("min_swing_height_margin_m", "swing foot above its required height by", "m", "min", lambda c: -1e-3,

@@ -20,7 +20,7 @@ from __future__ import annotations
 import casadi as cs
 import numpy as np
 
-from ..problem.gait import GaitProblem
+from ..problem.gait import GaitProblem, release_speed_least
 from ..transcription import soles
 from ..transcription.sampling import knot_times, sample_phase
 from . import checks, feasibility, guide
@@ -298,6 +298,9 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     if rel:
         out["min_release_speed_m_s"] = float(min(
             float((np.array(dyn.contact_jac[f](qT)) @ v_plus)[r]) for f in rel for r in normal))
+        if problem.config.constraints.clearance:
+            out["release_speed_over_profile_m_s"] = out["min_release_speed_m_s"] - float(release_speed_least(
+                problem, problem.config.constraints.swing_height, problem.config.gait.step_period))
     out["min_foot_clearance_m"] = float(min(z_free)) if z_free else 0.0
     t_sw = np.concatenate(t_margin) if t_margin else np.zeros(0)
     out["min_swing_height_margin_m"] = (float(np.min(np.array(z_margin) - problem.swing_height_profile(t_sw, alpha)))

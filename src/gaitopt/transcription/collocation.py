@@ -38,7 +38,7 @@ import casadi as cs
 import numpy as np
 
 from ..costs import part_value
-from ..problem.gait import GaitProblem, swing_profile
+from ..problem.gait import GaitProblem, release_speed_least, swing_from_rest, swing_profile
 from . import actuation, design, lateral, points, soles, stride
 from .guess import initial_guess
 from .layout import Constraints, Layout, Parameters
@@ -461,12 +461,13 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                     cols = pts[first:P - 1] if ip == last else pts[first:]
                     lo0 = sched.swing_start(0.0)                        # t_lo / T = lo0 + lo1 α
                     lo1 = sched.swing_start(1.0) - lo0
+                    from_rest = swing_from_rest(problem)
 
-                    def swing(v, p, cc, zf=zf, name=name, timing=timing, lo0=lo0, lo1=lo1):
+                    def swing(v, p, cc, zf=zf, name=name, timing=timing, lo0=lo0, lo1=lo1, from_rest=from_rest):
                         dur, t0 = timing(v, p)
                         lo = lo0 + lo1 * (v[-1 - free_period] if free_alpha else sched.alpha_fixed)
                         s = ((t0 + cc[0] * dur) / period_of(v, p) - lo) / (1 - lo)
-                        least = swing_profile(s, p["swing_height"], sched.swing_from_rest())
+                        least = swing_profile(s, p["swing_height"], from_rest)
                         return [(f"{name}.swing_clearance", zf(v[0]) - least, 0.0, np.inf)], None
                     st.piece(f"{name}_swing_clearance_{foot}", [(f"{name}.q", cols)] + alpha_in, len(cols),
                              swing, consts=fr[cols][None, :])
@@ -536,8 +537,11 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     if c.unilateral:
         for foot in sched.released_at_touchdown():
             # the support passes to the landing foot: the old stance foot leaves the ground
+            # at least as fast as the swing-height profile it starts under (problem/gait.py:
+            # release_speed_least; 0 without clearance)
             up = cs.mtimes(dyn.contact_jac[foot](qT), v_plus)
-            cons.add("landing.release_velocity", cs.vertcat(*[up[r] for r in normal]), 0.0, np.inf)
+            least = release_speed_least(problem, prm["swing_height"], T) if c.clearance else 0
+            cons.add("landing.release_velocity", cs.vertcat(*[up[r] - least for r in normal]), 0.0, np.inf)
     cons.add("periodicity.q", Q0[:, 0] - (cs.mtimes(K, qT) - lateral.mirrored_shift(problem, S, width)))
     actuation.transition_rows(problem, cons, blocks)   # torque continuity, soft landing
 
