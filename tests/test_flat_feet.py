@@ -209,3 +209,12 @@ def test_the_flat_foot_walk_converges_under_mesh_refinement_ankle_peaks_included
     for key in ("left_ankle+right_ankle peak torque", "left_ankle+right_ankle peak positive power",
                 "left_ankle+right_ankle peak negative power", "peak normal force"):
         assert abs(new[key] - old[key]) <= 0.03 * abs(new[key]), (key, old[key], new[key])
+
+
+def test_a_release_slower_than_the_profile_fails_the_verification(walk):
+    """The released foot's speed under its profile's slope is a failed check, not a note."""
+    sol, _ = walk
+    fig = dict(sol.verification)
+    assert "release_speed_over_profile_m_s" not in failed_checks(sol.config, fig)
+    fig["release_speed_over_profile_m_s"] = -0.01
+    assert "release_speed_over_profile_m_s" in failed_checks(sol.config, fig)
