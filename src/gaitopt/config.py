@@ -230,6 +230,11 @@ class Sole:
 
     heel: list[float] | None = None      # [x, z] (m) in the foot link's frame; unset: point feet
     toe: list[float] | None = None       # [x, z] (m) in the foot link's frame; unset: point feet
+    # the floating base's (3-D) flat feet only (docs/feet.md, "Flat feet in 3-D"): the sole's width
+    # across y (m), centred on the foot frame, and the yaw friction torque's bound per newton of
+    # normal force, |m_z| <= yaw_friction F_z (m)
+    width: float | None = None
+    yaw_friction: float = 0.01
 
     @property
     def flat(self) -> bool:
@@ -961,9 +966,21 @@ def _check_sole(r: "Robot") -> None:
         if not abs(z) <= SOLE_LENGTH[1]:
             raise ConfigError(f"robot.sole.{key}", f"z {z:g} m is more than {SOLE_LENGTH[1]:g} m from the foot "
                               "frame")
-    if r.base != "planar":
-        raise ConfigError("robot.sole", "flat feet are planar only (robot.base = \"planar\"); leave robot.sole "
-                          "out for the floating base's point feet")
+    if r.base == "floating":
+        if s.width is None:
+            raise ConfigError("robot.sole.width", "missing: a flat foot in 3-D (robot.base = \"floating\") needs "
+                              "its sole's width across y (m), e.g. width = 0.1")
+        if not (isinstance(s.width, (int, float)) and SOLE_LENGTH[0] <= s.width <= SOLE_LENGTH[1]):
+            raise ConfigError("robot.sole.width", f"got {show(s.width)}; need {SOLE_LENGTH[0]:g} to "
+                              f"{SOLE_LENGTH[1]:g} m")
+        if hz != tz:
+            raise ConfigError("robot.sole.toe", f"a flat foot in 3-D has a level sole: heel z {hz:g} and toe z "
+                              f"{tz:g} differ; give them the same z")
+        if not (isinstance(s.yaw_friction, (int, float)) and 0.0 <= s.yaw_friction <= SOLE_LENGTH[1]):
+            raise ConfigError("robot.sole.yaw_friction", f"got {show(s.yaw_friction)}; need 0 to "
+                              f"{SOLE_LENGTH[1]:g} m (|m_z| <= yaw_friction F_z)")
+    elif r.base != "planar":
+        raise ConfigError("robot.sole", f"flat feet need robot.base = \"planar\" or \"floating\", not {r.base!r}")
 
 
 def _check_urdf_keys(r: "Robot") -> None:

@@ -80,6 +80,7 @@ class ContactLayout:
     dim: int
     tangent: tuple[int, ...]
     normal: tuple[int, ...]
+    moment: tuple[int, ...] = ()     # a 3-D flat foot's moment rows (m_x, m_y, m_z: transcription/wrench.py)
 
     @property
     def total(self) -> np.ndarray:
@@ -94,6 +95,7 @@ class ContactLayout:
 POINT_PLANAR = ContactLayout(2, (0,), (1,))         # (F_x, F_z)
 POINT_3D = ContactLayout(3, (0, 1), (2,))           # (F_x, F_y, F_z)
 FLAT_PLANAR = ContactLayout(3, (0,), (1, 2))        # (F_x at the heel, F_z at the heel, F_z at the toe)
+FLAT_3D = ContactLayout(6, (0, 1), (2,), (3, 4, 5))  # a wrench at the sole point (models/floating.py)
 
 
 def base_transform(q):
@@ -139,12 +141,13 @@ class PlanarDynamics:
     BASE_DOF = 3          # x, z, pitch
     force_dim = 2         # a force's (x, z)
     POINT_LAYOUT = POINT_PLANAR
+    FLAT_LAYOUT = FLAT_PLANAR
     CACHE_PREFIX = "planar"
 
     @property
     def layout(self) -> ContactLayout:
         """Every contact's rows (the robot's feet are all point feet or all flat)."""
-        return FLAT_PLANAR if self.soles else self.POINT_LAYOUT
+        return self.FLAT_LAYOUT if self.soles else self.POINT_LAYOUT
 
     @property
     def contact_dim(self) -> int:

@@ -20,13 +20,29 @@ equations of motion in q (eq. 1) are ADAM's premultiplied by Pᵀ:
 column is then e_y: ω_y is the pitch rate).  Everything else (armature, springs, impact map,
 forward dynamics, energies, the on-disk form) is :class:`~gaitopt.models.dynamics.PlanarDynamics`'s,
 with 3-D points: their positions, Jacobians and J̇v have rows x, y, z.
+
+Flat feet (``soles``: foot → (heel x, heel z, toe x, toe z, width) in the foot frame, config.Sole
+with its ``width``): the foot is pinned flat by six independent rows, and its ground reaction is a
+6-D wrench at the *sole point* c = o + R (0, 0, z_s), the foot frame's origin o carried down its
+own z axis to the sole's plane (z_s the heel's z = the toe's):
+
+    contact_pos = [c_x, c_y, c_z, R₃₂, −R₃₁, R₂₁]          (R the foot frame's rotation in world)
+    contact_jac = [∂c/∂q; J_ω]                               (J_ω: the frame's angular velocity in world)
+
+The last three position rows are the foot's roll, pitch and yaw to first order at R = I (their
+rates there are ω_x, ω_y, ω_z); a foot lands with all six at (S, ±w, 0, 0, 0, 0) and is held by
+J a + J̇v = 0, so its frame stays parallel to the world's while it bears weight and the wrench's
+rows (f_x, f_y, f_z, m_x, m_y, m_z), world axes, moments about c, are also the foot frame's
+(:data:`~gaitopt.models.dynamics.FLAT_3D`).  The generalised force is J_cᵀ f + J_ωᵀ m.
+``sole_points`` gives the heel's and toe's world (x, z) on the sole's centre line, as the planar
+model's (the side view draws them).
 """
 from __future__ import annotations
 
 import casadi as cs
 import numpy as np
 
-from .dynamics import POINT_3D, PlanarDynamics, function_name, shared_dynamics
+from .dynamics import FLAT_3D, POINT_3D, PlanarDynamics, function_name, shared_dynamics
 
 
 def rotation(roll, pitch, yaw):
@@ -67,6 +83,7 @@ class FloatingDynamics(PlanarDynamics):
     BASE_DOF = 6          # x, y, z, roll, pitch, yaw
     force_dim = 3         # a force's (x, y, z); a point foot's contact is its (x, y, z)
     POINT_LAYOUT = POINT_3D
+    FLAT_LAYOUT = FLAT_3D
     CACHE_PREFIX = "floating"
 
     def _velocity_map(self, q, v):
@@ -111,6 +128,34 @@ class FloatingDynamics(PlanarDynamics):
         com = kd.CoM_position(H, s)
         self._finish_build(q, v, M, com[0:3], com[2])
 
+    def _contacts(self, q, v) -> None:
+        """The point feet's contacts (their points) or the flat feet's six rows and wrench Jacobian
+        (module docstring), in the symbols q, v (v = q̇: J̇v = ∂(J v)/∂q v)."""
+        self.contact_pos, self.contact_jac, self.contact_jdotv = (dict(d) for d in (
+            self.point_pos, self.point_jac, self.point_jdotv))
+        self.sole_points = {}
+        if not self.soles:
+            return
+        opts = dict(cse=True)
+        H = self._base_transform(q)
+        s = q[self.BASE_DOF:]
+        P, _ = self._velocity_map(q, v)
+        for foot, sole in self.soles:
+            hx, hz, tx, tz = sole[:4]
+            T = self._kd.forward_kinematics(foot, H, s)
+            R, o = T[0:3, 0:3], T[0:3, 3]
+            c = o + cs.mtimes(R, cs.DM([0.0, 0.0, hz]))
+            heel, toe = (o + cs.mtimes(R, cs.DM([x, 0.0, z])) for x, z in ((hx, hz), (tx, tz)))
+            pos = cs.vertcat(c, R[2, 1], -R[2, 0], R[1, 0])
+            J_w = cs.mtimes(self._kd.jacobian(foot, H, s)[3:6, :], P)
+            J = cs.vertcat(cs.jacobian(c, q), J_w)
+            jdv = cs.mtimes(cs.jacobian(cs.mtimes(J, v), q), v)
+            self.contact_pos[foot] = cs.Function(function_name("contact", foot), [q], [pos], opts).expand()
+            self.contact_jac[foot] = cs.Function(function_name("Jc", foot), [q], [J], opts).expand()
+            self.contact_jdotv[foot] = cs.Function(function_name("Jcdv", foot), [q, v], [jdv], opts).expand()
+            self.sole_points[foot] = cs.Function(function_name("sole", foot), [q], [
+                cs.vertcat(heel[0], heel[2], toe[0], toe[2])], opts).expand()
+
     def _base_transform(self, q):
         return floating_base_transform(q)
 
@@ -121,7 +166,7 @@ class FloatingDynamics(PlanarDynamics):
 
 
 def floating_dynamics(urdf: str, joints: tuple[str, ...], points: tuple[str, ...],
-                      gravity: float = 9.81, armature=(), springs=()) -> FloatingDynamics:
+                      gravity: float = 9.81, armature=(), springs=(), soles=()) -> FloatingDynamics:
     """A shared FloatingDynamics per model, kept on disk like
-    :func:`~gaitopt.models.dynamics.planar_dynamics`'s."""
-    return shared_dynamics(FloatingDynamics, urdf, joints, points, gravity, armature, springs)
+    :func:`~gaitopt.models.dynamics.planar_dynamics`'s (``soles``: flat feet, module docstring)."""
+    return shared_dynamics(FloatingDynamics, urdf, joints, points, gravity, armature, springs, soles)

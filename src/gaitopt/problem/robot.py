@@ -465,9 +465,13 @@ def from_urdf(robot: Robot, base_dir: Path | None = None, base: BaseKind = PLANA
 
 
 def sole_of(robot: Robot) -> tuple[float, float, float, float] | None:
-    """``robot.sole`` (validated by config.py) as (heel x, heel z, toe x, toe z), None for point feet."""
+    """``robot.sole`` (validated by config.py) as (heel x, heel z, toe x, toe z), with the floating
+    base (heel x, heel z, toe x, toe z, width); None for point feet."""
     s = robot.sole
-    return (*map(float, s.heel), *map(float, s.toe)) if s.flat else None
+    if not s.flat:
+        return None
+    width = (float(s.width),) if robot.base == "floating" else ()
+    return (*map(float, s.heel), *map(float, s.toe), *width)
 
 
 def _check_table(table: dict, joint_types: dict, drives: dict) -> None:

@@ -109,6 +109,14 @@ FIGURES: tuple[Figure, ...] = (
     # every sample where the foot bears F_z >= 1 mN (negative: outside the sole)
     Figure("min_cop_margin_m", "centre of pressure inside the sole by (flat feet, F_z >= 1 mN)", "m", "min",
            lambda c: -1e-4, lambda c: _c(c).unilateral),
+    # a 3-D flat foot's wrench (transcription/wrench.py): its centre of pressure's least distance to
+    # the sole's heel or toe edge and to its side edges, and |m_z| / (yaw_friction F_z), F_z >= 1 mN
+    Figure("min_cop_margin_x_m", "  along the foot, to the heel or toe edge (3-D flat feet)", "m", "min",
+           lambda c: -1e-4, lambda c: _c(c).unilateral),
+    Figure("min_cop_margin_y_m", "  across the foot, to a side edge (3-D flat feet)", "m", "min",
+           lambda c: -1e-4, lambda c: _c(c).unilateral),
+    Figure("max_yaw_friction_ratio", "largest yaw torque ratio |m_z|/(yaw_friction F_z) (3-D flat feet)", "–",
+           "max", lambda c: 1.0 + 1e-3, lambda c: _c(c).unilateral),
     Figure("max_friction_ratio", "largest friction ratio |F_x|/F_z (pinned foot, F_z >= 1 mN)", "–", "max",
            lambda c: _c(c).mu + 1e-3, lambda c: _c(c).friction),
     # |F_x| − μ F_z over every sample, where F_z is zero too (results/verify.py: FORCE_RESOLUTION)

@@ -16,7 +16,11 @@ A 3-D result (base x, y, z, roll, pitch, yaw: models/floating.py) has the same c
 ``base_y, base_roll, base_yaw`` (and their rates and accelerations) among the base's, the
 ground force ``grf_x, grf_y, grf_z`` (and per contact ``grf_x_FOOT, grf_y_FOOT, grf_z_FOOT``),
 and last the base orientation as a unit quaternion ``base_qw, base_qx, base_qy, base_qz`` (of
-R = R_z(yaw) R_y(pitch) R_x(roll), qw ≥ 0).
+R = R_z(yaw) R_y(pitch) R_x(roll), qw ≥ 0).  With 3-D flat feet (``robot.sole`` with the floating
+base) per contact FOOT its wrench at its sole point (models/floating.py), world axes:
+``grf_x_FOOT, grf_y_FOOT, grf_z_FOOT`` (N) and ``grm_x_FOOT, grm_y_FOOT, grm_z_FOOT`` (N m, the
+moment about the sole point), then ``cop_x_FOOT, cop_y_FOOT``, its centre of pressure's world x
+and y (NaN where it bears less than 1 mN).
 """
 from __future__ import annotations
 
@@ -46,10 +50,14 @@ def csv_header(joints, base=("x", "z", "pitch"), feet=(), flat: bool = False) ->
     cols += [f"base_{b}" for b in base] + [f"v_base_{b}" for b in base] + [f"a_base_{b}" for b in base]
     for j in joints:
         cols += [f"q_{j}", f"v_{j}", f"a_{j}", f"tau_{j}", f"power_{j}"]
-    axes = ("x", "y", "z") if _three_d(base) else ("x", "z")
-    rows = ("x", "z_heel", "z_toe") if flat else axes
-    cols += [f"grf_{k}" for k in axes] + [f"grf_{k}_{foot}" for foot in feet for k in rows]
-    cols += [f"cop_x_{foot}" for foot in feet] if flat else []
+    three_d = _three_d(base)
+    axes = ("x", "y", "z") if three_d else ("x", "z")
+    rows = [f"grf_{k}" for k in axes]
+    if flat:                                        # a flat foot's rows: in 3-D a wrench
+        rows = rows + ["grm_x", "grm_y", "grm_z"] if three_d else ["grf_x", "grf_z_heel", "grf_z_toe"]
+    cops = ("x", "y") if three_d else ("x",)
+    cols += [f"grf_{k}" for k in axes] + [f"{r}_{foot}" for foot in feet for r in rows]
+    cols += [f"cop_{a}_{foot}" for foot in feet for a in cops] if flat else []
     return cols + list(QUATERNION) if _three_d(base) else cols
 
 

@@ -148,12 +148,24 @@ def contact_forces(problem: GaitProblem, ph, f: np.ndarray) -> tuple[np.ndarray,
 
 
 def centres_of_pressure(problem: GaitProblem, q: np.ndarray, per: np.ndarray) -> np.ndarray:
-    """Each flat foot's centre of pressure, world x (one row per contact of ``problem.contacts``),
+    """Each flat foot's centre of pressure, world x (one row per contact of ``problem.contacts``; a
+    3-D flat foot's world x and y, two rows per contact),
     from the samples' q and every contact's force rows ``per`` (:func:`contact_forces`); NaN where
     the foot bears less than 1 mN (free, or lifting off)."""
     from ..transcription.soles import cop_x
 
     dyn, nd = problem.dyn, problem.dyn.contact_dim
+    lay = dyn.layout
+    if lay.moment:     # a 3-D flat foot's wrench: its centre of pressure's world (x, y), rows per foot
+        out = np.full((2 * len(problem.contacts), q.shape[1]), np.nan)
+        for k, foot in enumerate(problem.contacts):
+            c = np.array(dyn.contact_pos[foot].map(q.shape[1])(q))[:3]
+            w = per[nd * k:nd * k + nd]
+            fz = w[lay.normal[0]]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                xy = np.vstack([c[0] - w[lay.moment[1]] / fz, c[1] + w[lay.moment[0]] / fz])
+            out[2 * k:2 * k + 2] = np.where(fz >= 1e-3, xy, np.nan)
+        return out
     out = np.full((len(problem.contacts), q.shape[1]), np.nan)
     for k, foot in enumerate(problem.contacts):
         sole = np.array(dyn.sole_points[foot].map(q.shape[1])(q))

@@ -21,7 +21,7 @@ import casadi as cs
 import numpy as np
 
 from ..problem.gait import GaitProblem
-from ..transcription import soles
+from ..transcription import soles, wrench
 from ..transcription.sampling import knot_times, sample_phase
 from . import checks, feasibility, guide
 from .integrate import dopri5, stepper
@@ -239,6 +239,7 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     lay = dyn.layout                              # which rows are tangential, which normal
     normal = list(lay.normal)
     drift, fz_min, fric, excess, cop = 0.0, np.inf, 0.0, -np.inf, np.inf
+    cop_xy, yaw_ratio = [np.inf, np.inf], 0.0       # a 3-D flat foot's wrench (transcription/wrench.py)
     mu = cfg.constraints.mu
     z_free, z_margin, t_margin = [], [], []
     last = len(problem.phases) - 1
@@ -264,6 +265,11 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
                 if len(normal) > 1:                # a flat foot: its centre of pressure to the sole's ends
                     cop = min(cop, float(np.nanmin(soles.cop_margin(fj, lay, problem.robot.sole_length,
                                                                     FORCE_RESOLUTION))))
+                if lay.moment:                     # a 3-D flat foot: the wrench's centre of pressure, yaw torque
+                    mx, my, yr = wrench.margins(fj, problem.robot.sole, cfg.robot.sole.yaw_friction, lay,
+                                                FORCE_RESOLUTION)
+                    cop_xy = [min(cop_xy[0], float(np.nanmin(mx))), min(cop_xy[1], float(np.nanmin(my)))]
+                    yaw_ratio = max(yaw_ratio, float(np.nanmax(yr)))
             excess = max(excess, float(np.max(ft - mu * fz)))
         released = sched.released_before(ip)
         for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
@@ -282,6 +288,10 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     out["max_friction_ratio"] = float(fric)
     if np.isfinite(excess):
         out["friction_cone_excess_N"] = float(excess)
+    if lay.moment and np.isfinite(cop_xy[0]):
+        cop = min(cop_xy)
+        out["min_cop_margin_x_m"], out["min_cop_margin_y_m"] = cop_xy
+        out["max_yaw_friction_ratio"] = yaw_ratio
     if np.isfinite(cop):
         out["min_cop_margin_m"] = float(cop)
 

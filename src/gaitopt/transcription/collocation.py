@@ -39,7 +39,7 @@ import numpy as np
 
 from ..costs import part_value
 from ..problem.gait import GaitProblem, swing_profile
-from . import actuation, design, lateral, points, soles, stride
+from . import actuation, design, lateral, points, soles, stride, wrench
 from .guess import initial_guess
 from .layout import Constraints, Layout, Parameters
 from .structured import Structured
@@ -321,6 +321,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     mg = dyn.total_mass * dyn.gravity
     nd = dyn.contact_dim                  # a contact force's rows: (x, z), in 3-D (x, y, z), flat (x, z_heel, z_toe)
     lay_c = dyn.layout                    # which of them are tangential and which normal (soles.py)
+    yaw_mu = cfg.robot.sole.yaw_friction  # a 3-D flat foot's |m_z| <= yaw_mu F_z (transcription/wrench.py)
     normal, tangent = list(lay_c.normal), list(lay_c.tangent)
     one_lo = np.array([0.0 if (r in normal and c.unilateral) else -np.inf for r in range(nd)])
     mesh = _check_mesh(problem, mesh or default_mesh(problem))
@@ -444,6 +445,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             contact_rows(st, name, j, pts, N, c, releasing, lay_c, mg)
             if c.unilateral:
                 soles.cop_between_rows(st, name, j, N, lay_c, nd)
+                wrench.between_rows(st, name, j, N, lay_c, nd, problem.robot.sole, yaw_mu, releasing)
         speed_between_rows(st, problem, name, N, np.diff(m), timing, alpha_in)
         if c.clearance:
             released = sched.released_before(ip)
@@ -512,6 +514,8 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             cons.add("liftoff.normal_force_zero", cs.vertcat(*[Fa[nd * j + r, -1] for r in normal]) / mg)
             if c.friction:
                 cons.add("liftoff.tangential_force_zero", cs.vertcat(*[Fa[nd * j + r, -1] for r in tangent]) / mg)
+            if lay_c.moment:              # a 3-D flat foot's wrench: its moments too (transcription/wrench.py)
+                cons.add("liftoff.moment_zero", cs.vertcat(*[Fa[nd * j + r, -1] for r in lay_c.moment]) / mg)
     # touchdown impact and periodicity
     K = cs.DM(problem.K)
     Q0, V0 = blocks[0][:2]
@@ -533,6 +537,10 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         for j in range(len(at_rest)):
             cons.add("landing.friction", soles.friction_cone(Lam[nd * j:nd * j + nd], mu, dyn.total_mass, lay_c),
                      -np.inf, 0.0)
+    if c.unilateral and lay_c.moment:     # each impulse's centre of pressure on its sole, its yaw bounded
+        for j in range(len(at_rest)):
+            cons.add("landing.wrench", wrench.wrench_rows(Lam[nd * j:nd * j + nd], problem.robot.sole, yaw_mu, lay_c)
+                     / dyn.total_mass, 0.0, np.inf)
     if c.unilateral:
         for foot in sched.released_at_touchdown():
             # the support passes to the landing foot: the old stance foot leaves the ground

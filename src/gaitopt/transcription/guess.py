@@ -315,7 +315,10 @@ def embed(problem: GaitProblem, planar: GaitProblem, raw: dict) -> dict:
         tau, f = _fit_torques(problem, q, v, a, ph.contacts)
         out[ph.name] = {"t": np.asarray(src["t"], float), "q": q, "v": v, "a": a, "tau": tau, "f": f}
     imp = np.asarray(raw["impulse"], float).ravel()
-    out["impulse"] = np.array([imp[0], 0.0, imp[-1]])
+    pl, lay = planar.dyn.layout, problem.dyn.layout
+    out["impulse"] = np.zeros(lay.dim)       # its tangential x and its normal total; y and any moments 0
+    out["impulse"][lay.tangent[0]] = imp[pl.tangent[0]]
+    out["impulse"][lay.normal[0]] = sum(imp[r] for r in pl.normal)
     out["step_width"] = lateral.natural_width(problem)
     return out
 

@@ -48,8 +48,9 @@ def friction_cone(f, mu, scale, layout: ContactLayout):
 def contact_target(layout: ContactLayout, point):
     """A landing contact's pinned coordinates at touchdown for the landing ``point`` ((S, 0), in
     3-D (S, σ w, 0); casadi): its tangential rows at the point's, its normal rows (a flat foot's
-    heel and toe heights) 0.  A flat foot lands flat with its heel at (S, 0)."""
-    rows = [None] * layout.dim
+    heel and toe heights) 0, and any other rows (a 3-D flat foot's roll, pitch and yaw) 0.  A flat
+    foot lands flat with its heel at (S, 0)."""
+    rows = [0] * layout.dim
     for i, r in enumerate(layout.tangent):
         rows[r] = point[i]
     for r in layout.normal:
