@@ -132,10 +132,9 @@ def test_a_bad_sole_is_refused_naming_its_field(sole, field, words):
     assert exc.value.field == field and words in exc.value.message
 
 
-def test_flat_feet_are_planar_and_collocation_only():
+def test_flat_feet_are_collocation_only():
     sole = {"heel": [-0.1, 0.0], "toe": [0.1, 0.0]}
-    for settings in ({"robot": {"sole": sole, "base": "floating"}},
-                     {"robot": {"sole": sole}, "solver": {"name": "adjoint-cg"}}):
+    for settings in ({"robot": {"sole": sole}, "solver": {"name": "adjoint-cg"}},):
         with pytest.raises(ConfigError) as exc:
             C.with_settings(C.Config(), settings)
         assert exc.value.field == "robot.sole"

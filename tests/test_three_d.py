@@ -62,22 +62,25 @@ def test_bolt_runs_in_3d_verified_with_its_abduction_joints(bolt_3d):
     assert sol["verification"]["periodicity_q"] < 1e-6
 
 
-@pytest.mark.slow
-def test_the_written_3d_trajectory_obeys_pinocchios_equations_of_motion(bolt_3d):
-    """M(q) a + h(q, v) − Bτ − J_cᵀ f from trajectory.csv alone (Pinocchio, Euler root joint), at
-    every stance and flight row (between the collocation points too): the base's force rows
-    within 1 % of the robot's weight, its moment rows and the joints' within 1 % of the peak
-    joint torque."""
+def eom_worst(out: Path) -> float:
+    """The worst row of M(q) a + h(q, v) − Bτ − (the ground's generalised force) from
+    trajectory.csv alone (Pinocchio, Euler root joint), at every stance and flight row (between the
+    collocation points too): the base's force rows over the robot's weight, its moment rows and the
+    joints' over the peak joint torque.  A point foot's force (grf_x, grf_y, grf_z) acts at its
+    frame; a 3-D flat foot's wrench (grf_*_FOOT, grm_*_FOOT) at its sole point c = o + R (0, 0, z_s),
+    its generalised force (J_o,lin − [R (0, 0, z_s)]× J_ω)ᵀ f + J_ωᵀ m, with J_o and J_ω the foot
+    frame's Pinocchio Jacobian (local world aligned)."""
     from test_floating_dynamics import Oracle3D
+    import pinocchio as pin
 
-    _, out = bolt_3d
     sol = json.loads((out / "solution.json").read_text())
     cols = _columns(out / "trajectory.csv")
     joints, base = sol["joints"], sol["base"]
     names = [f"base_{b}" for b in base] + joints
     oracle = Oracle3D((out / "robot.urdf").read_text(), joints, sol["contacts"],
                       sol["config"]["robot"]["gravity"])
-    import pinocchio as pin
+    sole = sol["config"]["robot"].get("sole") or {}
+    z_s = float(sole["heel"][1]) if sole.get("heel") else None
 
     m, d = oracle.model, oracle.data
     key = {n: (f"{n}" if n.startswith("base_") else f"q_{n}") for n in names}
@@ -94,39 +97,57 @@ def test_the_written_3d_trajectory_obeys_pinocchios_equations_of_motion(bolt_3d)
         qp, vp, ap = oracle.to_pin(q[:, k]), oracle.to_pin(v[:, k]), oracle.to_pin(a[:, k])
         rhs = pin.rnea(m, d, qp, vp, ap)                          # M a + h, Pinocchio's order
         res = rhs[oracle.perm] - np.concatenate([np.zeros(6), tau[:, k]])
-        foot = cols["stance_foot"][k]
-        if foot:
-            pin.computeJointJacobians(m, d, qp)
-            pin.updateFramePlacements(m, d)
-            J = pin.getFrameJacobian(m, d, oracle.fid[foot], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
-            res = res - J[:, oracle.perm].T @ f[:, k]
+        pin.computeJointJacobians(m, d, qp)
+        pin.updateFramePlacements(m, d)
+        for foot in [s for s in cols["stance_foot"][k].split(",") if s]:
+            J6 = pin.getFrameJacobian(m, d, oracle.fid[foot], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:, oracle.perm]
+            if z_s is None:
+                res = res - J6[:3].T @ f[:, k]
+                continue
+            r = d.oMf[oracle.fid[foot]].rotation @ np.array([0.0, 0.0, z_s])
+            cross = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+            Jc = J6[:3] - cross @ J6[3:]
+            fw = np.array([cols[f"{c}_{foot}"].astype(float)[k] for c in ("grf_x", "grf_y", "grf_z")])
+            mw = np.array([cols[f"{c}_{foot}"].astype(float)[k] for c in ("grm_x", "grm_y", "grm_z")])
+            res = res - Jc.T @ fw - J6[3:].T @ mw
         worst = max(worst, float(np.max(np.abs(res) / scale)))
-    assert worst < 0.01, worst
+    return worst
 
 
 @pytest.mark.slow
-def test_the_mirrored_step_is_a_step_of_the_mirrored_problem(bolt_3d):
-    """The solved step mirrored (K on q, v, a; the joints' torques by K's joint block; the forces
-    with y negated) satisfies the NLP of the same robot started on the other foot, up to the
-    URDF's own left/right asymmetry: Bolt's numbers differ by up to 1e-5, and the mirrored
-    dynamics rows miss by exactly what M(Kq) K a + h(Kq, Kv) − K (M a + h) gives."""
+def test_the_written_3d_trajectory_obeys_pinocchios_equations_of_motion(bolt_3d):
+    """:func:`eom_worst` of Bolt's 3-D run within 1 %."""
+    assert eom_worst(bolt_3d[1]) < 0.01
+
+
+def mirrored_step_residuals(solved, force_mirror: np.ndarray) -> tuple[str, float, float, float]:
+    """The solved step mirrored (K on q, v, a; the joints' torques by K's joint block; each
+    contact's force rows by ``force_mirror``) in the NLP of the same robot started on the other foot:
+    (its worst row's name, that row, the URDF's own left/right asymmetry on the dynamics rows
+    (M(Kq) K a + h(Kq, Kv) − K (M a + h), over the weight), the unmirrored step's worst row in its own
+    problem)."""
     import casadi as cs
 
     from gaitopt.problem.gait import GaitProblem
     from gaitopt.transcription.collocation import build
 
-    solved, _ = bolt_3d
     cfg = solved.config
     pb = GaitProblem(cfg)
     other = GaitProblem(replace(cfg, robot=replace(cfg.robot, feet=list(reversed(cfg.robot.feet)))))
     raw = {k: (dict(v) if hasattr(v, "keys") else v) for k, v in solved.raw.items()}
     K, nb = pb.K, pb.nb
-    Kj, Y = K[nb:, nb:], np.diag([1.0, -1.0, 1.0])
+    Kj, Y = K[nb:, nb:], force_mirror
+    nd = Y.shape[0]
+
+    def mirror_f(f):
+        f = np.asarray(f, float)
+        return np.vstack([Y @ f[i:i + nd] for i in range(0, f.shape[0], nd)]) if f.ndim == 2 else \
+            np.concatenate([Y @ f[i:i + nd] for i in range(0, f.shape[0], nd)])
     mirrored = {k: v for k, v in raw.items() if not isinstance(v, dict)}
     for ph in pb.phases:
         d = raw[ph.name]
-        mirrored[ph.name] = dict(d, q=K @ d["q"], v=K @ d["v"], a=K @ d["a"], tau=Kj @ d["tau"], f=Y @ d["f"])
-    mirrored["impulse"] = Y @ np.asarray(raw["impulse"], float)
+        mirrored[ph.name] = dict(d, q=K @ d["q"], v=K @ d["v"], a=K @ d["a"], tau=Kj @ d["tau"], f=mirror_f(d["f"]))
+    mirrored["impulse"] = mirror_f(raw["impulse"])
     tr = build(other, guess=mirrored)
     x = tr.pack(mirrored)
     g = np.array(cs.Function("g", [tr.x, tr.p], [tr.g])(x, tr.parameter_values())).ravel()
@@ -140,18 +161,26 @@ def test_the_mirrored_step_is_a_step_of_the_mirrored_problem(bolt_3d):
 
             def residual(q, v, a, u, f, foot):
                 r = np.array(dyn.M(q)) @ a + np.array(dyn.h(q, v)).ravel() - dyn.B @ u
-                return r - np.array(dyn.point_jac[foot](q)).T @ f if foot else r
+                return r - np.array(dyn.contact_jac[foot](q)).T @ f[:nd] if foot else r
             foot = ph.contacts[0] if ph.contacts else None
             mfoot = pb.robot.contact_mirror[foot] if foot else None
-            asym = max(asym, float(np.abs(residual(K @ q, K @ v, K @ a, Kj @ u, Y @ f, mfoot)
+            asym = max(asym, float(np.abs(residual(K @ q, K @ v, K @ a, Kj @ u, mirror_f(f), mfoot)
                                           - K @ residual(q, v, a, u, f, foot)).max()))
     asym /= dyn.total_mass * dyn.gravity                 # the dynamics rows' scale
-    assert asym < 1e-3
-    assert worst <= asym * (1 + 1e-6) + 1e-8, (name, worst, asym)
-    # and the unmirrored step in its own problem: the same size of residual
     own = build(pb, guess=raw)
     g0 = np.array(cs.Function("g", [own.x, own.p], [own.g])(own.pack(raw), own.parameter_values())).ravel()
-    assert own.cons.worst(g0)[1] < 1e-6
+    return name, worst, asym, own.cons.worst(g0)[1]
+
+
+@pytest.mark.slow
+def test_the_mirrored_step_is_a_step_of_the_mirrored_problem(bolt_3d):
+    """Bolt's step mirrored (the forces with y negated) satisfies the NLP started on the other foot,
+    up to the URDF's own left/right asymmetry: Bolt's numbers differ by up to 1e-5, and the
+    mirrored dynamics rows miss by exactly that."""
+    name, worst, asym, own = mirrored_step_residuals(bolt_3d[0], np.diag([1.0, -1.0, 1.0]))
+    assert asym < 1e-3
+    assert worst <= asym * (1 + 1e-6) + 1e-8, (name, worst, asym)
+    assert own < 1e-6
 
 
 def test_3d_bad_input_is_one_line(tmp_path, capsys):
