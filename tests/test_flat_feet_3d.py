@@ -79,11 +79,11 @@ def test_the_mirror_map_flips_the_wrenchs_y_force_and_its_roll_and_yaw_moments()
         q, _ = _random_state(rng, dyn.nq)
         q[pb.nb:] = rng.uniform(-0.3, 0.3, dyn.nq - pb.nb)
         np.testing.assert_allclose(np.array(dyn.contact_pos[right](K @ q)).ravel(),
-                                   W @ np.array(dyn.contact_pos[left](q)).ravel(), atol=1e-6)
+                                   W @ np.array(dyn.contact_pos[left](q)).ravel(), atol=1e-9)
         JL, JR = np.array(dyn.contact_jac[left](q)), np.array(dyn.contact_jac[right](K @ q))
-        np.testing.assert_allclose(JR @ K, W @ JL, atol=1e-5)
-        f = rng.normal(size=6)
-        np.testing.assert_allclose(K @ (JL.T @ f), JR.T @ (W @ f), atol=1e-4)
+        np.testing.assert_allclose(JR @ K, W @ JL, atol=1e-9)
+        f = rng.normal(size=6) * np.array([50.0, 50.0, 600.0, 20.0, 20.0, 5.0])
+        np.testing.assert_allclose(K @ (JL.T @ f), JR.T @ (W @ f), atol=1e-9)
 
 
 def test_the_wrench_rows_place_the_centre_of_pressure_in_the_sole_rectangle():
@@ -154,7 +154,11 @@ def test_the_3d_flat_foot_walk_obeys_pinocchios_equations_of_motion(talos_flat):
 
 @pytest.mark.slow
 def test_the_mirrored_flat_foot_step_is_a_step_of_the_mirrored_problem(talos_flat):
+    """The step mirrored (the wrench by W) satisfies the NLP started on the other foot up to the
+    URDF's own left/right asymmetry, which is in M and h (Talos's links: M(Kq) K a + h(Kq, Kv) −
+    K (M a + h) reaches a few 1e-3 of the weight on random states), not in the feet's rows (exact:
+    the test above)."""
     name, worst, asym, own = mirrored_step_residuals(talos_flat[0], W)
-    assert asym < 1e-3
+    assert asym < 1e-2
     assert worst <= asym * (1 + 1e-6) + 1e-8, (name, worst, asym)
     assert own < 1e-6

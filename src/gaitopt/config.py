@@ -220,20 +220,24 @@ BUILTIN_DRIVE = Drive(
 
 @dataclass(frozen=True)
 class Sole:
-    """A flat foot (``[robot.sole]``; planar robots only): the sole of each foot link, from its heel
+    """A flat foot (``[robot.sole]``): the sole of each foot link, from its heel
     to its toe, as two points (x, z) in the foot link's own frame (the link ``robot.feet`` names; x
     forward, z up).  Both feet share it (they are mirror images).  A foot with a sole in contact is
     pinned flat: the heel in x and z, the toe in z, its ground force a tangential force and two
     normal forces (heel and toe, each ≥ 0), so that the centre of pressure stays on the sole; the
     friction cone bounds the tangential force by μ times their sum.  The heel must lie behind the
-    toe and the foot frame's origin between them along x (heel x ≤ 0 ≤ toe x).  Unset: point feet."""
+    toe and the foot frame's origin between them along x (heel x ≤ 0 ≤ toe x).  With the floating
+    base (3-D) the sole is a rectangle ``width`` wide centred on the foot frame, level (heel z = toe
+    z), the foot pinned flat by six rows and its ground reaction a wrench with its centre of
+    pressure in the rectangle and its yaw torque within ``yaw_friction`` F_z.  Unset: point feet."""
 
     heel: list[float] | None = None      # [x, z] (m) in the foot link's frame; unset: point feet
     toe: list[float] | None = None       # [x, z] (m) in the foot link's frame; unset: point feet
     # the floating base's (3-D) flat feet only (docs/feet.md, "Flat feet in 3-D"): the sole's width
-    # across y (m), centred on the foot frame, and the yaw friction torque's bound per newton of
-    # normal force, |m_z| <= yaw_friction F_z (m)
+    # across y (m), centred on the foot frame; required there, unused in the plane
     width: float | None = None
+    # 3-D flat feet: the yaw friction torque's bound per newton of normal force, |m_z| <= yaw_friction
+    # F_z (m; the moment about the sole point below the foot frame's origin)
     yaw_friction: float = 0.01
 
     @property

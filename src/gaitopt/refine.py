@@ -121,7 +121,9 @@ def figures(sol: Solution) -> dict[str, tuple[float, str, str]]:
         out[f"{kind} peak positive power"] = (a["peak_positive_power_W"], "W", "power")
         out[f"{kind} peak negative power"] = (a["peak_negative_power_W"], "W", "power")
     f = np.asarray(sol.samples.get("f_contacts", sol.samples["f"]))    # each foot's
-    if sol.config.robot.sole.flat:         # a flat foot's rows: F_x, F_z at the heel, F_z at the toe
+    if sol.config.robot.sole.flat and "roll" in sol.base:   # a 3-D flat foot's wrench: f_z its third row
+        normal = f[2::6] if "f_contacts" in sol.samples else f[-1:]
+    elif sol.config.robot.sole.flat:       # a flat foot's rows: F_x, F_z at the heel, F_z at the toe
         normal = f[1::3] + f[2::3] if "f_contacts" in sol.samples else f[-1:]
     else:
         nd = 3 if "roll" in sol.base else 2                             # rows per foot: the normal last
