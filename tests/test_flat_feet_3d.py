@@ -115,6 +115,9 @@ def test_a_3d_sole_without_a_width_is_refused_in_one_line(tmp_path, capsys):
         with pytest.raises(ConfigError) as exc:
             C.with_settings(C.load(TALOS), {"robot": {"sole": sole}})
         assert exc.value.field == field, (sole, exc.value)
+    with pytest.raises(ConfigError) as exc:
+        C.with_settings(C.load(TALOS), {"robot": {"lateral": "guided"}})
+    assert exc.value.field == "robot.sole"
 
 
 @pytest.fixture(scope="module")

@@ -141,7 +141,8 @@ def soles(draw):
         return C.Sole()
     hx, tx = draw(_floats(-0.5, 0.0)), draw(_floats(0.0, 0.5))
     assume(math.hypot(tx - hx, 0.0) >= 2e-3)
-    return C.Sole(heel=[hx, draw(_floats(-0.2, 0.2))], toe=[tx, draw(_floats(-0.2, 0.2))])
+    return C.Sole(heel=[hx, draw(_floats(-0.2, 0.2))], toe=[tx, draw(_floats(-0.2, 0.2))],
+                  width=draw(_optional(_floats(1e-3, 2.0))), yaw_friction=draw(_floats(0.0, 2.0)))
 
 
 @st.composite
@@ -214,8 +215,12 @@ def configs(draw):
     allowed = ["guess"] + [c for c in COST_NAMES if c != cost.name]
     starts = draw(_optional(st.lists(st.sampled_from(allowed), min_size=1, unique=True))) \
         if name == "collocation" else None
-    if robot.base != "planar" or name != "collocation":       # flat feet: planar collocation only
+    if name != "collocation" or robot.lateral == "guided":  # flat feet: collocation only
         robot = dataclasses.replace(robot, sole=C.Sole())
+    elif robot.base == "floating" and robot.sole.flat:         # in 3-D: level, with a width
+        sole = robot.sole
+        robot = dataclasses.replace(robot, sole=dataclasses.replace(
+            sole, toe=[sole.toe[0], sole.heel[1]], width=sole.width or 0.1))
     intervals = _optional(st.integers(4, C.MAX_INTERVALS))
     solver = C.Solver(**_check_covers(C.Solver, dict(
         name=name, intervals_stance=draw(intervals), intervals_flight=draw(intervals),

@@ -970,6 +970,9 @@ def _check_sole(r: "Robot") -> None:
         if not abs(z) <= SOLE_LENGTH[1]:
             raise ConfigError(f"robot.sole.{key}", f"z {z:g} m is more than {SOLE_LENGTH[1]:g} m from the foot "
                               "frame")
+    if r.base == "floating" and r.lateral == "guided":
+        raise ConfigError("robot.sole", "flat feet with robot.lateral = \"guided\" are not modelled: leave "
+                          "robot.lateral out (the free 3-D base) or robot.sole out")
     if r.base == "floating":
         if s.width is None:
             raise ConfigError("robot.sole.width", "missing: a flat foot in 3-D (robot.base = \"floating\") needs "

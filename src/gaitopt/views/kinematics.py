@@ -125,6 +125,8 @@ class StickModel:
         segs = [(self.base, p[self.base], p["torso_top"])]
         segs += [(c, p[a], p[c]) for a, c in self.edges if a in p and c in p]
         for foot, sole in self.dyn.sole_points.items():          # a flat foot's sole, heel to toe
+            if self.three_d and view != "side":                  # its world (x, z): the side view's
+                continue
             hx, hz, tx, tz = np.array(sole(np.asarray(q, float))).ravel()
             segs.append((foot, np.array([hx, hz]), np.array([tx, tz])))
         return segs
