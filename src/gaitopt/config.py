@@ -220,16 +220,25 @@ BUILTIN_DRIVE = Drive(
 
 @dataclass(frozen=True)
 class Sole:
-    """A flat foot (``[robot.sole]``; planar robots only): the sole of each foot link, from its heel
+    """A flat foot (``[robot.sole]``): the sole of each foot link, from its heel
     to its toe, as two points (x, z) in the foot link's own frame (the link ``robot.feet`` names; x
     forward, z up).  Both feet share it (they are mirror images).  A foot with a sole in contact is
     pinned flat: the heel in x and z, the toe in z, its ground force a tangential force and two
     normal forces (heel and toe, each ≥ 0), so that the centre of pressure stays on the sole; the
     friction cone bounds the tangential force by μ times their sum.  The heel must lie behind the
-    toe and the foot frame's origin between them along x (heel x ≤ 0 ≤ toe x).  Unset: point feet."""
+    toe and the foot frame's origin between them along x (heel x ≤ 0 ≤ toe x).  With the floating
+    base (3-D) the sole is a rectangle ``width`` wide centred on the foot frame, level (heel z = toe
+    z), the foot pinned flat by six rows and its ground reaction a wrench with its centre of
+    pressure in the rectangle and its yaw torque within ``yaw_friction`` F_z.  Unset: point feet."""
 
     heel: list[float] | None = None      # [x, z] (m) in the foot link's frame; unset: point feet
     toe: list[float] | None = None       # [x, z] (m) in the foot link's frame; unset: point feet
+    # the floating base's (3-D) flat feet only (docs/feet.md, "Flat feet in 3-D"): the sole's width
+    # across y (m), centred on the foot frame; required there, unused in the plane
+    width: float | None = None
+    # 3-D flat feet: the yaw friction torque's bound per newton of normal force, |m_z| <= yaw_friction
+    # F_z (m; the moment about the sole point below the foot frame's origin)
+    yaw_friction: float = 0.01
 
     @property
     def flat(self) -> bool:
@@ -961,9 +970,24 @@ def _check_sole(r: "Robot") -> None:
         if not abs(z) <= SOLE_LENGTH[1]:
             raise ConfigError(f"robot.sole.{key}", f"z {z:g} m is more than {SOLE_LENGTH[1]:g} m from the foot "
                               "frame")
-    if r.base != "planar":
-        raise ConfigError("robot.sole", "flat feet are planar only (robot.base = \"planar\"); leave robot.sole "
-                          "out for the floating base's point feet")
+    if r.base == "floating" and r.lateral == "guided":
+        raise ConfigError("robot.sole", "flat feet with robot.lateral = \"guided\" are not modelled: leave "
+                          "robot.lateral out (the free 3-D base) or robot.sole out")
+    if r.base == "floating":
+        if s.width is None:
+            raise ConfigError("robot.sole.width", "missing: a flat foot in 3-D (robot.base = \"floating\") needs "
+                              "its sole's width across y (m), e.g. width = 0.1")
+        if not (isinstance(s.width, (int, float)) and SOLE_LENGTH[0] <= s.width <= SOLE_LENGTH[1]):
+            raise ConfigError("robot.sole.width", f"got {show(s.width)}; need {SOLE_LENGTH[0]:g} to "
+                              f"{SOLE_LENGTH[1]:g} m")
+        if hz != tz:
+            raise ConfigError("robot.sole.toe", f"a flat foot in 3-D has a level sole: heel z {hz:g} and toe z "
+                              f"{tz:g} differ; give them the same z")
+        if not (isinstance(s.yaw_friction, (int, float)) and 0.0 <= s.yaw_friction <= SOLE_LENGTH[1]):
+            raise ConfigError("robot.sole.yaw_friction", f"got {show(s.yaw_friction)}; need 0 to "
+                              f"{SOLE_LENGTH[1]:g} m (|m_z| <= yaw_friction F_z)")
+    elif r.base != "planar":
+        raise ConfigError("robot.sole", f"flat feet need robot.base = \"planar\" or \"floating\", not {r.base!r}")
 
 
 def _check_urdf_keys(r: "Robot") -> None:
