@@ -41,7 +41,7 @@ def _trace(plan, ref, result, steps_shown: int = 2, every: int = 20) -> dict:
     t = log["t"][sl]
     p = log["p"][sl]
     rows = ref.at_phases(p)
-    flight = p > ref.phase_of_time(plan.alpha * plan.T)
+    flight = plan.in_flight(ref, p)
     fsum = log["f"][sl].sum(axis=1)
     return {"t": t - t[0], "joints": plan.joints, "q_sim": log["q"][sl, 3:], "q_plan": log["q_ref"][sl],
             "grf_sim": fsum, "grf_plan": np.where(flight[:, None], 0.0, rows[:, -2:]),
@@ -74,6 +74,17 @@ def parse_placement(text: str | None):
     return tuple(vals)
 
 
+def rigid_model_gap(plan) -> str:
+    """Why the rigid model's step map (Floquet analysis, landing check) does not cover ``plan``
+    ('' when it does): it pins one point foot in stance, so neither a flat foot nor a phase on
+    both feet."""
+    if plan.sole is not None:
+        return "models point feet (this solution has flat feet, robot.sole)"
+    if plan.double_support:
+        return "models single support (this walk begins in double support)"
+    return ""
+
+
 def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool = False, gains="auto",
                contact=None, floquet_h: float = 5e-4, write: bool = True, log=print, fps: float = 30.0,
                push=None, angle_noise: float = 0.0, control_rate: float | None = None,
@@ -87,10 +98,9 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     from .simulate import Plan, other_foot, replay
 
     run = load_run(directory)
-    if ((run.solution.get("config") or {}).get("robot") or {}).get("sole", {}).get("heel") is not None:
-        raise ConfigError("DIR", f"the solution in {str(run.directory)!r} has flat feet (robot.sole): the MuJoCo "
-                          "replay models point feet only")
     for name, col in run.traj.items():          # a plan with gaps is no reference to track (--force or not)
+        if name.startswith("cop_x_"):           # a flat foot's centre of pressure: NaN where it bears nothing
+            continue
         if col.dtype.kind == "f" and not np.all(np.isfinite(col)):
             row = int(np.flatnonzero(~np.isfinite(col))[0]) + 2
             raise ConfigError("DIR", f"{str(run.directory / 'trajectory.csv')!r} has a non-finite value in column "
@@ -118,7 +128,8 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     plan = Plan.from_run(run)
     contact = contact or Contact(mu=plan.mu)
     # fail fast (exit 2) if the robot cannot be exported
-    build_model(plan.urdf, (plan.stance_foot, plan.other or other_foot(plan.stance_foot)), contact, plan.gravity)
+    build_model(plan.urdf, (plan.stance_foot, plan.other or other_foot(plan.stance_foot)), contact, plan.gravity,
+                sole=plan.sole)
     from .controller import gain_scale, scaled_gain_set
     from .mjcf import mass_and_leg_length
 
@@ -129,8 +140,33 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
         (gains if isinstance(gains, Gains) else parse_gains(gains),)
     from .landing import landing_check
 
-    land = landing_check(plan, contact)
-    fl = floquet(plan, gain_set, h=floquet_h)
+    uncovered = rigid_model_gap(plan)
+    if uncovered:       # no rigid step map: the middle gain set (the study's recipe), no stability claim
+        if gains == "mujoco" or mujoco_multipliers or margins:
+            raise ConfigError("--gains mujoco" if gains == "mujoco" else
+                              "--mujoco-multipliers" if mujoco_multipliers else "--margins",
+                              f"needs the rigid model's fixed point, which {uncovered}; replay without it")
+        land = None
+        fl = {"computed": False, "why": uncovered, "closed_loop": [], "chosen": 0, "stabilised": None}
+        if len(gain_set) > 1:       # each set replayed in MuJoCo: the one the verdict judges best
+            from .verdict import verdict as judge
+
+            tried = []
+            for g in gain_set:
+                mt = replay(plan, steps, g, contact).metrics
+                jt = judge(plan, mt, None)
+                tried.append({"label": g.label(), "gains": g.__dict__, "passed": jt["passed"],
+                              "failed_checks": [c["name"] for c in jt["checks"] if not c["passed"]],
+                              "steps_completed": mt["steps_completed"], "fell": mt["fell"],
+                              "joint_rms_error_rad": mt["joint_rms_error_rad"]})
+            fl["chosen"] = min(range(len(tried)), key=lambda i: (not tried[i]["passed"], tried[i]["fell"],
+                                                                len(tried[i]["failed_checks"]),
+                                                                np.nan_to_num(tried[i]["joint_rms_error_rad"],
+                                                                              nan=np.inf)))
+            fl["mujoco_choice"] = tried
+    else:
+        land = landing_check(plan, contact)
+        fl = floquet(plan, gain_set, h=floquet_h)
     k = fl["chosen"]
     mj_all = None
     if gains == "mujoco":       # the gain set's step maps measured in MuJoCo; the smallest spectral radius
@@ -155,7 +191,7 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
         mj = measure(plan, chosen, contact, res)
     from .verdict import verdict
 
-    judged = verdict(plan, m, fl["closed_loop"][k]["spectral_radius"], mujoco=mj)
+    judged = verdict(plan, m, fl["closed_loop"][k]["spectral_radius"] if fl["closed_loop"] else None, mujoco=mj)
     out = {
         "format": "gaitopt-replay/1",
         "directory": str(run.directory),
@@ -197,7 +233,8 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
 
         write_text(Path(export_mjcf), mjcf(plan.urdf, feet, contact, plan.gravity,
                                            torque_limits=dict(zip(plan.joints, plan.tau_limit)),
-                                           armature=plan.joint_armature(), springs=plan.joint_springs()))
+                                           armature=plan.joint_armature(), springs=plan.joint_springs(),
+                                           sole=plan.sole))
         out["exported_mjcf"] = str(export_mjcf)
     if export_controller:
         from .export import write_controller
@@ -231,6 +268,13 @@ def summary_lines(rep: dict) -> list[str]:
                      + ("  <- chosen" if r["gains"] == rep["gains"] else ""))
     if "open_loop" in fl:
         lines.append(f"  Floquet spectral radius {fl['open_loop']['spectral_radius']:.4g}  open loop")
+    if fl.get("computed") is False:
+        lines.append(f"  no Floquet analysis: the rigid model {fl['why']}; stability unjudged")
+        for r in fl.get("mujoco_choice", []):
+            lines.append(f"  MuJoCo, {r['label']}: {r['steps_completed']} steps, "
+                         + ("fell" if r["fell"] else "follows the plan" if r["passed"] else
+                            f"{len(r['failed_checks'])} checks failed")
+                         + ("  <- chosen" if r["gains"] == rep["gains"] else ""))
     if m.get("settled_steps", 0):
         lines.append(f"settled (steps {m['settled_from_step']}-{m['steps_completed']}): speed "
                      f"{m['settled_speed_m_s']:.4g} m/s (plan {rep['plan']['speed_m_s']:.4g}), step time "

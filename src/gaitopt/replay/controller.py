@@ -76,9 +76,11 @@ class Gains:
         return f"Kp {self.kp_hip:g}/{self.kp_knee:g}, Kd {self.kd_hip:g}/{self.kd_knee:g}"
 
     def arrays(self, joints, types=None) -> tuple[np.ndarray, np.ndarray]:
-        """Per joint Kp, Kd: knee gains for actuator type "knee" (or, without types, a joint
-        named *knee*), hip gains for every other joint."""
-        knee = np.array([t == "knee" for t in types] if types else ["knee" in j for j in joints])
+        """Per joint Kp, Kd: knee gains for an actuator type that names a knee or an ankle ("knee",
+        "left_knee", "right_ankle", ...; without types, a joint so named), hip gains for every
+        other joint.  An ankle carries a light foot: the hip's gains on its small inertia would
+        be stiffer than the physics step integrates."""
+        knee = np.array([("knee" in t or "ankle" in t) for t in (types if types else joints)])
         kp = np.where(knee, self.kp_knee, self.kp_hip).astype(float)
         kd = np.where(knee, self.kd_knee, self.kd_hip).astype(float)
         return kp, kd

@@ -21,7 +21,12 @@ range).
 
 Contact: a small sphere (``contact.foot_radius``) at each foot frame is the
 only colliding geometry.  The floor plane sits one radius below z = 0, so a
-foot sphere touches it exactly when gaitopt's point foot is at z = 0.  Other
+foot sphere touches it exactly when gaitopt's point foot is at z = 0.  A flat foot
+(``robot.sole``) has two such spheres, at its heel and at its toe: the two points where
+gaitopt's sole bears its normal forces, so MuJoCo's contact has the plan's centre of pressure
+(anywhere between them) and its friction on their sum; a sphere on a plane is MuJoCo's
+simplest, exact contact (a box would add corners across the foot that a planar plan has no
+forces for, a capsule the same two end points with a body between them).  Other
 links get visual capsules (no collision, no mass: ``inertiafromgeom=false``)
 and sites at both ends of their segment, used to detect a fall.
 
@@ -199,7 +204,7 @@ def _compilable_urdf(urdf: str) -> str:
 
 def model_spec(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, name: str = "gaitopt_replay",
                torque_limits: dict | None = None, armature: dict | None = None, springs: dict | None = None,
-               floating: bool = False):
+               floating: bool = False, sole=None):
     """``mujoco.MjSpec`` of the planar robot in ``urdf``: MuJoCo's own URDF compiler reads the
     links and joints, then these edits make the replay's model:
 
@@ -211,7 +216,10 @@ def model_spec(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9
       parallel spring (``springs``: joint → (stiffness N m/rad, rest angle rad)) and its URDF
       range as a limit as stiff as the contact;
     - a contact sphere of ``contact.foot_radius`` and a site at each of ``feet``, a floor one
-      radius below z = 0, the contact's solver settings and friction;
+      radius below z = 0, the contact's solver settings and friction; with ``sole = ((heel x, z),
+      (toe x, z))`` (a flat foot, in the foot frame) two such spheres, at the heel and at the toe,
+      and the site at the heel: the point gaitopt pins at the foot's contact position (the phase
+      variable's origin, the touchdown test, the foot's logged position);
     - visual capsules and end sites of the URDF's cylinders (the fall test's points); a link
       without cylinders (its geometry meshes) a visual capsule to each child's origin, no sites;
     - a motor per hinge, its control range ``torque_limits`` (joint → N m; unset: the URDF's
@@ -284,7 +292,15 @@ def model_spec(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9
                           group=1, rgba=_colour(link), mass=0.0)
             body.add_site(name=f"{link}_seg{k}_a", pos=[float(c) for c in a], size=[0.005, 0, 0])
             body.add_site(name=f"{link}_seg{k}_b", pos=[float(c) for c in b], size=[0.005, 0, 0])
-        if link in feet:
+        if link in feet and sole is not None:
+            (hx, hz), (tx, tz) = sole
+            for end, (x, z) in (("heel", (hx, hz)), ("toe", (tx, tz))):
+                body.add_geom(name=f"{link}_{end}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], pos=[x, 0, z],
+                              condim=3, friction=fric, rgba=[.8, .2, .2, 1], mass=0.0, **sol)
+            body.add_geom(name=f"{link}_sole", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[hx, 0, hz, tx, 0, tz],
+                          size=[0.01, 0, 0], contype=0, conaffinity=0, group=1, rgba=[.8, .2, .2, .6], mass=0.0)
+            body.add_site(name=link, pos=[hx, 0.0, hz], size=[0.004, 0, 0])
+        elif link in feet:
             body.add_geom(name=link, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], condim=3, friction=fric,
                           rgba=[.8, .2, .2, 1], mass=0.0, **sol)
             body.add_geom(name=f"{link}_marker", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.025, 0, 0], contype=0,
@@ -308,9 +324,9 @@ def model_spec(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9
 
 def mjcf(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, name: str = "gaitopt_replay",
          torque_limits: dict | None = None, armature: dict | None = None, springs: dict | None = None,
-         floating: bool = False) -> str:
+         floating: bool = False, sole=None) -> str:
     """MJCF text of :func:`model_spec`'s model (what ``--export-mjcf`` writes)."""
-    spec = model_spec(urdf, feet, contact, gravity, name, torque_limits, armature, springs, floating)
+    spec = model_spec(urdf, feet, contact, gravity, name, torque_limits, armature, springs, floating, sole)
     _compile(spec)
     return spec.to_xml()
 
@@ -323,10 +339,10 @@ def _compile(spec):
 
 
 def build_model(urdf: str, feet, contact: Contact = Contact(), gravity: float = 9.81, torque_limits=None,
-                armature=None, springs=None, floating: bool = False):
+                armature=None, springs=None, floating: bool = False, sole=None):
     """Compiled ``mujoco.MjModel`` of :func:`model_spec` (ConfigError if MuJoCo rejects it)."""
     return _compile(model_spec(urdf, feet, contact, gravity, torque_limits=torque_limits, armature=armature,
-                               springs=springs, floating=floating))
+                               springs=springs, floating=floating, sole=sole))
 
 
 @dataclass(frozen=True)

@@ -92,7 +92,9 @@ class Plan:
     # per joint (k_t G, R, V, i_peak, c, b, ω_c) of its drive (V, i_peak inf: unset): the speed-dependent
     # torque envelope the replay's controller clips at (Controller.limits)
     drive_envelope: tuple = ()
-    walking: bool = False     # single support for the whole step, then the touchdown (no flight)
+    walking: bool = False     # no flight: support for the whole step, then the touchdown
+    double_support: bool = False   # a walk that begins on both feet (the rear one lifts off), then single support
+    sole: tuple | None = None      # ((heel x, z), (toe x, z)) in the foot frame: flat feet (None: point feet)
 
     @classmethod
     def from_run(cls, run, three_d: bool = False) -> "Plan":
@@ -109,14 +111,16 @@ class Plan:
         pinned = [list(p.get("contacts", [])) for p in phases]
         gait = sol.get("gait", "run")
         running = gait == "run" and len(pinned) == 2 and pinned[0] == [run.stance_foot] and not pinned[1]
-        walking = gait == "walk" and pinned == [[run.stance_foot]]
-        if not (running or walking):
-            raise ConfigError("DIR", "the replay runs running gaits (stance on one foot, then flight) and walking "
-                              "gaits (single support, then the touchdown); this solution is a "
-                              f"{gait} gait with phases {[p.get('name') for p in phases]}")
         other = run.other_foot(run.stance_foot) if hasattr(run, "other_foot") else other_foot(run.stance_foot)
         if other == run.stance_foot:
             other = other_foot(run.stance_foot)
+        single = gait == "walk" and pinned == [[run.stance_foot]]
+        double = gait == "walk" and len(pinned) == 2 and sorted(pinned[0]) == sorted([run.stance_foot, other]) \
+            and pinned[1] == [run.stance_foot]
+        if not (running or single or double):
+            raise ConfigError("DIR", "the replay runs running gaits (stance on one foot, then flight) and walking "
+                              "gaits (single support, or double support then single support, then the touchdown); "
+                              f"this solution is a {gait} gait with phases {[p.get('name') for p in phases]}")
         r = cfg.robot
         given = dict(sol.get("joint_types") or {})
         types = tuple(given.get(j, "knee" if "knee" in j else "hip") for j in run.joints)
@@ -147,7 +151,8 @@ class Plan:
                           np.inf if d.voltage is None else float(d.voltage),
                           np.inf if d.peak_current is None else float(d.peak_current),
                           d.coulomb_friction, d.viscous_friction, FRICTION_SPEED) for d in drives),
-                   walking)
+                   single or double, double,
+                   (tuple(map(float, r.sole.heel)), tuple(map(float, r.sole.toe))) if r.sole.flat else None)
 
     def reference(self) -> Reference:
         """The reference tables of this plan, made once (0.1 s) and shared by the landing check,
@@ -196,6 +201,14 @@ class Plan:
                     worst, where = float(d), f"{j} {q.min() if name == 'lower' else q.max():.4g} rad, " \
                                              f"{1e3 * d:.3g} mrad past its {name} limit {bound:.4g} rad"
         return worst, where
+
+    def in_flight(self, ref: Reference, p) -> np.ndarray:
+        """Is the plan in flight at phases p?  A walk never is (its α, where it has one, is the
+        single-support share of a step that begins in double support)."""
+        p = np.asarray(p, float)
+        if self.walking:
+            return np.zeros(p.shape, bool)
+        return p > ref.phase_of_time(self.alpha * self.T)
 
     def friction_use_plan(self) -> float:
         """The plan's largest |grf_x| / grf_z over its stance (grf_z > 1 N)."""
@@ -286,7 +299,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     feet = (plan.stance_foot, plan.other or other_foot(plan.stance_foot))
     model = build_model(model_urdf or plan.urdf, feet, contact, plan.gravity,
                         torque_limits=dict(zip(plan.joints, plan.tau_limit)), armature=plan.joint_armature(),
-                        springs=plan.joint_springs())
+                        springs=plan.joint_springs(), sole=plan.sole)
     cmap = coordinate_map(model, plan.joints)
     data = mujoco.MjData(model)
     ref = plan.reference()
@@ -556,7 +569,7 @@ def _metrics(plan: Plan, ref: Reference, log: dict, touchdowns: list, dt: float,
     since = t - tds[np.clip(np.searchsorted(tds, t, side="right") - 1, 0, len(tds) - 1)]
     rows = ref.at_phases(log["p"][sl])
     pfx, pfz = rows[:, -2], rows[:, -1]
-    flight_plan = log["p"][sl] > ref.phase_of_time(plan.alpha * plan.T)
+    flight_plan = plan.in_flight(ref, log["p"][sl])
     pfx = np.where(flight_plan, 0.0, pfx)
     pfz = np.where(flight_plan, 0.0, pfz)
     away = since > IMPACT_WINDOW
