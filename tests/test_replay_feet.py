@@ -79,7 +79,7 @@ def _replayed(d, tmp_path):
     run = tmp_path / "r"
     shutil.copytree(d, run)
     code = main(["replay", str(run), "--steps", str(STEPS)])
-    return code, json.loads((run / "replay.json").read_text())
+    return code, json.loads((run / "replay.json").read_text()), run
 
 
 def _follows_the_plan(code, rep):
@@ -101,9 +101,13 @@ def test_a_flat_footed_walk_replays_every_step_on_the_plans_energy(kelly_feet, t
     plan = Plan.from_run(load_run(kelly_feet))
     assert plan.sole == ((-0.03, 0.0), (0.09, 0.0)) and plan.walking and not plan.double_support
     assert "left_ankle" in plan.joints and "right_ankle" in plan.joints
-    code, rep = _replayed(kelly_feet, tmp_path)
+    code, rep, run = _replayed(kelly_feet, tmp_path)
     _follows_the_plan(code, rep)
     assert "flat feet" in rep["floquet"]["why"]
+    from gaitopt.cli import main
+
+    assert main(["report", str(run)]) == 0        # the report says what was not analysed, and why
+    assert "not analysed: the rigid model models point feet" in (run / "report.html").read_text()
     # the ankles are tracked like every joint, on the ankle's own (knee-class) gains
     err = rep["metrics"]["joint_rms_error_per_joint_rad"]
     assert err["left_ankle"] < 0.01 and err["right_ankle"] < 0.01
@@ -113,7 +117,7 @@ def test_a_flat_footed_walk_replays_every_step_on_the_plans_energy(kelly_feet, t
 def test_a_double_support_walk_replays_every_step_on_the_plans_energy(double_walk, tmp_path):
     plan = Plan.from_run(load_run(double_walk))
     assert plan.double_support and plan.walking and plan.alpha < 1
-    code, rep = _replayed(double_walk, tmp_path)
+    code, rep, _ = _replayed(double_walk, tmp_path)
     _follows_the_plan(code, rep)
     assert "double support" in rep["floquet"]["why"]
     # the plan's ground force (both feet) is followed in the double support too: no phase of the

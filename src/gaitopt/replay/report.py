@@ -95,6 +95,12 @@ def section(directory) -> str:
         for k, v in m.get("energy_per_metre", {}).items():
             rows.append((f"{html.escape(k)} per metre", f"{_f(v['sim_J_per_m'])} J/m (plan {_f(v['plan_J_per_m'])}, "
                          f"{_f(100 * (v['ratio'] - 1), '{:+.2f}')} %)"))
+    if fl.get("computed") is False:
+        rows.append(("stability", f"not analysed: the rigid model {html.escape(str(fl.get('why')))}; the gains "
+                     "chosen by replays in MuJoCo (" + html.escape("; ".join(
+                         f"{r['label']}: {r['steps_completed']} steps, "
+                         + ("fell" if r["fell"] else "follows" if r["passed"] else "left the plan")
+                         for r in fl.get("mujoco_choice", []))) + ")"))
     lc = rep.get("landing_check")
     if lc:
         rows.append(("landing vs rigid impact map", f"velocity error {_f(100 * lc['velocity_error_rel'], '{:.2g}')} % "
