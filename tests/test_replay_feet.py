@@ -145,3 +145,23 @@ def test_a_push_that_tumbles_a_double_support_walk_fails(double_walk):
     m = replay(plan, STEPS, Gains(600.0, 300.0, 24.0, 12.0), Contact(mu=plan.mu), push=(2.0, 0.2, 400.0)).metrics
     assert m["fell"] and m["steps_completed"] < STEPS
     assert not verdict(plan, m, None)["passed"]
+
+
+def _example_robot_data() -> bool:
+    from importlib import metadata
+
+    try:
+        metadata.distribution("example-robot-data")
+    except metadata.PackageNotFoundError:
+        return False
+    return True
+
+
+@pytest.mark.slow      # a solve (about 25 s) and four 20-step replays (about 40 s) each
+@pytest.mark.skipif(not _example_robot_data(), reason="example-robot-data not installed")
+@pytest.mark.parametrize("example", ["talos_legs", "g1_legs"])
+def test_the_humanoid_legs_walk_flat_footed_in_mujoco(example, tmp_path_factory, tmp_path):
+    """Talos and G1 legs from example-robot-data (URDF-limit actuators, flat feet) replay every step."""
+    d = _solve(tmp_path_factory, example, [str(ROOT / "examples" / f"{example}.toml")])
+    code, rep, _ = _replayed(d, tmp_path)
+    _follows_the_plan(code, rep)
