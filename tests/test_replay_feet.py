@@ -123,6 +123,13 @@ def test_a_double_support_walk_replays_every_step_on_the_plans_energy(double_wal
     # the plan's ground force (both feet) is followed in the double support too: no phase of the
     # step is counted as flight (α is the single-support share here)
     assert rep["metrics"]["grf_rms_error_z_N"] < 0.1 * rep["metrics"]["grf_peak_z_N"]["plan"]
+    # what needs the rigid model's fixed point is refused in one line
+    from gaitopt.errors import ConfigError
+    from gaitopt.replay.command import replay_dir
+
+    for option in (dict(margins=True), dict(mujoco_multipliers=True), dict(gains="mujoco")):
+        with pytest.raises(ConfigError, match="needs the rigid model's fixed point"):
+            replay_dir(double_walk, steps=2, write=False, log=lambda *a: None, **option)
 
 
 @pytest.mark.slow      # two solves (shared) and short replays
