@@ -149,13 +149,21 @@ def test_the_cli_names_the_sole_in_one_line_and_exits_2(tmp_path):
     assert len(lines) == 1 and "robot.sole.heel" in lines[0], r.stderr
 
 
-def test_the_replay_refuses_flat_feet_in_one_line(walk, capsys):
+def test_the_replay_runs_a_flat_footed_walk(walk, tmp_path):
+    """Four steps in MuJoCo (heel and toe spheres, the ankles actuated) on given gains follow the
+    plan; twenty on the chosen gains: tests/test_replay_feet.py (slow)."""
+    import json
+    import shutil
+
+    pytest.importorskip("mujoco")
     from gaitopt.cli import main
 
-    capsys.readouterr()
-    assert main(["replay", str(walk[1])]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "flat feet" in err[0], err
+    run = tmp_path / "r"
+    shutil.copytree(walk[1], run)
+    assert main(["replay", str(run), "--steps", "4", "--gains", "1810,725,72.5,30.2"]) == 0
+    rep = json.loads((run / "replay.json").read_text())
+    assert rep["passed"] and rep["metrics"]["steps_completed"] == 4, rep["reasons"]
+    assert abs(rep["metrics"]["energy_per_metre"]["positive-work"]["ratio"] - 1) < 0.02
 
 
 @pytest.mark.slow
