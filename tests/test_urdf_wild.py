@@ -277,8 +277,8 @@ def _point_feet(example: str, folder) -> str:
 @pytest.mark.slow
 @pytest.mark.parametrize("example", ["talos_legs.toml", "g1_legs.toml"])
 def test_legs_only_examples_walk_verified(example, tmp_path, capsys):
-    """The examples walk with flat feet, verified; the MuJoCo replay (point feet) refuses them in
-    one line and replays the same robots with point feet 20 of 20 steps."""
+    """The examples walk with flat feet, verified (their MuJoCo replay with flat feet:
+    tests/test_replay_feet.py); the same robots with point feet replay 20 of 20 steps."""
     import json
     from pathlib import Path
 
@@ -290,10 +290,6 @@ def test_legs_only_examples_walk_verified(example, tmp_path, capsys):
     assert sol["status"] == "optimal" and sol["verified"] is True
     assert sol["verification"]["min_cop_margin_m"] >= -1e-4
     assert main(["check-drives", str(tmp_path / "out")]) == 0
-    capsys.readouterr()
-    assert main(["replay", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "flat feet" in err[0], err
     # with point feet: the actuators take their limits from the URDF's <limit>, and the replay and
     # the drive check read them from the same URDF (no [robot.actuators] table names them)
     point = _point_feet(example, tmp_path)
