@@ -24,8 +24,17 @@ TOMLS = sorted(p.stem for p in EXAMPLES.glob("*.toml")
                if p.stem != "drives" and 'base = "floating"' not in p.read_text())
 
 
-def _solved(config, out: Path) -> Path:
-    sol = gaitopt.solve(config)
+def _solved(config, out: Path, go_on: bool = False) -> Path:
+    """``config`` solved, converged and verified, written to ``out``; ``go_on``: a solve that
+    stopped at IPOPT's acceptable level goes on from where it stopped (a warm start of the same
+    NLP), and must then converge."""
+    if go_on:
+        solver = gaitopt.Solver(config)
+        sol = solver.solve()
+        if sol.status == "acceptable":
+            sol = solver.solve(guess=sol)
+    else:
+        sol = gaitopt.solve(config)
     assert sol.success and sol.verified, (sol.status, sol.failed_checks)
     gaitopt.write_outputs(sol, out)
     return out
@@ -58,6 +67,8 @@ def test_the_check_finds_a_wrong_torque(solved_dir, tmp_path):
 
 @pytest.mark.parametrize("intervals", [60, pytest.param(120, marks=pytest.mark.slow)])
 def test_the_default_walk_verdict_is_the_same_at_60_and_120_stance_intervals(intervals, tmp_path):
+    # at 120 stance intervals IPOPT stops at its acceptable level (since the released foot's least
+    # upward speed is 4h/T): the solve goes on from there, and must then converge
     worst = worst_residual(_solved({"gait": {"kind": "walk"}, "solver": {"intervals_stance": intervals}},
-                                   tmp_path / "walk"))
+                                   tmp_path / "walk", go_on=True))
     assert worst.relative <= TOLERANCE, worst
