@@ -9,7 +9,8 @@ the residual of every row
 (with several pinned feet, double support, each foot's own columns ``grf_x_FOOT, grf_z_FOOT``; with
 flat feet, ``robot.sole``, each foot's ``grf_x_FOOT, grf_z_heel_FOOT`` at its heel and
 ``grf_z_toe_FOOT`` at its toe, the heel's and toe's Jacobians those of the sole's points in the
-foot frame, from solution.json's config)
+foot frame, from solution.json's config; ``grf_x_FOOT`` at the toe where the row's phase has the
+foot on its toe, solution.json's ``phases[].pivots``)
 
 relative to the peak |τ| of the trajectory.  At the collocation points it is the solver's
 constraint violation; between them (the CSV's rows at fractions of an interval) it is what the
@@ -64,6 +65,8 @@ def trajectory_arrays(out_dir: Path) -> dict:
     return dict(js=js, base=base, joints=joints, Q=Q, V=V, A=A, U=U, F=F, t=np.asarray(tr["t"], float),
                 per_foot=per_foot, sole=(tuple(sole["heel"]), tuple(sole["toe"])) if flat else None,
                 phase=np.asarray(tr["phase"]), pinned=np.asarray(tr["stance_foot"]),
+                pivots={p["name"]: dict(zip(p["contacts"], p.get("pivots") or [""] * len(p["contacts"])))
+                        for p in js["phases"]},
                 urdf=(out_dir / "robot.urdf").read_text())
 
 
@@ -85,7 +88,8 @@ def residuals(out_dir: Path) -> tuple[np.ndarray, dict]:
             if d["sole"] is not None:              # a flat foot: F_x, F_z at the heel, F_z at the toe
                 heel, toe = (oracle.sole_point_jac(q, foot, p) for p in d["sole"])
                 fx, fh, ft = d["per_foot"][foot][k]
-                r -= heel.T @ np.array([fx, fh]) + toe[1] * ft
+                at = toe if d["pivots"].get(str(d["phase"][k]), {}).get(foot) == "toe" else heel
+                r -= at[0] * fx + heel[1] * fh + toe[1] * ft
             elif len(pinned) > 1:
                 r -= oracle.foot_jac(q, foot).T @ d["per_foot"][foot][k]
             else:

@@ -308,6 +308,9 @@ class PhaseSpec:
     duration_min: float | None = None    # free: the least share of T
     duration_max: float | None = None    # free: the largest share of T
     intervals: int | None = None         # unset: solver.intervals_stance (one contact), else intervals_flight
+    # flat feet (robot.sole, planar): a pinned foot that touches the ground with its heel or its toe
+    # only and rotates about it ("heel", "toe"; unset: the whole sole); docs/feet.md, "Foot rotation"
+    pivot: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -659,7 +662,7 @@ def _build_new(cls: Any, data: Any, path: str) -> Any:
         if key not in names:
             raise ConfigError(f"{path}.{key}", f"unknown key; allowed here: {', '.join(names)}")
     for f in fields(cls):
-        if f.name not in data and f.default is dataclasses.MISSING:
+        if f.name not in data and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
             raise ConfigError(f"{path}.{f.name}", "missing (required)")
     return cls(**{k: _coerce(f"{path}.{k}", v, hints[k]) for k, v in data.items()})
 

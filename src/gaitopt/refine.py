@@ -202,7 +202,7 @@ def interval_errors(problem: GaitProblem, raw: dict) -> dict[str, np.ndarray]:
     for ph in problem.phases:
         d = raw[ph.name]
         h = np.diff(knot_times(d, problem.phase_start(ph, alpha), problem.phase_duration(ph, alpha)))
-        eq, ev = _shoot(problem, d, ph.contacts, h, [(k, 1) for k in range(len(h))], {})
+        eq, ev = _shoot(problem, d, ph.keys, h, [(k, 1) for k in range(len(h))], {})
         out[ph.name] = np.maximum(eq / tol, ev / (20 * tol))
     return out
 

@@ -33,7 +33,10 @@ tangential and which normal).  A point foot's contact is its point.  A foot with
 its contact is the heel's x and z and the toe's z (three independent rows for the foot's three
 planar degrees of freedom), its force rows (F_x at the heel, F_z at the heel, F_z at the toe),
 and ``sole_points`` gives the heel's and toe's world (x, z).  The impact maps, the pinned
-dynamics and everything that pins a foot use the contact's rows.
+dynamics and everything that pins a foot use the contact's rows.  A flat foot on its heel or its
+toe alone (problem/schedule.py: a phase's pivot) has its own contact key, ``FOOT@heel`` (the same
+rows, the toe's z released) or ``FOOT@toe`` (the toe's x, the heel's z, the toe's z: the heel's z
+released), and ``active_rows`` says which rows hold it; the released row's force is zero.
 """
 from __future__ import annotations
 
@@ -96,6 +99,22 @@ POINT_PLANAR = ContactLayout(2, (0,), (1,))         # (F_x, F_z)
 POINT_3D = ContactLayout(3, (0, 1), (2,))           # (F_x, F_y, F_z)
 FLAT_PLANAR = ContactLayout(3, (0,), (1, 2))        # (F_x at the heel, F_z at the heel, F_z at the toe)
 FLAT_3D = ContactLayout(6, (0, 1), (2,), (3, 4, 5))  # a wrench at the sole point (models/floating.py)
+
+
+PIVOTS = ("heel", "toe")    # what of a flat foot may touch the ground alone (problem/schedule.py)
+
+
+def contact_key(foot: str, pivot: str = "") -> str:
+    """The contact functions' key of ``foot`` touching the ground with ``pivot``: the foot's own
+    name for the whole sole (or a point foot), ``FOOT@heel`` or ``FOOT@toe`` for a flat foot
+    rotating about its heel or toe."""
+    return f"{foot}@{pivot}" if pivot else foot
+
+
+def split_key(key: str) -> tuple[str, str]:
+    """(foot, pivot) of a contact key (:func:`contact_key`; pivot "" for the whole foot)."""
+    foot, _, pivot = key.partition("@")
+    return foot, pivot
 
 
 def base_transform(q):
@@ -296,6 +315,28 @@ class PlanarDynamics:
             self.contact_jdotv[foot] = cs.Function(function_name("Jcdv", foot), [q, v], [jdv], opts).expand()
             self.sole_points[foot] = cs.Function(function_name("sole", foot), [q], [
                 cs.vertcat(heel[0], heel[2], toe[0], toe[2])], opts).expand()
+            # the foot on its heel: the same rows, the toe's z free; on its toe: the toe's x
+            # replaces the heel's (the tangential force acts at the point on the ground)
+            for pivot, first in (("heel", heel[0]), ("toe", toe[0])):
+                key = contact_key(foot, pivot)
+                pos = cs.vertcat(first, heel[2], toe[2])
+                J = cs.jacobian(pos, q)
+                jdv = cs.mtimes(cs.jacobian(cs.mtimes(J, v), q), v)
+                self.contact_pos[key] = cs.Function(function_name("contact", key), [q], [pos], opts).expand()
+                self.contact_jac[key] = cs.Function(function_name("Jc", key), [q], [J], opts).expand()
+                self.contact_jdotv[key] = cs.Function(function_name("Jcdv", key), [q, v], [jdv], opts).expand()
+
+    def active_rows(self, key: str) -> tuple[int, ...]:
+        """The rows of contact ``key`` that hold the foot: all of the layout's, but for a flat foot
+        on its heel (heel x, heel z) or toe (toe x, toe z): rows 0 and 1, or 0 and 2 (module
+        docstring).  The force of the others is zero; their point is off the ground."""
+        pivot = split_key(key)[1]
+        return {"": tuple(range(self.contact_dim)), "heel": (0, 1), "toe": (0, 2)}[pivot]
+
+    def lifted_row(self, key: str) -> int | None:
+        """The pinned-coordinate row of the sole point off the ground (the toe's z on the heel,
+        the heel's z on the toe; None for a whole foot)."""
+        return {"": None, "heel": 2, "toe": 1}[split_key(key)[1]]
 
     def _impact_function(self, name: str, M, q, v) -> cs.Function:
         """The perfectly inelastic impact at point ``name`` (Appendix, eqs. 48–50) for the mass
@@ -409,6 +450,8 @@ class PlanarDynamics:
         """Perfectly inelastic impact at ``contact`` (Appendix, eqs. 48–50):
         ``impact_map`` evaluated.  Returns (v_plus, impulse) with J v⁺ = 0 and
         M (v⁺ − v⁻) = Jᵀ Λ."""
+        if split_key(contact)[1]:          # a flat foot landing on its heel or toe
+            return self.impact_pinned(q, v_minus, (contact,))
         v_plus, lam = self.impact_map[contact](q, v_minus)
         return np.array(v_plus).ravel(), np.array(lam).ravel()
 
@@ -420,11 +463,14 @@ class PlanarDynamics:
         numbers."""
         contacts = (contacts,) if isinstance(contacts, str) else tuple(contacts)
         M = np.array(self.M(q))
-        J = np.vstack([np.array(self.contact_jac[c](q)) for c in contacts])
+        rows = [[self.contact_dim * j + r for r in self.active_rows(c)] for j, c in enumerate(contacts)]
+        J = np.vstack([np.array(self.contact_jac[c](q))[list(self.active_rows(c))] for c in contacts])
         k = J.shape[0]
         A = np.block([[M, -J.T], [J, np.zeros((k, k))]])
         sol = np.linalg.solve(A, np.concatenate([M @ np.asarray(v_minus, float), np.zeros(k)]))
-        return sol[:self.nq], sol[self.nq:]
+        impulse = np.zeros(self.contact_dim * len(contacts))     # a pivot's lifted row: zero
+        impulse[[r for rr in rows for r in rr]] = sol[self.nq:]
+        return sol[:self.nq], impulse
 
     def _pinned_terms(self, contact: str):
         """M, h, J and J̇v at (q, v) in one call (the same functions, called by one MX function:

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import FRICTION_SPEED, Config, resolved
+from ..errors import ConfigError
 from ..costs import EnergyCost, all_costs, drive_losses
 from ..models.dynamics import PlanarDynamics, planar_dynamics
 from ..models.floating import floating_dynamics
@@ -65,6 +66,20 @@ def release_speed_least(problem, height, period):
     return 4 * height / period
 
 
+def check_pivots(problem) -> None:
+    """A phase's ``pivot`` needs flat feet (``[robot.sole]``) on the planar base: ConfigError
+    naming the first phase that has one otherwise."""
+    for ph in problem.phases:
+        if not any(ph.pivots):
+            continue
+        where = f"gait.phases.{ph.name}.pivot"
+        if not problem.robot.soles:
+            raise ConfigError(where, "a foot pivots on its heel or toe only with flat feet: give "
+                              "[robot.sole] heel and toe, or remove the pivot")
+        if problem.base.name == "floating" or problem.config.robot.lateral == "guided":
+            raise ConfigError(where, "foot rotation is planar: remove the pivot, or set robot.base = \"planar\"")
+
+
 @dataclass
 class GaitProblem:
     """The problem descriptor: ``robot`` (joints, contacts, base, mirror,
@@ -86,6 +101,11 @@ class GaitProblem:
         self.contacts = rb.contacts
         self.stance_foot = rb.contacts[0]
         self.swing_foot = rb.swing_contact
+        s = self.config.solver
+        self.schedule = schedule_of(self.config.gait, (self.stance_foot, self.swing_foot),
+                                    (s.intervals_stance, s.intervals_flight))
+        self.phases = self.schedule.phases
+        check_pivots(self)
         # the drives' reflected rotor inertia G² J_m on the joints' diagonal of M (config.Drive),
         # the actuators' parallel springs in h and the potential energy (config.Actuator)
         model = (floating_dynamics if rb.base.name == "floating"
@@ -95,10 +115,6 @@ class GaitProblem:
                                    tuple((a.spring_stiffness, a.spring_rest_angle) for a in rb.actuators),
                                    **({"soles": rb.soles} if rb.soles else {}))
         check_mirror_symmetry(self.dyn, rb)
-        s = self.config.solver
-        self.schedule = schedule_of(self.config.gait, (self.stance_foot, self.swing_foot),
-                                    (s.intervals_stance, s.intervals_flight))
-        self.phases = self.schedule.phases
 
     def with_gait(self, step_length: float | None = None, step_period: float | None = None) -> "GaitProblem":
         """The same robot, schedule and limits at another step length and period

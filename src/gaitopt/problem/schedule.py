@@ -20,6 +20,13 @@ phase pins it (after the swap), and leaves the ground otherwise.
   for αT, touchdown of contacts[1] at (S, 0) with contacts[0] staying on the ground
   (after the swap it is the next step's rear foot).  α, the single-support share,
   is free within [gait.alpha_min, gait.alpha_max].
+
+A flat foot may touch the ground with its heel or toe alone (``Phase.pivots``, ``[gait.phases.NAME]
+pivot``): a phase's contact *keys* (models/dynamics.py: ``contact_key``) name the foot and its
+pivot.  Between two phases a foot on the ground lowers its toe (heel → whole sole: the toe arrives
+at rest, no impact) or raises its heel (whole sole → toe); the landing foot touches down on the
+pivot the next step's first phase gives the stance foot, and a foot kept through the touchdown
+keeps its pivot across the leg swap.
 """
 from __future__ import annotations
 
@@ -27,6 +34,7 @@ import re
 from dataclasses import dataclass
 
 from ..errors import ConfigError
+from ..models.dynamics import PIVOTS, contact_key
 
 GAITS = ("run", "walk")
 
@@ -38,11 +46,21 @@ class Phase:
     intervals: int
     share: tuple[float, float]     # duration / T = share[0] + share[1]·α
     count: int = 0                 # whose interval count it takes: 0 solver.intervals_stance, 1 intervals_flight
+    pivots: tuple[str, ...] = ()   # per contact: "" the whole sole, "heel" or "toe" (a flat foot rotating about it)
 
     @property
     def contact(self) -> str | None:
         """The first pinned frame (None in flight)."""
         return self.contacts[0] if self.contacts else None
+
+    def pivot(self, foot: str) -> str:
+        """What of ``foot`` touches the ground in this phase: "" (all of it), "heel" or "toe"."""
+        return self.pivots[self.contacts.index(foot)] if self.pivots and foot in self.contacts else ""
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """The model's contact key of each pinned contact (models/dynamics.py: contact_key)."""
+        return tuple(contact_key(c, self.pivot(c)) for c in self.contacts)
 
     def fraction(self, alpha):
         """Duration as a fraction of T (floats or casadi)."""
@@ -77,6 +95,26 @@ class Schedule:
         next step's first phase pins (after the leg swap)."""
         first = set(self.phases[0].contacts)
         return tuple(c for c in self.phases[-1].contacts if c != self.landing and self.swapped(c) in first)
+
+    @property
+    def landing_key(self) -> str:
+        """The landing foot's contact key: it lands as the next step's first phase pins the
+        stance foot (on its heel, its toe or its whole sole)."""
+        return contact_key(self.landing, self.phases[0].pivot(self.swapped(self.landing)))
+
+    def touchdown_keys(self) -> tuple[str, ...]:
+        """Contact keys of the feet at rest after the touchdown: the landing foot's, then each
+        kept contact's (as the last phase pins it)."""
+        return (self.landing_key,) + tuple(contact_key(c, self.phases[-1].pivot(c)) for c in self.kept_at_touchdown())
+
+    def pivot_changes(self, i: int) -> tuple[tuple[str, str, str], ...]:
+        """(foot, pivot before, pivot after) of each contact whose pivot changes between phase i
+        and phase i + 1 (a toe strike "heel" → "", a heel rise "" → "toe")."""
+        if i + 1 >= len(self.phases):
+            return ()
+        a, b = self.phases[i], self.phases[i + 1]
+        return tuple((c, a.pivot(c), b.pivot(c)) for c in a.contacts
+                     if c in b.contacts and a.pivot(c) != b.pivot(c))
 
     def released_at_touchdown(self) -> tuple[str, ...]:
         """Contacts of the last phase that leave the ground when ``landing`` touches down."""
@@ -123,6 +161,10 @@ class Schedule:
             t = t + ph.fraction(alpha)
         return t
 
+
+# the pivot changes a foot on the ground may make between two phases: its toe lowered onto the ground
+# (the foot's rotation about its heel at rest when the toe arrives: no impact), its heel raised
+TURNS = (("heel", ""), ("", "toe"))
 
 NAME = re.compile(r"[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*")
 
@@ -200,6 +242,22 @@ def from_phases(kind: str, specs: dict, contacts: tuple[str, str], intervals: tu
             if new:
                 raise ConfigError(f"{where}.{name}.contacts", f"pins {new[0]!r}, which phase {names[i - 1]!r} "
                                   "before it leaves free: a touchdown happens only at the end of the step")
+        for foot, piv in sp.pivot.items():
+            if foot not in sp.contacts:
+                raise ConfigError(f"{where}.{name}.pivot", f"names {foot!r}, which the phase does not pin "
+                                  f"(its contacts: {', '.join(sp.contacts) or 'none'})")
+            if piv not in PIVOTS:
+                raise ConfigError(f"{where}.{name}.pivot.{foot}", f"got {piv!r}; a foot pivots on its "
+                                  f"{' or its '.join(PIVOTS)} (unset: the whole sole touches)")
+        if i > 0:
+            before = specs[names[i - 1]]
+            for foot in (c for c in sp.contacts if c in before.contacts):
+                was, now = before.pivot.get(foot, ""), sp.pivot.get(foot, "")
+                if was != now and (was, now) not in TURNS:
+                    raise ConfigError(f"{where}.{name}.pivot", f"{foot!r} goes from {was or 'the whole sole'} "
+                                      f"to {now or 'the whole sole'}: a foot on the ground lowers its toe "
+                                      "(heel → whole sole) or raises its heel (whole sole → toe); a part "
+                                      "that left the ground touches down only at the end of the step")
         if sp.intervals is not None and not 1 <= sp.intervals <= 2000:
             raise ConfigError(f"{where}.{name}.intervals", f"got {sp.intervals}; must be between 1 and 2000")
         for field in ("duration", "duration_min", "duration_max"):
@@ -222,6 +280,14 @@ def from_phases(kind: str, specs: dict, contacts: tuple[str, str], intervals: tu
         if other not in last_down:
             raise ConfigError(f"{where}.{names[0]}.contacts", f"pins {c!r} at the step's start, but after the leg "
                               f"swap it is {other!r}, which is not on the ground at the touchdown ending the step")
+    first, final = specs[names[0]], specs[names[-1]]
+    for c in final.contacts:
+        other = {stance: swing, swing: stance}.get(c, c)
+        if other in first.contacts and final.pivot.get(c, "") != first.pivot.get(other, ""):
+            raise ConfigError(f"{where}.{names[0]}.pivot", f"{other!r} pivots on "
+                              f"{first.pivot.get(other) or 'its whole sole'} at the step's start, but before "
+                              f"the leg swap it is {c!r}, on {final.pivot.get(c) or 'its whole sole'} at the "
+                              "touchdown: the two must match")
     # durations: fixed, free (one timing variable α) or the rest of T
     fixed = {n: specs[n].duration for n in names if specs[n].duration is not None}
     free = [n for n in names if specs[n].duration_min is not None or specs[n].duration_max is not None]
@@ -274,6 +340,7 @@ def from_phases(kind: str, specs: dict, contacts: tuple[str, str], intervals: tu
     # (a flight, a double support: the short phases)
     count = {n: 0 if len(specs[n].contacts) == 1 else 1 for n in names}
     phases = tuple(Phase(n, tuple(specs[n].contacts), specs[n].intervals or (ns, nf)[count[n]], shares[n],
-                         count[n]) for n in names)
+                         count[n], tuple(specs[n].pivot.get(c, "") for c in specs[n].contacts)
+                         if specs[n].pivot else ()) for n in names)
     keys = (key(free[0], "duration_min"), key(free[0], "duration_max")) if bounds else None
     return Schedule(kind, phases, swing, alpha_fixed, ((stance, swing), (swing, stance)), bounds, keys)

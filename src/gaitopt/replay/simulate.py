@@ -64,6 +64,27 @@ def other_foot(foot: str) -> str:
     return foot.replace("right", "left")
 
 
+def stance_slip(foot: np.ndarray, radius: float, sole=None) -> float:
+    """The largest tangential displacement (m) over one contiguous stance of a foot whose site's
+    world (x, z, pitch) are the rows of ``foot``: a point foot's sphere rolling without slip moves
+    its centre by r Δθ, which is not slip.  A flat foot (``sole``: (heel, toe) in the foot frame,
+    the site at the heel) may roll on its heel or its toe: at each sample the sole point nearer
+    the ground is the one in contact, and the slip is the running sum of that point's own
+    displacement (minus its sphere's rolling), so that a foot turning about its toe does not
+    count the heel's swing as slip."""
+    x, z, th = foot[:, 0], foot[:, 1], foot[:, 2]
+    roll = radius * np.diff(th)
+    if sole is None:
+        return float(np.max(np.abs(np.concatenate([[0.0], np.cumsum(np.diff(x) - roll)]))))
+    (hx, hz), (tx, tz) = sole
+    dx, dz = tx - hx, tz - hz
+    toe_x = x + np.cos(th) * dx + np.sin(th) * dz
+    toe_z = z - np.sin(th) * dx + np.cos(th) * dz
+    on_toe = (toe_z < z)[1:]                      # the lower point at each step's end
+    step = np.where(on_toe, np.diff(toe_x), np.diff(x)) - roll
+    return float(np.max(np.abs(np.concatenate([[0.0], np.cumsum(step)]))))
+
+
 @dataclass
 class Plan:
     """What the replay needs from a solution directory (a views.data.Run)."""
@@ -108,7 +129,10 @@ class Plan:
         if list(base) != (["x", "y", "z", "roll", "pitch", "yaw"] if three_d else ["x", "z", "pitch"]):
             raise ConfigError("DIR", f"the replay needs a planar base (x, z, pitch); this solution's base is {base}")
         phases = sol.get("phases") or [{"contacts": [run.stance_foot]}, {"contacts": []}]
-        pinned = [list(p.get("contacts", [])) for p in phases]
+        pinned = []               # the phases' contact sets, a foot's rotation phases (pivots) as one
+        for p in phases:
+            if not pinned or sorted(p.get("contacts", [])) != sorted(pinned[-1]):
+                pinned.append(list(p.get("contacts", [])))
         gait = sol.get("gait", "run")
         running = gait == "run" and len(pinned) == 2 and pinned[0] == [run.stance_foot] and not pinned[1]
         other = run.other_foot(run.stance_foot) if hasattr(run, "other_foot") else other_foot(run.stance_foot)
@@ -599,8 +623,7 @@ def _metrics(plan: Plan, ref: Reference, log: dict, touchdowns: list, dt: float,
             if s1 - s0 < 10:
                 continue
             fx = log["foot"][sl][s0:s1, fi]
-            d = (fx[:, 0] - fx[0, 0]) - r * (fx[:, 2] - fx[0, 2])
-            slip = max(slip, float(np.max(np.abs(d))))
+            slip = max(slip, stance_slip(fx, r, plan.sole))
     out["max_friction_ratio"] = fr
     out["max_friction_ratio_plan"] = plan.friction_use_plan()
     out["mu"] = plan.mu

@@ -240,7 +240,9 @@ def build_solution(problem: GaitProblem, raw: dict, *, status: str, success: boo
     phases = tuple({"name": ph.name, "contacts": list(ph.contacts),
                     "start_s": float(problem.phase_start(ph, a)),
                     "duration_s": float(problem.phase_duration(ph, a)),
-                    "mesh": mesh(raw[ph.name]).tolist()} for ph in problem.phases)
+                    "mesh": mesh(raw[ph.name]).tolist(),
+                    # a flat foot on its heel or toe: "heel" / "toe" per contact ("" the whole sole)
+                    **({"pivots": list(ph.pivots)} if any(ph.pivots) else {})} for ph in problem.phases)
     return Solution(
         config=cfg, status=status, success=success, solver=solver, iterations=iterations,
         solve_time_s=solve_time, alpha=float(raw["alpha"]), cost_name=cfg.cost.name,

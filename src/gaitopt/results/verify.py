@@ -20,6 +20,7 @@ from __future__ import annotations
 import casadi as cs
 import numpy as np
 
+from ..models.dynamics import contact_key
 from ..problem.gait import GaitProblem, release_speed_least
 from ..transcription import soles, wrench
 from ..transcription.sampling import knot_times, sample_phase
@@ -145,7 +146,7 @@ def prepare(problem: GaitProblem) -> None:
     so that on a model's first solve the compiler runs beside IPOPT, which uses one core
     (0.19 s of the default problem's first CLI run); :func:`verify` collects them."""
     if problem.config.solver.jit:
-        for contact in dict.fromkeys(ph.contacts for ph in problem.phases):
+        for contact in dict.fromkeys(ph.keys for ph in problem.phases):
             _rhs_one(problem.dyn, contact, True, wait=False)
 
 
@@ -175,8 +176,9 @@ def _rhs_one(dyn, contact, compiled: bool = False, wait: bool = True):
     r = cs.mtimes(cs.DM(dyn.B), tau) - dyn.h(q, v)
     if contact:
         # every pinned contact's Jacobian and J̇v stacked (double support: two)
-        J = cs.vertcat(*[dyn.contact_jac[c](q) for c in contact])
-        jdv = cs.vertcat(*[dyn.contact_jdotv[c](q, v) for c in contact])
+        # (a flat foot on its heel or toe: its active rows; the lifted point's force is zero)
+        J = cs.vertcat(*[dyn.contact_jac[c](q)[list(dyn.active_rows(c)), :] for c in contact])
+        jdv = cs.vertcat(*[dyn.contact_jdotv[c](q, v)[list(dyn.active_rows(c))] for c in contact])
         both = cs.solve(M, cs.horzcat(J.T, r))          # M⁻¹[Jᵀ r], one factorisation
         MiJt, Mir = both[:, :-1], both[:, -1]
         f = -cs.solve(cs.mtimes(J, MiJt), jdv + cs.mtimes(J, Mir))
@@ -188,6 +190,11 @@ def _rhs_one(dyn, contact, compiled: bool = False, wait: bool = True):
     # virtual machine
     cache[contact, compiled] = Compile([fn], "gaitopt_verify") if compiled else fn
     return _rhs_one(dyn, contact, compiled, wait)
+
+
+def xy_lifted(pos, row: int, q: np.ndarray) -> np.ndarray:
+    """The lifted sole point's height (a flat foot on its heel or toe) at the samples ``q``."""
+    return np.array(pos.map(q.shape[1])(q))[row]
 
 
 def verify(problem: GaitProblem, raw: dict) -> dict:
@@ -208,7 +215,7 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
         t0, dur = problem.phase_start(ph, alpha), problem.phase_duration(ph, alpha)
         smp = sample_phase(d, t0, dur, DENSE)
         samples.append(smp)
-        for name, (eq, ev) in phase_defects(problem, d, ph.contacts, t0, dur, cfg.solver.verify_window).items():
+        for name, (eq, ev) in phase_defects(problem, d, ph.keys, t0, dur, cfg.solver.verify_window).items():
             worst[name] = [max(worst[name][0], eq), max(worst[name][1], ev)]
         power = np.sum(smp["tau"] * smp["v"][nb:], axis=0)
         work += float(np.trapezoid(power, smp["t"]))
@@ -221,9 +228,9 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     qT, vT = raw[final]["q"][:, -1], raw[final]["v"][:, -1]
     kept = sched.kept_at_touchdown()
     if kept:   # the feet that stay on the ground are at rest after the impact too, their impulse in it
-        v_plus, impulse = dyn.impact_pinned(qT, vT, (sched.landing,) + kept)
+        v_plus, impulse = dyn.impact_pinned(qT, vT, sched.touchdown_keys())
     else:
-        v_plus, impulse = dyn.impact(qT, vT, sched.landing)
+        v_plus, impulse = dyn.impact(qT, vT, sched.landing_key)
     loss = float(dyn.kinetic(qT, vT)) - float(dyn.kinetic(qT, v_plus))
     q_next, v_next = problem.next_step_start(qT, v_plus, raw.get("step_width", 0.0))
     e0 = dyn.energy(q0, v0)
@@ -244,25 +251,32 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     z_free, z_margin, t_margin = [], [], []
     last = len(problem.phases) - 1
     nd = dyn.contact_dim                          # a contact's rows: (x, z), in 3-D (x, y, z), flat (x, z, z)
-    footholds = {problem.phases[0].contact: np.zeros((nd, 1))}
+    # by contact key: where the landing foot landed (the origin), and a foot kept on the ground whole
+    # at touchdown, the rear foot after the swap, at −(S, 0) (one kept on its toe: from its samples)
+    footholds = {problem.phases[0].keys[0]: np.zeros((nd, 1))}
     land_at = np.array(cs.DM(soles.contact_target(lay, problem.landing_at(raw.get("step_width", 0.0))))).ravel()
-    footholds.update({sched.swapped(c): -land_at[:, None] for c in kept})
+    footholds.update({sched.swapped(c): -land_at[:, None] for c in kept if not problem.phases[-1].pivot(c)})
     for ip, (ph, smp) in enumerate(zip(problem.phases, samples)):
         m = smp["q"].shape[1]
         at = {foot: np.array(pos[foot].map(m)(smp["q"]))                  # (contact_dim, m) per foot
               for foot in dict.fromkeys((sched.landing,) + tuple(problem.contacts))}
-        for foot in ph.contacts:      # from its foothold: the origin, the rear foot of a double support −(S, 0)
-            start = np.where(np.isin(np.arange(nd), normal)[:, None], 0.0, at[foot][:, :1])   # (a foot pinned
-            drift = max(drift, float(np.max(np.abs(at[foot] - footholds.get(foot, start)))))   # later: where it landed)
-        for j in range(len(ph.contacts)):          # each pinned contact's force (rows nd j … nd j + nd − 1)
+        for key in ph.keys:           # from its foothold: the origin, the rear foot of a double support −(S, 0)
+            on = list(dyn.active_rows(key))         # (a flat foot on its heel or toe: the rows holding it)
+            xy = np.array(pos[key].map(m)(smp["q"]))
+            start = np.where(np.isin(np.arange(nd), normal)[:, None], 0.0, xy[:, :1])   # (a foot pinned
+            drift = max(drift, float(np.max(np.abs(xy - footholds.get(key, start))[on])))  # later: where it landed)
+        for j, key in enumerate(ph.keys):          # each pinned contact's force (rows nd j … nd j + nd − 1)
             fj = smp["f"][nd * j:nd * j + nd]
             ft = np.linalg.norm(soles.tangential(fj, lay), axis=0)          # tangential
             fz = soles.normal_total(fj, lay)                                # normal
-            fz_min = min(fz_min, float(fj[normal].min()))                   # each normal row (heel, toe)
+            holds = [r for r in normal if r in dyn.active_rows(key)]
+            fz_min = min(fz_min, float(fj[holds].min()))                    # each normal row (heel, toe)
             loaded = fz >= FORCE_RESOLUTION
+            if dyn.lifted_row(key) is not None:    # on its heel or toe: the lifted point above the ground
+                z_free += list(xy_lifted(pos[key], dyn.lifted_row(key), smp["q"]))
             if loaded.any():
                 fric = max(fric, float(np.max(ft[loaded] / fz[loaded])))
-                if len(normal) > 1:                # a flat foot: its centre of pressure to the sole's ends
+                if len(holds) > 1:                 # a flat foot: its centre of pressure to the sole's ends
                     cop = min(cop, float(np.nanmin(soles.cop_margin(fj, lay, problem.robot.sole_length,
                                                                     FORCE_RESOLUTION))))
                 if lay.moment:                     # a 3-D flat foot: the wrench's centre of pressure, yaw torque
@@ -297,17 +311,21 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
 
     def ratio(lam):                                # one contact's impulse: |tangential| / normal
         return float(np.linalg.norm(soles.tangential(lam, lay)) / max(soles.normal_total(lam, lay), 1e-9))
-    out["landing_impulse_normal_Ns"] = float(min(impulse[normal]))      # each normal row (heel, toe)
+    out["landing_impulse_normal_Ns"] = float(min(impulse[r] for r in normal   # each normal row (heel, toe)
+                                                 if r in dyn.active_rows(sched.landing_key)))
     out["landing_friction_ratio"] = ratio(impulse[:nd])
     if kept:
+        keys = sched.touchdown_keys()
         out["kept_impulse_normal_Ns"] = float(min(impulse[nd * j + r] for j in range(1, len(kept) + 1)
-                                                  for r in normal))
+                                                  for r in normal if r in dyn.active_rows(keys[j])))
         out["kept_impulse_friction_ratio"] = float(max(ratio(impulse[nd * j:nd * j + nd])
                                                        for j in range(1, len(kept) + 1)))
     rel = sched.released_at_touchdown()
     if rel:
+        keys = [contact_key(f, problem.phases[-1].pivot(f)) for f in rel]    # a foot on its toe: the toe
         out["min_release_speed_m_s"] = float(min(
-            float((np.array(dyn.contact_jac[f](qT)) @ v_plus)[r]) for f in rel for r in normal))
+            float((np.array(dyn.contact_jac[k](qT)) @ v_plus)[r]) for k in keys for r in normal
+            if r in dyn.active_rows(k)))
         if problem.config.constraints.clearance:
             out["release_speed_over_profile_m_s"] = out["min_release_speed_m_s"] - float(release_speed_least(
                 problem, problem.config.constraints.swing_height, problem.config.gait.step_period))

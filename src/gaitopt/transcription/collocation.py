@@ -38,6 +38,7 @@ import casadi as cs
 import numpy as np
 
 from ..costs import part_value
+from ..models.dynamics import contact_key, function_name
 from ..problem.gait import GaitProblem, release_speed_least, swing_from_rest, swing_profile
 from . import actuation, design, lateral, points, soles, stride, wrench
 from .guess import initial_guess
@@ -366,10 +367,15 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         if ph.contacts:
             # nd rows ((x, z), in 3-D (x, y, z)) per pinned contact, in the phase's order
             f_lo = np.tile(one_lo[:, None], (len(ph.contacts), P))
-            for j in lifting_off(problem, ph):
+            f_hi = np.full_like(f_lo, np.inf)
+            f_guess = np.array(gs["f"], float)
+            for j, r in lifted_force_rows(dyn, ph):
+                # a flat foot on its heel or toe: the lifted point's force row is zero
+                f_lo[nd * j + r], f_hi[nd * j + r], f_guess[nd * j + r] = 0.0, 0.0, 0.0
+            for j, rows in releasing_rows(problem, ph):
                 # the lift-off rows fix them at zero (no bound beside them)
-                f_lo[[nd * j + r for r in normal], -1] = -np.inf
-            F = lay.add(f"{ph.name}.f", nd * len(ph.contacts), P, f_lo, np.inf, gs["f"], scale=mg)
+                f_lo[[nd * j + r for r in rows], -1] = -np.inf
+            F = lay.add(f"{ph.name}.f", nd * len(ph.contacts), P, f_lo, f_hi, f_guess, scale=mg)
         for i, sg in enumerate(slack_guess(problem.cost, gs["tau"], np.asarray(gs["v"], float)[nb:],
                                            slack_start(problem))):
             lay.add(f"{ph.name}.cost.slack{i}", 1, P, lb=0.0 if part_shape[i][1] else -np.inf, ub=np.inf,
@@ -377,8 +383,14 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         blocks.append((Q, V, A, U, F))
     # the landing foot's impulse, then each contact's that stays on the ground (nd rows each)
     at_rest = (sched.landing,) + sched.kept_at_touchdown()
-    Lam = lay.add("impulse", nd * len(at_rest), 1, np.tile(one_lo, len(at_rest)), np.inf,
-                  impulse_guess(guess["impulse"], len(at_rest), nd), scale=dyn.total_mass)
+    at_rest_keys = sched.touchdown_keys()           # each as it lands or stays: a flat foot may be on its heel or toe
+    lam_lo, lam_hi = np.tile(one_lo, len(at_rest)), np.full(nd * len(at_rest), np.inf)
+    lam_guess = impulse_guess(guess["impulse"], len(at_rest), nd).copy()
+    for j, key in enumerate(at_rest_keys):
+        r = dyn.lifted_row(key)
+        if r is not None:
+            lam_lo[nd * j + r] = lam_hi[nd * j + r] = lam_guess[nd * j + r] = 0.0
+    Lam = lay.add("impulse", nd * len(at_rest), 1, lam_lo, lam_hi, lam_guess, scale=dyn.total_mass)
     width = lateral.declare(problem, lay, guess)     # 3-D: the step width (a variable unless fixed)
     des = design.declare(problem, lay, guess)      # gear ratios, springs ([design]); none by default
     T_var = stride.declare(problem, lay, guess)    # the step period (gait.stride = "optimal"); none by default
@@ -412,7 +424,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             return var[-1] if free_period else p["step_period"]
 
         # dynamics at every point (implicit form)
-        fd = points.dynamics_residual(dyn, ph.contacts, mg, armature_input=des.gear_in_dynamics,
+        fd = points.dynamics_residual(dyn, ph.keys, mg, armature_input=des.gear_in_dynamics,
                                       spring_input=bool(des.spring_types))
         keys = ("q", "v", "a", "tau") + (("f",) if ph.contacts else ())
 
@@ -441,12 +453,15 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
 
         # contact and clearance, per pinned contact j (its rows nd j … nd j + nd − 1 of the phase's f)
         releasing = lifting_off(problem, ph)
-        for j in range(len(ph.contacts)):
-            contact_rows(st, name, j, pts, N, c, releasing, lay_c, mg)
+        for j, key in enumerate(ph.keys):
+            active = dyn.active_rows(key)
+            contact_rows(st, name, j, pts, N, c, releasing, lay_c, mg, active)
             if c.unilateral:
-                soles.cop_between_rows(st, name, j, N, lay_c, nd)
+                soles.cop_between_rows(st, name, j, N, lay_c, nd, active)
                 wrench.between_rows(st, name, j, N, lay_c, nd, problem.robot.sole, yaw_mu, releasing)
         speed_between_rows(st, problem, name, N, np.diff(m), timing, alpha_in)
+        if c.unilateral:
+            pivot_clearance_rows(st, problem, ip, pts)
         if c.clearance:
             released = sched.released_before(ip)
             fr = point_fractions(m)
@@ -507,12 +522,25 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             zip(problem.phases, blocks), list(zip(problem.phases, blocks))[1:]):
         cons.add("liftoff.continuity_q", Qb[:, 0] - Qa[:, -1])
         cons.add("liftoff.continuity_v", Vb[:, 0] - Va[:, -1])
-        for j in lifting_off(problem, prev):
+        for foot, _, _ in sched.pivot_changes(problem.phases.index(prev)):
+            if ph.pivot(foot) == "":
+                # the toe lowered onto the ground: there, and at rest (the foot's rotation about
+                # its heel stops as the toe arrives: no impact); its force then starts from zero
+                key = contact_key(foot, ph.pivot(foot))
+                r = dyn.lifted_row(contact_key(foot, prev.pivot(foot)))
+                cons.add("toe_strike.position", dyn.contact_pos[key](Qb[:, 0])[r])
+                cons.add("toe_strike.velocity", cs.mtimes(dyn.contact_jac[key](Qb[:, 0]), Vb[:, 0])[r])
+        gone = lifting_off(problem, prev)
+        for j, rows in releasing_rows(problem, prev):
+            if j not in gone:
+                # a heel rising: its normal force has gone to zero (the tangential force stays, at the toe)
+                cons.add("heel_rise.normal_force_zero", cs.vertcat(*[Fa[nd * j + r, -1] for r in rows]) / mg)
+                continue
             # rigid unilateral contact releases only when its force has gone to zero.
             # Both components vanish (with friction, |F_x| ≤ μ F_z = 0); written as equalities
             # rather than the friction pair plus the bound F_z ≥ 0, which would be four active
             # rows on two variables (degenerate multipliers, IPOPT's dual infeasibility ~1e7)
-            cons.add("liftoff.normal_force_zero", cs.vertcat(*[Fa[nd * j + r, -1] for r in normal]) / mg)
+            cons.add("liftoff.normal_force_zero", cs.vertcat(*[Fa[nd * j + r, -1] for r in rows]) / mg)
             if c.friction:
                 cons.add("liftoff.tangential_force_zero", cs.vertcat(*[Fa[nd * j + r, -1] for r in tangent]) / mg)
             if lay_c.moment:              # a 3-D flat foot's wrench: its moments too (transcription/wrench.py)
@@ -523,17 +551,18 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     QT, VT = blocks[-1][:2]
     qT, vT = QT[:, -1], VT[:, -1]
     v_plus = cs.mtimes(K, V0[:, 0])
-    land = sched.landing
+    land = sched.landing_key                      # the landing foot (on its heel or toe: its active rows)
+    on = list(dyn.active_rows(land))
     Jsw = dyn.contact_jac[land](qT)
-    J_rest = cs.vertcat(*[dyn.contact_jac[foot](qT) for foot in at_rest])
+    J_rest = cs.vertcat(*[dyn.contact_jac[key](qT) for key in at_rest_keys])
     MT = dyn.mass_matrix(qT, des.armature(des.mx[design.GEAR])) if des.gear_in_dynamics else dyn.M(qT)
-    cons.add("landing.position", dyn.contact_pos[land](qT)
-             - soles.contact_target(lay_c, lateral.landing_point(problem, S, width)))
+    cons.add("landing.position", (dyn.contact_pos[land](qT)
+             - soles.contact_target(lay_c, lateral.landing_point(problem, S, width)))[on])
     # M (v⁺ − v⁻) = Σ Jᵀ Λ over the landing foot and the feet that stay on the ground, all at rest after
     cons.add("landing.impact", (cs.mtimes(MT, v_plus - vT) - cs.mtimes(J_rest.T, Lam)) / dyn.total_mass)
-    cons.add("landing.foot_at_rest", cs.mtimes(Jsw, v_plus))
-    for j in range(1, len(at_rest)):
-        cons.add("landing.kept_foot_at_rest", cs.mtimes(dyn.contact_jac[at_rest[j]](qT), v_plus))
+    cons.add("landing.foot_at_rest", cs.mtimes(Jsw, v_plus)[on])
+    for key in at_rest_keys[1:]:
+        cons.add("landing.kept_foot_at_rest", cs.mtimes(dyn.contact_jac[key](qT), v_plus)[list(dyn.active_rows(key))])
     if c.friction:
         for j in range(len(at_rest)):
             cons.add("landing.friction", soles.friction_cone(Lam[nd * j:nd * j + nd], mu, dyn.total_mass, lay_c),
@@ -546,10 +575,12 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         for foot in sched.released_at_touchdown():
             # the support passes to the landing foot: the old stance foot leaves the ground
             # at least as fast as the swing-height profile it starts under (problem/gait.py:
-            # release_speed_least; 0 without clearance)
-            up = cs.mtimes(dyn.contact_jac[foot](qT), v_plus)
+            # release_speed_least; 0 without clearance); a foot on its toe: the toe
+            key = contact_key(foot, problem.phases[-1].pivot(foot))
+            up = cs.mtimes(dyn.contact_jac[key](qT), v_plus)
             least = release_speed_least(problem, prm["swing_height"], T) if c.clearance else 0
-            cons.add("landing.release_velocity", cs.vertcat(*[up[r] - least for r in normal]), 0.0, np.inf)
+            cons.add("landing.release_velocity", cs.vertcat(*[up[r] - least for r in normal
+                                                              if r in dyn.active_rows(key)]), 0.0, np.inf)
     cons.add("periodicity.q", Q0[:, 0] - (cs.mtimes(K, qT) - lateral.mirrored_shift(problem, S, width)))
     actuation.transition_rows(problem, cons, blocks)   # torque continuity, soft landing
 
@@ -644,8 +675,51 @@ def impulse_guess(impulse, n: int, nd: int = 2) -> np.ndarray:
     return imp if len(imp) == nd * n else np.concatenate([imp[:nd], np.zeros(nd * n - nd)])
 
 
+def lifted_force_rows(dyn, ph) -> list[tuple[int, int]]:
+    """(contact index, row) of each force row of phase ``ph`` that is zero because its sole point
+    is off the ground (a flat foot on its heel or toe)."""
+    return [(j, dyn.lifted_row(key)) for j, key in enumerate(ph.keys) if dyn.lifted_row(key) is not None]
+
+
+def releasing_rows(problem: GaitProblem, ph) -> list[tuple[int, tuple[int, ...]]]:
+    """(contact index, normal rows) of phase ``ph``'s unilateral contacts whose normal force ends the
+    phase released: a foot lifting off (its active normal rows), a heel rising (its normal row)."""
+    if not problem.config.constraints.unilateral:
+        return []
+    dyn, sched = problem.dyn, problem.schedule
+    ip = problem.phases.index(ph)
+    out = [(j, tuple(r for r in dyn.layout.normal if r in dyn.active_rows(key)))
+           for j, key in enumerate(ph.keys) if j in lifting_off(problem, ph)]
+    for foot, _, after in sched.pivot_changes(ip):
+        if after == "toe":
+            out.append((ph.contacts.index(foot), (dyn.lifted_row(contact_key(foot, after)),)))
+    return out
+
+
+def pivot_clearance_rows(st: Structured, problem: GaitProblem, ip: int, pts: np.ndarray) -> None:
+    """A flat foot on its heel or toe keeps its other sole point above the ground, ``NAME.pivot_clearance``,
+    at the phase's points but where a transition holds that point on the ground: the toe strike
+    ending a heel phase (toe_strike rows), the first point of a toe phase after a heel rise."""
+    dyn = problem.dyn
+    ph = problem.phases[ip]
+    name, P = ph.name, len(pts)
+    for foot, key in zip(ph.contacts, ph.keys):
+        r = dyn.lifted_row(key)
+        if r is None:
+            continue
+        before = problem.phases[ip - 1] if ip > 0 else None
+        first = 1 if before is not None and foot in before.contacts and before.pivot(foot) == "" else 0
+        after = problem.phases[ip + 1] if ip + 1 < len(problem.phases) else None
+        end = P - 1 if after is not None and foot in after.contacts and after.pivot(foot) == "" else P
+        cols = pts[first:end]
+        q = cs.SX.sym("q", dyn.nq)
+        zf = cs.Function(function_name("lifted", key), [q], [dyn.contact_pos[key](q)[r]])
+        st.piece(f"{name}_pivot_clearance_{foot}", [(f"{name}.q", cols)], len(cols),
+                 lambda v, p, cc, zf=zf, name=name: ([(f"{name}.pivot_clearance", zf(v[0]), 0.0, np.inf)], None))
+
+
 def contact_rows(st: Structured, name: str, j: int, pts: np.ndarray, N: int, c, releasing, layout,
-                 mg: float = 1.0) -> None:
+                 mg: float = 1.0, active: tuple[int, ...] | None = None) -> None:
     """Friction cone (with ``constraints.friction``; :func:`soles.friction_cone`) or else unilateral
     rows of the phase's j-th pinned contact, on its force's rows nd j … nd j + nd − 1 (nd =
     ``layout.dim``: 2 in the plane, 3 in 3-D and for a flat foot; ``releasing``: the contacts, by
@@ -672,11 +746,11 @@ def contact_rows(st: Structured, name: str, j: int, pts: np.ndarray, N: int, c, 
                  [(f"{name}.f", 2 * iv, rows), (f"{name}.f", 2 * iv + 1, rows), (f"{name}.f", 2 * iv + 2, rows)], N,
                  lambda v, p, cc, name=name: (
                      [(f"{name}.friction", cone(2 * v[1] - (v[0] + v[2]) / 2, p), -np.inf, 0.0)], None))
-    elif c.unilateral and len(layout.normal) == 1:
+    elif c.unilateral and len(on := [r for r in layout.normal if active is None or r in active]) == 1:
         # without friction rows, the normal force's curve is kept ≥ 0 the same way (a flat foot's
         # two normal rows: soles.cop_between_rows)
         iv = np.arange(N)
-        z = [nd * j + layout.normal[0]]
+        z = [nd * j + on[0]]
         st.piece(f"{name}_unilateral_between{tag}",
                  [(f"{name}.f", 2 * iv, z), (f"{name}.f", 2 * iv + 1, z), (f"{name}.f", 2 * iv + 2, z)],
                  N, lambda v, p, cc, name=name: (

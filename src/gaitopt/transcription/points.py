@@ -21,9 +21,10 @@ def dynamics_residual(dyn: PlanarDynamics, contact, mg: float,
     """Implicit dynamics at one point (eqs. 5–8 in descriptor form), rows scaled by 1/(m g):
     ``(M(q) a + h(q, v) − B τ − J_cᵀ f) / mg``; in stance also the pinned contact's
     acceleration ``J_c a + J̇_c v`` (eq. 4).  Inputs q, v, a, tau (and f in stance).
-    ``contact``: a frame, a tuple of frames (each pinned: J_c and f stack theirs, ``contact_dim``
-    rows per frame in the tuple's order: a point foot's (x, z), a flat foot's heel x, heel z and
-    toe z) or None / () in flight.
+    ``contact``: a contact key, a tuple of keys (each pinned: J_c and f stack theirs, ``contact_dim``
+    rows per key in the tuple's order: a point foot's (x, z), a flat foot's heel x, heel z and
+    toe z; on its heel or toe (``FOOT@heel``, ``FOOT@toe``) only its active rows' accelerations,
+    models/dynamics.py) or None / () in flight.
 
     ``M(q) a`` is written as ``M_links(q) a + armature ⊙ a`` on the joint rows (the drives'
     reflected rotor inertia, :class:`PlanarDynamics`): the model's armature, or with
@@ -55,7 +56,9 @@ def dynamics_residual(dyn: PlanarDynamics, contact, mg: float,
     f = cs.SX.sym("f", dyn.contact_dim * len(contacts))
     Jc = cs.vertcat(*[dyn.contact_jac[c](q) for c in contacts])
     res = res - cs.mtimes(Jc.T, f)
-    acc = cs.mtimes(Jc, a) + cs.vertcat(*[dyn.contact_jdotv[c](q, v) for c in contacts])
+    # a flat foot on its heel or toe holds only its active rows (its lifted row's force is zero)
+    acc = cs.vertcat(*[(cs.mtimes(dyn.contact_jac[c](q), a) + dyn.contact_jdotv[c](q, v))[list(dyn.active_rows(c))]
+                       for c in contacts])
     return cs.Function(function_name("stance_dynamics", "_and_".join(contacts)), [q, v, a, u, f, *extra],
                        [acc, res / mg], ["q", "v", "a", "tau", "f", *extra_names],
                        ["contact_acceleration", "dynamics"])

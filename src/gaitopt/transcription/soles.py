@@ -58,17 +58,20 @@ def contact_target(layout: ContactLayout, point):
     return cs.vertcat(*rows)
 
 
-def cop_between_rows(st, name: str, j: int, N: int, layout: ContactLayout, nd: int) -> None:
+def cop_between_rows(st, name: str, j: int, N: int, layout: ContactLayout, nd: int,
+                     active: tuple[int, ...] | None = None) -> None:
     """A flat foot's centre of pressure on its sole everywhere between the points: each normal row
     of the phase's j-th contact is the quadratic through f_k, f_m, f_{k+1} on interval k, whose
     middle Bézier control point 2 f_m − (f_k + f_{k+1})/2 is kept ≥ 0 (with the points' own bounds
     the curve then lies in [0, ∞): convex hull), ``NAME.cop_between``.  Sufficient, conservative
     by the curve's bend, O(h²); point feet have one normal row and no rows here (the friction cone
-    or the unilateral rows bound it)."""
-    if len(layout.normal) < 2:
+    or the unilateral rows bound it, and so do they a flat foot on its heel or toe: ``active``, its
+    rows holding the foot, has one normal row)."""
+    normal = [r for r in layout.normal if active is None or r in active]
+    if len(normal) < 2:
         return
     iv = np.arange(N)
-    z = [nd * j + r for r in layout.normal]
+    z = [nd * j + r for r in normal]
     tag = "" if j == 0 else f"_{j}"
     st.piece(f"{name}_cop_between{tag}",
              [(f"{name}.f", 2 * iv, z), (f"{name}.f", 2 * iv + 1, z), (f"{name}.f", 2 * iv + 2, z)], N,
