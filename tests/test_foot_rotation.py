@@ -165,10 +165,18 @@ def test_its_trajectory_obeys_the_equations_of_motion_with_the_tangential_force_
 
 
 def test_the_toe_off_is_cheaper_than_the_flat_walk(toe_off):
-    """Kelly's walker: the same robot, gait and mesh density with the foot flat for the whole stance
-    costs more (docs/feet.md)."""
-    flat = gaitopt.solve(str(EXAMPLES / "kelly_walker_feet.toml"))
-    assert flat.success and toe_off[0].objective < 0.8 * flat.objective, (toe_off[0].objective, flat.objective)
+    """Kelly's walker: the same robot, gait, drives' slew limit and number of stance intervals with
+    the foot flat for the whole stance costs more (docs/feet.md)."""
+    import dataclasses
+
+    cfg = C.load(TOE_OFF)
+    intervals = sum(ph.intervals for ph in cfg.gait.phases.values())
+    flat = gaitopt.solve(dataclasses.replace(
+        cfg, robot=dataclasses.replace(cfg.robot, urdf=str(TOE_OFF.parent / cfg.robot.urdf)),
+        gait=dataclasses.replace(cfg.gait, phases={}),
+        solver=dataclasses.replace(cfg.solver, intervals_stance=intervals)))
+    assert flat.success and not flat.failed_checks
+    assert toe_off[0].objective < 0.8 * flat.objective, (toe_off[0].objective, flat.objective)
 
 
 def test_a_foot_turning_about_its_toe_does_not_slip_and_a_sliding_one_does():
@@ -182,6 +190,32 @@ def test_a_foot_turning_about_its_toe_does_not_slip_and_a_sliding_one_does():
     slid = foot.copy()
     slid[:, 0] += np.linspace(0.0, 0.02, 200)
     assert stance_slip(slid, 0.0, sole) == pytest.approx(0.02, abs=1e-9)
+
+
+@pytest.mark.slow
+def test_a_walk_from_heel_strike_to_toe_off_lowers_its_toe_at_rest(tmp_path):
+    """Kelly's walker landing on its heel (examples/kelly_walker_heel_toe.toml): verified, the
+    impact on the heel's two rows, the toe on the ground and at rest where the foot goes flat."""
+    example = EXAMPLES / "kelly_walker_heel_toe.toml"
+    sol = gaitopt.solve(str(example))
+    assert sol.success and not sol.failed_checks, sol.failed_checks
+    out = tmp_path / "heel-toe"
+    gaitopt.write_outputs(sol, out)
+    assert worst_residual(out).relative < 0.01
+    problem = GaitProblem(C.load(example), example.parent)
+    tr = read_trajectory(out / "trajectory.csv")
+    phase = np.asarray(tr["phase"])
+    q = np.array([tr[f"base_{b}"] for b in ("x", "z", "pitch")] + [tr[f"q_{j}"] for j in problem.joints])
+    v = np.array([tr[f"v_base_{b}"] for b in ("x", "z", "pitch")] + [tr[f"v_{j}"] for j in problem.joints])
+    k = int(np.flatnonzero(phase == "flat")[0])              # the toe strike
+    dyn = problem.dyn
+    toe_z = float(np.array(dyn.contact_pos["left_foot"](q[:, k])).ravel()[2])
+    toe_vz = float((np.array(dyn.contact_jac["left_foot"](q[:, k])) @ v[:, k])[2])
+    assert abs(toe_z) < 1e-6 and abs(toe_vz) < 1e-5, (toe_z, toe_vz)
+    heel = phase == "heel"
+    assert np.all(np.asarray(tr["grf_z_toe_left_foot"], float)[heel] == 0.0)
+    assert np.array(dyn.contact_pos["left_foot"](q[:, 0])).ravel()[2] > 0.005    # landed toe-up
+    assert sol.verification["landing_impulse_normal_Ns"] > 0
 
 
 @pytest.mark.slow

@@ -1,6 +1,6 @@
 """A signal's stop exception that a C extension swallows (casadi's SWIG layer does, when the
-signal lands in its argument conversion) still stops the solve: the Stopper raises it again as
-its block ends, with what became of it as its cause."""
+signal lands in its argument conversion) still stops the solve: raised again as the next stage
+begins, or as the Stopper's block ends, with what became of it as its cause."""
 from __future__ import annotations
 
 import os
@@ -46,4 +46,19 @@ def test_a_stop_that_propagates_is_raised_once():
                 for _ in range(1000):
                     pass
     assert got.value.stage == "model" and got.value.__cause__ is None
+    stop.acknowledge()
+
+
+def test_a_swallowed_stop_is_raised_before_the_next_stage_begins():
+    began = []
+    with pytest.raises(stop.Interrupted) as got:
+        with stop.Stopper():
+            with timing.stage("nlp setup"):
+                try:
+                    _swallowing_call()
+                except NotImplementedError:
+                    pass                          # swallowed whole: the solve goes on
+            with timing.stage("solver"):
+                began.append("solver")
+    assert began == [] and got.value.stage == "nlp setup"
     stop.acknowledge()

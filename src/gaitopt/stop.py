@@ -15,7 +15,8 @@ SIGTERM is acted on according to the stage in progress (``timing.stage``):
 
 If a C extension swallows that exception (casadi's SWIG layer does when the signal lands in
 its argument conversion: it reports a wrong argument type, or goes on with the next overload),
-the Stopper raises it again when the solve's block ends, with what became of it as its cause.
+it is raised again as the next stage begins (no stage starts after the signal), or else when the
+solve's block ends, with what became of it as its cause.
 
 A second signal means "leave now": it raises the same exception wherever Python runs, and since
 casadi swallows exceptions raised inside IPOPT's callback, ``NlpSolver.solve`` raises it again
@@ -160,6 +161,18 @@ class Stopper:
             # tries the next overload and goes on): the stop, with what became of it as its cause
             self._raised = None
             raise lost from exc
+
+
+def _raise_swallowed(stage: str) -> None:
+    """Before a stage begins: the stop exception the handler raised, if a C extension swallowed it
+    (the solve went on; were it propagating, no stage would begin but in a handler of it)."""
+    s = _active
+    if s is not None and s._raised is not None and sys.exc_info()[1] is not s._raised:
+        lost, s._raised = s._raised, None
+        raise lost
+
+
+timing.entry_checks.append(_raise_swallowed)
 
 
 def current() -> Stopper | None:

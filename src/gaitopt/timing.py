@@ -20,6 +20,9 @@ from contextvars import ContextVar
 
 _record: ContextVar[dict | None] = ContextVar("gaitopt_timings", default=None)
 _open: list[str] = []             # the main thread's stages in progress, innermost last
+# called with a stage's name as the main thread begins it (stop.py: a stop a C extension swallowed
+# is raised there, before the stage runs)
+entry_checks: list = []
 
 
 @contextlib.contextmanager
@@ -37,6 +40,8 @@ def collect():
 def stage(name: str):
     main = threading.current_thread() is threading.main_thread()
     if main:
+        for check in entry_checks:
+            check(name)
         _open.append(name)
     if os.environ.get("GAITOPT_LOG_STAGES", "") not in ("", "0"):
         try:
