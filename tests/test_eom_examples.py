@@ -16,8 +16,10 @@ from eom_check import worst_residual
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 TOLERANCE = 0.01        # of the peak |τ|
 # the solves that take more than a few seconds
-# (the flat-footed Kelly walker is checked in the fast suite by tests/test_flat_feet.py)
-SLOW = {"bolt", "five_link_urdf", "light_runner_2ms", "talos_legs", "g1_legs", "kelly_walker_feet"}
+# (the flat-footed Kelly walker is checked in the fast suite by tests/test_flat_feet.py, its toe-off
+# by tests/test_foot_rotation.py)
+SLOW = {"bolt", "five_link_urdf", "light_runner_2ms", "talos_legs", "g1_legs", "kelly_walker_feet",
+        "kelly_walker_toe_off", "kelly_walker_heel_toe"}
 # the planar examples (this check's oracle is the planar model): the 3-D ones are checked against
 # Pinocchio's 3-D model in tests/test_three_d.py (Bolt), and G1's 3-D walk does not verify (docs/robots.md)
 TOMLS = sorted(p.stem for p in EXAMPLES.glob("*.toml")
