@@ -74,8 +74,11 @@ def print_summary(sol, out=None) -> None:
       + (f"; locked: {', '.join(f'{j} = {a:g} rad' for j, a in sol.locked.items())}" if sol.locked else "")
       + "\n")
     w("mirror map: " + "; ".join(mirror_lines(sol)) + "\n")
+    def pinned(p):                    # a flat foot on its heel or toe: "FOOT on its toe"
+        pivots = p.get("pivots") or [""] * len(p["contacts"])
+        return ", ".join(f"{c} on its {v}" if v else c for c, v in zip(p["contacts"], pivots)) or "no contact"
     w(f"gait: {sol.gait}, phases " + " -> ".join(
-        f"{p['name']} ({', '.join(p['contacts']) or 'no contact'}, {p['duration_s']:.4g} s)" for p in sol.phases)
+        f"{p['name']} ({pinned(p)}, {p['duration_s']:.4g} s)" for p in sol.phases)
       + f" -> touchdown of {sol.landing_foot}\n")
     note = _bound_note(sol.alpha, sol)
     w(f"gait: S = {cfg.gait.step_length:.4g} m, T = {cfg.gait.step_period:.4g} s ({cfg.gait.speed:.3g} m/s), "
