@@ -177,8 +177,10 @@ def _rhs_one(dyn, contact, compiled: bool = False, wait: bool = True):
     if contact:
         # every pinned contact's Jacobian and J̇v stacked (double support: two)
         # (a flat foot on its heel or toe: its active rows; the lifted point's force is zero)
-        J = cs.vertcat(*[dyn.contact_jac[c](q)[list(dyn.active_rows(c)), :] for c in contact])
-        jdv = cs.vertcat(*[dyn.contact_jdotv[c](q, v)[list(dyn.active_rows(c))] for c in contact])
+        J = cs.vertcat(*[dyn.contact_jac[c](q) if dyn.lifted_row(c) is None
+                         else dyn.contact_jac[c](q)[list(dyn.active_rows(c)), :] for c in contact])
+        jdv = cs.vertcat(*[dyn.contact_jdotv[c](q, v) if dyn.lifted_row(c) is None
+                           else dyn.contact_jdotv[c](q, v)[list(dyn.active_rows(c))] for c in contact])
         both = cs.solve(M, cs.horzcat(J.T, r))          # M⁻¹[Jᵀ r], one factorisation
         MiJt, Mir = both[:, :-1], both[:, -1]
         f = -cs.solve(cs.mtimes(J, MiJt), jdv + cs.mtimes(J, Mir))

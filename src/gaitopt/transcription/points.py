@@ -56,9 +56,11 @@ def dynamics_residual(dyn: PlanarDynamics, contact, mg: float,
     f = cs.SX.sym("f", dyn.contact_dim * len(contacts))
     Jc = cs.vertcat(*[dyn.contact_jac[c](q) for c in contacts])
     res = res - cs.mtimes(Jc.T, f)
-    # a flat foot on its heel or toe holds only its active rows (its lifted row's force is zero)
-    acc = cs.vertcat(*[(cs.mtimes(dyn.contact_jac[c](q), a) + dyn.contact_jdotv[c](q, v))[list(dyn.active_rows(c))]
-                       for c in contacts])
+    if all(dyn.lifted_row(c) is None for c in contacts):
+        acc = cs.mtimes(Jc, a) + cs.vertcat(*[dyn.contact_jdotv[c](q, v) for c in contacts])
+    else:   # a flat foot on its heel or toe holds only its active rows (its lifted row's force is zero)
+        acc = cs.vertcat(*[(cs.mtimes(dyn.contact_jac[c](q), a) + dyn.contact_jdotv[c](q, v))[list(dyn.active_rows(c))]
+                           for c in contacts])
     return cs.Function(function_name("stance_dynamics", "_and_".join(contacts)), [q, v, a, u, f, *extra],
                        [acc, res / mg], ["q", "v", "a", "tau", "f", *extra_names],
                        ["contact_acceleration", "dynamics"])
