@@ -194,11 +194,6 @@ def _rhs_one(dyn, contact, compiled: bool = False, wait: bool = True):
     return _rhs_one(dyn, contact, compiled, wait)
 
 
-def xy_lifted(pos, row: int, q: np.ndarray) -> np.ndarray:
-    """The lifted sole point's height (a flat foot on its heel or toe) at the samples ``q``."""
-    return np.array(pos.map(q.shape[1])(q))[row]
-
-
 def verify(problem: GaitProblem, raw: dict) -> dict:
     """Verification figures (a flat dict of floats) for unpacked collocation
     arrays ``raw`` (see Transcription.unpack)."""
@@ -260,11 +255,11 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     footholds.update({sched.swapped(c): -land_at[:, None] for c in kept if not problem.phases[-1].pivot(c)})
     for ip, (ph, smp) in enumerate(zip(problem.phases, samples)):
         m = smp["q"].shape[1]
-        at = {foot: np.array(pos[foot].map(m)(smp["q"]))                  # (contact_dim, m) per foot
-              for foot in dict.fromkeys((sched.landing,) + tuple(problem.contacts))}
+        at = {key: np.array(pos[key].map(m)(smp["q"]))      # (contact_dim, m) per foot and pinned key
+              for key in dict.fromkeys((sched.landing,) + tuple(problem.contacts) + ph.keys)}
         for key in ph.keys:           # from its foothold: the origin, the rear foot of a double support −(S, 0)
             on = list(dyn.active_rows(key))         # (a flat foot on its heel or toe: the rows holding it)
-            xy = np.array(pos[key].map(m)(smp["q"]))
+            xy = at[key]
             start = np.where(np.isin(np.arange(nd), normal)[:, None], 0.0, xy[:, :1])   # (a foot pinned
             drift = max(drift, float(np.max(np.abs(xy - footholds.get(key, start))[on])))  # later: where it landed)
         for j, key in enumerate(ph.keys):          # each pinned contact's force (rows nd j … nd j + nd − 1)
@@ -275,7 +270,7 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
             fz_min = min(fz_min, float(fj[holds].min()))                    # each normal row (heel, toe)
             loaded = fz >= FORCE_RESOLUTION
             if dyn.lifted_row(key) is not None:    # on its heel or toe: the lifted point above the ground
-                z_free += list(xy_lifted(pos[key], dyn.lifted_row(key), smp["q"]))
+                z_free += list(at[key][dyn.lifted_row(key)])
             if loaded.any():
                 fric = max(fric, float(np.max(ft[loaded] / fz[loaded])))
                 if len(holds) > 1:                 # a flat foot: its centre of pressure to the sole's ends
