@@ -127,8 +127,10 @@ def add_problem_options(s, gait: bool = True) -> None:
     s.add_argument("--stride", metavar="{fixed,optimal}", help="fixed: S and T as given; optimal: T solved within "
                    "gait.step_period_min/max at the speed S/T, S = v T (overrides gait.stride)")
     if gait:
-        s.add_argument("--gait", metavar="{run,walk}", help="run: stance then flight (alpha free); walk: "
-                       "single support, inelastic touchdown, no flight (alpha = 1) (overrides gait.kind)")
+        s.add_argument("--gait", metavar="{run,walk,hop,skip}", help="run: stance then flight (alpha free); walk: "
+                       "single support, inelastic touchdown, no flight (alpha = 1); hop: stance then flight, "
+                       "landing on the same foot; skip: step and hop on one foot, then the other "
+                       "(overrides gait.kind)")
     s.add_argument("--urdf", metavar="PATH", help="your robot's URDF (or example-robot-data:NAME); with the "
                    "planar base, joints not about the pitch axis are locked (overrides robot.urdf)")
     s.add_argument("--base", choices=("planar", "floating"), help="planar: the sagittal model (x, z, pitch); "

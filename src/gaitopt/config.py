@@ -318,7 +318,9 @@ class Gait:
     """Table II: step length S (m) and step period T (s); bounds on the
     support ratio α (stance duration αT)."""
 
-    kind: Literal["run", "walk"] = "run"   # run: stance + flight (alpha free); walk: single support, alpha = 1
+    # run: stance + flight (alpha free); walk: single support, alpha = 1; hop: stance + flight landing the
+    # same foot (no leg swap); skip: step and hop on one foot, then the other (a touchdown within the step)
+    kind: Literal["run", "walk", "hop", "skip"] = "run"
     step_length: float = 0.5               # m, S: from one foothold to the next
     step_period: float = 0.5               # s, T: the duration of one step (speed S/T)
     alpha_min: float = 0.2                 # least support ratio α (running; stance lasts αT)

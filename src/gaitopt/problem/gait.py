@@ -80,6 +80,20 @@ def check_pivots(problem) -> None:
             raise ConfigError(where, "foot rotation is planar: remove the pivot, or set robot.base = \"planar\"")
 
 
+def check_touchdowns(problem) -> None:
+    """A hop (no leg swap) and a touchdown within the step are planar: ConfigError naming
+    ``gait.kind`` (or the phase that lands a foot) on a floating or guided base."""
+    sched = problem.schedule
+    if problem.base.name != "floating" and problem.config.robot.lateral != "guided":
+        return
+    if not sched.mirrors:
+        raise ConfigError("gait.kind", "a hop is planar: set robot.base = \"planar\", or gait.kind = \"run\"")
+    for i in sched.touchdown_transitions():
+        where = f"gait.phases.{problem.phases[i + 1].name}.contacts" if problem.config.gait.phases else "gait.kind"
+        raise ConfigError(where, "a touchdown within the step is planar: set robot.base = \"planar\", or land "
+                          "feet only at the end of the step")
+
+
 @dataclass
 class GaitProblem:
     """The problem descriptor: ``robot`` (joints, contacts, base, mirror,
@@ -106,6 +120,7 @@ class GaitProblem:
                                     (s.intervals_stance, s.intervals_flight))
         self.phases = self.schedule.phases
         check_pivots(self)
+        check_touchdowns(self)
         # the drives' reflected rotor inertia G² J_m on the joints' diagonal of M (config.Drive),
         # the actuators' parallel springs in h and the potential energy (config.Actuator)
         model = (floating_dynamics if rb.base.name == "floating"
@@ -172,7 +187,10 @@ class GaitProblem:
 
     @cached_property
     def K(self) -> np.ndarray:
-        """Leg-swap matrix on planar q (and v): the robot's signed permutation."""
+        """Leg-swap matrix on planar q (and v): the robot's signed permutation (the identity for a
+        hop, which lands the foot it stood on)."""
+        if not self.schedule.mirrors:
+            return np.eye(len(self.robot.mirror_matrix))
         return self.robot.mirror_matrix
 
     @property

@@ -14,12 +14,22 @@ phase pins it (after the swap), and leaves the ground otherwise.
 - ``run``:  stance on contacts[0] for αT, flight for (1−α)T, touchdown of contacts[1];
 - ``walk``: single support on contacts[0] for the whole step (α = 1), touchdown of
   contacts[1] (which takes over the support: contacts[0] leaves the ground);
+- ``hop``: stance on contacts[0] for αT, flight for (1−α)T, touchdown of contacts[0] again at
+  (S, 0): no leg swap (K the identity), the other leg carried clear of the ground;
+- ``skip``: stance on contacts[0] for αT/2, a hop flight for (1−α)T/2, a second stance on
+  contacts[0] for αT/2 (a touchdown *within* the step, where the optimiser puts it), flight for
+  (1−α)T/2, touchdown of contacts[1] (each foot steps, then hops);
 - ``walk`` with ``gait.double_support``: double support on both feet for (1−α)T
   (contacts[0] ahead at the origin, contacts[1] behind at (−S, 0): the step begins
   just after heel strike), lift-off of contacts[1], single support on contacts[0]
   for αT, touchdown of contacts[1] at (S, 0) with contacts[0] staying on the ground
   (after the swap it is the next step's rear foot).  α, the single-support share,
   is free within [gait.alpha_min, gait.alpha_max].
+
+A touchdown may also fall between two phases of a step (``Schedule.touchdowns_after``): the
+contacts the next phase pins and this one leaves free land at the phase boundary, on the ground
+at a foothold the optimiser chooses, in a perfectly inelastic impact (eqs. 48–50) that the feet
+already on the ground share; the step's landing foot touches down only at its end.
 
 A flat foot may touch the ground with its heel or toe alone (``Phase.pivots``, ``[gait.phases.NAME]
 pivot``): a phase's contact *keys* (models/dynamics.py: ``contact_key``) name the foot and its
@@ -36,7 +46,7 @@ from dataclasses import dataclass
 from ..errors import ConfigError
 from ..models.dynamics import PIVOTS, contact_key
 
-GAITS = ("run", "walk")
+GAITS = ("run", "walk", "hop", "skip")
 
 
 @dataclass(frozen=True)
@@ -77,6 +87,23 @@ class Schedule:
     alpha_bounds: tuple[float, float] | None = None   # a free α's bounds
     bound_keys: tuple[str, str] | None = None         # the configuration keys that set them
 
+    @property
+    def mirrors(self) -> bool:
+        """Whether the period closes with the leg swap K (every gait but a hop: the same foot lands)."""
+        return any(a != b for a, b in self.swap)
+
+    def touchdowns_after(self, i: int) -> tuple[str, ...]:
+        """Contacts that touch down between phase i and phase i + 1 (pinned in the next phase, free in
+        this one): a touchdown within the step, with its impact (none after the last phase, whose end
+        is the step's touchdown)."""
+        if i + 1 >= len(self.phases):
+            return ()
+        return tuple(c for c in self.phases[i + 1].contacts if c not in self.phases[i].contacts)
+
+    def touchdown_transitions(self) -> tuple[int, ...]:
+        """Indices i of the phases after which a touchdown within the step happens."""
+        return tuple(i for i in range(len(self.phases) - 1) if self.touchdowns_after(i))
+
     def starts(self, alpha) -> list:
         """Start of each phase as a fraction of T."""
         out, t = [], 0
@@ -87,8 +114,7 @@ class Schedule:
 
     def swapped(self, contact: str) -> str:
         """The contact that ``contact`` becomes under the leg swap K."""
-        pairs = dict(self.swap) or {self.phases[0].contact: self.landing, self.landing: self.phases[0].contact}
-        return pairs.get(contact, contact)
+        return dict(self.swap).get(contact, contact)
 
     def kept_at_touchdown(self) -> tuple[str, ...]:
         """Contacts of the last phase that stay on the ground through the touchdown: those the
@@ -177,7 +203,7 @@ def builtin_phases(kind: str, contacts: tuple[str, str], gait) -> dict:
     from ..config import PhaseSpec
 
     stance, swing = contacts
-    if kind == "run":
+    if kind in ("run", "hop", "skip"):      # (a skip's table is the run's, split in two: see split_skip)
         return {"stance": PhaseSpec([stance], duration_min=gait.alpha_min, duration_max=gait.alpha_max),
                 "flight": PhaseSpec([])}
     if kind == "walk" and gait.double_support:
@@ -194,7 +220,23 @@ def schedule_of(gait, contacts: tuple[str, str], intervals: tuple[int, int]) -> 
     the kind's built-in table (:func:`builtin_phases`; errors name ``gait.alpha_min``/``max``)."""
     if gait.phases:
         return from_phases(gait.kind, gait.phases, contacts, intervals, "gait.phases")
+    if gait.kind == "skip":
+        return split_skip(from_phases("run", builtin_phases("run", contacts, gait), contacts, intervals, None))
     return from_phases(gait.kind, builtin_phases(gait.kind, contacts, gait), contacts, intervals, None)
+
+
+def split_skip(run: Schedule) -> Schedule:
+    """The built-in skip from the run's schedule: its stance and its flight each split into two
+    halves, the first foot landing again in between (stance, hop_flight, hop, flight; each stance
+    αT/2, each flight (1−α)T/2, α the total support share within [gait.alpha_min, gait.alpha_max])."""
+    import dataclasses
+
+    stance, flight = run.phases
+
+    def half(ph, name):
+        return dataclasses.replace(ph, name=name, share=(ph.share[0] / 2, ph.share[1] / 2))
+    phases = (half(stance, "stance"), half(flight, "hop_flight"), half(stance, "hop"), half(flight, "flight"))
+    return dataclasses.replace(run, kind="skip", phases=phases)
 
 
 def schedule(kind: str, contacts: tuple[str, str], intervals: tuple[int, int],
@@ -214,6 +256,9 @@ def from_phases(kind: str, specs: dict, contacts: tuple[str, str], intervals: tu
     naming ``where.NAME.KEY`` (``where`` None: a built-in table, whose free bounds are
     gait.alpha_min/alpha_max)."""
     stance, swing = contacts
+    # a hop lands the foot it stood on (no leg swap); every other gait lands the other foot
+    landing = stance if kind == "hop" else swing
+    pair = {stance: stance, swing: swing} if kind == "hop" else {stance: swing, swing: stance}
     ns, nf = intervals
     names = list(specs)
 
@@ -239,9 +284,15 @@ def from_phases(kind: str, specs: dict, contacts: tuple[str, str], intervals: tu
                 raise ConfigError(f"{where}.{name}.contacts", f"no contact, and neither has phase {names[i - 1]!r} "
                                   "before it: two flights in a row are one flight; merge them")
             new = [c for c in sp.contacts if c not in before.contacts]
-            if new:
-                raise ConfigError(f"{where}.{name}.contacts", f"pins {new[0]!r}, which phase {names[i - 1]!r} "
-                                  "before it leaves free: a touchdown happens only at the end of the step")
+            gone = [c for c in before.contacts if c not in sp.contacts]
+            if landing in new:
+                raise ConfigError(f"{where}.{name}.contacts", f"pins {landing!r}, the step's landing foot, which "
+                                  "touches down only at the end of the step (at (S, 0)); pin it in the first "
+                                  "phases only, or land the other foot within the step")
+            if new and gone:
+                raise ConfigError(f"{where}.{name}.contacts", f"pins {new[0]!r} as {gone[0]!r} leaves the "
+                                  f"ground after phase {names[i - 1]!r}: a touchdown and a lift-off at the same "
+                                  "instant; give them a phase between")
         for foot, piv in sp.pivot.items():
             if foot not in sp.contacts:
                 raise ConfigError(f"{where}.{name}.pivot", f"names {foot!r}, which the phase does not pin "
@@ -253,6 +304,10 @@ def from_phases(kind: str, specs: dict, contacts: tuple[str, str], intervals: tu
             before = specs[names[i - 1]]
             for foot in (c for c in sp.contacts if c in before.contacts):
                 was, now = before.pivot.get(foot, ""), sp.pivot.get(foot, "")
+                if was != now and new:
+                    raise ConfigError(f"{where}.{name}.pivot", f"{foot!r} goes from {was or 'the whole sole'} "
+                                      f"to {now or 'the whole sole'} as {new[0]!r} touches down: a foot on the "
+                                      "ground keeps its pivot through a touchdown")
                 if was != now and (was, now) not in TURNS:
                     raise ConfigError(f"{where}.{name}.pivot", f"{foot!r} goes from {was or 'the whole sole'} "
                                       f"to {now or 'the whole sole'}: a foot on the ground lowers its toe "
@@ -271,18 +326,18 @@ def from_phases(kind: str, specs: dict, contacts: tuple[str, str], intervals: tu
         raise ConfigError(f"{where}.{names[0]}.contacts" if where else "gait.kind",
                           f"the first phase must pin the robot's first foot {stance!r} (the foot the last "
                           "touchdown landed on)")
-    if swing in specs[names[-1]].contacts:
+    if landing in specs[names[-1]].contacts:
         raise ConfigError(f"{where}.{names[-1]}.contacts" if where else "gait.kind",
-                          f"the last phase must leave {swing!r} free: it touches down at (S, 0) to end the step")
-    last_down = set(specs[names[-1]].contacts) | {swing}
+                          f"the last phase must leave {landing!r} free: it touches down at (S, 0) to end the step")
+    last_down = set(specs[names[-1]].contacts) | {landing}
     for c in specs[names[0]].contacts:
-        other = {stance: swing, swing: stance}.get(c, c)
+        other = pair.get(c, c)
         if other not in last_down:
             raise ConfigError(f"{where}.{names[0]}.contacts", f"pins {c!r} at the step's start, but after the leg "
                               f"swap it is {other!r}, which is not on the ground at the touchdown ending the step")
     first, final = specs[names[0]], specs[names[-1]]
     for c in final.contacts:
-        other = {stance: swing, swing: stance}.get(c, c)
+        other = pair.get(c, c)
         if other in first.contacts and final.pivot.get(c, "") != first.pivot.get(other, ""):
             raise ConfigError(f"{where}.{names[0]}.pivot", f"{other!r} pivots on "
                               f"{first.pivot.get(other) or 'its whole sole'} at the step's start, but before "
@@ -332,10 +387,15 @@ def from_phases(kind: str, specs: dict, contacts: tuple[str, str], intervals: tu
             shares[free[0]] = (room, 0.0)
             alpha_fixed = 1.0
     flight = any(not specs[n].contacts for n in names)
-    if where and kind != ("run" if flight else "walk"):
-        # gait.kind labels a sequence of one's own (solution.json's gait, the replay, compare-gaits)
-        raise ConfigError("gait.kind", f"{kind!r} does not label these phases ({'with' if flight else 'without'} "
-                          f"a flight): set gait.kind = \"{'run' if flight else 'walk'}\"")
+    within = any(c not in specs[a].contacts for a, b in zip(names, names[1:]) for c in specs[b].contacts)
+    label = "skip" if within else "run" if flight else "walk"
+    if where and kind != label and not (kind == "hop" and flight):
+        # gait.kind labels a sequence of one's own (solution.json's gait, the replay, compare-gaits); a
+        # hop also decides which foot lands (the first: no leg swap)
+        what = ("a touchdown within the step" if within else "a flight, no touchdown within the step" if flight
+                else "no flight")
+        raise ConfigError("gait.kind", f"{kind!r} does not label these phases ({what}): set gait.kind = "
+                          f"\"{label}\"" + (" (or \"hop\", landing the first foot again)" if flight else ""))
     # unset intervals: solver.intervals_stance with one contact, intervals_flight with none or several
     # (a flight, a double support: the short phases)
     count = {n: 0 if len(specs[n].contacts) == 1 else 1 for n in names}
@@ -343,4 +403,4 @@ def from_phases(kind: str, specs: dict, contacts: tuple[str, str], intervals: tu
                          count[n], tuple(specs[n].pivot.get(c, "") for c in specs[n].contacts)
                          if specs[n].pivot else ()) for n in names)
     keys = (key(free[0], "duration_min"), key(free[0], "duration_max")) if bounds else None
-    return Schedule(kind, phases, swing, alpha_fixed, ((stance, swing), (swing, stance)), bounds, keys)
+    return Schedule(kind, phases, landing, alpha_fixed, tuple(pair.items()), bounds, keys)

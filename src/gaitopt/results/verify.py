@@ -229,6 +229,8 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
     else:
         v_plus, impulse = dyn.impact(qT, vT, sched.landing_key)
     loss = float(dyn.kinetic(qT, vT)) - float(dyn.kinetic(qT, v_plus))
+    within = within_step_touchdowns(problem, raw)
+    loss += sum(w["loss"] for w in within)
     q_next, v_next = problem.next_step_start(qT, v_plus, raw.get("step_width", 0.0))
     e0 = dyn.energy(q0, v0)
     e_end = dyn.energy(q_next, v_next)
@@ -257,6 +259,10 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
         m = smp["q"].shape[1]
         at = {key: np.array(pos[key].map(m)(smp["q"]))      # (contact_dim, m) per foot and pinned key
               for key in dict.fromkeys((sched.landing,) + tuple(problem.contacts) + ph.keys)}
+        for foot, key in zip(ph.contacts, ph.keys):
+            if ip > 0 and foot in sched.touchdowns_after(ip - 1):    # landed within the step: from there on,
+                start = np.where(np.isin(np.arange(nd), normal)[:, None], 0.0, at[key][:, :1])  # where it landed
+                footholds[key] = start
         for key in ph.keys:           # from its foothold: the origin, the rear foot of a double support −(S, 0)
             on = list(dyn.active_rows(key))         # (a flat foot on its heel or toe: the rows holding it)
             xy = at[key]
@@ -317,6 +323,11 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
                                                   for r in normal if r in dyn.active_rows(keys[j])))
         out["kept_impulse_friction_ratio"] = float(max(ratio(impulse[nd * j:nd * j + nd])
                                                        for j in range(1, len(kept) + 1)))
+    if within:        # the touchdowns within the step: the solved velocity jump against the impact map's
+        out["within_step_impact_v"] = max(w["map_error"] for w in within)
+        out["within_step_impulse_normal_Ns"] = min(w["normal"] for w in within)
+        out["within_step_friction_ratio"] = max(ratio(w["impulse"][nd * j:nd * j + nd])
+                                                for w in within for j in range(len(w["impulse"]) // nd))
     rel = sched.released_at_touchdown()
     if rel:
         keys = [contact_key(f, problem.phases[-1].pivot(f)) for f in rel]    # a foot on its toe: the toe
@@ -343,6 +354,26 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
                                                         + np.maximum(q_all - hi[:, None], 0)))
     out.update(feasibility.figures(problem, raw, samples))   # actuators, take-off, posture, touchdown
     out.update(guide.figures(problem, raw))                  # the lateral guide's reaction (guided 3-D)
+    return out
+
+
+def within_step_touchdowns(problem: GaitProblem, raw: dict) -> list[dict]:
+    """Each touchdown within the step (Schedule.touchdowns_after), recomputed from the solved state
+    before it: the kinetic energy it takes (``loss``, J, from the solved velocities on both sides),
+    the largest difference between the solved velocity after it and the impact map's (eq. 50 with
+    every contact of the next phase at rest; ``map_error``), the map's impulse (its contacts' rows
+    in the next phase's order) and its least normal row (``normal``, N s)."""
+    dyn, sched = problem.dyn, problem.schedule
+    out = []
+    for i in sched.touchdown_transitions():
+        prev, nxt = problem.phases[i], problem.phases[i + 1]
+        q, v_minus = raw[prev.name]["q"][:, -1], raw[prev.name]["v"][:, -1]
+        v_solved = np.asarray(raw[nxt.name]["v"], float)[:, 0]
+        v_map, impulse = dyn.impact_pinned(q, v_minus, nxt.keys)
+        normal = min(float(impulse[dyn.contact_dim * j + r]) for j, key in enumerate(nxt.keys)
+                     for r in dyn.layout.normal if r in dyn.active_rows(key))
+        out.append({"loss": float(dyn.kinetic(q, v_minus)) - float(dyn.kinetic(q, v_solved)),
+                    "map_error": float(np.max(np.abs(v_solved - v_map))), "impulse": impulse, "normal": normal})
     return out
 
 

@@ -275,7 +275,8 @@ def phase_rows(problem, cons, ip: int, blocks, h, gear=None) -> None:
 
 
 def transition_rows(problem, cons, phase_blocks) -> None:
-    """Torque continuity at lift-off and at landing, touchdown velocity bounds.
+    """Torque continuity at lift-off and at landing, touchdown velocity bounds (at the step's touchdown
+    and at each within it).
 
     ``phase_blocks``: (Q, V, A, U, F) of every phase in order."""
     c = problem.config.constraints
@@ -294,3 +295,10 @@ def transition_rows(problem, cons, phase_blocks) -> None:
         cons.add("landing.touchdown_forward_speed", v_foot[0], -c.touchdown_forward_speed,
                  c.touchdown_forward_speed)
         cons.add("landing.touchdown_down_speed", v_foot[-1], -c.touchdown_down_speed, np.inf)
+        sched = problem.schedule
+        for i in sched.touchdown_transitions():     # the touchdowns within the step, alike
+            Q, V = phase_blocks[i][0], phase_blocks[i][1]
+            for foot in sched.touchdowns_after(i):
+                v_foot = cs.mtimes(problem.dyn.point_jac[foot](Q[:, -1]), V[:, -1])
+                cons.add("touchdown.forward_speed", v_foot[0], -c.touchdown_forward_speed, c.touchdown_forward_speed)
+                cons.add("touchdown.down_speed", v_foot[-1], -c.touchdown_down_speed, np.inf)

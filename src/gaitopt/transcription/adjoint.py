@@ -119,6 +119,7 @@ def check_options(problem: GaitProblem) -> None:
     alt = "use --preset paper (the paper's formulation) or --solver collocation"
     ph = problem.phases
     if (len(ph) != 2 or len(ph[0].contacts) != 1 or ph[1].contacts or problem.schedule.alpha_fixed is not None
+            or not problem.schedule.mirrors
             or problem.n_joints != NJ or problem.nb != 3):
         raise ConfigError("solver.name", "the adjoint-cg solver is written for the paper's case: a planar "
                           f"robot with {NJ} joints and a gait of one stance and one flight phase "

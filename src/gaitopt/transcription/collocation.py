@@ -255,6 +255,8 @@ class Transcription:
             d["f"] = (lay.view(x_opt, f"{ph.name}.f") if ph.contacts
                       else np.zeros((self.problem.dyn.contact_dim, d["q"].shape[1])))
             d["mesh"] = np.array(self.mesh[ph.name], float)
+            if mid_impulse_block(ph) in lay.blocks:       # the touchdown that begins it (within the step)
+                d["impulse"] = lay.view(x_opt, mid_impulse_block(ph))[:, 0]
             out[ph.name] = d
         return out
 
@@ -287,6 +289,8 @@ class Transcription:
             d = raw[ph.name]
             for k in ("q", "v", "a", "tau") + (("f",) if ph.contacts else ()):
                 put(f"{ph.name}.{k}", d[k])
+            if mid_impulse_block(ph) in lay.blocks and "impulse" in d:
+                put(mid_impulse_block(ph), np.asarray(d["impulse"], float)[:, None])
             for i, val in enumerate(slack_guess(cost, d["tau"], np.asarray(d["v"], float)[nb:], start)):
                 if f"{ph.name}.cost.slack{i}" in lay.blocks:
                     put(f"{ph.name}.cost.slack{i}", val)
@@ -391,6 +395,17 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         if r is not None:
             lam_lo[nd * j + r] = lam_hi[nd * j + r] = lam_guess[nd * j + r] = 0.0
     Lam = lay.add("impulse", nd * len(at_rest), 1, lam_lo, lam_hi, lam_guess, scale=dyn.total_mass)
+    # a touchdown within the step (Schedule.touchdowns_after): the impulse of every contact the next
+    # phase pins (the landing feet and those already down), nd rows each, in that phase's order
+    mid_impulse = {}
+    for i in sched.touchdown_transitions():
+        nxt = problem.phases[i + 1]
+        lo, hi = np.tile(one_lo, len(nxt.contacts)), np.full(nd * len(nxt.contacts), np.inf)
+        start = mid_impulse_guess(guess, nxt, nd, lay_c.normal, dyn.total_mass)
+        for j, r in lifted_force_rows(dyn, nxt):
+            lo[nd * j + r] = hi[nd * j + r] = start[nd * j + r] = 0.0
+        mid_impulse[i] = lay.add(mid_impulse_block(nxt), nd * len(nxt.contacts), 1, lo, hi, start,
+                                 scale=dyn.total_mass)
     width = lateral.declare(problem, lay, guess)     # 3-D: the step width (a variable unless fixed)
     des = design.declare(problem, lay, guess)      # gear ratios, springs ([design]); none by default
     T_var = stride.declare(problem, lay, guess)    # the step period (gait.stride = "optimal"); none by default
@@ -490,6 +505,8 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                              swing, consts=fr[cols][None, :])
                 else:
                     cols = pts[1:] if foot in released else pts     # from lift-off on
+                    if foot in sched.touchdowns_after(ip):          # to its touchdown (on the ground there)
+                        cols = cols[:-1]
                     st.piece(f"{name}_liftoff_clearance_{foot}", [(f"{name}.q", cols)], len(cols),
                              lambda v, p, cc, zf=zf, name=name: (
                                  [(f"{name}.liftoff_clearance", zf(v[0]), 0.0, np.inf)], None))
@@ -518,9 +535,15 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                              gear=des.joint_gear(des.mx[design.GEAR]) if des.gear_types else None)
 
     # ---------------------------------------------------------------- transitions (MX rows)
+    mid_losses = 0
     for (prev, (Qa, Va, _, Ua, Fa)), (ph, (Qb, Vb, _, Ub, _)) in zip(
             zip(problem.phases, blocks), list(zip(problem.phases, blocks))[1:]):
         cons.add("liftoff.continuity_q", Qb[:, 0] - Qa[:, -1])
+        ip = problem.phases.index(prev)
+        if ip in mid_impulse:
+            mid_losses = mid_losses + touchdown_rows(problem, cons, ip, Qa[:, -1], Va[:, -1], Vb[:, 0],
+                                                     mid_impulse[ip], des, mu)
+            continue
         cons.add("liftoff.continuity_v", Vb[:, 0] - Va[:, -1])
         for foot, _, _ in sched.pivot_changes(problem.phases.index(prev)):
             if ph.pivot(foot) == "":
@@ -590,6 +613,8 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         # this form instead of the quadrature denies the optimiser the
         # discretisation errors that a cost linear in τ otherwise exploits.
         impact_loss = 0.5 * (cs.mtimes([vT.T, MT, vT]) - cs.mtimes([v_plus.T, MT, v_plus]))
+        if mid_impulse:                            # and at each touchdown within the step
+            impact_loss = impact_loss + mid_losses
         st.add_objective(impact_loss / T)
     derivatives = st.derivative_options(jit=cfg.solver.jit)     # first: it may re-express f and g
     return Transcription(problem, lay, cons, par, mesh, st.x, st.p, st.objective(), cons.vector(),
@@ -666,6 +691,48 @@ def lifting_off(problem: GaitProblem, ph) -> list[int]:
         return []
     gone = problem.schedule.released_after(problem.phases.index(ph))
     return [j for j, foot in enumerate(ph.contacts) if foot in gone]
+
+
+def mid_impulse_block(ph) -> str:
+    """The layout block of the impulse of the touchdown that begins phase ``ph`` (within the step)."""
+    return f"impulse.{ph.name}"
+
+
+def mid_impulse_guess(guess: dict, ph, nd: int, normal, mass: float) -> np.ndarray:
+    """The start of the impulse beginning phase ``ph``: the guess's (``guess[ph.name]["impulse"]``),
+    else half the robot's mass times 1 m/s on each normal row, shared by the contacts."""
+    given = guess.get(ph.name, {}).get("impulse")
+    if given is not None and len(np.ravel(given)) == nd * len(ph.contacts):
+        return np.asarray(given, float).ravel().copy()
+    out = np.zeros(nd * len(ph.contacts))
+    for j in range(len(ph.contacts)):
+        out[[nd * j + r for r in normal]] = 0.5 * mass / (len(normal) * len(ph.contacts))
+    return out
+
+
+def touchdown_rows(problem: GaitProblem, cons: Constraints, i: int, q, v_minus, v_plus, Lam, des, mu):
+    """A touchdown within the step, between phase i and i + 1 (eqs. 48–50 at a foothold the optimiser
+    chooses): each landing foot on the ground (its normal rows at zero height; along the ground
+    free), ``M (v⁺ − v⁻) = Σ Jᵀ Λ`` over every contact of phase i + 1, each of them at rest after it,
+    the impulses in the friction cone (``mu``: the NLP parameter).  Returns the kinetic energy the
+    impact takes (MX)."""
+    dyn, sched, c = problem.dyn, problem.schedule, problem.config.constraints
+    nd, lay_c = dyn.contact_dim, dyn.layout
+    nxt = problem.phases[i + 1]
+    landing = sched.touchdowns_after(i)
+    M = dyn.mass_matrix(q, des.armature(des.mx[design.GEAR])) if des.gear_in_dynamics else dyn.M(q)
+    J = cs.vertcat(*[dyn.contact_jac[key](q) for key in nxt.keys])
+    for foot, key in zip(nxt.contacts, nxt.keys):
+        active = list(dyn.active_rows(key))
+        if foot in landing:
+            cons.add("touchdown.position", dyn.contact_pos[key](q)[[r for r in lay_c.normal if r in active]])
+        cons.add("touchdown.foot_at_rest", cs.mtimes(dyn.contact_jac[key](q), v_plus)[active])
+    cons.add("touchdown.impact", (cs.mtimes(M, v_plus - v_minus) - cs.mtimes(J.T, Lam)) / dyn.total_mass)
+    if c.friction:
+        for j in range(len(nxt.contacts)):
+            cons.add("touchdown.friction", soles.friction_cone(Lam[nd * j:nd * j + nd], mu, dyn.total_mass, lay_c),
+                     -np.inf, 0.0)
+    return 0.5 * (cs.mtimes([v_minus.T, M, v_minus]) - cs.mtimes([v_plus.T, M, v_plus]))
 
 
 def impulse_guess(impulse, n: int, nd: int = 2) -> np.ndarray:

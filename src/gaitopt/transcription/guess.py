@@ -193,6 +193,10 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict |
     L, _ = _reach(problem)
     speed = S / T
     half = 0.5 * reach_alpha * S                # hip–foot offset at touchdown
+    footholds = None
+    if not sched.mirrors or sched.touchdown_transitions():   # a hop, a skip: feet from their footholds
+        footholds = Footholds(sched, alpha, S, T)
+        half = 0.5 * speed * footholds.first_stance_duration
     height = np.sqrt(max(L**2 * 0.92**2 - half**2, (0.5 * L) ** 2))
     back = half + 0.5 * (1 - reach_alpha) * S   # how far behind the hip the free foot ends
     stance, swing = problem.stance_foot, problem.swing_foot
@@ -219,15 +223,19 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict |
             frac[0::2], frac[1::2] = m, (m[:-1] + m[1:]) / 2
             t = t0 + frac * ph.fraction(alpha) * T
         hx = hip(t)
+        if footholds is not None:
+            first, second = (footholds.target(foot, t, hip, height, back) for foot in (stance, swing))
         # first stance foot (offsets from the hip): pinned at 0 while in contact, then drifts back and up
-        if stance in ph.contacts:
+        elif stance in ph.contacts:
             first = np.vstack([-hx, -height * np.ones(n)])
         else:
             s = (t - tc) / (T - tc)
             first = np.vstack([-half - (back - half) * _smoothstep(s), -height + 0.04 * np.sin(0.5 * np.pi * s)])
         # landing foot: from `back` behind the hip (at its lift-off) to `half` ahead, over a raised
         # arc; pinned at (−S, 0) in a double support
-        if swing in ph.contacts:
+        if footholds is not None:
+            pass
+        elif swing in ph.contacts:
             second = np.vstack([-S - hx, -height * np.ones(n)])
         else:
             s = (t - t_lo) / (T - t_lo)
@@ -242,11 +250,77 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict |
         a = np.gradient(v, dt, axis=1, edge_order=2)
         tau, f = _fit_torques(problem, q, v, a, ph.contacts)
         out[ph.name] = {"t": t, "q": q, "v": v, "a": a, "tau": tau, "f": f}
+    if footholds is not None:         # each phase's state continuous; a touchdown's velocity jump is the solver's
+        for prev, ph in zip(problem.phases, problem.phases[1:]):
+            out[ph.name]["q"][:, 0] = out[prev.name]["q"][:, -1]
     lay = problem.dyn.layout
     imp = np.zeros(lay.dim)
     imp[list(lay.normal)] = problem.dyn.total_mass * 0.5 / len(lay.normal)
     out["impulse"] = imp
     return out
+
+
+class Footholds:
+    """Where each foot is over a step with touchdowns of its own (a hop, a skip): pinned at a
+    foothold while a phase pins it (the first stance foot at the origin, a foot kept from the last
+    touchdown at (−S, 0), a foot landing within the step below the hip's mean position while it is
+    down), between two footholds on a raised arc, before the step's touchdown on its way to (S, 0),
+    after its last lift-off drifting back behind the hip, and a foot never down (a hop's other leg)
+    carried under the hip."""
+
+    def __init__(self, sched, alpha: float, S: float, T: float):
+        starts = [a * T for a in sched.starts(alpha)] + [T]
+        self.T, self.speed = T, S / T
+        self.runs: dict[str, list[list[float]]] = {}       # foot → [t_down, t_up, x] (x None: set below)
+        for ip, ph in enumerate(sched.phases):
+            for foot in ph.contacts:
+                runs = self.runs.setdefault(foot, [])
+                if runs and runs[-1][1] == starts[ip]:
+                    runs[-1][1] = starts[ip + 1]
+                else:
+                    runs.append([starts[ip], starts[ip + 1], None])
+        stance = sched.phases[0].contacts[0]
+        self.first_stance_duration = self.runs[stance][0][1]
+        self.S, self.stance, self.landing = S, stance, sched.landing
+        self.runs.setdefault(sched.landing, []).append([T, T, S])       # the step's touchdown at (S, 0)
+
+    def _x(self, foot: str, run: list, hip) -> float:
+        if run[2] is None:
+            run[2] = 0.0 if run[0] == 0 and foot == self.stance else -self.S if run[0] == 0 else \
+                float(hip(0.5 * (run[0] + run[1])))
+        return run[2]
+
+    def target(self, foot: str, t: np.ndarray, hip, height: float, back: float) -> np.ndarray:
+        """The foot's offset (x, z) from the hip at times ``t`` (one array)."""
+        hx = hip(t)
+        out = np.vstack([np.zeros_like(t), -height * np.ones_like(t)])
+        runs = self.runs.get(foot, [])
+        for j, t_ in enumerate(t):
+            down = [r for r in runs if r[0] <= t_ <= r[1] and r[0] < r[1]]
+            if down:
+                out[0, j] = self._x(foot, down[0], hip) - hx[j]
+                continue
+            before = [r for r in runs if r[1] <= t_ and r[0] < r[1]]
+            after = [r for r in runs if r[0] >= t_]
+            if before and after:              # between two footholds
+                a, b = before[-1], after[0]
+                u = (t_ - a[1]) / max(b[0] - a[1], 1e-9)
+                x = self._x(foot, a, hip) + (self._x(foot, b, hip) - self._x(foot, a, hip)) * _smoothstep(u)
+                out[:, j] = [x - hx[j], -height + (0.12 if b[0] == self.T else 0.08) * np.sin(np.pi * u)]
+            elif before:                      # after its last lift-off: drifts back and up
+                a = before[-1]
+                u = (t_ - a[1]) / max(self.T - a[1], 1e-9)
+                x0 = self._x(foot, a, hip) - float(hip(a[1]))
+                out[:, j] = [x0 + (-back - x0) * _smoothstep(u), -height + 0.04 * np.sin(0.5 * np.pi * u)]
+            elif after:                       # free from the start: from behind the hip
+                b = after[0]
+                u = t_ / max(b[0], 1e-9)
+                x0 = float(hip(0.0)) - back
+                x = x0 + (self._x(foot, b, hip) - x0) * _smoothstep(u)
+                out[:, j] = [x - hx[j], -height + 0.04 + 0.12 * np.sin(np.pi * u) - 0.04 * u]
+            else:                             # never down: carried under the hip
+                out[:, j] = [0.0, -0.75 * height]
+        return out
 
 
 def _fit_torques(problem: GaitProblem, q, v, a, contacts):

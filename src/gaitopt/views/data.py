@@ -124,6 +124,11 @@ class Run:
         """Per phase: name, contacts, start_s, duration_s."""
         return list(self.solution["phases"])
 
+    @property
+    def swaps(self) -> bool:
+        """Whether the next step swaps the legs (every gait but a hop, which lands the foot it stood on)."""
+        return self.solution.get("gait") != "hop"
+
     def other_foot(self, foot: str) -> str:
         return dict(self.solution.get("contact_mirror") or {}).get(foot, foot)
 
@@ -229,7 +234,7 @@ MIRRORED_3D = tuple(f"{p}base_{c}" for p in ("", "v_", "a_") for c in ("y", "rol
 
 def step(run: Run, k: int) -> dict:
     """Columns of step ``k`` (k = 0 is the solved step): time shifted by kT,
-    base_x by kS, and for odd k every joint column taken from its mirror joint
+    base_x by kS, and for odd k (but in a hop) every joint column taken from its mirror joint
     and the stance foot swapped.  In 3-D an odd step is the leg swap's mirror image: the
     columns of ``MIRRORED_3D`` and of the joints not about the pitch axis negated, and base_y
     shifted by the step's lateral offset, base_y(T) + base_y(0) (from the periodicity
@@ -238,7 +243,7 @@ def step(run: Run, k: int) -> dict:
     out = {name: np.array(col, copy=True) for name, col in tr.items()}
     out["t"] = tr["t"] + k * T
     out["base_x"] = tr["base_x"] + k * S
-    if k % 2:
+    if k % 2 and run.swaps:
         sign = run.mirror_signs
         for j, m in run.mirror.items():
             for p in ("q", "v", "a", "tau", "power"):
@@ -265,7 +270,7 @@ def steps(run: Run, count: int = 1) -> dict:
 
 
 def stance_foot_of_step(run: Run, k: int) -> str:
-    return run.stance_foot if k % 2 == 0 else run.other_foot(run.stance_foot)
+    return run.stance_foot if k % 2 == 0 or not run.swaps else run.other_foot(run.stance_foot)
 
 
 def state_at(run: Run, t: float) -> tuple[np.ndarray, int, str]:
