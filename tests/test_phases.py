@@ -55,10 +55,17 @@ BAD = {
     "an unknown contact frame": (
         {"stance": {"contacts": ["left_toe"]}, "flight": {"contacts": [], "duration": 0.3}},
         "gait.phases.stance.contacts", "unknown contact frame 'left_toe'"),
-    "a touchdown within the step": (
+    "the landing foot down within the step": (
         {"stance": {"contacts": ["left_foot"], "duration": 0.4}, "flight": {"contacts": [], "duration": 0.2},
-         "again": {"contacts": ["left_foot"]}},
-        "gait.phases.again.contacts", "touchdown happens only at the end"),
+         "again": {"contacts": ["right_foot"]}, "last": {"contacts": [], "duration": 0.1}},
+        "gait.phases.again.contacts", "the step's landing foot", "skip"),
+    "a touchdown and a lift-off at once": (
+        {"a": {"contacts": ["left_foot"], "duration": 0.3}, "b": {"contacts": ["right_foot"], "duration": 0.3},
+         "c": {"contacts": []}}, "gait.phases.b.contacts", "at the same instant", "hop"),
+    "a touchdown within the step labelled a run": (
+        {"stance": {"contacts": ["left_foot"], "duration": 0.4}, "flight": {"contacts": [], "duration": 0.1},
+         "again": {"contacts": ["left_foot"]}, "last": {"contacts": [], "duration": 0.1}},
+        "gait.kind", 'set gait.kind = "skip"'),
     "the landing foot pinned at the end": (
         {"double": {"contacts": ["left_foot", "right_foot"]}}, "gait.phases.double.contacts", "must leave", "walk"),
     "two free durations": (

@@ -388,7 +388,7 @@ def from_phases(kind: str, specs: dict, contacts: tuple[str, str], intervals: tu
             alpha_fixed = 1.0
     flight = any(not specs[n].contacts for n in names)
     within = any(c not in specs[a].contacts for a, b in zip(names, names[1:]) for c in specs[b].contacts)
-    label = "skip" if within else "run" if flight else "walk"
+    label = "walk" if not flight else "skip" if within else "run"
     if where and kind != label and not (kind == "hop" and flight):
         # gait.kind labels a sequence of one's own (solution.json's gait, the replay, compare-gaits); a
         # hop also decides which foot lands (the first: no leg swap)
@@ -398,7 +398,8 @@ def from_phases(kind: str, specs: dict, contacts: tuple[str, str], intervals: tu
                           f"\"{label}\"" + (" (or \"hop\", landing the first foot again)" if flight else ""))
     # unset intervals: solver.intervals_stance with one contact, intervals_flight with none or several
     # (a flight, a double support: the short phases)
-    count = {n: 0 if len(specs[n].contacts) == 1 else 1 for n in names}
+    # (a hop's flight is as long as its stance: intervals_stance)
+    count = {n: 0 if len(specs[n].contacts) == 1 or (kind == "hop" and not specs[n].contacts) else 1 for n in names}
     phases = tuple(Phase(n, tuple(specs[n].contacts), specs[n].intervals or (ns, nf)[count[n]], shares[n],
                          count[n], tuple(specs[n].pivot.get(c, "") for c in specs[n].contacts)
                          if specs[n].pivot else ()) for n in names)

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..cliargs import positive_int
 from ..errors import ConfigError
+from ..problem.schedule import GAITS
 from . import axes as A
 from . import point as P
 
@@ -27,7 +28,7 @@ def _axes(args, config: dict) -> list[A.Axis]:
     for item in args.vary or []:
         out.append(A.vary_axis(config, item))
     if args.gait:
-        out.append(A.Axis("gait.kind", A.parse_names("--gait", args.gait, ("walk", "run")), "--gait"))
+        out.append(A.Axis("gait.kind", A.parse_names("--gait", args.gait, GAITS), "--gait"))
     if args.cost:
         out.append(A.Axis("cost.name", A.parse_names("--cost", args.cost, COST_NAMES), "--cost"))
     if args.stride:
@@ -203,7 +204,7 @@ def register(sub) -> None:
                    "(or swept) step length S, or S = v T with --step-period")
     s.add_argument("--step-length", metavar="SPEC", help=f"step lengths S in m, {SPEC_HELP}")
     s.add_argument("--step-period", metavar="SPEC", help=f"step periods T in s, {SPEC_HELP}")
-    s.add_argument("--gait", metavar="walk,run", help="gaits to solve at each point")
+    s.add_argument("--gait", metavar="walk,run", help="gaits to solve at each point (of run, walk, hop, skip)")
     s.add_argument("--cost", metavar="A,B", help="costs to minimise at each point (names as cost.name)")
     s.add_argument("--stride", metavar="fixed,optimal", help="fixed: S and T as given (T = S / v at a swept "
                    "speed); optimal: S and T solved at each speed (gait.stride; T within gait.step_period_min/max)")

@@ -40,15 +40,19 @@ def _broken(cols: dict) -> dict:
 
 
 def _phases(ax, run: Run, count: int) -> list:
-    """Shade the phases with a pinned foot, mark the landing impacts; return legend handles."""
+    """Shade the phases with a pinned foot, mark the landing impacts (the step's and those within it);
+    return legend handles."""
     T = run.step_period
     for k in range(count):
         for p in run.phases:
             if p["contacts"]:
                 ax.axvspan(k * T + p["start_s"], k * T + p["start_s"] + p["duration_s"],
                            color=style.STANCE_SHADE, lw=0, zorder=0)
-    for k in range(1, count + 1):
-        ax.axvline(k * T, color=style.IMPACT_COLOUR, lw=1.0, ls=style.IMPACT_STYLE, zorder=1)
+    # the touchdowns within a step (a skip's hop): a phase pinning a foot the phase before leaves free
+    within = [b["start_s"] for a, b in zip(run.phases, run.phases[1:]) if set(b["contacts"]) - set(a["contacts"])]
+    for k in range(count):
+        for t in [k * T + t for t in within] + [(k + 1) * T]:
+            ax.axvline(t, color=style.IMPACT_COLOUR, lw=1.0, ls=style.IMPACT_STYLE, zorder=1)
     ax.set_xlim(-0.01 * count * T, count * T * 1.015)
     ax.set_xlabel("time [s]")
     return [Patch(color=style.STANCE_SHADE, label="foot on the ground"),

@@ -1,0 +1,126 @@
+"""Hop and skip (docs/gaits.md, "Hop and skip"): a hop lands the foot it stood on (no leg swap); a
+skip lands a foot within the step, with its own impact, impulse and foothold in the NLP, which the
+verification recomputes from the solved state before it."""
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gaitopt
+from gaitopt.cli import main
+from gaitopt.config import Gait, from_dict
+from gaitopt.errors import ConfigError
+from gaitopt.problem.gait import GaitProblem
+from gaitopt.problem.schedule import schedule_of
+from gaitopt.results.verify import failed_checks, verify
+
+FEET = ("left_foot", "right_foot")
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def test_a_hop_lands_the_foot_it_stood_on_without_a_leg_swap():
+    s = schedule_of(Gait(kind="hop"), FEET, (30, 10))
+    assert [p.contacts for p in s.phases] == [("left_foot",), ()]
+    assert s.landing == "left_foot" and not s.mirrors and s.swapped("right_foot") == "right_foot"
+    assert s.phases[1].intervals == 30           # its flight is as long as its stance: intervals_stance
+    problem = GaitProblem(from_dict({"gait": {"kind": "hop"}}))
+    assert np.array_equal(problem.K, np.eye(problem.nq))
+    run = GaitProblem(from_dict({}))
+    assert not np.array_equal(run.K, np.eye(run.nq))      # a run swaps the legs
+
+
+def test_the_built_in_skip_steps_then_hops_on_one_foot():
+    s = schedule_of(Gait(kind="skip", alpha_min=0.3, alpha_max=0.8), FEET, (30, 10))
+    assert [(p.name, p.contacts) for p in s.phases] == [
+        ("stance", ("left_foot",)), ("hop_flight", ()), ("hop", ("left_foot",)), ("flight", ())]
+    assert s.mirrors and s.landing == "right_foot" and s.alpha_bounds == (0.3, 0.8)
+    for alpha in (0.3, 0.55, 0.8):
+        shares = [p.fraction(alpha) for p in s.phases]
+        assert shares == pytest.approx([alpha / 2, (1 - alpha) / 2] * 2) and sum(shares) == pytest.approx(1)
+    assert s.touchdown_transitions() == (1,) and s.touchdowns_after(1) == ("left_foot",)
+    assert s.touchdowns_after(0) == () and s.touchdowns_after(3) == ()
+
+
+@pytest.mark.parametrize("cfg, key, words", [
+    ({"gait": {"kind": "hop"}, "robot": {"base": "floating"}}, "gait.kind", "a hop is planar"),
+    ({"gait": {"kind": "skip"}, "robot": {"base": "floating"}}, "gait.kind", "within the step is planar"),
+])
+def test_hop_and_skip_in_3d_are_refused_naming_the_key(cfg, key, words):
+    with pytest.raises(ConfigError, match=words) as e:
+        GaitProblem(from_dict(cfg))
+    assert e.value.field == key
+
+
+def test_a_pivot_changing_as_another_foot_lands_is_refused():
+    """A walk whose rear foot lifts and lands again while the front foot stays down (a shuffle):
+    the foot kept down keeps its pivot through that touchdown."""
+    from gaitopt.config import PhaseSpec
+
+    phases = {"double": PhaseSpec(["left_foot", "right_foot"], duration=0.2),
+              "rear": PhaseSpec(["right_foot"], duration=0.2),
+              "again": PhaseSpec(["left_foot", "right_foot"], pivot={"right_foot": "toe"}, duration=0.2),
+              "single": PhaseSpec(["left_foot"])}
+    with pytest.raises(ConfigError, match="keeps its pivot through a touchdown") as e:
+        schedule_of(Gait(kind="walk", phases=phases), FEET, (30, 10))
+    assert e.value.field == "gait.phases.again.pivot"
+    phases["again"] = PhaseSpec(["left_foot", "right_foot"], duration=0.2)
+    s = schedule_of(Gait(kind="walk", phases=phases), FEET, (30, 10))
+    assert s.touchdowns_after(1) == ("left_foot",)
+
+
+@pytest.fixture(scope="module")
+def skip(tmp_path_factory):
+    """examples/skip.toml solved and written."""
+    sol = gaitopt.solve(str(EXAMPLES / "skip.toml"))
+    out = tmp_path_factory.mktemp("skip")
+    gaitopt.write_outputs(sol, out)
+    return sol, out
+
+
+def test_a_skip_solves_verified_with_its_touchdown_within_the_step(skip):
+    sol, out = skip
+    assert sol.success and sol.verified, (sol.status, sol.failed_checks)
+    v = sol.verification
+    assert v["within_step_impact_v"] <= 1e-5 and v["within_step_impulse_normal_Ns"] > 1.0
+    # the energy balance holds only with both impacts' losses: the touchdown within the step takes some
+    assert abs(v["energy_balance_residual_W"]) <= 0.5
+    written = json.loads((out / "solution.json").read_text())
+    assert written["gait"] == "skip" and [p["contacts"] for p in written["phases"]] == [
+        ["left_foot"], [], ["left_foot"], []]
+    # the hop's foothold is ahead of the step's first (the optimiser's), on the ground
+    hop = next(p for p in written["phases"] if p["name"] == "hop")
+    assert hop["duration_s"] >= 0.15 * 0.5 - 1e-9
+
+
+def test_the_verification_catches_a_velocity_after_the_touchdown_that_is_no_impact(skip):
+    sol, _ = skip
+    problem = GaitProblem(sol.config)
+    raw = {k: ({n: np.array(a, copy=True) for n, a in v.items()} if isinstance(v, Mapping) else v)
+           for k, v in sol.raw.items()}
+    assert "within_step_impact_v" not in failed_checks(problem, verify(problem, raw))
+    raw["hop"]["v"][:, 0] += 0.01                 # the state after the touchdown, not the impact map's
+    assert "within_step_impact_v" in failed_checks(problem, verify(problem, raw))
+
+
+def test_the_touchdown_within_the_step_costs_energy_in_the_balance(skip):
+    """Net work equals both impacts' kinetic-energy losses (periodic step, work–energy theorem)."""
+    sol, _ = skip
+    problem = GaitProblem(sol.config)
+    from gaitopt.results.verify import within_step_touchdowns
+
+    within = within_step_touchdowns(problem, sol.raw)
+    assert len(within) == 1 and within[0]["loss"] > 0.01
+    v = sol.verification
+    assert v["impact_loss_W"] * 0.5 > within[0]["loss"] - 1e-9   # part of the reported loss (J over T = 0.5 s)
+    assert v["actuator_work_W"] == pytest.approx(v["impact_loss_W"], abs=0.5)
+
+
+def test_the_replay_refuses_a_skip_in_one_line(skip, capsys):
+    _, out = skip
+    assert main(["replay", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "is a skip" in err[0], err
