@@ -19,7 +19,7 @@ TOLERANCE = 0.01        # of the peak |τ|
 # (the flat-footed Kelly walker is checked in the fast suite by tests/test_flat_feet.py, its toe-off
 # by tests/test_foot_rotation.py)
 SLOW = {"bolt", "five_link_urdf", "light_runner_2ms", "talos_legs", "g1_legs", "kelly_walker_feet",
-        "kelly_walker_toe_off", "kelly_walker_heel_toe"}
+        "kelly_walker_toe_off", "kelly_walker_heel_toe", "hop"}
 # the planar examples (this check's oracle is the planar model): the 3-D ones are checked against
 # Pinocchio's 3-D model in tests/test_three_d.py (Bolt), and G1's 3-D walk does not verify (docs/robots.md)
 TOMLS = sorted(p.stem for p in EXAMPLES.glob("*.toml")

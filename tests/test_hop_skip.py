@@ -124,3 +124,30 @@ def test_the_replay_refuses_a_skip_in_one_line(skip, capsys):
     assert main(["replay", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "is a skip" in err[0], err
+
+
+@pytest.fixture(scope="module")
+def hop(tmp_path_factory):
+    """examples/hop.toml solved and written."""
+    sol = gaitopt.solve(str(EXAMPLES / "hop.toml"))
+    out = tmp_path_factory.mktemp("hop")
+    gaitopt.write_outputs(sol, out)
+    return sol, out
+
+
+def test_a_hop_solves_verified_and_its_next_step_is_the_same_leg(hop):
+    from gaitopt.views.data import load_run, stance_foot_of_step, step
+
+    sol, out = hop
+    assert sol.success and sol.verified, (sol.status, sol.failed_checks)
+    assert "min_swing_height_margin_m" not in sol.verification     # its foot's swing is its flight
+    assert sol.verification["periodicity_v"] <= 1e-5
+    run = load_run(out)
+    assert not run.swaps and stance_foot_of_step(run, 1) == "left_foot"
+    one, two = step(run, 0), step(run, 1)
+    assert np.array_equal(one["q_left_knee"], two["q_left_knee"])         # no leg swap between hops
+    assert np.allclose(two["base_x"] - one["base_x"], 0.5)
+    # the carried leg stays clear of the ground; the hopping leg does the work
+    assert sol.verification["min_foot_clearance_m"] >= -1e-3
+    written = json.loads((out / "solution.json").read_text())["actuators"]
+    assert written["left_knee"]["rms_torque_Nm"] > written["right_knee"]["rms_torque_Nm"]

@@ -290,7 +290,7 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
             excess = max(excess, float(np.max(ft - mu * fz)))
         released = sched.released_before(ip)
         for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
-            if foot == sched.landing:
+            if foot == sched.landing and sched.mirrors:     # (a hop's foot has no swing-height profile)
                 # not the landing interval, nor (after a double support) the lift-off interval
                 cols = slice(DENSE if foot in released else 0, m - DENSE if ip == last else m)
                 z = list(at[foot][normal][:, cols].min(axis=0))
@@ -339,8 +339,8 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
                 problem, problem.config.constraints.swing_height, problem.config.gait.step_period))
     out["min_foot_clearance_m"] = float(min(z_free)) if z_free else 0.0
     t_sw = np.concatenate(t_margin) if t_margin else np.zeros(0)
-    out["min_swing_height_margin_m"] = (float(np.min(np.array(z_margin) - problem.swing_height_profile(t_sw, alpha)))
-                                        if z_margin else 0.0)
+    if z_margin:                                  # (a hop's foot has no swing-height profile)
+        out["min_swing_height_margin_m"] = float(np.min(np.array(z_margin) - problem.swing_height_profile(t_sw, alpha)))
     tau_all = np.hstack([smp["tau"] for smp in samples])
     om_all = np.hstack([smp["v"][nb:] for smp in samples])
     q_all = np.hstack([smp["q"][nb:] for smp in samples])

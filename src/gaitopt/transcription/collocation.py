@@ -482,7 +482,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             fr = point_fractions(m)
             for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
                 zf = points.point_z(dyn, foot)
-                if foot == sched.landing:
+                if foot == sched.landing and sched.mirrors:
                     # the landing foot above the swing-height profile h·4s(1−s), s = t/T (zero at
                     # both ends of the step); the landing point itself is on the ground, and so is
                     # the first point where the foot was the support until touchdown (walking):
@@ -504,9 +504,10 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                     st.piece(f"{name}_swing_clearance_{foot}", [(f"{name}.q", cols)] + alpha_in, len(cols),
                              swing, consts=fr[cols][None, :])
                 else:
+                    # (a hop's foot too: its swing is its flight, with no swing-height profile)
                     cols = pts[1:] if foot in released else pts     # from lift-off on
-                    if foot in sched.touchdowns_after(ip):          # to its touchdown (on the ground there)
-                        cols = cols[:-1]
+                    if foot in sched.touchdowns_after(ip) or (foot == sched.landing and ip == last):
+                        cols = cols[:-1]                            # to its touchdown (on the ground there)
                     st.piece(f"{name}_liftoff_clearance_{foot}", [(f"{name}.q", cols)], len(cols),
                              lambda v, p, cc, zf=zf, name=name: (
                                  [(f"{name}.liftoff_clearance", zf(v[0]), 0.0, np.inf)], None))

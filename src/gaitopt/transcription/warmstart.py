@@ -48,4 +48,6 @@ def raw_on_mesh(problem: GaitProblem, raw: dict, mesh: dict) -> dict:
     period = float(raw.get("step_period", problem.config.gait.step_period))
     for ph in problem.phases:
         out[ph.name] = phase_on_mesh(raw[ph.name], float(ph.fraction(alpha)) * period, mesh[ph.name])
+        if "impulse" in raw[ph.name]:     # the touchdown within the step that begins it
+            out[ph.name]["impulse"] = np.asarray(raw[ph.name]["impulse"], float)
     return out
