@@ -236,7 +236,7 @@ ONE_SIDED = biped.biped_urdf(Robot()).replace('name="right_knee"', 'name="knee_2
     (None, ["--feet", "left_foot,nose"], "no link 'nose'"),
     (None, ["--lock", "elbow=0"], "no joint 'elbow'"),
     (ONE_SIDED, [], "no mirror partner"),
-    (None, ["--gait", "hop"], "gait.kind"),
+    (None, ["--gait", "gallop"], "gait.kind"),
 ])
 def test_bad_robot_input_one_line_exit_2_nothing_written(tmp_path, capsys, content, extra, match):
     from gaitopt.cli import main
@@ -260,7 +260,7 @@ def test_bad_robot_input_one_line_exit_2_nothing_written(tmp_path, capsys, conte
 
 def test_unknown_gait_kind_in_toml():
     with pytest.raises(ConfigError, match="gait.kind"):
-        from_dict({"gait": {"kind": "hop"}})
+        from_dict({"gait": {"kind": "gallop"}})
 
 
 # ----------------------------------------------------------------------------- schedules

@@ -98,7 +98,7 @@ def test_chains_run_along_the_first_numeric_axis_in_increasing_order():
     (["--vary", "robot.torso.weight=1,2"], "robot.torso.weight is not a configuration key"),
     (["--vary", "cost.name=1,2"], "cost.name is not a numeric setting"),
     (["--vary", "robot.torso.mass=-5"], "robot.torso.mass"),
-    (["--gait", "hop"], "--gait: unknown value 'hop'"),
+    (["--gait", "gallop"], "--gait: unknown value 'gallop'"),
     ([], "nothing to sweep"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(tmp_path, capsys, argv, field):

@@ -408,7 +408,7 @@ class Constraints:
     friction: bool = True       # |F_x| ≤ μ F_z, also for the landing impulse
     mu: float = 0.8             # friction coefficient of the ground
     clearance: bool = True      # feet above ground except the stance/landing contact
-    swing_height: float = 0.05  # m, least swing-foot height at mid-step (profile 4h·s(1−s), s = t/T)
+    swing_height: float = 0.05  # m, least swing-foot height at mid-step (profile 4h·s(1−s), s = t/T; not in a hop)
     joint_limits: bool = True   # joint angles within each actuator's [lower, upper]
     torque_limits: bool = True  # |τ| ≤ each actuator's torque_limit
     speed_limits: bool = True   # |joint speed| ≤ each actuator's speed_limit
