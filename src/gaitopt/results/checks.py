@@ -154,7 +154,7 @@ FIGURES: tuple[Figure, ...] = (
     # actuators, take-off, posture, touchdown (results/feasibility.py)
     Figure("liftoff_torque_jump_Nm", "largest torque jump at lift-off", "N m", "max", lambda c: 1e-3,
            _continuous),
-    Figure("landing_torque_jump_Nm", "largest torque jump at landing (legs swapped)", "N m", "max",
+    Figure("landing_torque_jump_Nm", "largest torque jump at landing (legs swapped, but in a hop)", "N m", "max",
            lambda c: 1e-3, _continuous),
     Figure("peak_torque_rate_Nm_s", "largest |d torque/dt|", "N m/s"),
     # reported only where a rate limit is set

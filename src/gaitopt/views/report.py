@@ -46,6 +46,8 @@ pre{background:#f7f7f7;padding:.8em;overflow:auto;font-size:.85em}
 .side{display:flex;flex-wrap:wrap;gap:2em;align-items:flex-start}
 """
 
+GAIT_WORDS = {"run": "running", "walk": "walking", "hop": "hopping", "skip": "skipping"}
+
 
 def _fmt(v) -> str:
     if isinstance(v, bool):
@@ -224,7 +226,8 @@ def render(run: Run, steps: int = 2, anim_steps: int = 4, fps: float = 25.0, gif
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
         f"<title>{title}</title><style>{CSS}</style></head><body>",
         f"<h1>{title}</h1>",
-        f"<p>Minimum-energy periodic running gait read from <code>{html.escape(str(run.directory))}</code> "
+        f"<p>Minimum-energy periodic {GAIT_WORDS.get(run.solution.get('gait'), 'running')} gait read from "
+        f"<code>{html.escape(str(run.directory))}</code> "
         "(trajectory.csv, solution.json, robot.urdf).</p>",
         "<h2>Status</h2>", summary(sol),
         "<h2>Verification</h2>", verification_table(sol),
