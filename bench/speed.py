@@ -54,6 +54,8 @@ def run(repeats: int = 3, quick: bool = False) -> str:
              "paper preset (net-work cost)": C.preset("paper"),
              "electrical cost, 2 m/s (S 0.8 m, T 0.4 s)": R(base, gait=R(base.gait, step_length=0.8,
                                                                           step_period=0.4))}
+    cases["hop on one leg (`--gait hop`), 1 m/s"] = R(base, gait=R(base.gait, kind="hop"))
+    cases["skip (`--gait skip`: a touchdown within the step), 1 m/s"] = R(base, gait=R(base.gait, kind="skip"))
     r = base.robot
     ideal = {name: C.Drive() for name in r.drives}
     cases["default with ideal drives (no rotor inertia, slew, voltage or current limit; no losses)"] = R(
