@@ -72,13 +72,17 @@ def test_a_pivot_changing_as_another_foot_lands_is_refused():
     assert s.touchdowns_after(1) == ("left_foot",)
 
 
-@pytest.fixture(scope="module")
-def skip(tmp_path_factory):
-    """examples/skip.toml solved and written."""
-    sol = gaitopt.solve(str(EXAMPLES / "skip.toml"))
-    out = tmp_path_factory.mktemp("skip")
+def _example(name: str, tmp_path_factory):
+    """examples/NAME.toml solved and written: (solution, its folder)."""
+    sol = gaitopt.solve(str(EXAMPLES / f"{name}.toml"))
+    out = tmp_path_factory.mktemp(name)
     gaitopt.write_outputs(sol, out)
     return sol, out
+
+
+@pytest.fixture(scope="module")
+def skip(tmp_path_factory):
+    return _example("skip", tmp_path_factory)
 
 
 def test_a_skip_solves_verified_with_its_touchdown_within_the_step(skip):
@@ -128,11 +132,7 @@ def test_the_replay_refuses_a_skip_in_one_line(skip, capsys):
 
 @pytest.fixture(scope="module")
 def hop(tmp_path_factory):
-    """examples/hop.toml solved and written."""
-    sol = gaitopt.solve(str(EXAMPLES / "hop.toml"))
-    out = tmp_path_factory.mktemp("hop")
-    gaitopt.write_outputs(sol, out)
-    return sol, out
+    return _example("hop", tmp_path_factory)
 
 
 def test_a_hop_solves_verified_and_its_next_step_is_the_same_leg(hop):

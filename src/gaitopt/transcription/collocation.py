@@ -546,7 +546,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                                                      mid_impulse[ip], des, mu)
             continue
         cons.add("liftoff.continuity_v", Vb[:, 0] - Va[:, -1])
-        for foot, _, _ in sched.pivot_changes(problem.phases.index(prev)):
+        for foot, _, _ in sched.pivot_changes(ip):
             if ph.pivot(foot) == "":
                 # the toe lowered onto the ground: there, and at rest (the foot's rotation about
                 # its heel stops as the toe arrives: no impact); its force then starts from zero
