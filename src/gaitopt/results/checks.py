@@ -14,6 +14,15 @@ from typing import Callable
 
 from ..config import effective_drive
 from ..transcription.actuation import coulomb_allowance
+from ..transcription.clearance import SLACK as CLEARANCE_SLACK
+
+# The least foot clearance and swing-height margin over the verification's samples: the rows hold
+# the Hermite interpolant of the margin above −CLEARANCE_SLACK (10 µm) on every sampled interval
+# (transcription/clearance.py); the sampled height z(q(t)) differs from that interpolant by at
+# most 2.7 µm on the default run, the walk, Kelly's walkers (point and flat feet) and the 3-D
+# examples (an O(h⁴) gap): 20 µm more covers it with margin.  (With the rows at the points only,
+# the default 60-interval walk dipped 64 µm below its profile between them.)
+CLEARANCE_TOL = CLEARANCE_SLACK + 2e-5
 
 
 def _always(cfg) -> bool:
@@ -134,10 +143,10 @@ FIGURES: tuple[Figure, ...] = (
            lambda c: -1e-6, lambda c: _c(c).unilateral),
     Figure("release_speed_over_profile_m_s", "  above its swing profile's initial slope by", "m/s", "min",
            lambda c: -1e-6, lambda c: _c(c).unilateral and _c(c).clearance),
-    Figure("min_foot_clearance_m", "least foot clearance", "m", "min", lambda c: -1e-3,
+    Figure("min_foot_clearance_m", "least foot clearance", "m", "min", lambda c: -CLEARANCE_TOL,
            lambda c: _c(c).clearance),
-    Figure("min_swing_height_margin_m", "swing foot above its required height by", "m", "min", lambda c: -1e-3,
-           lambda c: _c(c).clearance),
+    Figure("min_swing_height_margin_m", "swing foot above its required height by", "m", "min",
+           lambda c: -CLEARANCE_TOL, lambda c: _c(c).clearance),
     Figure("max_torque_ratio", "largest |torque| / limit", "–", "max", lambda c: 1 + 1e-6,
            lambda c: _c(c).torque_limits),
     Figure("max_speed_ratio", "largest |joint speed| / limit", "–", "max", lambda c: 1 + 1e-3,

@@ -40,7 +40,7 @@ import numpy as np
 from ..costs import part_value
 from ..models.dynamics import contact_key, function_name
 from ..problem.gait import GaitProblem, release_speed_least, swing_from_rest, swing_profile
-from . import actuation, design, lateral, points, soles, stride, wrench
+from . import actuation, clearance, design, lateral, points, soles, stride, wrench
 from .guess import initial_guess
 from .layout import Constraints, Layout, Parameters
 from .structured import Structured
@@ -405,7 +405,6 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
     # ---------------------------------------------------------------- pieces per phase
     # the phase timing's inputs, last in a piece's: α (free) and T (an optimal stride)
     alpha_in = ([("alpha", 0)] if free_alpha else []) + ([(stride.PERIOD, 0)] if free_period else [])
-    last = len(problem.phases) - 1
     reg_total = 0
     for ip, ph in enumerate(problem.phases):
         name, m = ph.name, mesh[ph.name]
@@ -463,7 +462,6 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         if c.unilateral:
             pivot_clearance_rows(st, problem, ip, pts)
         if c.clearance:
-            released = sched.released_before(ip)
             fr = point_fractions(m)
             for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
                 zf = points.point_z(dyn, foot)
@@ -474,8 +472,10 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                     # a row there would repeat the contact's own zero height (nearly dependent
                     # rows, multipliers ~2e8 and 744 iterations for Kelly's walker)
                     # (and after a double support its lift-off point, where the profile is zero)
-                    first = 1 if (ip == 0 and foot in sched.on_ground_at_start()) or foot in released else 0
-                    cols = pts[first:P - 1] if ip == last else pts[first:]
+                    # (transcription/clearance.py: between the points the rows on the margin's Bézier
+                    # control points; a point row only where those do not imply it)
+                    rows = clearance.plan(problem, mesh, ip, foot)
+                    cols = rows.points
                     lo0 = sched.swing_start(0.0)                        # t_lo / T = lo0 + lo1 α
                     lo1 = sched.swing_start(1.0) - lo0
                     from_rest = swing_from_rest(problem)
@@ -486,13 +486,26 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                         s = ((t0 + cc[0] * dur) / period_of(v, p) - lo) / (1 - lo)
                         least = swing_profile(s, p["swing_height"], from_rest)
                         return [(f"{name}.swing_clearance", zf(v[0]) - least, 0.0, np.inf)], None
-                    st.piece(f"{name}_swing_clearance_{foot}", [(f"{name}.q", cols)] + alpha_in, len(cols),
-                             swing, consts=fr[cols][None, :])
+                    if len(cols):
+                        st.piece(f"{name}_swing_clearance_{foot}", [(f"{name}.q", cols)] + alpha_in, len(cols),
+                                 swing, consts=fr[cols][None, :])
+
+                    def least(v, p, frac, timing=timing, lo0=lo0, lo1=lo1, from_rest=from_rest):
+                        dur, t0 = timing(v, p)   # the profile and its rate (m/s) at a knot
+                        lo = lo0 + lo1 * (v[-1 - free_period] if free_alpha else sched.alpha_fixed)
+                        span = period_of(v, p) * (1 - lo)
+                        h, slope = clearance.profile_and_slope((t0 + frac * dur - lo * period_of(v, p)) / span,
+                                                               p["swing_height"], from_rest)
+                        return h, slope / span
+                    clearance.between_rows(st, dyn, name, foot, rows, timing=timing, alpha_in=alpha_in, swing=least)
                 else:
-                    cols = pts[1:] if foot in released else pts     # from lift-off on
-                    st.piece(f"{name}_liftoff_clearance_{foot}", [(f"{name}.q", cols)], len(cols),
-                             lambda v, p, cc, zf=zf, name=name: (
-                                 [(f"{name}.liftoff_clearance", zf(v[0]), 0.0, np.inf)], None))
+                    rows = clearance.plan(problem, mesh, ip, foot)  # from lift-off on
+                    cols = rows.points
+                    if len(cols):
+                        st.piece(f"{name}_liftoff_clearance_{foot}", [(f"{name}.q", cols)], len(cols),
+                                 lambda v, p, cc, zf=zf, name=name: (
+                                     [(f"{name}.liftoff_clearance", zf(v[0]), 0.0, np.inf)], None))
+                    clearance.between_rows(st, dyn, name, foot, rows, timing=timing, alpha_in=alpha_in)
 
         # cost by Simpson quadrature: Σ_j w_j L_j · duration / T, slacks s ≥ max(part, 0), a part of
         # several expressions one row per expression (s ≥ 0 its bound where floored)

@@ -1,0 +1,177 @@
+"""A free foot's clearance between the collocation points.
+
+The clearance rows of collocation.py hold a free foot's height z at the points: the landing
+foot's above the swing-height profile (problem/gait.py: swing_profile), every other free foot's
+above the ground.  Between the points the foot follows z(q(t)), q(t) the interval's
+Hermite–Simpson cubic (what the verification and trajectory.csv sample, sampling.py).  On an
+interval of length h the margin d(t) = z(q(t)) − least(t) (least: the profile, or 0) has the
+cubic Hermite interpolant through d_k, d_{k+1} with slopes d'_k = J_z(q_k) v_k − least'(t_k),
+d'_{k+1}; its Bézier control points are d_k, d_k + h d'_k/3, d_{k+1} − h d'_{k+1}/3, d_{k+1}.
+The point rows hold the outer two ≥ 0; :func:`between_rows` bounds the inner two ≥ −SLACK
+(10 µm), so the whole interpolant lies above −SLACK (convex hull; sufficient, conservative by its
+bend).  The sampled height z(q(t)) differs from that interpolant by O(h⁴) (its fourth derivative):
+the verification's tolerance (results/checks.py) is SLACK plus that gap, measured on the examples.
+
+Where the foot is on the ground by construction, a row would repeat the contact's own zero
+height and speed (nearly dependent rows), or force what the contact does not choose:
+
+- a foot's first interval after it leaves the ground (a lift-off, or the release at touchdown)
+  gets no row at its first control point: d_k is zero there and d'_k the lift-off's zero speed
+  or the release-speed row's (collocation.py: ``landing.release_velocity``);
+- the landing foot's touchdown interval gets none: it ends on the ground at the speed the
+  touchdown rows allow, which may be slower than the profile's descent (the verification leaves
+  that interval out too).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as cs
+import numpy as np
+
+from ..models.dynamics import PlanarDynamics, function_name
+from ..problem.gait import swing_from_rest, swing_profile
+
+# How far below zero (m) an inner control point may lie.  At 0 the rows of a knot where the foot
+# grazes its bound (d = 0, d' = 0: the point row and the control points on both sides, three rows
+# in the span of ∇d and ∇d') are linearly dependent: the default run then took 844 iterations to
+# a 3 % dearer optimum (81 without the rows), here 98 to the same one.  The interpolant is held
+# above −SLACK; results/checks.py's tolerance adds the sampled height's gap to it.
+SLACK = 1e-5
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A free foot's clearance rows in one phase (:func:`plan`)."""
+
+    knots: np.ndarray     # an inner control point's row each: the knot it is taken at
+    consts: np.ndarray    # 2 × len(knots): the knot's fraction of the phase, the signed interval length
+    points: np.ndarray    # the collocation points (0 … 2N) that keep a point row
+
+
+def height_rate(dyn: PlanarDynamics, foot: str) -> cs.Function:
+    """``(q, v) → (z, ż)`` of ``foot``'s normal rows (a point foot's z; a flat foot's heel and
+    toe z, columns of two): ż = J_z(q) v."""
+    q, v = cs.SX.sym("q", dyn.nq), cs.SX.sym("v", dyn.nq)
+    pos = dyn.contact_pos[foot](q)
+    z = cs.vertcat(*[pos[r] for r in dyn.layout.normal])
+    return cs.Function(function_name("height_rate", foot), [q, v], [z, cs.mtimes(cs.jacobian(z, q), v)],
+                       ["q", "v"], ["z", "z_dot"])
+
+
+def profile_and_slope(s, height, from_rest: bool):
+    """The swing-height profile at swing fraction ``s`` and its slope d/ds (casadi or floats)."""
+    sym = cs.SX.sym("s")
+    slope = cs.Function("slope", [sym], [cs.jacobian(swing_profile(sym, 1.0, from_rest), sym)])
+    return swing_profile(s, height, from_rest), height * slope(s)
+
+
+def leaves_ground(problem, ip: int, foot: str) -> bool:
+    """Whether ``foot`` leaves the ground at phase ``ip``'s start: released at the transition
+    before it, or (the first phase) released at the touchdown that began the step."""
+    sched = problem.schedule
+    if ip == 0:
+        return foot in sched.on_ground_at_start()
+    return foot in sched.released_after(ip - 1)
+
+
+def sides(problem, ip: int, foot: str, N: int) -> tuple[list[bool], list[bool]]:
+    """Per interval of phase ``ip`` (N intervals) whether its first and its second inner control
+    point get a row (the module's docstring: none at the first of a lift-off interval, none on the
+    landing foot's touchdown interval)."""
+    touchdown = foot == problem.schedule.landing and ip == len(problem.phases) - 1
+    n = N - 1 if touchdown else N
+    second = [k < n for k in range(N)]
+    first = [k < n and not (k == 0 and leaves_ground(problem, ip, foot)) for k in range(N)]
+    return first, second
+
+
+def plan(problem, meshes: dict, ip: int, foot: str) -> Plan:
+    """The rows of ``foot``'s clearance in phase ``ip`` (``meshes``: each phase's knots): the inner
+    control points of :func:`sides`, and every point but the landing point and, from lift-off on,
+    the first (the contact's own zero height; after the first phase without the contact, a
+    repeat of the previous phase's last point)."""
+    phases = problem.phases
+    m = np.asarray(meshes[phases[ip].name], float)
+    N = len(m) - 1
+    first, second = sides(problem, ip, foot, N)
+    dm = np.diff(m)
+    knots, consts = [], []
+    for k in range(N):
+        if first[k]:
+            knots.append(k)
+            consts.append((m[k], dm[k]))
+        if second[k]:
+            knots.append(k + 1)
+            consts.append((m[k + 1], -dm[k]))
+    last_phase = ip == len(phases) - 1
+    sched = problem.schedule
+    landing = foot == sched.landing
+    pts = np.arange(2 * N + 1)
+    if foot in sched.released_before(ip) or (landing and ip == 0 and foot in sched.on_ground_at_start()):
+        pts = pts[1:]
+    if last_phase and landing:
+        pts = pts[:-1]
+    return Plan(np.array(knots, dtype=int), np.array(consts, float).reshape(-1, 2).T, pts)
+
+
+def between_rows(st, dyn: PlanarDynamics, name: str, foot: str, rows: Plan, *, timing, alpha_in: list,
+                 swing=None) -> None:
+    """Rows ``NAME.swing_clearance_between`` (``swing`` given: the landing foot above its profile)
+    or ``NAME.liftoff_clearance_between`` (above the ground): the inner Bézier control points of
+    ``foot``'s margin on the intervals of phase ``name`` that ``rows`` names ≥ −SLACK (the
+    module's docstring).
+
+    ``timing(var, p) → (duration, start)`` of the phase (s; α and an optimal stride's period the
+    last inputs, ``alpha_in``); ``swing``: ``least(var, p, fraction) → (least, least')`` with
+    least' in m/s, or None for the ground."""
+    knots, consts = rows.knots, rows.consts
+    if not len(knots):
+        return
+    zr = height_rate(dyn, foot)
+    group = f"{name}.swing_clearance_between" if swing is not None else f"{name}.liftoff_clearance_between"
+
+    def body(v, p, cc):
+        dur, _ = timing(v, p)
+        z, zd = zr(v[0], v[1])
+        if swing is not None:
+            least, rate = swing(v, p, cc[0])
+            z, zd = z - least, zd - rate
+        return [(group, z + cc[1] * dur * zd / 3, -SLACK, np.inf)], None
+    st.piece(f"{name}_{group.split('.')[1]}_{foot}", [(f"{name}.q", 2 * knots), (f"{name}.v", 2 * knots)] + alpha_in,
+             len(knots), body, consts=consts)
+
+
+def between_margin(problem, raw: dict) -> float:
+    """The least inner Bézier control point (m) of every free foot's clearance margin over the
+    intervals :func:`between_rows` constrains, at a solution's arrays ``raw``
+    (Transcription.unpack): ≥ −SLACK where the rows hold; +inf where there are none."""
+    if not problem.config.constraints.clearance:
+        return np.inf
+    sched, dyn = problem.schedule, problem.dyn
+    T = problem.config.gait.step_period
+    H = problem.config.constraints.swing_height
+    alpha = raw["alpha"]
+    lo = float(sched.swing_start(alpha))
+    from_rest = swing_from_rest(problem)
+    meshes = {ph.name: np.asarray(raw[ph.name]["mesh"], float) for ph in problem.phases}
+    worst = np.inf
+    for ip, ph in enumerate(problem.phases):
+        d = raw[ph.name]
+        t0, dur = problem.phase_start(ph, alpha), problem.phase_duration(ph, alpha)
+        for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
+            landing = foot == sched.landing
+            rows = plan(problem, meshes, ip, foot)
+            knots, consts = rows.knots, rows.consts
+            if not len(knots):
+                continue
+            zr = height_rate(dyn, foot)
+            for j, (frac, dmk) in zip(knots, consts.T):
+                z, zd = (np.array(a).ravel() for a in zr(d["q"][:, 2 * j], d["v"][:, 2 * j]))
+                if landing:
+                    s = ((t0 + frac * dur) / T - lo) / (1 - lo)
+                    least, slope = profile_and_slope(s, H, from_rest)
+                    z, zd = z - float(least), zd - float(slope) / (T * (1 - lo))
+                worst = min(worst, float(np.min(z + dmk * dur * zd / 3)))
+    return worst
+

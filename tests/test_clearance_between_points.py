@@ -1,0 +1,119 @@
+"""A free foot's clearance between collocation points: the rows on the inner Bézier control points
+of the margin's Hermite interpolant (transcription/clearance.py) hold the whole interpolant above
+−SLACK, and the sampled height within the verification's tolerance, not only the points."""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import casadi as cs
+import numpy as np
+import pytest
+
+import gaitopt
+from gaitopt.config import Config
+from gaitopt.problem.gait import GaitProblem
+from gaitopt.results.checks import CLEARANCE_TOL
+from gaitopt.results.verify import verify
+from gaitopt.transcription import clearance
+from gaitopt.transcription.collocation import build, default_mesh
+
+
+def _walk():
+    cfg = Config()
+    return replace(cfg, gait=replace(cfg.gait, kind="walk"))
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return gaitopt.solve(_walk())
+
+
+def test_the_walk_stays_above_its_profile_between_the_points(walk):
+    """With rows at the points only the default walk dipped 64 µm below its swing profile between
+    them (the verification then allowed 1 mm); the rows hold the sampled margin within the
+    tolerance, and every inner control point at ≥ −SLACK."""
+    assert walk.ok
+    v = walk.verification
+    assert v["min_swing_height_margin_m"] >= -CLEARANCE_TOL
+    assert v["min_foot_clearance_m"] >= -CLEARANCE_TOL
+    pb = GaitProblem(_walk())
+    assert clearance.between_margin(pb, walk.raw) >= -clearance.SLACK - 1e-7
+
+
+def test_the_rows_are_the_control_points_of_the_margin(walk):
+    """The NLP's swing_clearance_between rows at the solved walk are the inner Bézier control points
+    d_k ± h d'_k/3 that between_margin computes from the arrays (J_z v by casadi, the profile's
+    slope at the knot's time), one row each."""
+    pb = GaitProblem(_walk())
+    raw = walk.raw
+    tr = build(pb, mesh={ph.name: raw[ph.name]["mesh"] for ph in pb.phases})
+    g = np.array(cs.Function("g", [tr.x, tr.p], [tr.g])(tr.pack(raw), tr.parameter_values())).ravel()
+    rows = np.concatenate([g[a:b] for name, a, b in tr.cons.groups if name.endswith("clearance_between")])
+    assert len(rows) == sum(len(clearance.plan(pb, tr.mesh, ip, f).knots) for ip, ph in enumerate(pb.phases)
+                            for f in pb.schedule.free_contacts(ph, (pb.schedule.landing,) + tuple(pb.contacts)))
+    assert np.isclose(rows.min(), clearance.between_margin(pb, raw), atol=1e-9)
+
+
+def test_a_dip_between_the_points_breaks_the_rows(walk):
+    """The solved walk with the swing foot's velocity at the knot where its margin is least turned
+    to leave it downwards (-0.1 m/s more, q unchanged): the point rows still hold, the sampled
+    foot dips below its profile between the points, and the control-point row there says so."""
+    pb = GaitProblem(_walk())
+    raw = {k: (dict(v) if hasattr(v, "keys") else v) for k, v in walk.raw.items()}
+    d = raw["stance"]
+    foot = pb.schedule.landing
+    zr = clearance.height_rate(pb.dyn, foot)
+    rows = clearance.plan(pb, {"stance": d["mesh"]}, 0, foot)
+    t = pb.phase_start(pb.phases[0], raw["alpha"]) + d["mesh"] * pb.phase_duration(pb.phases[0], raw["alpha"])
+    z = np.array([float(zr(d["q"][:, 2 * k], d["v"][:, 2 * k])[0]) for k in range(len(t))])
+    margin = z - pb.swing_height_profile(t, raw["alpha"])
+    inner = [k for k in set(rows.knots) if 2 < k < len(t) - 3]
+    k = min(inner, key=lambda j: margin[j])
+    q = d["q"][:, 2 * k]
+    sym = cs.SX.sym("q", pb.nq)
+    J = np.array(cs.Function("J", [sym], [cs.jacobian(zr(sym, cs.SX.zeros(pb.nq))[0], sym)])(q)).ravel()
+    v = np.array(d["v"], float)
+    v[:, 2 * k] += -0.1 * J / (J @ J)
+    d["v"] = v
+    before = clearance.between_margin(pb, walk.raw)
+    assert clearance.between_margin(pb, raw) < -clearance.SLACK - 5e-5 < before
+    assert float(zr(q, v[:, 2 * k])[1]) == pytest.approx(float(zr(q, walk.raw["stance"]["v"][:, 2 * k])[1]) - 0.1)
+    dipped = verify(pb, raw)["min_swing_height_margin_m"]
+    assert dipped < -CLEARANCE_TOL < walk.verification["min_swing_height_margin_m"]
+
+
+def test_on_the_ground_by_construction_no_row():
+    """The run: the flight phase's lifted foot has no row at its first interval's first control point
+    (zero height and speed at lift-off), the landing foot none on its touchdown interval, and every
+    other interval both."""
+    pb = GaitProblem(Config())
+    mesh = default_mesh(pb)
+    stance, flight = (len(mesh[ph.name]) - 1 for ph in pb.phases)
+    land, lifted = pb.schedule.landing, pb.phases[0].contact
+    r = clearance.plan(pb, mesh, 1, lifted)
+    assert len(r.knots) == 2 * flight - 1 and 0 not in r.knots[r.consts[1] > 0]
+    assert r.points[0] == 1                           # nor a point row at lift-off
+    r = clearance.plan(pb, mesh, 1, land)
+    assert len(r.knots) == 2 * (flight - 1) and flight not in r.knots and r.points[-1] == 2 * flight - 1
+    assert len(clearance.plan(pb, mesh, 0, land).knots) == 2 * stance
+
+
+def test_the_hull_holds_the_interpolant():
+    """The convex-hull argument the rows rest on: a cubic Hermite interpolant whose four Bézier
+    control points are ≥ 0 is ≥ 0 on its whole interval (random cases)."""
+    rng = np.random.default_rng(3)
+    s = np.linspace(0.0, 1.0, 201)
+    held = 0
+    for _ in range(2000):
+        d0, d1 = rng.uniform(0, 1e-3, 2)
+        h = rng.uniform(1e-3, 2e-2)
+        p0, p1 = rng.uniform(-0.5, 0.5, 2)
+        b = np.array([d0, d0 + h * p0 / 3, d1 - h * p1 / 3, d1])
+        curve = (b[0] * (1 - s) ** 3 + 3 * b[1] * s * (1 - s) ** 2 + 3 * b[2] * s ** 2 * (1 - s) + b[3] * s ** 3)
+        hermite = (d0 * (2 * s**3 - 3 * s**2 + 1) + h * p0 * (s**3 - 2 * s**2 + s) + d1 * (3 * s**2 - 2 * s**3)
+                   + h * p1 * (s**3 - s**2))
+        assert np.allclose(curve, hermite, atol=1e-15)
+        if b.min() >= 0:
+            held += 1
+            assert hermite.min() >= -1e-15
+    assert held > 100
