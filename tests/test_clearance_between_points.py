@@ -83,19 +83,23 @@ def test_a_dip_between_the_points_breaks_the_rows(walk):
 
 
 def test_on_the_ground_by_construction_no_row():
-    """The run: the flight phase's lifted foot has no row at its first interval's first control point
-    (zero height and speed at lift-off), the landing foot none on its touchdown interval, and every
-    other interval both."""
+    """The run: the flight phase's lifted foot has no row on its lift-off interval (it leaves at
+    rest), the landing foot none on its touchdown interval, every other interval both; the walk's
+    foot released at touchdown none at its first control point (the release-speed row's)."""
     pb = GaitProblem(Config())
     mesh = default_mesh(pb)
     stance, flight = (len(mesh[ph.name]) - 1 for ph in pb.phases)
     land, lifted = pb.schedule.landing, pb.phases[0].contact
     r = clearance.plan(pb, mesh, 1, lifted)
-    assert len(r.knots) == 2 * flight - 1 and 0 not in r.knots[r.consts[1] > 0]
+    assert len(r.knots) == 2 * (flight - 1) and r.knots.min() == 1 and np.all(r.knots[r.consts[1] < 0] >= 2)
     assert r.points[0] == 1                           # nor a point row at lift-off
     r = clearance.plan(pb, mesh, 1, land)
     assert len(r.knots) == 2 * (flight - 1) and flight not in r.knots and r.points[-1] == 2 * flight - 1
     assert len(clearance.plan(pb, mesh, 0, land).knots) == 2 * stance
+    walk = GaitProblem(_walk())
+    r = clearance.plan(walk, default_mesh(walk), 0, walk.schedule.landing)
+    assert r.knots[0] == 1 and r.consts[1, 0] < 0     # interval 0: its second control point only
+    assert len(r.knots) == 2 * (len(default_mesh(walk)["stance"]) - 1) - 3
 
 
 def test_the_hull_holds_the_interpolant():

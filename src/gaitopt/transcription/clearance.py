@@ -15,9 +15,14 @@ the verification's tolerance (results/checks.py) is SLACK plus that gap, measure
 Where the foot is on the ground by construction, a row would repeat the contact's own zero
 height and speed (nearly dependent rows), or force what the contact does not choose:
 
-- a foot's first interval after it leaves the ground (a lift-off, or the release at touchdown)
-  gets no row at its first control point: d_k is zero there and d'_k the lift-off's zero speed
-  or the release-speed row's (collocation.py: ``landing.release_velocity``);
+- a foot released at touchdown gets no row at its first interval's first control point: d_k is
+  zero there and d'_k ≥ 0 the release-speed row (collocation.py: ``landing.release_velocity``);
+- a foot's lift-off interval gets none: it leaves at rest (zero height and speed) with the
+  acceleration its force's ramp to zero leaves it, so its margin starts at third order, where the
+  second control point is zero (tight: Bolt in 3-D took 743 iterations instead of 124) or, under
+  the from-rest profile's curvature after a double support, negative in the continuous problem
+  too (the double-support walk did not converge in 806 iterations, against 32); the
+  verification leaves that interval out as well;
 - the landing foot's touchdown interval gets none: it ends on the ground at the speed the
   touchdown rows allow, which may be slower than the profile's descent (the verification leaves
   that interval out too).
@@ -35,8 +40,9 @@ from ..problem.gait import swing_from_rest, swing_profile
 # How far below zero (m) an inner control point may lie.  At 0 the rows of a knot where the foot
 # grazes its bound (d = 0, d' = 0: the point row and the control points on both sides, three rows
 # in the span of ∇d and ∇d') are linearly dependent: the default run then took 844 iterations to
-# a 3 % dearer optimum (81 without the rows), here 98 to the same one.  The interpolant is held
-# above −SLACK; results/checks.py's tolerance adds the sampled height's gap to it.
+# a 3 % dearer optimum; at 10 µm 105 to the optimum it has without these rows (81 iterations
+# there).  The interpolant is held above −SLACK; results/checks.py's tolerance adds the sampled
+# height's gap to it.
 SLACK = 1e-5
 
 
@@ -77,12 +83,14 @@ def leaves_ground(problem, ip: int, foot: str) -> bool:
 
 def sides(problem, ip: int, foot: str, N: int) -> tuple[list[bool], list[bool]]:
     """Per interval of phase ``ip`` (N intervals) whether its first and its second inner control
-    point get a row (the module's docstring: none at the first of a lift-off interval, none on the
-    landing foot's touchdown interval)."""
+    point get a row (the module's docstring: none at the first of the interval after a release at
+    touchdown, none on a lift-off interval, none on the landing foot's touchdown interval)."""
     touchdown = foot == problem.schedule.landing and ip == len(problem.phases) - 1
     n = N - 1 if touchdown else N
-    second = [k < n for k in range(N)]
-    first = [k < n and not (k == 0 and leaves_ground(problem, ip, foot)) for k in range(N)]
+    leaves = leaves_ground(problem, ip, foot)
+    lift_off = leaves and ip > 0          # at rest, off a contact whose force has gone to zero
+    second = [k < n and not (k == 0 and lift_off) for k in range(N)]
+    first = [k < n and not (k == 0 and leaves) for k in range(N)]
     return first, second
 
 
