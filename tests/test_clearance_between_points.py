@@ -11,7 +11,7 @@ import pytest
 
 import gaitopt
 from gaitopt.config import Config
-from gaitopt.problem.gait import GaitProblem
+from gaitopt.problem.gait import GaitProblem, swing_profile
 from gaitopt.results.checks import CLEARANCE_TOL
 from gaitopt.results.verify import verify
 from gaitopt.transcription import clearance
@@ -100,6 +100,26 @@ def test_on_the_ground_by_construction_no_row():
     r = clearance.plan(walk, default_mesh(walk), 0, walk.schedule.landing)
     assert r.knots[0] == 1 and r.consts[1, 0] < 0     # interval 0: its second control point only
     assert len(r.knots) == 2 * (len(default_mesh(walk)["stance"]) - 1) - 3
+
+
+@pytest.mark.parametrize("from_rest", [False, True])
+def test_the_profile_slope_is_the_profiles_derivative(from_rest):
+    """The rows' profile slope against central differences of problem/gait.py's swing_profile."""
+    s = np.linspace(0.0, 1.0, 41)
+    e = 1e-6
+    fd = (swing_profile(s + e, 0.05, from_rest) - swing_profile(s - e, 0.05, from_rest)) / (2 * e)
+    value, slope = clearance.profile_and_slope(s, 0.05, from_rest)
+    assert np.allclose(value, swing_profile(s, 0.05, from_rest)) and np.allclose(slope, fd, atol=1e-8)
+
+
+def test_the_height_rate_is_the_heights_derivative():
+    """ż = J_z v from the model's contact Jacobian against a central difference of z(q + e v)."""
+    pb = GaitProblem(Config())
+    rng = np.random.default_rng(0)
+    zr = clearance.height_rate(pb.dyn, pb.schedule.landing)
+    q, v, e = rng.uniform(-0.5, 0.5, pb.nq), rng.uniform(-1, 1, pb.nq), 1e-6
+    fd = (np.array(zr(q + e * v, v)[0]) - np.array(zr(q - e * v, v)[0])) / (2 * e)
+    assert np.allclose(np.array(zr(q, v)[1]), fd, atol=1e-7)
 
 
 def test_the_hull_holds_the_interpolant():

@@ -19,7 +19,7 @@ height and speed (nearly dependent rows), or force what the contact does not cho
   zero there and d'_k ≥ 0 the release-speed row (collocation.py: ``landing.release_velocity``);
 - a foot's lift-off interval gets none: it leaves at rest (zero height and speed) with the
   acceleration its force's ramp to zero leaves it, so its margin starts at third order, where the
-  second control point is zero (tight: Bolt in 3-D took 743 iterations instead of 124) or, under
+  second control point is zero (tight: Bolt in 3-D took 743 iterations, 105 without it) or, under
   the from-rest profile's curvature after a double support, negative in the continuous problem
   too (the double-support walk did not converge in 806 iterations, against 32); the
   verification leaves that interval out as well;
@@ -40,9 +40,9 @@ from ..problem.gait import swing_from_rest, swing_profile
 # How far below zero (m) an inner control point may lie.  At 0 the rows of a knot where the foot
 # grazes its bound (d = 0, d' = 0: the point row and the control points on both sides, three rows
 # in the span of ∇d and ∇d') are linearly dependent: the default run then took 844 iterations to
-# a 3 % dearer optimum; at 10 µm 105 to the optimum it has without these rows (81 iterations
-# there).  The interpolant is held above −SLACK; results/checks.py's tolerance adds the sampled
-# height's gap to it.
+# a 3 % dearer optimum, at 10 µm 105 to the optimum it has without these rows (both with rows on
+# the lift-off interval too; without those 103, and 81 with no rows between the points).  The
+# interpolant is held above −SLACK; results/checks.py's tolerance adds the sampled gap to it.
 SLACK = 1e-5
 
 
@@ -57,19 +57,21 @@ class Plan:
 
 def height_rate(dyn: PlanarDynamics, foot: str) -> cs.Function:
     """``(q, v) → (z, ż)`` of ``foot``'s normal rows (a point foot's z; a flat foot's heel and
-    toe z, columns of two): ż = J_z(q) v."""
+    toe z, columns of two): ż = J_z(q) v, the normal rows of the model's contact Jacobian (no
+    differentiation here: a build from the derivative cache differentiates nothing)."""
     q, v = cs.SX.sym("q", dyn.nq), cs.SX.sym("v", dyn.nq)
-    pos = dyn.contact_pos[foot](q)
-    z = cs.vertcat(*[pos[r] for r in dyn.layout.normal])
-    return cs.Function(function_name("height_rate", foot), [q, v], [z, cs.mtimes(cs.jacobian(z, q), v)],
+    pos, rate = dyn.contact_pos[foot](q), cs.mtimes(dyn.contact_jac[foot](q), v)
+    rows = list(dyn.layout.normal)
+    return cs.Function(function_name("height_rate", foot), [q, v],
+                       [cs.vertcat(*[pos[r] for r in rows]), cs.vertcat(*[rate[r] for r in rows])],
                        ["q", "v"], ["z", "z_dot"])
 
 
 def profile_and_slope(s, height, from_rest: bool):
-    """The swing-height profile at swing fraction ``s`` and its slope d/ds (casadi or floats)."""
-    sym = cs.SX.sym("s")
-    slope = cs.Function("slope", [sym], [cs.jacobian(swing_profile(sym, 1.0, from_rest), sym)])
-    return swing_profile(s, height, from_rest), height * slope(s)
+    """The swing-height profile at swing fraction ``s`` (problem/gait.py: swing_profile) and its
+    slope d/ds (casadi or floats): h·4(1 − 2s), or from rest h·(27/4)(2s − 3s²)."""
+    slope = height * 6.75 * (2 * s - 3 * s * s) if from_rest else height * 4 * (1 - 2 * s)
+    return swing_profile(s, height, from_rest), slope
 
 
 def leaves_ground(problem, ip: int, foot: str) -> bool:
