@@ -15,7 +15,7 @@ from gaitopt.problem.gait import GaitProblem, swing_profile
 from gaitopt.results.checks import CLEARANCE_TOL
 from gaitopt.results.verify import verify
 from gaitopt.transcription import clearance
-from gaitopt.transcription.collocation import build, default_mesh
+from gaitopt.transcription.collocation import build, default_mesh, point_fractions
 
 
 def _walk():
@@ -64,42 +64,45 @@ def test_a_dip_between_the_points_breaks_the_rows(walk):
     foot = pb.schedule.landing
     zr = clearance.height_rate(pb.dyn, foot)
     rows = clearance.plan(pb, {"stance": d["mesh"]}, 0, foot)
-    t = pb.phase_start(pb.phases[0], raw["alpha"]) + d["mesh"] * pb.phase_duration(pb.phases[0], raw["alpha"])
-    z = np.array([float(zr(d["q"][:, 2 * k], d["v"][:, 2 * k])[0]) for k in range(len(t))])
+    t = pb.phase_start(pb.phases[0], raw["alpha"]) + point_fractions(d["mesh"]) * pb.phase_duration(
+        pb.phases[0], raw["alpha"])
+    z = np.array([float(zr(d["q"][:, j], d["v"][:, j])[0]) for j in range(len(t))])
     margin = z - pb.swing_height_profile(t, raw["alpha"])
-    inner = [k for k in set(rows.knots) if 2 < k < len(t) - 3]
+    inner = [j for j in set(rows.knots) if 4 < j < len(t) - 6 and j % 2 == 0]
     k = min(inner, key=lambda j: margin[j])
-    q = d["q"][:, 2 * k]
+    q = d["q"][:, k]
     sym = cs.SX.sym("q", pb.nq)
     J = np.array(cs.Function("J", [sym], [cs.jacobian(zr(sym, cs.SX.zeros(pb.nq))[0], sym)])(q)).ravel()
     v = np.array(d["v"], float)
-    v[:, 2 * k] += -0.1 * J / (J @ J)
+    v[:, k] += -0.1 * J / (J @ J)
     d["v"] = v
     before = clearance.between_margin(pb, walk.raw)
     assert clearance.between_margin(pb, raw) < -clearance.SLACK - 5e-5 < before
-    assert float(zr(q, v[:, 2 * k])[1]) == pytest.approx(float(zr(q, walk.raw["stance"]["v"][:, 2 * k])[1]) - 0.1)
+    assert float(zr(q, v[:, k])[1]) == pytest.approx(float(zr(q, walk.raw["stance"]["v"][:, k])[1]) - 0.1)
     dipped = verify(pb, raw)["min_swing_height_margin_m"]
     assert dipped < -CLEARANCE_TOL < walk.verification["min_swing_height_margin_m"]
 
 
 def test_on_the_ground_by_construction_no_row():
     """The run: the flight phase's lifted foot has no row on its lift-off interval (it leaves at
-    rest), the landing foot none on its touchdown interval, every other interval both; the walk's
-    foot released at touchdown none at its first control point (the release-speed row's)."""
+    rest), the landing foot none on its touchdown interval, every other interval four (two per
+    half); the walk's foot released at touchdown none at its first control point (the
+    release-speed row's)."""
     pb = GaitProblem(Config())
     mesh = default_mesh(pb)
     stance, flight = (len(mesh[ph.name]) - 1 for ph in pb.phases)
     land, lifted = pb.schedule.landing, pb.phases[0].contact
-    r = clearance.plan(pb, mesh, 1, lifted)
-    assert len(r.knots) == 2 * (flight - 1) and r.knots.min() == 1 and np.all(r.knots[r.consts[1] < 0] >= 2)
+    r = clearance.plan(pb, mesh, 1, lifted)          # knots: collocation points, 2k the k-th knot
+    assert len(r.knots) == 4 * (flight - 1) and r.knots.min() == 2 and np.all(r.knots[r.consts[1] < 0] >= 3)
     assert r.points[0] == 1                           # nor a point row at lift-off
     r = clearance.plan(pb, mesh, 1, land)
-    assert len(r.knots) == 2 * (flight - 1) and flight not in r.knots and r.points[-1] == 2 * flight - 1
-    assert len(clearance.plan(pb, mesh, 0, land).knots) == 2 * stance
+    assert len(r.knots) == 4 * (flight - 1) and r.knots.max() == 2 * flight - 2 and r.points[-1] == 2 * flight - 1
+    r = clearance.plan(pb, mesh, 0, land)             # each half interval's two inner control points
+    assert len(r.knots) == 4 * stance and np.array_equal(np.bincount(r.knots), [1] + [2] * (2 * stance - 1) + [1])
     walk = GaitProblem(_walk())
     r = clearance.plan(walk, default_mesh(walk), 0, walk.schedule.landing)
-    assert r.knots[0] == 1 and r.consts[1, 0] < 0     # interval 0: its second control point only
-    assert len(r.knots) == 2 * (len(default_mesh(walk)["stance"]) - 1) - 3
+    assert r.knots[0] == 1 and r.consts[1, 0] < 0     # interval 0: not its first control point
+    assert len(r.knots) == 4 * (len(default_mesh(walk)["stance"]) - 1) - 5
 
 
 @pytest.mark.parametrize("from_rest", [False, True])

@@ -58,3 +58,26 @@ def test_a_force_outside_the_cone_fails_the_ratio_where_it_is_loaded(coarse):
     fz = 100.0 * FORCE_RESOLUTION
     fig = verify(problem, _with_force(coarse, 0.9 * fz, fz))
     assert set(failed_checks(problem.config, fig)) >= {"max_friction_ratio"}
+
+
+def test_a_kept_impulse_zero_within_tolerances_is_no_ratio():
+    """The kept foot's impulse at touchdown: a normal impulse below IMPULSE_RESOLUTION gives no
+    ratio (the double-support walk with swing_height = 0 read 1.62 on Λ_n = −5e-10 N s), its
+    tangential part beyond the cone still counts, in N s; a loaded one keeps its ratio."""
+    from gaitopt.config import Config
+    from gaitopt.results.verify import IMPULSE_RESOLUTION, impulse_friction
+
+    cfg = Config()
+    lay = GaitProblem(cfg).dyn.layout
+    mu = cfg.constraints.mu
+    ratio, excess = impulse_friction([np.array([8e-10, -5e-10])], lay, mu)
+    assert ratio == 0.0 and excess == pytest.approx(8e-10 + mu * 5e-10)
+    fig = {"kept_impulse_friction_ratio": ratio, "kept_impulse_cone_excess_Ns": excess}
+    assert not set(failed_checks(cfg, fig)) & set(fig)
+    ratio, excess = impulse_friction([np.array([0.0, 3.0]), np.array([1e-4, 0.5 * IMPULSE_RESOLUTION])], lay, mu)
+    fig = {"kept_impulse_friction_ratio": ratio, "kept_impulse_cone_excess_Ns": excess}
+    assert ratio == 0.0 and excess == pytest.approx(1e-4 - mu * 0.5 * IMPULSE_RESOLUTION)
+    assert set(failed_checks(cfg, fig)) & set(fig) == {"kept_impulse_cone_excess_Ns"}
+    ratio, _ = impulse_friction([np.array([0.9, 1.0])], lay, mu)
+    fig = {"kept_impulse_friction_ratio": ratio, "kept_impulse_cone_excess_Ns": 0.9 - mu}
+    assert ratio == pytest.approx(0.9) and set(failed_checks(cfg, fig)) & set(fig) == set(fig)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import os
 import threading
 import weakref
@@ -147,18 +148,22 @@ def _screened(problem: GaitProblem) -> GaitProblem | None:
     from .transcription.actuation import drive_limit_list
     from .transcription.collocation import speed_limited_joints
 
+    c = problem.config.constraints
+    clear = c.clearance and c.clearance_between_points
     if not problem.config.solver.screen_drive_limits or not (drive_limit_list(problem)
-                                                             or len(speed_limited_joints(problem))):
+                                                             or len(speed_limited_joints(problem)) or clear):
         return None
     import copy
 
     # the speed limits' rows between the points (collocation.speed_between_rows) are screened the
     # same way: with them in the NLP from the start, the default walk took 3212 iterations
-    # instead of 172 (none of them active); the knots keep their bounds, the midpoints get theirs back
+    # instead of 172 (none of them active); the knots keep their bounds, the midpoints get theirs back.
+    # And the feet's clearance rows between the points (transcription/clearance.py): in the NLP from
+    # the start, the default run took 111 iterations instead of 81 to the same optimum, and the
+    # re-solves of test_sensitivity's rate limits fell onto neighbouring optima
     out = copy.copy(problem)
-    c = problem.config
-    out.config = dataclasses.replace(c, constraints=dataclasses.replace(c.constraints, drive_limits=False,
-                                                                        speed_between_points=False))
+    out.config = dataclasses.replace(problem.config, constraints=dataclasses.replace(
+        c, drive_limits=False, speed_between_points=False, clearance_between_points=False))
     return out
 
 
@@ -173,6 +178,7 @@ def _drive_limits_checked(problem: GaitProblem, tr, res, p, starts: tuple, progr
     tighter.  ``full``: () -> (transcription, NlpSolver) of ``problem`` with the rows (default: the
     thread's cached build, :func:`_built`).  Returns (transcription, result, p, starts)."""
     from .transcription.actuation import drive_limit_excess
+    from .transcription.clearance import SLACK, between_margin
     from .transcription.collocation import speed_between_excess
     from .transcription.warmstart import raw_on_mesh
 
@@ -180,22 +186,27 @@ def _drive_limits_checked(problem: GaitProblem, tr, res, p, starts: tuple, progr
     period = stride.solved_period(problem, raw)
     worst = drive_limit_excess(problem, raw, period)
     speed = speed_between_excess(problem, raw, period)
-    if not res.success or max(worst, speed) <= 1.0 + SCREEN_TOL:
+    clear = between_margin(problem, raw)
+    clear_ok = clear >= -SLACK * (1.0 + SCREEN_TOL)
+    if not res.success or (max(worst, speed) <= 1.0 + SCREEN_TOL and clear_ok):
         note = (f"drive limits checked on the solution: inactive (largest ratio {worst:.3g}); " if res.success
                 else f"solved without the drive limits' rows (solver.screen_drive_limits; largest ratio "
                      f"{worst:.3g}); ")
         if res.success and speed > 0:
             note += f"speed limits between the points checked: inactive (largest ratio {speed:.3g}); "
+        if res.success and math.isfinite(clear):
+            note += f"foot clearance between the points checked: held (least control point {clear:.3g} m); "
         return tr, dataclasses.replace(res, note=res.note + note), p, starts
-    # only a drive limit broken: the re-solve without the speed rows, which are added (a third solve)
-    # only where its solution breaks one (the default walk at 120 stance intervals ended at IPOPT's
-    # acceptable level, not optimal, with both sets of rows in its re-solve)
-    drives_only = full is None and speed <= 1.0 + SCREEN_TOL and problem.config.constraints.speed_between_points
+    # only a drive limit broken: the re-solve without the rows between the points, which are added (a
+    # third solve) only where its solution breaks one (the default walk at 120 stance intervals ended
+    # at IPOPT's acceptable level, not optimal, with both sets of rows in its re-solve)
+    c = problem.config.constraints
+    between = c.speed_between_points or (c.clearance and c.clearance_between_points)
+    drives_only = full is None and speed <= 1.0 + SCREEN_TOL and clear_ok and between
     if drives_only:
-        c = problem.config
         first_problem = copy.copy(problem)
-        first_problem.config = dataclasses.replace(c, constraints=dataclasses.replace(
-            c.constraints, speed_between_points=False))
+        first_problem.config = dataclasses.replace(problem.config, constraints=dataclasses.replace(
+            c, speed_between_points=False, clearance_between_points=False))
         full_tr, nlp = _built(first_problem)[:2]
     else:
         full_tr, nlp = full() if full is not None else _built(problem)[:2]
@@ -204,21 +215,26 @@ def _drive_limits_checked(problem: GaitProblem, tr, res, p, starts: tuple, progr
     first_iteration = res.iterations + len(starts) + sum(r["start_iterations"] > 0 for r in starts)
     again = _runner(nlp, full_tr, full_p, progress)(x0, first_iteration)
     broken = (f"a drive limit broken, largest ratio {worst:.4g}" if worst > 1.0 + SCREEN_TOL else
-              f"a speed limit broken between the points, largest ratio {speed:.4g}")
-    note = (f"solved without the drive limits' and between-point speed rows first ({res.iterations} "
-            f"iterations; {broken}), then with them from that solution: " if not drives_only else
+              f"a speed limit broken between the points, largest ratio {speed:.4g}"
+              if speed > 1.0 + SCREEN_TOL else
+              f"a foot's clearance broken between the points, least control point {clear:.4g} m")
+    note = (f"solved without the drive limits' and between-point speed and clearance rows first "
+            f"({res.iterations} iterations; {broken}), then with them from that solution: " if not drives_only else
             f"solved without the drive limits' rows first ({res.iterations} iterations; {broken}), then "
             f"with them from that solution: ")
     if drives_only and again.success:
         raw2 = full_tr.unpack(again.x)
         speed2 = speed_between_excess(problem, raw2, stride.solved_period(problem, raw2))
-        if speed2 > 1.0 + SCREEN_TOL:
+        clear2 = between_margin(problem, raw2)
+        if speed2 > 1.0 + SCREEN_TOL or clear2 < -SLACK * (1.0 + SCREEN_TOL):
             full_tr, nlp = _built(problem)[:2]
             full_p = full_tr.parameter_values(problem)
             x0 = full_tr.pack(raw_on_mesh(problem, raw2, full_tr.mesh), problem)
             third = _runner(nlp, full_tr, full_p, progress)(x0, first_iteration + again.iterations)
-            again = after(again, third, f"a speed limit then broken between the points (largest ratio "
-                                        f"{speed2:.4g}), solved with those rows too from that solution: ")
+            what = (f"a speed limit then broken between the points (largest ratio {speed2:.4g})"
+                    if speed2 > 1.0 + SCREEN_TOL else
+                    f"a foot's clearance then broken between the points (least control point {clear2:.4g} m)")
+            again = after(again, third, f"{what}, solved with those rows too from that solution: ")
     starts = tuple(dict(r, iterations=r["iterations"] + again.iterations,
                         solve_time_s=r["solve_time_s"] + again.solve_time, status=again.status) if r["kept"] else r
                    for r in starts)
@@ -498,21 +514,27 @@ class Solver:
                 self._variants.pop(next(iter(self._variants)))
         return self._variants[key]
 
-    def _start(self, problem: GaitProblem, guess, tr):
+    def _start(self, problem: GaitProblem, guess, tr, full=None):
         """x0 (and multipliers for a warm start) for ``problem`` on ``tr`` from ``guess``
-        (None: the previous solve's solution)."""
+        (None: the previous solve's solution), and whether they are of ``full()``'s NLP (the
+        screened rows in: a solution that needed them; ``full``: () -> (Transcription, NlpSolver))."""
         from .transcription.warmstart import raw_on_mesh
 
-        def ours(res):       # its multipliers too, unless they are of the NLP with the drive rows
-            same = res.lam_g is not None and len(res.lam_g) == tr.cons.size
-            return res.x, res.lam_x if same else None, res.lam_g if same else None
+        def ours(res):       # its multipliers too, on the NLP that has its rows
+            if res.lam_g is None:
+                return res.x, None, None, False
+            if len(res.lam_g) == tr.cons.size:
+                return res.x, res.lam_x, res.lam_g, False
+            if full is not None and len(res.lam_g) == full()[0].cons.size:
+                return res.x, res.lam_x, res.lam_g, True
+            return res.x, None, None, False
         if guess is None:
             return ours(self._last[1])
         made = self._made.get(id(guess))
         if made is not None and made[0]() is guess:    # one of ours: its primal and dual values
             return ours(made[1])
         raw = guess.raw if isinstance(guess, Solution) else guess
-        return tr.pack(raw_on_mesh(problem, raw, tr.mesh), problem), None, None
+        return tr.pack(raw_on_mesh(problem, raw, tr.mesh), problem), None, None, False
 
     def solve(self, step_length: float | None = None, step_period: float | None = None, *,
               guess=None, progress: Progress | None = None, settings: dict | None = None,
@@ -546,22 +568,32 @@ class Solver:
         with Stopper(problem.config.solver.max_time), timing.collect() as times:
             p = tr.parameter_values(problem)
             prepare_verification(problem)
-            starts = ()
+            starts, with_rows = (), False
             if (isinstance(guess, str) and guess == "cold") or (guess is None and self._last is None):
                 res, starts = self._from_starts(problem, tr, p, settings, progress, budget=cold_budget)
             else:
-                x0, lam_x, lam_g = self._start(problem, guess, tr)
+                # a guess of ours solved with the screened rows (it needed them): warm on the NLP with them
+                full = (lambda: self._with_rows(problem, settings)) if self._screening else None
+                x0, lam_x, lam_g, with_rows = self._start(problem, guess, tr, full)
+                screened_tr, screened_p, nlp = tr, p, self._nlp
+                if with_rows:
+                    tr, nlp = full()
+                    p = tr.parameter_values(problem)
                 lay, cons = tr.layout, tr.cons
-                res = self._nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, lam_x0=lam_x, lam_g0=lam_g,
-                                      progress=progress, budget=WARM_BUDGET)
+                res = nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, lam_x0=lam_x, lam_g0=lam_g,
+                                progress=progress, budget=WARM_BUDGET)
+                if with_rows:
+                    res = dataclasses.replace(res, note="warm on the NLP with the screened rows, which the "
+                                                        "previous solution needed: " + res.note)
                 if fallback and not res.success and res.status not in ("interrupted", "time-limit"):
+                    tr, p, with_rows = screened_tr, screened_p, False    # from scratch: screened again
                     cold, starts = self._from_starts(problem, tr, p, settings, progress,  # after the warm ones
                                                      first_iteration=res.iterations + 1, budget=cold_budget)
                     whence = "the previous solution" if lam_g is not None else "the guess (primal values)"
                     res = after(res, cold, f"the warm start from {whence} stopped after "
                                            f"{res.iterations} iterations ({res.status}); solved again from "
                                            "scratch: ")
-            if self._screening and res.status not in ("interrupted", "time-limit"):
+            if self._screening and res.status not in ("interrupted", "time-limit") and not with_rows:
                 tr, res, p, starts = _drive_limits_checked(problem, tr, res, p, tuple(starts), progress,
                                                            full=lambda: self._with_rows(problem, settings))
             sol = _collocation_solution(problem, tr, res, p, starts)

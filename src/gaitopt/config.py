@@ -413,6 +413,9 @@ class Constraints:
     # the speed limits on the whole Hermite–Simpson cubic of each interval (rows on its Bézier control
     # points, transcription/collocation.py: speed_between_rows); false: at the knots and midpoints only
     speed_between_points: bool = True
+    # a free foot's clearance on the Hermite interpolant of its margin between the points (rows on its
+    # Bézier control points, transcription/clearance.py); false: at the knots and midpoints only
+    clearance_between_points: bool = True
     torque_continuity: bool = True          # torques continuous at lift-off and at landing (leg swap K)
     max_torque_rate: float | None = None    # N m/s, |dτ/dt| of every joint; unset: no limit
     takeoff_ramp: bool = True               # F_n ≤ max_normal_force_rate·m g·(t_liftoff − t)

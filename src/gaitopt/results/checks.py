@@ -25,6 +25,13 @@ from ..transcription.clearance import SLACK as CLEARANCE_SLACK
 # flat 0.65, G1 3-D flat 2.76 µm.  20 µm more covers it with margin.  (With the rows at the points
 # only, the default 60-interval walk dipped 64 µm below its profile between them.)
 CLEARANCE_TOL = CLEARANCE_SLACK + 2e-5
+# constraints.clearance_between_points = false: the clearance held at the knots and midpoints only,
+# the interpolant allowed 1 mm below between them
+POINTS_ONLY_CLEARANCE_TOL = 1e-3
+
+
+def _clearance_tol(cfg) -> float:
+    return CLEARANCE_TOL if _c(cfg).clearance_between_points else POINTS_ONLY_CLEARANCE_TOL
 
 
 def _always(cfg) -> bool:
@@ -139,16 +146,20 @@ FIGURES: tuple[Figure, ...] = (
            lambda c: _c(c).friction),
     Figure("kept_impulse_normal_Ns", "impulse on the foot staying down at touchdown, normal", "N s", "min",
            lambda c: -1e-6, lambda c: _c(c).unilateral),
-    Figure("kept_impulse_friction_ratio", "  its friction ratio", "–", "max", lambda c: _c(c).mu + 1e-6,
-           lambda c: _c(c).friction),
+    # the ratio where the normal impulse reaches 1e-6 N s, the excess |Λ_t| − μ Λ_n everywhere
+    # (results/verify.py: IMPULSE_RESOLUTION)
+    Figure("kept_impulse_friction_ratio", "  its friction ratio (normal impulse >= 1e-6 N s)", "–", "max",
+           lambda c: _c(c).mu + 1e-6, lambda c: _c(c).friction),
+    Figure("kept_impulse_cone_excess_Ns", "  its impulse beyond the cone, |L_t| - mu L_n", "N s", "max",
+           lambda c: 1e-6, lambda c: _c(c).friction),
     Figure("min_release_speed_m_s", "upward speed of the foot released at touchdown", "m/s", "min",
            lambda c: -1e-6, lambda c: _c(c).unilateral),
     Figure("release_speed_over_profile_m_s", "  above its swing profile's initial slope by", "m/s", "min",
            lambda c: -1e-6, lambda c: _c(c).unilateral and _c(c).clearance),
-    Figure("min_foot_clearance_m", "least foot clearance", "m", "min", lambda c: -CLEARANCE_TOL,
+    Figure("min_foot_clearance_m", "least foot clearance", "m", "min", lambda c: -_clearance_tol(c),
            lambda c: _c(c).clearance),
     Figure("min_swing_height_margin_m", "swing foot above its required height by", "m", "min",
-           lambda c: -CLEARANCE_TOL, lambda c: _c(c).clearance),
+           lambda c: -_clearance_tol(c), lambda c: _c(c).clearance),
     Figure("max_torque_ratio", "largest |torque| / limit", "–", "max", lambda c: 1 + 1e-6,
            lambda c: _c(c).torque_limits),
     Figure("max_speed_ratio", "largest |joint speed| / limit", "–", "max", lambda c: 1 + 1e-3,

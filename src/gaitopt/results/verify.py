@@ -33,6 +33,23 @@ DENSE = 24  # samples per interval for quadratures and defects
 # what is checked.  A ratio of forces both zero within the solver's tolerances (1e-8 N against
 # 1e-7 N where a walk unloads its stance foot) measures nothing: it read 0.855 against μ = 0.8
 FORCE_RESOLUTION = 1e-3
+# N s: the same for an impulse (the kept foot's at touchdown, the least normal impulse's tolerance):
+# its friction ratio is taken where the normal impulse reaches it, the cone's excess
+# |Λ_t| − μ Λ_n in N s everywhere.  The double-support walk with swing_height = 0 kept its rear foot
+# down with a normal impulse of −5e-10 N s, whose ratio read 1.62 against μ = 0.8
+IMPULSE_RESOLUTION = 1e-6
+
+
+def impulse_friction(impulses, lay, mu: float) -> tuple[float, float]:
+    """(largest friction ratio |Λ_t| / Λ_n over the contacts' ``impulses`` whose normal impulse
+    reaches IMPULSE_RESOLUTION, 0 where none does; largest cone excess |Λ_t| − μ Λ_n, N s)."""
+    ratio, excess = 0.0, -np.inf
+    for lam in impulses:
+        t, n = float(np.linalg.norm(soles.tangential(lam, lay))), float(soles.normal_total(lam, lay))
+        if n >= IMPULSE_RESOLUTION:
+            ratio = max(ratio, t / n)
+        excess = max(excess, t - mu * n)
+    return ratio, excess
 
 
 def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cache: dict,
@@ -315,8 +332,8 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
         keys = sched.touchdown_keys()
         out["kept_impulse_normal_Ns"] = float(min(impulse[nd * j + r] for j in range(1, len(kept) + 1)
                                                   for r in normal if r in dyn.active_rows(keys[j])))
-        out["kept_impulse_friction_ratio"] = float(max(ratio(impulse[nd * j:nd * j + nd])
-                                                       for j in range(1, len(kept) + 1)))
+        out["kept_impulse_friction_ratio"], out["kept_impulse_cone_excess_Ns"] = impulse_friction(
+            [impulse[nd * j:nd * j + nd] for j in range(1, len(kept) + 1)], lay, mu)
     rel = sched.released_at_touchdown()
     if rel:
         keys = [contact_key(f, problem.phases[-1].pivot(f)) for f in rel]    # a foot on its toe: the toe

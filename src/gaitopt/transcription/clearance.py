@@ -107,13 +107,14 @@ def plan(problem, meshes: dict, ip: int, foot: str) -> Plan:
     first, second = sides(problem, ip, foot, N)
     dm = np.diff(m)
     knots, consts = [], []
-    for k in range(N):
+    for k in range(N):             # each half of interval k: points 2k, 2k+1 and 2k+1, 2k+2
+        mid = (m[k] + m[k + 1]) / 2
         if first[k]:
-            knots.append(k)
-            consts.append((m[k], dm[k]))
+            knots.append(2 * k)
+            consts.append((m[k], dm[k] / 2))
         if second[k]:
-            knots.append(k + 1)
-            consts.append((m[k + 1], -dm[k]))
+            knots += [2 * k + 1, 2 * k + 1, 2 * k + 2]
+            consts += [(mid, -dm[k] / 2), (mid, dm[k] / 2), (m[k + 1], -dm[k] / 2)]
     last_phase = ip == len(phases) - 1
     sched = problem.schedule
     landing = foot == sched.landing
@@ -148,7 +149,7 @@ def between_rows(st, dyn: PlanarDynamics, name: str, foot: str, rows: Plan, *, t
             least, rate = swing(v, p, cc[0])
             z, zd = z - least, zd - rate
         return [(group, z + cc[1] * dur * zd / 3, -SLACK, np.inf)], None
-    st.piece(f"{name}_{group.split('.')[1]}_{foot}", [(f"{name}.q", 2 * knots), (f"{name}.v", 2 * knots)] + alpha_in,
+    st.piece(f"{name}_{group.split('.')[1]}_{foot}", [(f"{name}.q", knots), (f"{name}.v", knots)] + alpha_in,
              len(knots), body, consts=consts)
 
 
@@ -156,7 +157,8 @@ def between_margin(problem, raw: dict) -> float:
     """The least inner Bézier control point (m) of every free foot's clearance margin over the
     intervals :func:`between_rows` constrains, at a solution's arrays ``raw``
     (Transcription.unpack): ≥ −SLACK where the rows hold; +inf where there are none."""
-    if not problem.config.constraints.clearance:
+    c = problem.config.constraints
+    if not c.clearance or not c.clearance_between_points:
         return np.inf
     sched, dyn = problem.schedule, problem.dyn
     T = problem.config.gait.step_period
@@ -177,7 +179,7 @@ def between_margin(problem, raw: dict) -> float:
                 continue
             zr = height_rate(dyn, foot)
             for j, (frac, dmk) in zip(knots, consts.T):
-                z, zd = (np.array(a).ravel() for a in zr(d["q"][:, 2 * j], d["v"][:, 2 * j]))
+                z, zd = (np.array(a).ravel() for a in zr(d["q"][:, j], d["v"][:, j]))
                 if landing:
                     s = ((t0 + frac * dur) / T - lo) / (1 - lo)
                     least, slope = profile_and_slope(s, H, from_rest)

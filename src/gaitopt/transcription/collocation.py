@@ -497,7 +497,9 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                         h, slope = clearance.profile_and_slope((t0 + frac * dur - lo * period_of(v, p)) / span,
                                                                p["swing_height"], from_rest)
                         return h, slope / span
-                    clearance.between_rows(st, dyn, name, foot, rows, timing=timing, alpha_in=alpha_in, swing=least)
+                    if c.clearance_between_points:
+                        clearance.between_rows(st, dyn, name, foot, rows, timing=timing, alpha_in=alpha_in,
+                                               swing=least)
                 else:
                     rows = clearance.plan(problem, mesh, ip, foot)  # from lift-off on
                     cols = rows.points
@@ -505,7 +507,8 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
                         st.piece(f"{name}_liftoff_clearance_{foot}", [(f"{name}.q", cols)], len(cols),
                                  lambda v, p, cc, zf=zf, name=name: (
                                      [(f"{name}.liftoff_clearance", zf(v[0]), 0.0, np.inf)], None))
-                    clearance.between_rows(st, dyn, name, foot, rows, timing=timing, alpha_in=alpha_in)
+                    if c.clearance_between_points:
+                        clearance.between_rows(st, dyn, name, foot, rows, timing=timing, alpha_in=alpha_in)
 
         # cost by Simpson quadrature: Σ_j w_j L_j · duration / T, slacks s ≥ max(part, 0), a part of
         # several expressions one row per expression (s ≥ 0 its bound where floored)
