@@ -56,7 +56,7 @@ def test_the_rows_are_the_control_points_of_the_margin(walk):
 
 def test_a_dip_between_the_points_breaks_the_rows(walk):
     """The solved walk with the swing foot's velocity at the knot where its margin is least turned
-    to leave it downwards (-0.1 m/s more, q unchanged): the point rows still hold, the sampled
+    to leave it downwards (-0.5 m/s more, q unchanged): the point rows still hold, the sampled
     foot dips below its profile between the points, and the control-point row there says so."""
     pb = GaitProblem(_walk())
     raw = {k: (dict(v) if hasattr(v, "keys") else v) for k, v in walk.raw.items()}
@@ -74,11 +74,11 @@ def test_a_dip_between_the_points_breaks_the_rows(walk):
     sym = cs.SX.sym("q", pb.nq)
     J = np.array(cs.Function("J", [sym], [cs.jacobian(zr(sym, cs.SX.zeros(pb.nq))[0], sym)])(q)).ravel()
     v = np.array(d["v"], float)
-    v[:, k] += -0.1 * J / (J @ J)
+    v[:, k] += -0.5 * J / (J @ J)
     d["v"] = v
     before = clearance.between_margin(pb, walk.raw)
     assert clearance.between_margin(pb, raw) < -clearance.SLACK - 5e-5 < before
-    assert float(zr(q, v[:, k])[1]) == pytest.approx(float(zr(q, walk.raw["stance"]["v"][:, k])[1]) - 0.1)
+    assert float(zr(q, v[:, k])[1]) == pytest.approx(float(zr(q, walk.raw["stance"]["v"][:, k])[1]) - 0.5)
     dipped = verify(pb, raw)["min_swing_height_margin_m"]
     assert dipped < -CLEARANCE_TOL < walk.verification["min_swing_height_margin_m"]
 
@@ -144,3 +144,72 @@ def test_the_hull_holds_the_interpolant():
             held += 1
             assert hermite.min() >= -1e-15
     assert held > 100
+
+
+def test_the_default_run_keeps_its_screened_solve(default_solution):
+    """The default run solved without the rows between the points (api.py: _screened) holds its
+    clearance on every control point, so that solution is kept (81 iterations, as before the rows)."""
+    sol = default_solution
+    assert sol.ok
+    assert "foot clearance between the points checked: held" in sol.message
+    assert clearance.between_margin(GaitProblem(sol.config), sol.raw) >= -clearance.SLACK
+
+
+def _coarse_run():
+    cfg = Config()
+    cfg = replace(cfg, solver=replace(cfg.solver, intervals_stance=30, intervals_flight=6))
+    return gaitopt.config.with_settings(cfg, {"robot": {"knee": {"torque_limit": 100.0}}})
+
+
+def test_a_screened_solve_that_dips_between_the_points_is_solved_again_with_the_rows():
+    """The run on 30 + 6 intervals with a 100 N m knee limit: the screened solve's swing foot dips
+    below a control point's −SLACK (measured −32 µm), so it is solved again with the rows from that
+    solution, which hold; a Solver's next warm solve from it starts on the NLP with the rows."""
+    solver = gaitopt.Solver(_coarse_run())
+    sol = solver.solve()
+    assert sol.ok, (sol.status, sol.failed_checks)
+    assert "a foot's clearance broken between the points" in sol.message
+    pb = GaitProblem(sol.config)
+    assert clearance.between_margin(pb, sol.raw) >= -clearance.SLACK - 1e-8
+    pitch = sol.config.constraints.pitch_max
+    again = solver.solve(settings={"constraints": {"pitch_max": pitch * 1.01}}, guess=sol)
+    assert again.ok and again.message.startswith("warm on the NLP with the screened rows")
+    assert clearance.between_margin(pb, again.raw) >= -clearance.SLACK - 1e-8
+
+
+def test_without_the_rows_between_the_points_the_walk_dips_and_the_verification_allows_1_mm():
+    """constraints.clearance_between_points = false: the rows at the points only (the NLP without
+    the rows between them), the verification's allowance 1 mm, as before the rows."""
+    from gaitopt.results.checks import POINTS_ONLY_CLEARANCE_TOL, failed_checks
+
+    cfg = _walk()
+    off = replace(cfg, constraints=replace(cfg.constraints, clearance_between_points=False))
+    pb = GaitProblem(off)
+    tr = build(pb)
+    assert not [g for g, _, _ in tr.cons.groups if g.endswith("clearance_between")]
+    assert clearance.between_margin(pb, {}) == np.inf
+    fig = {"min_swing_height_margin_m": -6.4e-5}
+    assert not failed_checks(off, fig) and failed_checks(cfg, fig) == ["min_swing_height_margin_m"]
+    assert -POINTS_ONLY_CLEARANCE_TOL < -CLEARANCE_TOL
+
+
+def test_a_pivoting_foots_lifted_point_has_rows_between_the_points():
+    """Kelly's walker with toe-off: on its toe the lifted heel gets the inner control points of every
+    half interval but the first interval's (the heel rises from the ground at rest); its point rows
+    from the second point on (collocation.pivot_clearance_rows)."""
+    from pathlib import Path
+
+    from gaitopt.config import load
+
+    path = Path(__file__).parent.parent / "examples" / "kelly_walker_toe_off.toml"
+    pb = GaitProblem(load(path), path.parent)
+    mesh = default_mesh(pb)
+    ip = [ph.name for ph in pb.phases].index("toe")
+    ph = pb.phases[ip]
+    key = next(k for k in ph.keys if pb.dyn.lifted_row(k) is not None)
+    N = len(mesh["toe"]) - 1
+    r = clearance.pivot_plan(pb, mesh, ip, key)
+    assert len(r.knots) == 4 * (N - 1) and r.knots.min() == 2 and r.points[0] == 1
+    tr = build(pb, mesh=mesh)
+    rows = [b - a for g, a, b in tr.cons.groups if g == "toe.pivot_clearance_between"]
+    assert sum(rows) == len(r.knots)

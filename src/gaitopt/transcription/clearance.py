@@ -96,6 +96,69 @@ def sides(problem, ip: int, foot: str, N: int) -> tuple[list[bool], list[bool]]:
     return first, second
 
 
+def half_rows(m: np.ndarray, first: list[bool], second: list[bool]) -> tuple[list, list]:
+    """(point, (fraction, signed half length)) of each inner control point of the halves of the
+    intervals of knots ``m`` that ``first`` and ``second`` name (:func:`sides`): points 2k, 2k+1 and
+    2k+1, 2k+2 bound interval k's halves; ``first[k]`` false leaves out the first half's first inner
+    point, ``second[k]`` false the interval's other three."""
+    dm = np.diff(m)
+    knots, consts = [], []
+    for k in range(len(m) - 1):
+        mid = (m[k] + m[k + 1]) / 2
+        if first[k]:
+            knots.append(2 * k)
+            consts.append((m[k], dm[k] / 2))
+        if second[k]:
+            knots += [2 * k + 1, 2 * k + 1, 2 * k + 2]
+            consts += [(mid, -dm[k] / 2), (mid, dm[k] / 2), (m[k + 1], -dm[k] / 2)]
+    return knots, consts
+
+
+def pivot_plan(problem, meshes: dict, ip: int, key: str) -> Plan:
+    """The rows of a pivoting flat foot's lifted sole point (contact key ``key`` of phase ``ip``,
+    on its heel or toe) between the points: none on the phase's first interval where the foot was
+    flat before it (the point leaves the ground at rest, a heel rise), none on its last where it is
+    flat after (the toe strike lands the point).  ``points``: the point rows
+    (collocation.pivot_clearance_rows)."""
+    phases = problem.phases
+    ph = phases[ip]
+    foot = ph.contacts[ph.keys.index(key)]
+    m = np.asarray(meshes[ph.name], float)
+    N = len(m) - 1
+    before = phases[ip - 1] if ip > 0 else None
+    after = phases[ip + 1] if ip + 1 < len(phases) else None
+    rise = before is not None and foot in before.contacts and before.pivot(foot) == ""
+    strike = after is not None and foot in after.contacts and after.pivot(foot) == ""
+    keep = [not (k == 0 and rise) and not (k == N - 1 and strike) for k in range(N)]
+    knots, consts = half_rows(m, keep, keep)
+    pts = np.arange(int(rise), 2 * N + 1 - int(strike))
+    return Plan(np.array(knots, dtype=int), np.array(consts, float).reshape(-1, 2).T, pts)
+
+
+def lifted_rate(dyn: PlanarDynamics, key: str, row: int) -> cs.Function:
+    """``(q, v) → (z, ż)`` of contact ``key``'s lifted sole point (its pinned row ``row``)."""
+    q, v = cs.SX.sym("q", dyn.nq), cs.SX.sym("v", dyn.nq)
+    return cs.Function(function_name("lifted_rate", key), [q, v],
+                       [dyn.contact_pos[key](q)[row], cs.mtimes(dyn.contact_jac[key](q), v)[row]],
+                       ["q", "v"], ["z", "z_dot"])
+
+
+def pivot_between_rows(st, dyn: PlanarDynamics, name: str, key: str, row: int, rows: Plan, *, timing,
+                       alpha_in: list) -> None:
+    """Rows ``NAME.pivot_clearance_between``: the inner Bézier control points of the lifted sole
+    point's height on the half intervals ``rows`` names ≥ −SLACK (``timing`` as :func:`between_rows`)."""
+    knots, consts = rows.knots, rows.consts
+    if not len(knots):
+        return
+    zr = lifted_rate(dyn, key, row)
+
+    def body(v, p, cc):
+        z, zd = zr(v[0], v[1])
+        return [(f"{name}.pivot_clearance_between", z + cc[1] * timing(v, p)[0] * zd / 3, -SLACK, np.inf)], None
+    st.piece(f"{name}_pivot_clearance_between_{key}", [(f"{name}.q", knots), (f"{name}.v", knots)] + alpha_in,
+             len(knots), body, consts=consts)
+
+
 def plan(problem, meshes: dict, ip: int, foot: str) -> Plan:
     """The rows of ``foot``'s clearance in phase ``ip`` (``meshes``: each phase's knots): the inner
     control points of :func:`sides`, and every point but the landing point and, from lift-off on,
@@ -105,16 +168,7 @@ def plan(problem, meshes: dict, ip: int, foot: str) -> Plan:
     m = np.asarray(meshes[phases[ip].name], float)
     N = len(m) - 1
     first, second = sides(problem, ip, foot, N)
-    dm = np.diff(m)
-    knots, consts = [], []
-    for k in range(N):             # each half of interval k: points 2k, 2k+1 and 2k+1, 2k+2
-        mid = (m[k] + m[k + 1]) / 2
-        if first[k]:
-            knots.append(2 * k)
-            consts.append((m[k], dm[k] / 2))
-        if second[k]:
-            knots += [2 * k + 1, 2 * k + 1, 2 * k + 2]
-            consts += [(mid, -dm[k] / 2), (mid, dm[k] / 2), (m[k + 1], -dm[k] / 2)]
+    knots, consts = half_rows(m, first, second)
     last_phase = ip == len(phases) - 1
     sched = problem.schedule
     landing = foot == sched.landing
@@ -185,5 +239,16 @@ def between_margin(problem, raw: dict) -> float:
                     least, slope = profile_and_slope(s, H, from_rest)
                     z, zd = z - float(least), zd - float(slope) / (T * (1 - lo))
                 worst = min(worst, float(np.min(z + dmk * dur * zd / 3)))
+        if not c.unilateral:
+            continue
+        for key in ph.keys:
+            r = dyn.lifted_row(key)
+            if r is None:
+                continue
+            rows = pivot_plan(problem, meshes, ip, key)
+            zr = lifted_rate(dyn, key, r)
+            for j, dmk in zip(rows.knots, rows.consts[1]):
+                z, zd = (float(a) for a in zr(d["q"][:, j], d["v"][:, j]))
+                worst = min(worst, z + dmk * dur * zd / 3)
     return worst
 

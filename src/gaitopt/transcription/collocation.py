@@ -461,6 +461,12 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
         speed_between_rows(st, problem, name, N, np.diff(m), timing, alpha_in)
         if c.unilateral:
             pivot_clearance_rows(st, problem, ip, pts)
+            if c.clearance and c.clearance_between_points:
+                for key in ph.keys:
+                    if dyn.lifted_row(key) is not None:
+                        clearance.pivot_between_rows(st, dyn, name, key, dyn.lifted_row(key),
+                                                     clearance.pivot_plan(problem, mesh, ip, key),
+                                                     timing=timing, alpha_in=alpha_in)
         if c.clearance:
             fr = point_fractions(m)
             for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
