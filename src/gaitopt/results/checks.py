@@ -17,13 +17,13 @@ from ..transcription.actuation import coulomb_allowance
 from ..transcription.clearance import SLACK as CLEARANCE_SLACK
 
 # The least foot clearance and swing-height margin over the verification's samples: the rows hold
-# the Hermite interpolant of the margin above −CLEARANCE_SLACK (10 µm) on every sampled interval
-# but a lift-off and the touchdown interval, which the verification leaves out too
-# (transcription/clearance.py); the sampled height z(q(t)) differs from that interpolant by an
-# O(h⁴) gap, measured (24 samples per interval as here, 96 for the measurement): default run
-# 0.71 µm, walk 2.74, double-support walk 0.64, Kelly's walker 0.21, Bolt 3-D 0.37, Talos 3-D
-# flat 0.65, G1 3-D flat 2.76 µm.  20 µm more covers it with margin.  (With the rows at the points
-# only, the default 60-interval walk dipped 64 µm below its profile between them.)
+# the Hermite interpolant of the margin on each half interval above −CLEARANCE_SLACK (10 µm) on
+# every sampled interval but a lift-off and the touchdown interval, which the verification leaves
+# out too (transcription/clearance.py); the sampled height z(q(t)) differs from that interpolant by
+# an O(h⁴) gap, measured (48 samples per half interval): default run 0.05 µm, walk 0.17, double-
+# support walk 0.04, Kelly's flat-footed walker 0.03 µm.  20 µm more covers it with margin.  (With
+# the rows at the points only, the default 60-interval walk dipped 64 µm below its profile between
+# them.)
 CLEARANCE_TOL = CLEARANCE_SLACK + 2e-5
 # constraints.clearance_between_points = false: the clearance held at the knots and midpoints only,
 # the interpolant allowed 1 mm below between them

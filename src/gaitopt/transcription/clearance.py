@@ -2,21 +2,29 @@
 
 The clearance rows of collocation.py hold a free foot's height z at the points: the landing
 foot's above the swing-height profile (problem/gait.py: swing_profile), every other free foot's
-above the ground.  Between the points the foot follows z(q(t)), q(t) the interval's
-Hermite–Simpson cubic (what the verification and trajectory.csv sample, sampling.py).  On an
-interval of length h the margin d(t) = z(q(t)) − least(t) (least: the profile, or 0) has the
-cubic Hermite interpolant through d_k, d_{k+1} with slopes d'_k = J_z(q_k) v_k − least'(t_k),
-d'_{k+1}; its Bézier control points are d_k, d_k + h d'_k/3, d_{k+1} − h d'_{k+1}/3, d_{k+1}.
-The point rows hold the outer two ≥ 0; :func:`between_rows` bounds the inner two ≥ −SLACK
-(10 µm), so the whole interpolant lies above −SLACK (convex hull; sufficient, conservative by its
-bend).  The sampled height z(q(t)) differs from that interpolant by O(h⁴) (its fourth derivative):
-the verification's tolerance (results/checks.py) is SLACK plus that gap, measured on the examples.
+above the ground, and a pivoting flat foot's lifted heel or toe above the ground
+(collocation.pivot_clearance_rows).  Between the points the foot follows z(q(t)), q(t) the
+interval's Hermite–Simpson cubic (what the verification and trajectory.csv sample, sampling.py).
+Each interval has three points, its knots and its midpoint, with q and v (v the cubic's slope
+there too).  On a half interval of length h/2 the margin d(t) = z(q(t)) − least(t) (least: the
+profile, or 0) has the cubic Hermite interpolant through d_j, d_{j+1} with slopes
+d'_j = J_z(q_j) v_j − least'(t_j), d'_{j+1}; its Bézier control points are d_j, d_j + (h/2) d'_j/3,
+d_{j+1} − (h/2) d'_{j+1}/3, d_{j+1}.  The point rows hold the outer two ≥ 0; :func:`between_rows`
+bounds the inner two ≥ −SLACK (10 µm), so the whole interpolant lies above −SLACK (convex hull;
+sufficient, conservative by its bend: O(h²), a quarter of a whole interval's hull's, whose rows
+made the default walk 806.1 W instead of 727.4 W).  The sampled height z(q(t)) differs from that
+interpolant by O(h⁴): at most 0.17 µm measured (the default run 0.05 µm, the walk 0.17 µm); the
+verification's tolerance (results/checks.py) is SLACK plus 20 µm.
+
+The rows are screened like the drive limits (api.py: _screened): a solve is made without them
+first and kept where its control points hold (between_margin ≥ −SLACK), else solved again with
+them from that solution.
 
 Where the foot is on the ground by construction, a row would repeat the contact's own zero
 height and speed (nearly dependent rows), or force what the contact does not choose:
 
-- a foot released at touchdown gets no row at its first interval's first control point: d_k is
-  zero there and d'_k ≥ 0 the release-speed row (collocation.py: ``landing.release_velocity``);
+- a foot released at touchdown gets no row at its first interval's first control point: d_0 is
+  zero there and d'_0 ≥ 0 the release-speed row (collocation.py: ``landing.release_velocity``);
 - a foot's lift-off interval gets none: it leaves at rest (zero height and speed) with the
   acceleration its force's ramp to zero leaves it, so its margin starts at third order, where the
   second control point is zero (tight: Bolt in 3-D took 743 iterations, 105 without it) or, under
@@ -25,7 +33,9 @@ height and speed (nearly dependent rows), or force what the contact does not cho
   verification leaves that interval out as well;
 - the landing foot's touchdown interval gets none: it ends on the ground at the speed the
   touchdown rows allow, which may be slower than the profile's descent (the verification leaves
-  that interval out too).
+  that interval out too);
+- a pivoting foot's lifted point gets none on a heel rise's first interval (it leaves the ground
+  at rest) nor on a toe strike's last (it lands there): :func:`pivot_plan`.
 """
 from __future__ import annotations
 
@@ -37,12 +47,12 @@ import numpy as np
 from ..models.dynamics import PlanarDynamics, function_name
 from ..problem.gait import swing_from_rest, swing_profile
 
-# How far below zero (m) an inner control point may lie.  At 0 the rows of a knot where the foot
+# How far below zero (m) an inner control point may lie.  At 0 the rows of a point where the foot
 # grazes its bound (d = 0, d' = 0: the point row and the control points on both sides, three rows
-# in the span of ∇d and ∇d') are linearly dependent: the default run then took 844 iterations to
-# a 3 % dearer optimum, at 10 µm 105 to the optimum it has without these rows (both with rows on
-# the lift-off interval too; without those 103, and 81 with no rows between the points).  The
-# interpolant is held above −SLACK; results/checks.py's tolerance adds the sampled gap to it.
+# in the span of ∇d and ∇d') are linearly dependent: the default run (the rows in its NLP from the
+# start, on whole intervals) then took 844 iterations to a 3 % dearer optimum, at 10 µm 105 to the
+# optimum it has without these rows.  The interpolant is held above −SLACK; results/checks.py's
+# tolerance adds the sampled gap to it.
 SLACK = 1e-5
 
 
