@@ -29,10 +29,14 @@ OPEN_LOOP = {"reintegration_position_defect", "reintegration_velocity_defect"}
 
 def _config(drive: dict | None = None, **constraints) -> dict:
     """Ideal drives (the placeholder Drive(): no voltage, current or rate limit, no rotor inertia) at
-    the hips, and at the knees unless ``drive`` is given: the limits are the knee drive's alone."""
+    the hips, and at the knees unless ``drive`` is given: the limits are the knee drive's alone.
+    The feet's clearance at the points only: on this coarse mesh the swing foot's margin breaks a
+    control point between them (by 64 µm), and the rows that hold it there (screened too, api.py:
+    _screened; tests/test_clearance_between_points.py) would be added to every solve here."""
     drives = {"ideal": {}} if drive is None else {"ideal": {}, "d": drive}
     robot = {"drives": drives, "hip": {"drive": "ideal"}, "knee": {"drive": "ideal" if drive is None else "d"}}
-    return {"solver": dict(COARSE), "constraints": constraints, "robot": robot}
+    return {"solver": dict(COARSE), "constraints": {"clearance_between_points": False, **constraints},
+            "robot": robot}
 
 
 @pytest.fixture(scope="module")

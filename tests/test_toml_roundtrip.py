@@ -205,6 +205,7 @@ def configs(draw):
         clearance=draw(st.booleans()), swing_height=draw(_floats(0.0, swing_top, open_hi=True)),
         joint_limits=joint_limits, torque_limits=draw(st.booleans()), speed_limits=draw(st.booleans()),
         speed_between_points=draw(st.booleans()),
+        clearance_between_points=draw(st.booleans()),
         torque_continuity=draw(st.booleans()), max_torque_rate=draw(_optional(_limited("max_torque_rate"))),
         takeoff_ramp=draw(st.booleans()), max_normal_force_rate=draw(_limited("max_normal_force_rate")),
         pitch_limits=draw(st.booleans()), pitch_min=pitch_min, pitch_max=pitch_max,
