@@ -169,6 +169,9 @@ def test_a_screened_solve_that_dips_between_the_points_is_solved_again_with_the_
     sol = solver.solve()
     assert sol.ok, (sol.status, sol.failed_checks)
     assert "a foot's clearance broken between the points" in sol.message
+    kept = next(r for r in sol.starts if r["kept"])           # its record: the re-solve's objective
+    assert kept["objective"] == sol.objective
+    assert sol.iterations == sum(r["iterations"] + r["start_iterations"] for r in sol.starts)
     pb = GaitProblem(sol.config)
     assert clearance.between_margin(pb, sol.raw) >= -clearance.SLACK - 1e-8
     pitch = sol.config.constraints.pitch_max

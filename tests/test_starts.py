@@ -62,7 +62,12 @@ def test_starts_from_toml_text_and_defaults():
 
 @pytest.fixture(scope="module")
 def two():
-    return gaitopt.solve(_cfg(starts=["guess", "torque-squared"]))
+    """Two starts, the clearance at the points only: on this coarse mesh the kept start's swing foot
+    breaks a control point between them, and its re-solve with those rows (api.py: _screened)
+    would move its objective off the starts' comparison."""
+    cfg = _cfg(starts=["guess", "torque-squared"])
+    return gaitopt.solve(dataclasses.replace(cfg, constraints=dataclasses.replace(
+        cfg.constraints, clearance_between_points=False)))
 
 
 def test_every_start_is_solved_and_the_lowest_converged_kept(two):

@@ -159,8 +159,9 @@ def _screened(problem: GaitProblem) -> GaitProblem | None:
     # same way: with them in the NLP from the start, the default walk took 3212 iterations
     # instead of 172 (none of them active); the knots keep their bounds, the midpoints get theirs back.
     # And the feet's clearance rows between the points (transcription/clearance.py): in the NLP from
-    # the start, the default run took 111 iterations instead of 81 to the same optimum, and the
-    # re-solves of test_sensitivity's rate limits fell onto neighbouring optima
+    # the start, the default run took 111 iterations instead of 81 to the same optimum, and the warm
+    # re-solves of the coarse run with a torque-rate limit ±0.3 % (tests/test_sensitivity.py) landed
+    # on neighbouring optima
     out = copy.copy(problem)
     out.config = dataclasses.replace(problem.config, constraints=dataclasses.replace(
         c, drive_limits=False, speed_between_points=False, clearance_between_points=False))
@@ -235,10 +236,11 @@ def _drive_limits_checked(problem: GaitProblem, tr, res, p, starts: tuple, progr
                     if speed2 > 1.0 + SCREEN_TOL else
                     f"a foot's clearance then broken between the points (least control point {clear2:.4g} m)")
             again = after(again, third, f"{what}, solved with those rows too from that solution: ")
-    starts = tuple(dict(r, iterations=r["iterations"] + again.iterations,
+    # the kept start's record: its solve goes on with the rows (its objective the re-solve's)
+    starts = tuple(dict(r, iterations=r["iterations"] + again.iterations, objective=float(again.f),
                         solve_time_s=r["solve_time_s"] + again.solve_time, status=again.status) if r["kept"] else r
                    for r in starts)
-    return full_tr, after(res, again, note), full_p, starts
+    return full_tr, after(res, again, res.note + note), full_p, starts
 
 
 def _solve_design(problem: GaitProblem, progress: Progress | None) -> Solution:
@@ -583,8 +585,8 @@ class Solver:
                 res = nlp.solve(x0, lay.lb, lay.ub, cons.lb, cons.ub, p, lam_x0=lam_x, lam_g0=lam_g,
                                 progress=progress, budget=WARM_BUDGET)
                 if with_rows:
-                    res = dataclasses.replace(res, note="warm on the NLP with the screened rows, which the "
-                                                        "previous solution needed: " + res.note)
+                    res = dataclasses.replace(res, note="warm on the NLP with the screened rows, which its "
+                                                        "start's solution needed: " + res.note)
                 if fallback and not res.success and res.status not in ("interrupted", "time-limit"):
                     tr, p, with_rows = screened_tr, screened_p, False    # from scratch: screened again
                     cold, starts = self._from_starts(problem, tr, p, settings, progress,  # after the warm ones

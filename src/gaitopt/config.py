@@ -477,9 +477,10 @@ class Solver:
     # where a solve from scratch starts (starts.py): "guess" or cost names; unset: the cost's default
     starts: list[str] | None = None
     jit: bool = True                   # compile the NLP's derivative functions (C, cached on disk; collocation)
-    # a solve leaves the drive limits' rows (constraints.drive_limits) out, checks them on the
-    # solution at the same points, and solves again with them only if one breaks (api.py:
-    # _screened); false: the rows are in the NLP throughout
+    # a solve leaves the drive limits' rows (constraints.drive_limits) out, and the speed limits' and
+    # feet's clearance rows between the points, checks them on the solution at the same points, and
+    # solves again with them only if one breaks (api.py: _screened); false: the rows are in the NLP
+    # throughout
     screen_drive_limits: bool = True
     # the collocation mesh's first interval at each end of a phase (a touchdown or lift-off) over an
     # interior one, the next ones 1.5 times longer each (transcription/collocation.py: graded_knots);
