@@ -60,8 +60,8 @@ SLACK = 1e-5
 class Plan:
     """A free foot's clearance rows in one phase (:func:`plan`)."""
 
-    knots: np.ndarray     # an inner control point's row each: the knot it is taken at
-    consts: np.ndarray    # 2 × len(knots): the knot's fraction of the phase, the signed interval length
+    knots: np.ndarray     # an inner control point's row each: the collocation point (0 … 2N) it is taken at
+    consts: np.ndarray    # 2 × len(knots): the point's fraction of the phase, the signed half-interval length
     points: np.ndarray    # the collocation points (0 … 2N) that keep a point row
 
 
@@ -94,9 +94,10 @@ def leaves_ground(problem, ip: int, foot: str) -> bool:
 
 
 def sides(problem, ip: int, foot: str, N: int) -> tuple[list[bool], list[bool]]:
-    """Per interval of phase ``ip`` (N intervals) whether its first and its second inner control
-    point get a row (the module's docstring: none at the first of the interval after a release at
-    touchdown, none on a lift-off interval, none on the landing foot's touchdown interval)."""
+    """Per interval of phase ``ip`` (N intervals) whether its first inner control point, and whether
+    its other three (:func:`half_rows`), get a row (the module's docstring: none at the first of the
+    interval after a release at touchdown, none on a lift-off interval, none on the landing foot's
+    touchdown interval)."""
     touchdown = foot == problem.schedule.landing and ip == len(problem.phases) - 1
     n = N - 1 if touchdown else N
     leaves = leaves_ground(problem, ip, foot)
