@@ -415,6 +415,9 @@ class Constraints:
     # the speed limits on the whole Hermite–Simpson cubic of each interval (rows on its Bézier control
     # points, transcription/collocation.py: speed_between_rows); false: at the knots and midpoints only
     speed_between_points: bool = True
+    # a free foot's clearance on the Hermite interpolant of its margin between the points (rows on its
+    # Bézier control points, transcription/clearance.py); false: at the knots and midpoints only
+    clearance_between_points: bool = True
     torque_continuity: bool = True          # torques continuous at lift-off and at landing (leg swap K)
     max_torque_rate: float | None = None    # N m/s, |dτ/dt| of every joint; unset: no limit
     takeoff_ramp: bool = True               # F_n ≤ max_normal_force_rate·m g·(t_liftoff − t)
@@ -476,9 +479,10 @@ class Solver:
     # where a solve from scratch starts (starts.py): "guess" or cost names; unset: the cost's default
     starts: list[str] | None = None
     jit: bool = True                   # compile the NLP's derivative functions (C, cached on disk; collocation)
-    # a solve leaves the drive limits' rows (constraints.drive_limits) out, checks them on the
-    # solution at the same points, and solves again with them only if one breaks (api.py:
-    # _screened); false: the rows are in the NLP throughout
+    # a solve leaves the drive limits' rows (constraints.drive_limits) out, and the speed limits' and
+    # feet's clearance rows between the points, checks them on the solution at the same points, and
+    # solves again with them only if one breaks (api.py: _screened); false: the rows are in the NLP
+    # throughout
     screen_drive_limits: bool = True
     # the collocation mesh's first interval at each end of a phase (a touchdown or lift-off) over an
     # interior one, the next ones 1.5 times longer each (transcription/collocation.py: graded_knots);

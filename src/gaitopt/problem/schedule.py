@@ -100,6 +100,11 @@ class Schedule:
             return ()
         return tuple(c for c in self.phases[i + 1].contacts if c not in self.phases[i].contacts)
 
+    def lands_at_end(self, i: int, foot: str) -> bool:
+        """Whether ``foot`` touches down at phase i's end: the landing foot at the step's end, or a
+        foot the next phase pins (a touchdown within the step, a skip's hop)."""
+        return (foot == self.landing and i == len(self.phases) - 1) or foot in self.touchdowns_after(i)
+
     def touchdown_transitions(self) -> tuple[int, ...]:
         """Indices i of the phases after which a touchdown within the step happens."""
         return tuple(i for i in range(len(self.phases) - 1) if self.touchdowns_after(i))

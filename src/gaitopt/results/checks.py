@@ -14,6 +14,24 @@ from typing import Callable
 
 from ..config import effective_drive
 from ..transcription.actuation import coulomb_allowance
+from ..transcription.clearance import SLACK as CLEARANCE_SLACK
+
+# The least foot clearance and swing-height margin over the verification's samples: the rows hold
+# the Hermite interpolant of the margin on each half interval above −CLEARANCE_SLACK (10 µm) on
+# every sampled interval but a lift-off and the touchdown interval, which the verification leaves
+# out too (transcription/clearance.py); the sampled height z(q(t)) differs from that interpolant by
+# an O(h⁴) gap, measured (48 samples per half interval): default run 0.05 µm, walk 0.17, double-
+# support walk 0.04, Kelly's flat-footed walker 0.03 µm.  20 µm more covers it with margin.  (With
+# the rows at the points only, the default 60-interval walk dipped 64 µm below its profile between
+# them.)
+CLEARANCE_TOL = CLEARANCE_SLACK + 2e-5
+# constraints.clearance_between_points = false: the clearance held at the knots and midpoints only,
+# the interpolant allowed 1 mm below between them
+POINTS_ONLY_CLEARANCE_TOL = 1e-3
+
+
+def _clearance_tol(cfg) -> float:
+    return CLEARANCE_TOL if _c(cfg).clearance_between_points else POINTS_ONLY_CLEARANCE_TOL
 
 
 def _always(cfg) -> bool:
@@ -130,20 +148,26 @@ FIGURES: tuple[Figure, ...] = (
            "max", lambda c: 1e-5),
     Figure("within_step_impulse_normal_Ns", "  its impulse, normal", "N s", "min", lambda c: -1e-6,
            lambda c: _c(c).unilateral),
-    Figure("within_step_friction_ratio", "  its friction ratio", "–", "max", lambda c: _c(c).mu + 1e-6,
-           lambda c: _c(c).friction),
+    Figure("within_step_friction_ratio", "  its friction ratio (normal impulse >= 1e-6 N s)", "–", "max",
+           lambda c: _c(c).mu + 1e-6, lambda c: _c(c).friction),
+    Figure("within_step_impulse_cone_excess_Ns", "  its impulse beyond the cone, |L_t| - mu L_n", "N s", "max",
+           lambda c: 1e-6, lambda c: _c(c).friction),
     Figure("kept_impulse_normal_Ns", "impulse on the foot staying down at touchdown, normal", "N s", "min",
            lambda c: -1e-6, lambda c: _c(c).unilateral),
-    Figure("kept_impulse_friction_ratio", "  its friction ratio", "–", "max", lambda c: _c(c).mu + 1e-6,
-           lambda c: _c(c).friction),
+    # the ratio where the normal impulse reaches 1e-6 N s, the excess |Λ_t| − μ Λ_n everywhere
+    # (results/verify.py: IMPULSE_RESOLUTION)
+    Figure("kept_impulse_friction_ratio", "  its friction ratio (normal impulse >= 1e-6 N s)", "–", "max",
+           lambda c: _c(c).mu + 1e-6, lambda c: _c(c).friction),
+    Figure("kept_impulse_cone_excess_Ns", "  its impulse beyond the cone, |L_t| - mu L_n", "N s", "max",
+           lambda c: 1e-6, lambda c: _c(c).friction),
     Figure("min_release_speed_m_s", "upward speed of the foot released at touchdown", "m/s", "min",
            lambda c: -1e-6, lambda c: _c(c).unilateral),
     Figure("release_speed_over_profile_m_s", "  above its swing profile's initial slope by", "m/s", "min",
            lambda c: -1e-6, lambda c: _c(c).unilateral and _c(c).clearance),
-    Figure("min_foot_clearance_m", "least foot clearance", "m", "min", lambda c: -1e-3,
+    Figure("min_foot_clearance_m", "least foot clearance", "m", "min", lambda c: -_clearance_tol(c),
            lambda c: _c(c).clearance),
-    Figure("min_swing_height_margin_m", "swing foot above its required height by", "m", "min", lambda c: -1e-3,
-           lambda c: _c(c).clearance),
+    Figure("min_swing_height_margin_m", "swing foot above its required height by", "m", "min",
+           lambda c: -_clearance_tol(c), lambda c: _c(c).clearance),
     Figure("max_torque_ratio", "largest |torque| / limit", "–", "max", lambda c: 1 + 1e-6,
            lambda c: _c(c).torque_limits),
     Figure("max_speed_ratio", "largest |joint speed| / limit", "–", "max", lambda c: 1 + 1e-3,

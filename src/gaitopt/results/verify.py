@@ -33,6 +33,23 @@ DENSE = 24  # samples per interval for quadratures and defects
 # what is checked.  A ratio of forces both zero within the solver's tolerances (1e-8 N against
 # 1e-7 N where a walk unloads its stance foot) measures nothing: it read 0.855 against μ = 0.8
 FORCE_RESOLUTION = 1e-3
+# N s: the same for an impulse (the kept foot's at touchdown, the least normal impulse's tolerance):
+# its friction ratio is taken where the normal impulse reaches it, the cone's excess
+# |Λ_t| − μ Λ_n in N s everywhere.  The double-support walk with swing_height = 0 kept its rear foot
+# down with a normal impulse of −5e-10 N s, whose ratio read 1.62 against μ = 0.8
+IMPULSE_RESOLUTION = 1e-6
+
+
+def impulse_friction(impulses, lay, mu: float) -> tuple[float, float]:
+    """(largest friction ratio |Λ_t| / Λ_n over the contacts' ``impulses`` whose normal impulse
+    reaches IMPULSE_RESOLUTION, 0 where none does; largest cone excess |Λ_t| − μ Λ_n, N s)."""
+    ratio, excess = 0.0, -np.inf
+    for lam in impulses:
+        t, n = float(np.linalg.norm(soles.tangential(lam, lay))), float(soles.normal_total(lam, lay))
+        if n >= IMPULSE_RESOLUTION:
+            ratio = max(ratio, t / n)
+        excess = max(excess, t - mu * n)
+    return ratio, excess
 
 
 def _shoot(problem: GaitProblem, ph: dict, contact, h: np.ndarray, wins, fwd_cache: dict,
@@ -298,7 +315,9 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
                 z_margin += z
                 t_margin.append(smp["t"][cols])
             else:
-                cols = slice(DENSE if foot in released else 0, m)       # not the lift-off interval
+                # not the lift-off interval, nor the touchdown interval of a foot landing at the phase's end
+                # (a hop's, a skip's hop: transcription/clearance.py has no rows there either)
+                cols = slice(DENSE if foot in released else 0, m - DENSE if sched.lands_at_end(ip, foot) else m)
                 z_free += list(at[foot][normal][:, cols].min(axis=0))
     out["stance_foot_drift"] = drift
     out["min_normal_force_N"] = float(fz_min)
@@ -321,13 +340,13 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
         keys = sched.touchdown_keys()
         out["kept_impulse_normal_Ns"] = float(min(impulse[nd * j + r] for j in range(1, len(kept) + 1)
                                                   for r in normal if r in dyn.active_rows(keys[j])))
-        out["kept_impulse_friction_ratio"] = float(max(ratio(impulse[nd * j:nd * j + nd])
-                                                       for j in range(1, len(kept) + 1)))
+        out["kept_impulse_friction_ratio"], out["kept_impulse_cone_excess_Ns"] = impulse_friction(
+            [impulse[nd * j:nd * j + nd] for j in range(1, len(kept) + 1)], lay, mu)
     if within:        # the touchdowns within the step: the solved velocity jump against the impact map's
         out["within_step_impact_v"] = max(w["map_error"] for w in within)
         out["within_step_impulse_normal_Ns"] = min(w["normal"] for w in within)
-        out["within_step_friction_ratio"] = max(ratio(w["impulse"][nd * j:nd * j + nd])
-                                                for w in within for j in range(len(w["impulse"]) // nd))
+        out["within_step_friction_ratio"], out["within_step_impulse_cone_excess_Ns"] = impulse_friction(
+            [w["impulse"][nd * j:nd * j + nd] for w in within for j in range(len(w["impulse"]) // nd)], lay, mu)
     rel = sched.released_at_touchdown()
     if rel:
         keys = [contact_key(f, problem.phases[-1].pivot(f)) for f in rel]    # a foot on its toe: the toe
