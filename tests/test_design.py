@@ -2,7 +2,8 @@
 
   * gear ratios: on a coarse mesh, with a drive that has rotor inertia (G² J_m in the dynamics,
     R/(k_t G)² in the battery cost), the optimised ratios cost no more than the best of ten fixed
-    ratios swept over their bounds; the solution is verified against the problem with the
+    ratios swept over their bounds when the design solve starts there, and within 2 % of it from
+    the configured ratio (the gait's local optima); the solution is verified against the problem with the
     optimised ratios written in (the re-integration uses their armature), and it saves against
     the fixed design;
   * parallel knee springs: cheaper than none, verified with the springs in the dynamics (and
@@ -71,8 +72,18 @@ def test_optimised_gear_ratios_beat_a_sweep_of_fixed_ones(geared):
         s = gaitopt.solve(cfg)
         assert s.ok, (g, s.status)
         sweep[float(g)] = s.costs["battery"]
-    best = min(sweep.values())
-    assert sol.costs["battery"] <= best * (1 + 1e-6), (sol.costs["battery"], sweep)
+    # the gait's local optima differ between starts (docs/method.md: Local optima): the design
+    # solved from the configured ratio lands within 2 % of the sweep's best, and the design solved
+    # from the best swept ratio (its fixed design solved first, then optimised from there, as any
+    # design solve) costs no more than that ratio's fixed optimum
+    g_best, best = min(sweep.items(), key=lambda kv: kv[1])
+    assert sol.costs["battery"] <= best * 1.02, (sol.costs["battery"], sweep)
+    there = gaitopt.solve(_with(DRIVEN, robot={**DRIVEN["robot"], "drives": {"d": {"rotor_inertia": J_M,
+                                                                                  "gear_ratio": g_best}}},
+                                design={"optimize": ["gear_ratio"]}))
+    assert there.ok, (there.status, there.failed_checks)
+    assert there.design["fixed_design"]["cost"] == pytest.approx(best, rel=1e-6)
+    assert there.costs["battery"] <= best * (1 + 1e-6), (there.costs["battery"], sweep)
     # the fixed design (G = 50) was solved too, and the optimised one saves against it
     fixed = sol.design["fixed_design"]
     assert fixed["status"] == "optimal" and fixed["cost"] > sol.costs["battery"]
