@@ -151,3 +151,12 @@ def test_a_hop_solves_verified_and_its_next_step_is_the_same_leg(hop):
     assert sol.verification["min_foot_clearance_m"] >= -1e-3
     written = json.loads((out / "solution.json").read_text())["actuators"]
     assert written["left_knee"]["rms_torque_Nm"] > written["right_knee"]["rms_torque_Nm"]
+
+
+def test_the_replay_refuses_this_hop_in_one_line_naming_its_backward_base(hop, capsys):
+    """examples/hop.toml brakes so hard in stance that its base moves back: the phase (base x minus
+    stance-foot x) cannot index the reference, and the replay says where (exit 2)."""
+    _, out = hop
+    assert main(["replay", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "base_x is not increasing" in err[0] and "moves back" in err[0], err

@@ -267,7 +267,7 @@ def test_the_compiled_step_map_is_casadis_to_the_bit(plan, monkeypatch):
 
 
 @pytest.mark.parametrize("case", ["phase", "clock, noise, push", "a fall", "a pitch fall", "a stall", "heavy torso",
-                                  "drive envelope", "video"])
+                                  "drive envelope", "video", "no leg swap"])
 def test_the_compiled_physics_loop_is_the_python_loop_to_the_bit(plan, case, monkeypatch, tmp_path):
     """The replay's loop in C (replay/loop.c) logs the same rows, touchdowns and metrics as the
     Python loop, to the bit: the controller's modes, noise, a push, a fall, a changed model, the
@@ -285,12 +285,17 @@ def test_the_compiled_physics_loop_is_the_python_loop_to_the_bit(plan, case, mon
           "a stall": dict(steps=3, push=(0.1, 0.15, -400.0)),
           "heavy torso": dict(steps=2, model_urdf=scale_link_mass(plan.urdf, "torso", 1.2), max_time=0.1),
           "drive envelope": dict(steps=1, max_time=0.15),
-          "video": dict(steps=1, max_time=0.03, fps=100.0)}[case]
+          "video": dict(steps=1, max_time=0.03, fps=100.0),
+          "no leg swap": dict(steps=3, max_time=1.2)}[case]
     if case == "drive envelope":   # a weak drive with friction: 20 V, 40 A, 0.5 N m Coulomb, 0.05 N m s/rad
         import dataclasses
 
         plan = dataclasses.replace(plan, drive_envelope=tuple((5.0, 0.5, 20.0, 40.0, 0.5, 0.05, 0.05)
                                                               for _ in plan.joints))
+    if case == "no leg swap":      # a hop's loop: only the stance foot's landing ends a step, nothing mirrored
+        import dataclasses
+
+        plan = dataclasses.replace(plan, swaps=False)
     runs = {}
     for loop in ("python", "c"):
         monkeypatch.setenv(cloop.ENV, loop)
@@ -333,6 +338,17 @@ def test_the_compiled_physics_loop_is_the_python_loop_to_the_bit(plan, case, mon
         assert m["stalled"] and not m["fell"] and m["steps_completed"] == 0
     if case == "clock, noise, push":
         assert m["physics_steps"] == int(0.3 / 1e-4) + 1 and not m["fell"]      # t = 0 .. 0.3 s
+    if case == "no leg swap":
+        L, td = b.log, b.touchdowns
+        assert np.array_equal(L["q_ref"], np.array([plan.reference().at_phase(p)[:len(plan.joints)]
+                                                    for p in L["p"]]))   # every step the plan's own columns
+        other_down = np.flatnonzero(L["foot_pos"][:, 1, 2] <= 0.0)
+        assert len(other_down) and other_down[0] < len(L["t"]) - 1     # the other foot landed in the run ...
+        for k in range(1, len(td)):     # ... and ended no step: each one ends on the stance foot, aloft before
+            row = td[k][2]
+            assert L["foot_pos"][row, 0, 2] <= 0.0 < L["foot_pos"][row - 1, 0, 2]
+            assert L["foot_pos"][td[k - 1][2]:row, 0, 2].max() > S.AIRBORNE_HEIGHT
+        assert not any(abs(t - other) < 1e-12 for t, _, _ in td[1:] for other in L["t"][other_down[:1]])
     if case == "video":
         import imageio.v2 as imageio
 

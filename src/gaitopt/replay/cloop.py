@@ -36,14 +36,14 @@ class _Fixed(ctypes.Structure):
                 ("kg", _P(_d)), ("rw", _P(_d)), ("vr", _P(_d)), ("pk", _P(_d)), ("cf", _P(_d)), ("bf", _P(_d)),
                 ("wc", _P(_d)),
                 ("torque_scale", _d), ("T", _d), ("p_mid", _d), ("stall_time", _d), ("fall_height", _d),
-                ("base_low", _d), ("pitch_lo", _d), ("pitch_hi", _d), ("min_step", _d),
+                ("base_low", _d), ("pitch_lo", _d), ("pitch_hi", _d), ("min_step", _d), ("airborne", _d), ("swaps", _i),
                 ("noise", _P(_d)), ("push_on", _i), ("torso", _i),
                 ("push_t0", _d), ("push_t1", _d), ("push_f", _d), ("fsite", _i * 2), ("fbody", _i * 2),
                 ("seg", _P(_i)), ("nseg", _i), ("steps", _i), ("nmax", _i), ("step", _FN), ("rne_post", _FN)]
 
 
 class _State(ctypes.Structure):
-    _fields_ = [("i", _q), ("k", _q), ("odd", _q), ("swing", _q), ("pending", _q), ("ntd", _q),
+    _fields_ = [("i", _q), ("k", _q), ("odd", _q), ("swing", _q), ("pending", _q), ("ntd", _q), ("aloft", _q),
                 ("stance_x", _d), ("t_step0", _d)]
 
 
@@ -115,7 +115,7 @@ class Loop:
 
     def __init__(self, lib, model, data, *, ctrl, qa, va, aa, T, p_mid, stall_time, fall_height, base_low,
                  pitch_lo, pitch_hi, min_step, noise, push, torso, fsites, fbodies, seg_sites, steps, nmax,
-                 logs: dict, stance_x: float, td_cap: int):
+                 logs: dict, stance_x: float, td_cap: int, swaps: bool, airborne: float):
         run, step, rne = lib
         self._run, self.model, self.data = run, model, data
         n = len(aa)
@@ -133,6 +133,7 @@ class Loop:
                    torque_scale=float(ctrl.torque_scale), T=float(T), p_mid=float(p_mid),
                    stall_time=float(stall_time), fall_height=float(fall_height), base_low=float(base_low),
                    pitch_lo=float(pitch_lo), pitch_hi=float(pitch_hi), min_step=float(min_step),
+                   airborne=float(airborne), swaps=int(bool(swaps)),
                    push_on=int(push is not None), torso=int(torso), steps=int(steps), nmax=int(nmax),
                    nseg=len(seg_sites), step=step, rne_post=rne)
         for name, a in (("qa", qa), ("va", va), ("aa", aa), ("seg", seg_sites)):
@@ -160,7 +161,7 @@ class Loop:
             setattr(L, k, _ptr(a, _d))
         assert logs["step"].dtype == np.int64 and logs["step"].flags.c_contiguous
         L.step = _ptr(logs["step"], _q)
-        self.F, self.L, self.S, self._keep = F, L, _State(swing=1, stance_x=float(stance_x)), keep
+        self.F, self.L, self.S, self._keep = F, L, _State(swing=1 if swaps else 0, stance_x=float(stance_x)), keep
 
     def run(self, pause_at: float = np.inf) -> str:
         code = self._run(self.model._address, self.data._address, ctypes.byref(self.F), ctypes.byref(self.S),

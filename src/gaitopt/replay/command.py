@@ -114,9 +114,9 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     if not good:
         log(f"warning: replaying a solution that {'did not converge' if not sol.get('success') else 'is not verified'}"
             " (--force)")
-    if sol.get("gait") in ("hop", "skip"):      # its controller swaps the legs every step, tracks one touchdown
-        raise ConfigError("DIR", f"the solution in {str(run.directory)!r} is a {sol['gait']}; the replay tracks "
-                          "runs and walks only (docs/gaits.md, \"Hop and skip\")")
+    if sol.get("gait") == "skip":       # the controller tracks one touchdown per step, of the landing foot
+        raise ConfigError("DIR", f"the solution in {str(run.directory)!r} is a skip; the replay tracks runs, walks "
+                          "and hops only (a skip's hop within the step moves the stance foot: docs/replay.md)")
     if run.three_d:     # the floating base: floating_command.py (no Floquet analysis, fewer options)
         from .floating_command import refuse_unsupported, replay_3d_dir
 

@@ -133,8 +133,12 @@ class Reference:
         data = np.array([np.asarray(c, float)[keep] for c in cols]).T
         x = np.asarray(traj["base_x"], float)[keep]
         if np.any(np.diff(x) <= 0):
-            raise ConfigError("trajectory.csv", "base_x is not increasing over the step, so it cannot index "
-                              "the reference (phase-based tracking needs forward motion)")
+            back = np.flatnonzero(np.diff(x) <= 0)
+            lo, hi = int(back[0]), int(back[-1]) + 1
+            raise ConfigError("trajectory.csv", "base_x is not increasing over the step, so it cannot index the "
+                              "reference (phase-based tracking needs forward motion): it moves back "
+                              f"{1e3 * float(np.max(np.maximum.accumulate(x) - x)):.3g} mm between t = {t[lo]:.4g} "
+                              f"and {t[hi]:.4g} s")
         self.t_plan, self.x_plan, self.data_plan = t, x, data
         self.p0, self.p1 = float(x[0]), float(x[-1])
         self.t1 = float(t[-1])

@@ -33,8 +33,10 @@ def controller_dict(plan, gains) -> dict:
     return {"format": "gaitopt-controller/1",
             "law": "p = base_x - stance_foot_x; tau = tau_ff(p) + Kp (q_ref(p) - q) + Kd (v_ref(p) * v_base_x / "
                    "v_base_x_ref(p) - v), clipped at +-tau_limit; linear interpolation in p, held beyond the table; "
-                   "legs swap at each touchdown, odd steps follow the mirror joint's columns",
-            "joints": list(plan.joints), "mirror": dict(plan.mirror), "stance_foot_first": plan.stance_foot,
+                   + ("legs swap at each touchdown, odd steps follow the mirror joint's columns" if plan.swaps else
+                      "a hop: every touchdown lands the stance foot, no leg swap"),
+            "joints": list(plan.joints), "mirror": dict(plan.mirror) if plan.swaps else {},
+            "stance_foot_first": plan.stance_foot,
             "step_length_m": plan.S, "step_period_s": plan.T,
             "kp_N_m_per_rad": dict(zip(plan.joints, kp.tolist())),
             "kd_N_m_s_per_rad": dict(zip(plan.joints, kd.tolist())),

@@ -4,9 +4,9 @@
 The rigid model is :class:`gaitopt.models.dynamics.PlanarDynamics` built from
 the solution's URDF and its drives' reflected rotor inertia: stance with the stance foot pinned (eq. 8), lift-off
 when the normal force the pinned foot needs becomes negative (checked from
-half the planned stance on), flight, touchdown when the swing foot reaches
-z = 0 going down, the perfectly inelastic impact map (eq. 50), then the leg
-swap K and the shift that puts the new stance foot back at the origin.
+half the planned stance on), flight, touchdown when the swing foot (a hop's
+stance foot) reaches z = 0 going down, the perfectly inelastic impact map (eq. 50), then the leg
+swap K (a hop: none) and the shift that puts the new stance foot back at the origin.
 Torques come from the same :class:`.controller.Controller` as in MuJoCo
 (with the same torque clipping).  Integration: RK4 with a fixed step ``h``;
 events are located inside a step by secant iterations on the step fraction,
@@ -106,17 +106,16 @@ class RigidStepMap:
 
     def __init__(self, plan: Plan, h: float = 5e-4):
         self.plan, self.h = plan, float(h)
-        self.stance, self.swing = plan.stance_foot, plan.other or other_foot(plan.stance_foot)
-        self.dyn = planar_dynamics(plan.urdf, tuple(plan.joints), (self.stance, self.swing), plan.gravity,
-                                   plan.armature, plan.springs)
+        self.stance = plan.stance_foot
+        self.swing = plan.landing_foot          # the foot that lands (a hop's: the stance foot)
+        self.dyn = planar_dynamics(plan.urdf, tuple(plan.joints), (self.stance, plan.other or other_foot(self.stance)),
+                                   plan.gravity, plan.armature, plan.springs)
         self.ref = plan.reference()
         nq = self.nq = self.dyn.nq
         n = len(plan.joints)
-        idx = {j: i for i, j in enumerate(plan.joints)}
-        K = np.zeros((nq, nq))
+        K = np.zeros((nq, nq))          # the leg swap (the identity in a hop: Reference.perm_odd)
         K[:3, :3] = np.eye(3)
-        for i, j in enumerate(plan.joints):
-            K[3 + i, 3 + idx[plan.mirror.get(j, j)]] = 1.0
+        K[3 + np.arange(n), 3 + self.ref.perm_odd] = 1.0
         self.K = K
         self._build_casadi(n)
         self.t_lo = plan.alpha * plan.T

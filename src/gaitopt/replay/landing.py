@@ -3,7 +3,7 @@
 From the plan's pre-landing state (the last row of trajectory.csv), MuJoCo's
 landing is compared with the rigid, perfectly inelastic impact, both followed
 by the same ``window`` of pinned stance under the same torques (the next
-step's first torques, legs swapped).  Reports the velocity error relative to
+step's first torques, legs swapped but in a hop).  Reports the velocity error relative to
 the size of the jump, the landing impulse beyond the regular stance force
 against the rigid impulse Λ, and whether the foot stays on the ground
 (no rebound: it never rises 0.1 mm off the floor) for ``hold`` seconds.
@@ -29,9 +29,9 @@ def landing_check(plan: Plan, contact: Contact | None = None, window: float = 2e
     q = np.array([tr["base_x"][-1], tr["base_z"][-1], tr["base_pitch"][-1]] + [tr[f"q_{j}"][-1] for j in joints])
     v = np.array([tr["v_base_x"][-1], tr["v_base_z"][-1], tr["v_base_pitch"][-1]] + [tr[f"v_{j}"][-1] for j in joints])
     tau = np.array([tr[f"tau_{j}"][0] for j in joints])[plan.reference().perm_odd]
-    stance, land = plan.stance_foot, plan.other or other_foot(plan.stance_foot)
-    dyn = planar_dynamics(plan.urdf, tuple(joints), (stance, land), plan.gravity, plan.armature,
-                          plan.springs)   # shared
+    stance, land = plan.stance_foot, plan.landing_foot
+    feet = (stance, plan.other or other_foot(stance))
+    dyn = planar_dynamics(plan.urdf, tuple(joints), feet, plan.gravity, plan.armature, plan.springs)   # shared
     nq = dyn.nq
     v_plus, impulse = dyn.impact(q, v, land)
     # rigid: impact, then the pinned stance for the window (RK4)
@@ -50,7 +50,7 @@ def landing_check(plan: Plan, contact: Contact | None = None, window: float = 2e
         fint += h / 2 * (f1 + f4)
     v_rigid = y[nq:]
     # MuJoCo
-    model = build_model(plan.urdf, (stance, land), contact, plan.gravity, armature=plan.joint_armature(),
+    model = build_model(plan.urdf, feet, contact, plan.gravity, armature=plan.joint_armature(),
                         springs=plan.joint_springs())
     cmap = coordinate_map(model, joints)
     data = mujoco.MjData(model)

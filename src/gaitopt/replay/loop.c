@@ -28,6 +28,8 @@ typedef struct {                /* fixed for a replay (ctypes mirror: replay/clo
     double torque_scale, T, p_mid, stall_time, fall_height, base_low;
     double pitch_lo, pitch_hi;  /* the torso's pitch outside [pitch_lo, pitch_hi]: fallen */
     double min_step;            /* s: a touchdown sooner than this after the last is chatter */
+    double airborne;            /* m: the landing foot this far off the floor since the step began: airborne */
+    int swaps;                  /* the legs swap at a touchdown (0: a hop lands the foot it stood on) */
     const double *noise;        /* nmax x n joint-angle noise, or NULL */
     int push_on, torso;
     double push_t0, push_t1, push_f;
@@ -38,7 +40,7 @@ typedef struct {                /* fixed for a replay (ctypes mirror: replay/clo
 } Fixed;
 
 typedef struct {                /* carried between calls (ctypes mirror: _State) */
-    int64_t i, k, odd, swing, pending, ntd;
+    int64_t i, k, odd, swing, pending, ntd, aloft;
     double stance_x, t_step0;
 } State;
 
@@ -139,7 +141,7 @@ int gaitopt_replay_run(const mjModel *m, mjData *d, const Fixed *F, State *S, Lo
             } else {
                 double kc = py_floordiv(t + 1e-9, F->T);
                 tc = t - kc * F->T;
-                odd_c = fmod(kc, 2.0) != 0.0;
+                odd_c = fmod(kc, 2.0) != 0.0 && F->swaps;
             }
             const double *qj = q + 3;
             if (F->noise) {
@@ -172,12 +174,18 @@ int gaitopt_replay_run(const mjModel *m, mjData *d, const Fixed *F, State *S, Lo
         for (int a = 0; a < nn; a++) L->vn[i * nn + a] = d->qvel[F->va[a]];
         S->i = ++i;
         int sw = F->fsite[S->swing];
-        if (d->site_xpos[3 * sw + 2] <= 0.0 && (d->qpos[F->qa[0]] - S->stance_x) > F->p_mid
-            && L->t[i - 1] - S->t_step0 >= F->min_step) {
+        double z_swing = d->site_xpos[3 * sw + 2];
+        if (z_swing > F->airborne) {
+            S->aloft = 1;
+        } else if (S->aloft && z_swing <= 0.0 && (d->qpos[F->qa[0]] - S->stance_x) > F->p_mid
+                   && L->t[i - 1] - S->t_step0 >= F->min_step) {
             S->k += 1;
-            S->odd = !S->odd;
+            S->aloft = 0;
             S->stance_x = d->site_xpos[3 * sw];
-            S->swing = 1 - S->swing;
+            if (F->swaps) {
+                S->odd = !S->odd;
+                S->swing = 1 - S->swing;
+            }
             S->t_step0 = L->t[i - 1];
             L->td_t[S->ntd] = S->t_step0;
             L->td_x[S->ntd] = L->q[(i - 1) * nn];

@@ -57,8 +57,8 @@ class MujocoStepMap:
         self.data = mujoco.MjData(self.model)
         self.site = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, f) for f in self.feet]
         n = self.n = len(plan.joints)
-        idx = {j: i for i, j in enumerate(plan.joints)}
-        self.perm = np.array([idx[plan.mirror.get(j, j)] for j in plan.joints])
+        self.perm = plan.reference().perm_odd           # the leg swap (the identity in a hop)
+        self.land = 1 if plan.swaps else 0              # the landing foot's index in feet
         self.dim = 2 + 2 * n + 2
         self.eps = np.array([EPS_ANGLE] * (1 + n) + [EPS_RATE] * (3 + n))
         self.evaluations = 0
@@ -101,11 +101,11 @@ class MujocoStepMap:
         if len(td) < 2 or r.metrics["fell"] or not 1 <= td[1][2] < len(r.log["t"]):
             raise RuntimeError("MuJoCo did not complete the step from this section point")
         row = td[1][2]
-        zf = r.log["foot_pos"][row - 1, 1, 2]
+        zf = r.log["foot_pos"][row - 1, self.land, 2]
         ta, tb = r.log["t"][row - 1], r.log["t"][row]
-        zb = r.log["foot_pos"][row, 1, 2]
+        zb = r.log["foot_pos"][row, self.land, 2]
         t_land = ta + (tb - ta) * (zf / (zf - zb) if zf != zb else 1.0)
-        return self._section(r.log, row, 1), float(t_land)
+        return self._section(r.log, row, self.land), float(t_land)
 
     def fit(self, z, pairs: int, seed: int = 0):
         """The map's Jacobian at z by least squares over ``pairs`` antithetic pairs of random

@@ -52,6 +52,7 @@ PITCH_TOL = 0.5           # rad: the torso pitched this far outside the plan's r
 MIN_STEP_FRACTION = 0.5   # a touchdown this soon (fraction of the planned step time) after the last is chatter
 CYCLE_TOL = 0.01          # settled step times within 1 % of T: a one-step (or two-step) cycle
 STALL_STEPS = 3           # no touchdown for this many step periods: the gait has stopped
+AIRBORNE_HEIGHT = 1e-3    # m: the landing foot this far off the floor since the step began is airborne
 ENERGIES = ("positive-work", "electrical", "battery", "net-work")   # energies per metre measured
 FELL_BASE = f"base below {BASE_FRACTION:g} of its planned lowest height"
 FELL_SEGMENT = "torso or knee on the ground"
@@ -116,6 +117,7 @@ class Plan:
     walking: bool = False     # no flight: support for the whole step, then the touchdown
     double_support: bool = False   # a walk that begins on both feet (the rear one lifts off), then single support
     sole: tuple | None = None      # ((heel x, z), (toe x, z)) in the foot frame: flat feet (None: point feet)
+    swaps: bool = True        # the next step stands on the other foot (views.data.Run.swaps: not a hop's)
 
     @classmethod
     def from_run(cls, run, three_d: bool = False) -> "Plan":
@@ -134,7 +136,7 @@ class Plan:
             if not pinned or sorted(p.get("contacts", [])) != sorted(pinned[-1]):
                 pinned.append(list(p.get("contacts", [])))
         gait = sol.get("gait", "run")
-        running = gait == "run" and len(pinned) == 2 and pinned[0] == [run.stance_foot] and not pinned[1]
+        running = gait in ("run", "hop") and len(pinned) == 2 and pinned[0] == [run.stance_foot] and not pinned[1]
         other = run.other_foot(run.stance_foot) if hasattr(run, "other_foot") else other_foot(run.stance_foot)
         if other == run.stance_foot:
             other = other_foot(run.stance_foot)
@@ -142,9 +144,10 @@ class Plan:
         double = gait == "walk" and len(pinned) == 2 and sorted(pinned[0]) == sorted([run.stance_foot, other]) \
             and pinned[1] == [run.stance_foot]
         if not (running or single or double):
-            raise ConfigError("DIR", "the replay runs running gaits (stance on one foot, then flight) and walking "
-                              "gaits (single support, or double support then single support, then the touchdown); "
-                              f"this solution is a {gait} gait with phases {[p.get('name') for p in phases]}")
+            raise ConfigError("DIR", "the replay runs running and hopping gaits (stance on one foot, then flight) and "
+                              "walking gaits (single support, or double support then single support, then the "
+                              f"touchdown); this solution is a {gait} gait with phases "
+                              f"{[p.get('name') for p in phases]}")
         r = cfg.robot
         given = dict(sol.get("joint_types") or {})
         types = tuple(given.get(j, "knee" if "knee" in j else "hip") for j in run.joints)
@@ -176,16 +179,23 @@ class Plan:
                           np.inf if d.peak_current is None else float(d.peak_current),
                           d.coulomb_friction, d.viscous_friction, FRICTION_SPEED) for d in drives),
                    single or double, double,
-                   (tuple(map(float, r.sole.heel)), tuple(map(float, r.sole.toe))) if r.sole.flat else None)
+                   (tuple(map(float, r.sole.heel)), tuple(map(float, r.sole.toe))) if r.sole.flat else None,
+                   run.swaps)
+
+    @property
+    def landing_foot(self) -> str:
+        """The foot that touches down at the step's end: the other foot, or in a hop the stance foot."""
+        return (self.other or other_foot(self.stance_foot)) if self.swaps else self.stance_foot
 
     def reference(self) -> Reference:
         """The reference tables of this plan, made once (0.1 s) and shared by the landing check,
         the Floquet analysis, the replay and its trace (nothing writes to them)."""
-        key = (id(self.traj), tuple(self.joints), tuple(sorted(self.mirror.items())), self.S, self.T,
+        mirror = self.mirror if self.swaps else {}      # a hop's next step is not mirrored
+        key = (id(self.traj), tuple(self.joints), tuple(sorted(mirror.items())), self.S, self.T,
                tuple(self.joint_types))
         made = self.__dict__.get("_reference")
         if made is None or made[0] != key:
-            made = self.__dict__["_reference"] = (key, Reference(self.traj, self.joints, self.mirror, self.S, self.T,
+            made = self.__dict__["_reference"] = (key, Reference(self.traj, self.joints, mirror, self.S, self.T,
                                                                  types=self.joint_types or None))
         return made[1]
 
@@ -361,8 +371,10 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     rot_idx = np.ix_(fsites, [0, 2])
     odd = False
     stance_x = float(data.site_xpos[site[feet[0]], 0])
-    swing = feet[1]
+    swaps = plan.swaps
+    swing = plan.landing_foot      # the foot whose touchdown ends the step (a hop's: the stance foot)
     swing_site = site[swing]
+    aloft = False                  # has it been AIRBORNE_HEIGHT off the floor since the step began?
     k = 0
     t_step0 = 0.0
     touchdowns = [(0.0, float(q0[0]), 0)]
@@ -388,7 +400,8 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
                           stall_time=STALL_STEPS * T, fall_height=FALL_HEIGHT, base_low=base_low, noise=noise,
                           pitch_lo=pitch_lo, pitch_hi=pitch_hi, min_step=min_step,
                           push=push, torso=torso_id, fsites=fsites, fbodies=fbodies, seg_sites=seg_sites,
-                          steps=steps, nmax=nmax, logs=L, stance_x=stance_x, td_cap=steps + 1)
+                          steps=steps, nmax=nmax, logs=L, stance_x=stance_x, td_cap=steps + 1,
+                          swaps=swaps, airborne=AIRBORNE_HEIGHT)
         while True:
             code = loop.run(vid.next_t if vid else np.inf)
             if code == "pause":
@@ -412,7 +425,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
                 tc, odd_c = t - t_step0, odd
             else:   # the clock alone: the step index, the leg swap and the time in the step come from t
                 kc = int((t + 1e-9) // T)
-                tc, odd_c = t - kc * T, bool(kc % 2)
+                tc, odd_c = t - kc * T, bool(kc % 2) and swaps
             if sampled and i % every:
                 pass                # between updates: the held command (below)
             elif angle_noise:
@@ -445,14 +458,20 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
             Lfr[i] = data.site_xmat[rot_idx]
             Lvn[i] = data.qvel if ident else data.qvel[va]
             i += 1
-            # touchdown of the swing foot past mid-step, not too soon after the last: swap legs
-            if data.site_xpos[swing_site, 2] <= 0.0 and (data.qpos[qa[0]] - stance_x) > p_mid \
+            # touchdown of the landing foot, airborne since the step began, past mid-step, not too soon
+            # after the last: the legs swap (but in a hop)
+            z_swing = data.site_xpos[swing_site, 2]
+            if z_swing > AIRBORNE_HEIGHT:
+                aloft = True
+            elif aloft and z_swing <= 0.0 and (data.qpos[qa[0]] - stance_x) > p_mid \
                     and Lt[i - 1] - t_step0 >= min_step:
                 k += 1
-                odd = not odd
+                aloft = False
                 stance_x = float(data.site_xpos[swing_site, 0])
-                swing = feet[0] if swing == feet[1] else feet[1]
-                swing_site = site[swing]
+                if swaps:
+                    odd = not odd
+                    swing = feet[0] if swing == feet[1] else feet[1]
+                    swing_site = site[swing]
                 # the contact began at the start of the step just taken (row i − 1)
                 t_step0 = float(Lt[i - 1])
                 touchdowns.append((t_step0, float(Lq[i - 1, 0]), i - 1))
