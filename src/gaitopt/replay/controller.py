@@ -8,7 +8,8 @@ variable** rather than by time (the default, ``mode="phase"``)::
     τ = τ_ff(t*) + Kp (q_ref(t*) − q) + Kd (v_ref(t*)·ẋ/ẋ_ref(t*) − v)
 
 The legs swap at the actual touchdown (the simulator tells the controller);
-on odd steps every joint follows its mirror joint's reference.  The velocity
+on odd steps every joint follows its mirror joint's reference (a hop has no
+odd steps: it lands the foot it stood on).  The velocity
 reference is scaled by the actual over the planned forward speed, so a gait
 that runs a bit slower is not braked by the D term.  Beyond the plan's last
 phase (a late touchdown) the reference continues linearly for 10 % of the

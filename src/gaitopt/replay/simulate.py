@@ -3,9 +3,11 @@
 The model is written from the solution's ``robot.urdf`` (:mod:`.mjcf`), the
 initial state is the solution's first row (just after a landing, stance foot
 at the origin), and :class:`.controller.Controller` drives it.  A touchdown
-of the swing foot (its sphere reaches the floor, past mid-step, at least
-``MIN_STEP_FRACTION`` of the planned step time after the last) ends a step:
-the legs swap and the phase restarts from the new stance foot.
+of the landing foot (the swing foot; a hop's stance foot, ``Plan.swaps`` False)
+ends a step: its sphere reaches the floor after it has been ``AIRBORNE_HEIGHT``
+off it since the step began, past mid-step, at least ``MIN_STEP_FRACTION`` of
+the planned step time after the last; the legs swap (but in a hop) and the
+phase restarts from the new stance foot.
 
 What is measured (``ReplayResult.metrics``), over the **settled** steps (the
 second half of the steps completed) unless said otherwise:
