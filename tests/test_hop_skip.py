@@ -123,11 +123,62 @@ def test_the_touchdown_within_the_step_costs_energy_in_the_balance(skip):
     assert v["actuator_work_W"] == pytest.approx(v["impact_loss_W"], abs=0.5)
 
 
-def test_the_replay_refuses_a_skip_in_one_line(skip, capsys):
+def test_a_skip_replays_twenty_steps_landing_its_hop_in_each(skip, capsys):
+    """The product path (docs/replay.md, "Skips"): the hop's landing within the step moves the
+    phase's origin and ends no step; the replay follows the plan."""
+    pytest.importorskip("mujoco")
     _, out = skip
-    assert main(["replay", str(out)]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "is a skip" in err[0], err
+    assert main(["replay", str(out)]) == 0
+    rep = json.loads((out / "replay.json").read_text())
+    m = rep["metrics"]
+    assert rep["passed"] and m["steps_completed"] == 20 and m["within_step_touchdowns"] == 20
+    assert rep["floquet"]["computed"] is False and "skip" in rep["floquet"]["why"]
+    assert all(abs(e["ratio"] - 1) < 0.05 for e in m["energy_per_metre"].values())
+    assert "20 landings of the stance foot within the steps" in capsys.readouterr().out
+
+
+def test_a_skips_hop_moves_the_phase_origin_in_both_loops_alike(skip, monkeypatch):
+    """Both physics loops to the bit; the hop's landing (the stance foot, airborne first) puts
+    the phase back on the plan's base x there, and only the other foot's landing ends a step."""
+    pytest.importorskip("mujoco")
+    from gaitopt.replay import cloop
+    from gaitopt.replay import simulate as S
+    from gaitopt.replay.controller import GAIN_SET
+    from gaitopt.views.data import load_run
+
+    plan = S.Plan.from_run(load_run(skip[1]))
+    assert plan.swaps and plan.hop_time == pytest.approx(0.5 * 0.1 + plan.flights[0][0])
+    runs = {}
+    for loop in ("python", "c"):
+        monkeypatch.setenv(cloop.ENV, loop)
+        runs[loop] = S.replay(plan, steps=2, gains=GAIN_SET[1])
+    a, b = runs["python"], runs["c"]
+    for key in a.log:
+        np.testing.assert_array_equal(a.log[key], b.log[key], err_msg=key)
+    assert a.touchdowns == b.touchdowns and a.metrics["within_step_touchdowns"] == 2
+    L, td, ref = a.log, a.touchdowns, plan.reference()
+    import mujoco
+
+    from gaitopt.replay.mjcf import Contact, build_model, coordinate_map
+    model = build_model(plan.urdf, (plan.stance_foot, plan.other), Contact(mu=plan.mu), plan.gravity)
+    hop_x = S.foothold_x(plan, model, coordinate_map(model, plan.joints),
+                         mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, plan.stance_foot))
+    assert 0.0 < hop_x < 5e-3               # the plan's hop moves the foot forward, a little
+    assert [round(t1 - t0, 1) for (t0, _, _), (t1, _, _) in zip(td, td[1:])] == [0.5, 0.5]
+    p_hop = ref.phase_of_time(plan.hop_time)
+    for k, foot in ((0, 0), (1, 1)):          # step 1 stands on the plan's stance foot, step 2 on the other
+        rows = np.arange(td[k][2], td[k + 1][2])
+        z = L["foot_pos"][rows, foot, 2]
+        up = int(np.argmax(z > S.HOP_HEIGHT))             # the hop's lift-off ...
+        assert up > 0 and L["t"][rows[up]] - td[k][0] < plan.hop_time
+        first = rows[up + int(np.argmax(z[up:] <= 0.0))]  # ... and landing: the phase jumps back onto the plan
+        assert L["t"][first] - td[k][0] == pytest.approx(plan.hop_time, abs=0.02)
+        # before it the phase is measured from the step's foothold, after it from the hop's, less hop_x
+        assert L["p"][first] == L["q"][first, 0] - L["foot_pos"][td[k][2], foot, 0]
+        assert L["p"][first + 1] == pytest.approx(L["q"][first + 1, 0] - L["foot_pos"][first, foot, 0] + hop_x,
+                                                  abs=1e-12)
+        assert abs(L["p"][first + 1] - p_hop) < 2e-3
+        assert L["step"][first + 1] == k       # ... within the same step
 
 
 @pytest.fixture(scope="module")

@@ -662,6 +662,18 @@ def test_bad_input_is_one_line_exit_2(tmp_path, solved_dir, capsys):
     assert main(["replay", str(e)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "prismatic" in err
+    f = tmp_path / "two_stances"          # a phase sequence the replay has no touchdown rule for
+    f.mkdir()
+    for name in ("robot.urdf", "trajectory.csv", "solution.json"):   # (no manifest: a hand-edited result)
+        shutil.copy(solved_dir / name, f / name)
+    sol = json.loads((f / "solution.json").read_text())
+    stance, flight = sol["phases"]
+    sol["phases"] = [stance, flight, dict(stance, name="again"), dict(flight, name="last")]
+    (f / "solution.json").write_text(json.dumps(sol))
+    assert main(["replay", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "skips (stance, flight, stance on the same foot, flight)" in err \
+        and "a run gait with phases ['stance', 'flight', 'again', 'last']" in err, err
     assert main(["replay", str(solved_dir), "--video", "x.avi"]) == 2
     (tmp_path / "a_file").write_text("")
     assert main(["replay", str(solved_dir), "--video", str(tmp_path / "a_file" / "x.gif")]) == 2

@@ -37,6 +37,7 @@ class _Fixed(ctypes.Structure):
                 ("wc", _P(_d)),
                 ("torque_scale", _d), ("T", _d), ("p_mid", _d), ("stall_time", _d), ("fall_height", _d),
                 ("base_low", _d), ("pitch_lo", _d), ("pitch_hi", _d), ("min_step", _d), ("airborne", _d), ("swaps", _i),
+                ("hop_on", _i), ("hop_x", _d), ("hop_height", _d), ("hop_min", _d),
                 ("noise", _P(_d)), ("push_on", _i), ("torso", _i),
                 ("push_t0", _d), ("push_t1", _d), ("push_f", _d), ("fsite", _i * 2), ("fbody", _i * 2),
                 ("seg", _P(_i)), ("nseg", _i), ("steps", _i), ("nmax", _i), ("step", _FN), ("rne_post", _FN)]
@@ -44,12 +45,12 @@ class _Fixed(ctypes.Structure):
 
 class _State(ctypes.Structure):
     _fields_ = [("i", _q), ("k", _q), ("odd", _q), ("swing", _q), ("pending", _q), ("ntd", _q), ("aloft", _q),
-                ("stance_x", _d), ("t_step0", _d)]
+                ("hop_due", _q), ("hop_aloft", _q), ("hops", _q), ("stance_x", _d), ("t_step0", _d)]
 
 
 class _Logs(ctypes.Structure):
     _fields_ = [(k, _P(_d)) for k in ("t", "q", "v", "vn", "tau", "raw", "p", "qref")] + [("step", _P(_q))] + \
-               [(k, _P(_d)) for k in ("fw", "fp", "fr", "td_t", "td_x")] + [("td_i", _P(_q))]
+               [(k, _P(_d)) for k in ("fw", "fp", "fr", "td_t", "td_x")] + [("td_i", _P(_q)), ("hop_t", _P(_d))]
 
 
 def _mujoco_library() -> Path | None:
@@ -115,7 +116,8 @@ class Loop:
 
     def __init__(self, lib, model, data, *, ctrl, qa, va, aa, T, p_mid, stall_time, fall_height, base_low,
                  pitch_lo, pitch_hi, min_step, noise, push, torso, fsites, fbodies, seg_sites, steps, nmax,
-                 logs: dict, stance_x: float, td_cap: int, swaps: bool, airborne: float):
+                 logs: dict, stance_x: float, td_cap: int, swaps: bool, airborne: float, hop_x: float | None,
+                 hop_height: float, hop_min: float):
         run, step, rne = lib
         self._run, self.model, self.data = run, model, data
         n = len(aa)
@@ -133,7 +135,8 @@ class Loop:
                    torque_scale=float(ctrl.torque_scale), T=float(T), p_mid=float(p_mid),
                    stall_time=float(stall_time), fall_height=float(fall_height), base_low=float(base_low),
                    pitch_lo=float(pitch_lo), pitch_hi=float(pitch_hi), min_step=float(min_step),
-                   airborne=float(airborne), swaps=int(bool(swaps)),
+                   airborne=float(airborne), swaps=int(bool(swaps)), hop_on=int(hop_x is not None),
+                   hop_x=float(hop_x or 0.0), hop_height=float(hop_height), hop_min=float(hop_min),
                    push_on=int(push is not None), torso=int(torso), steps=int(steps), nmax=int(nmax),
                    nseg=len(seg_sites), step=step, rne_post=rne)
         for name, a in (("qa", qa), ("va", va), ("aa", aa), ("seg", seg_sites)):
@@ -153,7 +156,9 @@ class Loop:
         for j in range(2):
             F.fsite[j], F.fbody[j] = int(fsites[j]), int(fbodies[j])
         self.td_t, self.td_x, self.td_i = np.empty(td_cap), np.empty(td_cap), np.empty(td_cap, np.int64)
-        L = _Logs(td_t=_ptr(self.td_t, _d), td_x=_ptr(self.td_x, _d), td_i=_ptr(self.td_i, _q))
+        self.hop_t = np.empty(td_cap)
+        L = _Logs(td_t=_ptr(self.td_t, _d), td_x=_ptr(self.td_x, _d), td_i=_ptr(self.td_i, _q),
+                  hop_t=_ptr(self.hop_t, _d))
         for k, name in (("t", "t"), ("q", "q"), ("v", "v"), ("vn", "v_next"), ("tau", "tau"), ("raw", "raw"),
                         ("p", "p"), ("qref", "q_ref"), ("fw", "fw"), ("fp", "foot_pos"), ("fr", "foot_rot")):
             a = logs[name]
@@ -161,7 +166,8 @@ class Loop:
             setattr(L, k, _ptr(a, _d))
         assert logs["step"].dtype == np.int64 and logs["step"].flags.c_contiguous
         L.step = _ptr(logs["step"], _q)
-        self.F, self.L, self.S, self._keep = F, L, _State(swing=1 if swaps else 0, stance_x=float(stance_x)), keep
+        self.F, self.L, self.S, self._keep = F, L, _State(swing=1 if swaps else 0, stance_x=float(stance_x),
+                                                 hop_due=int(hop_x is not None)), keep
 
     def run(self, pause_at: float = np.inf) -> str:
         code = self._run(self.model._address, self.data._address, ctypes.byref(self.F), ctypes.byref(self.S),
@@ -173,6 +179,10 @@ class Loop:
     @property
     def i(self) -> int:
         return int(self.S.i)
+
+    def hops(self) -> list[float]:
+        """The times of a skip's landings of the stance foot within its steps so far."""
+        return [float(t) for t in self.hop_t[:int(self.S.hops)]]
 
     def touchdowns(self) -> list[tuple]:
         k = int(self.S.ntd)

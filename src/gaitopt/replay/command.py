@@ -76,12 +76,14 @@ def parse_placement(text: str | None):
 
 def rigid_model_gap(plan) -> str:
     """Why the rigid model's step map (Floquet analysis, landing check) does not cover ``plan``
-    ('' when it does): it pins one point foot in stance, so neither a flat foot nor a phase on
-    both feet."""
+    ('' when it does): it pins one point foot in one stance a step, so neither a flat foot, nor a
+    phase on both feet, nor a skip's second stance."""
     if plan.sole is not None:
         return "models point feet (this solution has flat feet, robot.sole)"
     if plan.double_support:
         return "models single support (this walk begins in double support)"
+    if plan.hop_time is not None:
+        return "models one stance a step (this skip lands its stance foot again within the step)"
     return ""
 
 
@@ -114,9 +116,6 @@ def replay_dir(directory, steps: int = 20, video: str | None = None, force: bool
     if not good:
         log(f"warning: replaying a solution that {'did not converge' if not sol.get('success') else 'is not verified'}"
             " (--force)")
-    if sol.get("gait") == "skip":       # the controller tracks one touchdown per step, of the landing foot
-        raise ConfigError("DIR", f"the solution in {str(run.directory)!r} is a skip; the replay tracks runs, walks "
-                          "and hops only (a skip's hop within the step moves the stance foot: docs/replay.md)")
     if run.three_d:     # the floating base: floating_command.py (no Floquet analysis, fewer options)
         from .floating_command import refuse_unsupported, replay_3d_dir
 
@@ -266,6 +265,9 @@ def summary_lines(rep: dict) -> list[str]:
              f"Kd {rep['gains']['kd_hip']:g}/{rep['gains']['kd_knee']:g} (hip/knee)"
              + (f"; the set scaled by {rep['gain_scale']['scale']:.3g} for this robot's m l^2"
                 if rep.get("gain_scale", {}).get("applied") else "")]
+    if "within_step_touchdowns" in m:
+        lines.append(f"  a skip: {m['within_step_touchdowns']} landings of the stance foot within the steps (one a "
+                     "step, each moving the phase's origin to where the foot landed)")
     for r in fl["closed_loop"]:
         lines.append(f"  Floquet spectral radius {r['spectral_radius']:.4g}  {r['label']}"
                      + ("  <- chosen" if r["gains"] == rep["gains"] else ""))

@@ -30,6 +30,9 @@ typedef struct {                /* fixed for a replay (ctypes mirror: replay/clo
     double min_step;            /* s: a touchdown sooner than this after the last is chatter */
     double airborne;            /* m: the landing foot this far off the floor since the step began: airborne */
     int swaps;                  /* the legs swap at a touchdown (0: a hop lands the foot it stood on) */
+    int hop_on;                 /* a skip: the stance foot lands again within the step */
+    double hop_x;               /* m: where the plan puts it then (the phase's origin moves by its landing less this) */
+    double hop_height, hop_min; /* m off the floor: in its hop; s into the step: the soonest it lands */
     const double *noise;        /* nmax x n joint-angle noise, or NULL */
     int push_on, torso;
     double push_t0, push_t1, push_f;
@@ -40,7 +43,7 @@ typedef struct {                /* fixed for a replay (ctypes mirror: replay/clo
 } Fixed;
 
 typedef struct {                /* carried between calls (ctypes mirror: _State) */
-    int64_t i, k, odd, swing, pending, ntd, aloft;
+    int64_t i, k, odd, swing, pending, ntd, aloft, hop_due, hop_aloft, hops;
     double stance_x, t_step0;
 } State;
 
@@ -50,6 +53,7 @@ typedef struct {                /* the log rows (ctypes mirror: _Logs); nmax row
     double *fw, *fp, *fr;       /* per row: 2 x 6, 2 x 3, 2 x 2 */
     double *td_t, *td_x;        /* touchdowns after the first: time, base x */
     int64_t *td_i;
+    double *hop_t;              /* a skip's landings of the stance foot within its steps: time */
 } Logs;
 
 enum { CHUNK_DONE = 0, PAUSE = 1, END = 2, STEPS = 3, STALLED = 4, FELL_BASE = 5, FELL_SEGMENT = 6,
@@ -173,6 +177,18 @@ int gaitopt_replay_run(const mjModel *m, mjData *d, const Fixed *F, State *S, Lo
         }
         for (int a = 0; a < nn; a++) L->vn[i * nn + a] = d->qvel[F->va[a]];
         S->i = ++i;
+        if (S->hop_due) {       /* a skip's stance foot landing again: the phase's new origin */
+            int st = F->fsite[1 - S->swing];
+            double z_stance = d->site_xpos[3 * st + 2];
+            if (z_stance > F->hop_height) {
+                S->hop_aloft = 1;
+            } else if (S->hop_aloft && z_stance <= 0.0 && L->t[i - 1] - S->t_step0 >= F->hop_min) {
+                S->stance_x = d->site_xpos[3 * st] - F->hop_x;
+                S->hop_due = 0;
+                L->hop_t[S->hops] = L->t[i - 1];
+                S->hops += 1;
+            }
+        }
         int sw = F->fsite[S->swing];
         double z_swing = d->site_xpos[3 * sw + 2];
         if (z_swing > F->airborne) {
@@ -182,6 +198,8 @@ int gaitopt_replay_run(const mjModel *m, mjData *d, const Fixed *F, State *S, Lo
             S->k += 1;
             S->aloft = 0;
             S->stance_x = d->site_xpos[3 * sw];
+            S->hop_due = F->hop_on;
+            S->hop_aloft = 0;
             if (F->swaps) {
                 S->odd = !S->odd;
                 S->swing = 1 - S->swing;

@@ -7,7 +7,10 @@ of the landing foot (the swing foot; a hop's stance foot, ``Plan.swaps`` False)
 ends a step: its sphere reaches the floor after it has been ``AIRBORNE_HEIGHT``
 off it since the step began, past mid-step, at least ``MIN_STEP_FRACTION`` of
 the planned step time after the last; the legs swap (but in a hop) and the
-phase restarts from the new stance foot.
+phase restarts from the new stance foot.  A skip's stance foot, landing again
+within the step (``HOP_HEIGHT`` off the floor first, at least ``HOP_FRACTION``
+of the plan's time of that landing into the step), moves the phase's origin to
+where it landed less where the plan puts it, and does not end the step.
 
 What is measured (``ReplayResult.metrics``), over the **settled** steps (the
 second half of the steps completed) unless said otherwise:
@@ -28,7 +31,7 @@ second half of the steps completed) unless said otherwise:
   electrical (the solution's motor constants and regeneration flag) and net
   work, against the plan's mean cost × T / S;
 - ground force against the plan's ``grf_x``/``grf_z`` at the same phase
-  (RMS outside the 3 ms after each touchdown), the landing impulse in excess
+  (RMS outside the 3 ms after each touchdown, a skip's within the step included), the landing impulse in excess
   of the planned stance force over those 3 ms, the largest friction ratio;
 - foot slip: the largest tangential displacement of the stance foot's
   contact point over a stance, with rolling of the sphere (radius r) removed.
@@ -55,6 +58,8 @@ MIN_STEP_FRACTION = 0.5   # a touchdown this soon (fraction of the planned step 
 CYCLE_TOL = 0.01          # settled step times within 1 % of T: a one-step (or two-step) cycle
 STALL_STEPS = 3           # no touchdown for this many step periods: the gait has stopped
 AIRBORNE_HEIGHT = 1e-3    # m: the landing foot this far off the floor since the step began is airborne
+HOP_HEIGHT = 1e-4         # m: a skip's stance foot this far off the floor is in its hop (the built-in skip's: 0.3 mm)
+HOP_FRACTION = 0.5        # a skip's hop lands no sooner than this fraction of the plan's time of it into the step
 ENERGIES = ("positive-work", "electrical", "battery", "net-work")   # energies per metre measured
 FELL_BASE = f"base below {BASE_FRACTION:g} of its planned lowest height"
 FELL_SEGMENT = "torso or knee on the ground"
@@ -120,6 +125,8 @@ class Plan:
     double_support: bool = False   # a walk that begins on both feet (the rear one lifts off), then single support
     sole: tuple | None = None      # ((heel x, z), (toe x, z)) in the foot frame: flat feet (None: point feet)
     swaps: bool = True        # the next step stands on the other foot (views.data.Run.swaps: not a hop's)
+    hop_time: float | None = None   # a skip: the plan's time (s) of the stance foot's touchdown within the step
+    flights: tuple = ()       # a skip: (start, end) s of each phase without contact
 
     @classmethod
     def from_run(cls, run, three_d: bool = False) -> "Plan":
@@ -142,14 +149,20 @@ class Plan:
         other = run.other_foot(run.stance_foot) if hasattr(run, "other_foot") else other_foot(run.stance_foot)
         if other == run.stance_foot:
             other = other_foot(run.stance_foot)
+        skipping = gait == "skip" and pinned == [[run.stance_foot], [], [run.stance_foot], []]
         single = gait == "walk" and pinned == [[run.stance_foot]]
         double = gait == "walk" and len(pinned) == 2 and sorted(pinned[0]) == sorted([run.stance_foot, other]) \
             and pinned[1] == [run.stance_foot]
-        if not (running or single or double):
-            raise ConfigError("DIR", "the replay runs running and hopping gaits (stance on one foot, then flight) and "
-                              "walking gaits (single support, or double support then single support, then the "
-                              f"touchdown); this solution is a {gait} gait with phases "
-                              f"{[p.get('name') for p in phases]}")
+        if not (running or single or double or skipping):
+            raise ConfigError("DIR", "the replay runs running and hopping gaits (stance on one foot, then flight), "
+                              "skips (stance, flight, stance on the same foot, flight) and walking gaits (single "
+                              "support, or double support then single support, then the touchdown); this solution "
+                              f"is a {gait} gait with phases {[p.get('name') for p in phases]}")
+        hop_time, flights = None, ()
+        if skipping:     # the stance foot lands again where the first contact-less phase ends
+            bare = [p for p in phases if not p.get("contacts")]
+            flights = tuple((float(p["start_s"]), float(p["start_s"]) + float(p["duration_s"])) for p in bare)
+            hop_time = flights[0][1]
         r = cfg.robot
         given = dict(sol.get("joint_types") or {})
         types = tuple(given.get(j, "knee" if "knee" in j else "hip") for j in run.joints)
@@ -182,7 +195,7 @@ class Plan:
                           d.coulomb_friction, d.viscous_friction, FRICTION_SPEED) for d in drives),
                    single or double, double,
                    (tuple(map(float, r.sole.heel)), tuple(map(float, r.sole.toe))) if r.sole.flat else None,
-                   run.swaps)
+                   run.swaps, hop_time, flights)
 
     @property
     def landing_foot(self) -> str:
@@ -244,6 +257,9 @@ class Plan:
         p = np.asarray(p, float)
         if self.walking:
             return np.zeros(p.shape, bool)
+        if self.flights:            # a skip: its two flights (the last one held past the step's end)
+            a0, a1, b0 = ref.phase_of_time(np.array([*self.flights[0], self.flights[-1][0]]))
+            return ((p > a0) & (p <= a1)) | (p > b0)
         return p > ref.phase_of_time(self.alpha * self.T)
 
     def friction_use_plan(self) -> float:
@@ -377,6 +393,13 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
     swing = plan.landing_foot      # the foot whose touchdown ends the step (a hop's: the stance foot)
     swing_site = site[swing]
     aloft = False                  # has it been AIRBORNE_HEIGHT off the floor since the step began?
+    # a skip: the stance foot lands again within the step; the phase is then measured from where it
+    # landed less where the plan puts it (hop_x), so that it goes on as the plan's base x
+    hop_on = plan.hop_time is not None
+    hop_x = foothold_x(plan, model, cmap, site[feet[0]]) if hop_on else 0.0
+    hop_due, hop_aloft, hops = hop_on, False, []     # hops: the times of those landings
+    hop_min = HOP_FRACTION * plan.hop_time if hop_on else 0.0
+    stance_site = site[feet[0]]
     k = 0
     t_step0 = 0.0
     touchdowns = [(0.0, float(q0[0]), 0)]
@@ -403,7 +426,8 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
                           pitch_lo=pitch_lo, pitch_hi=pitch_hi, min_step=min_step,
                           push=push, torso=torso_id, fsites=fsites, fbodies=fbodies, seg_sites=seg_sites,
                           steps=steps, nmax=nmax, logs=L, stance_x=stance_x, td_cap=steps + 1,
-                          swaps=swaps, airborne=AIRBORNE_HEIGHT)
+                          swaps=swaps, airborne=AIRBORNE_HEIGHT, hop_x=hop_x if hop_on else None,
+                          hop_height=HOP_HEIGHT, hop_min=hop_min)
         while True:
             code = loop.run(vid.next_t if vid else np.inf)
             if code == "pause":
@@ -411,6 +435,7 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
             elif code != "chunk":
                 break
         i = loop.i
+        hops = loop.hops()
         touchdowns += loop.touchdowns()
         stalled = code == "stalled"
         fell = code.startswith("fell")
@@ -462,6 +487,14 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
             i += 1
             # touchdown of the landing foot, airborne since the step began, past mid-step, not too soon
             # after the last: the legs swap (but in a hop)
+            if hop_due:                 # a skip's stance foot landing again: the phase's new origin
+                z_stance = data.site_xpos[stance_site, 2]
+                if z_stance > HOP_HEIGHT:
+                    hop_aloft = True
+                elif hop_aloft and z_stance <= 0.0 and Lt[i - 1] - t_step0 >= hop_min:
+                    stance_x = float(data.site_xpos[stance_site, 0]) - hop_x
+                    hop_due = False
+                    hops.append(float(Lt[i - 1]))
             z_swing = data.site_xpos[swing_site, 2]
             if z_swing > AIRBORNE_HEIGHT:
                 aloft = True
@@ -470,8 +503,10 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
                 k += 1
                 aloft = False
                 stance_x = float(data.site_xpos[swing_site, 0])
+                hop_due, hop_aloft = hop_on, False
                 if swaps:
                     odd = not odd
+                    stance_site = swing_site
                     swing = feet[0] if swing == feet[1] else feet[1]
                     swing_site = site[swing]
                 # the contact began at the start of the step just taken (row i − 1)
@@ -502,7 +537,9 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
                                   np.arctan2(log["foot_rot"][:, :, 1], log["foot_rot"][:, :, 0])[:, :, None]], axis=2)
     log["clip"] = np.any(log["raw"] != log["tau"], axis=1)
     feet_idx = {f: fi for fi, f in enumerate(feet)}
-    m = _metrics(plan, ref, log, touchdowns, dt, contact, feet_idx, odd_first=False)
+    m = _metrics(plan, ref, log, touchdowns, dt, contact, feet_idx, odd_first=False, landings=hops)
+    if hop_on:      # a skip's landings of the stance foot within its steps (one a step)
+        m["within_step_touchdowns"] = len(hops)
     m.update(steps_requested=steps, steps_completed=len(touchdowns) - 1, fell=fell, fall_reason=why,
              stalled=stalled, push=list(push) if push else None, angle_noise_rad=angle_noise,
              physics_steps=i, wall_time_s=wall, physics_loop="python" if compiled is None else "compiled",
@@ -514,6 +551,21 @@ def replay(plan: Plan, steps: int = 20, gains: Gains = GAIN_SET[1], contact: Con
              gains=gains.__dict__, torque_scale=torque_scale, model_changed=model_urdf is not None,
              contact=dict(contact.__dict__, solimp=list(contact.solimp)), video=str(video) if video else None)
     return ReplayResult(m, log, touchdowns)
+
+
+def foothold_x(plan: Plan, model, cmap, stance_site: int) -> float:
+    """The plan's x (m) of its stance foot after a skip's hop: its site at the plan's row where
+    that landing is (the foot is pinned there for the rest of the stance)."""
+    import mujoco
+
+    tr = plan.traj
+    i = int(np.searchsorted(np.asarray(tr["t"], float), plan.hop_time + 1e-12))
+    i = min(i, len(tr["t"]) - 1)
+    data = mujoco.MjData(model)
+    data.qpos[cmap.qpos] = [tr["base_x"][i], tr["base_z"][i], tr["base_pitch"][i]] + \
+        [tr[f"q_{j}"][i] for j in plan.joints]
+    mujoco.mj_kinematics(model, data)
+    return float(data.site_xpos[stance_site, 0])
 
 
 def control_steps(rate: float | None, latency: float, dt: float) -> tuple[int, int]:
@@ -543,7 +595,10 @@ def _at_foot(model, s, foot_body) -> bool:
 
 
 def _metrics(plan: Plan, ref: Reference, log: dict, touchdowns: list, dt: float, contact: Contact, feet_idx,
-             odd_first=False) -> dict:
+             odd_first=False, landings=()) -> dict:
+    """The replay's figures (the module's docstring); ``landings``: the times of a skip's
+    touchdowns within its steps, whose impacts the ground force's RMS leaves out as it does the
+    steps'."""
     nan = float("nan")
     done = len(touchdowns) - 1
     out = {"settled_steps": 0}
@@ -610,7 +665,8 @@ def _metrics(plan: Plan, ref: Reference, log: dict, touchdowns: list, dt: float,
     # ground force: total on both feet vs the plan at the same phase
     ftot = log["f"][sl].sum(axis=1)          # (N, 2): fx, fz
     t = log["t"][sl]
-    tds = np.array([td[0] for td in touchdowns[a:done + 1]])
+    tds = np.sort(np.array([td[0] for td in touchdowns[a:done + 1]]
+                           + [h for h in landings if touchdowns[a][0] <= h < touchdowns[done][0]]))
     since = t - tds[np.clip(np.searchsorted(tds, t, side="right") - 1, 0, len(tds) - 1)]
     rows = ref.at_phases(log["p"][sl])
     pfx, pfz = rows[:, -2], rows[:, -1]
