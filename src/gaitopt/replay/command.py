@@ -418,7 +418,8 @@ def register(sub) -> None:
         "replay", help="replay a solved gait in MuJoCo with a phase-based tracking controller; Floquet stability",
         description="Build a MuJoCo model from DIR/robot.urdf (stiff, overdamped point-foot contact), start "
         "from the solution's initial state and drive it with feedforward torques plus joint PD on a reference "
-        "indexed by the phase (base x minus stance-foot x; legs swap at the actual touchdown). Before that, "
+        "indexed by the phase (base x minus stance-foot x; legs swap at the actual touchdown, but in a hop; a "
+        "skip's hop within the step moves the phase's origin). Before that, "
         "linearise the closed-loop step-to-step map of gaitopt's rigid model and report its Floquet "
         "multipliers; with --gains auto the gains with the smallest spectral radius are used. Writes "
         "DIR/replay.json (gaitopt report includes it).",
