@@ -8,7 +8,8 @@ variable** rather than by time (the default, ``mode="phase"``)::
     τ = τ_ff(t*) + Kp (q_ref(t*) − q) + Kd (v_ref(t*)·ẋ/ẋ_ref(t*) − v)
 
 The legs swap at the actual touchdown (the simulator tells the controller);
-on odd steps every joint follows its mirror joint's reference.  The velocity
+on odd steps every joint follows its mirror joint's reference (a hop has no
+odd steps: it lands the foot it stood on).  The velocity
 reference is scaled by the actual over the planned forward speed, so a gait
 that runs a bit slower is not braked by the D term.  Beyond the plan's last
 phase (a late touchdown) the reference continues linearly for 10 % of the
@@ -133,8 +134,12 @@ class Reference:
         data = np.array([np.asarray(c, float)[keep] for c in cols]).T
         x = np.asarray(traj["base_x"], float)[keep]
         if np.any(np.diff(x) <= 0):
-            raise ConfigError("trajectory.csv", "base_x is not increasing over the step, so it cannot index "
-                              "the reference (phase-based tracking needs forward motion)")
+            back = np.flatnonzero(np.diff(x) <= 0)
+            lo, hi = int(back[0]), int(back[-1]) + 1
+            raise ConfigError("trajectory.csv", "base_x is not increasing over the step, so it cannot index the "
+                              "reference (phase-based tracking needs forward motion): it moves back "
+                              f"{1e3 * float(np.max(np.maximum.accumulate(x) - x)):.3g} mm between t = {t[lo]:.4g} "
+                              f"and {t[hi]:.4g} s")
         self.t_plan, self.x_plan, self.data_plan = t, x, data
         self.p0, self.p1 = float(x[0]), float(x[-1])
         self.t1 = float(t[-1])
