@@ -307,24 +307,23 @@ class PlanarDynamics:
             T = self._kd.forward_kinematics(foot, H, s)
             R, o = T[0:3, 0:3], T[0:3, 3]
             heel, toe = (o + cs.mtimes(R, cs.DM([x, 0.0, z])) for x, z in ((hx, hz), (tx, tz)))
-            pos = cs.vertcat(heel[0], heel[2], toe[2])
-            J = cs.jacobian(pos, q)
-            jdv = cs.mtimes(cs.jacobian(cs.mtimes(J, v), q), v)
-            self.contact_pos[foot] = cs.Function(function_name("contact", foot), [q], [pos], opts).expand()
-            self.contact_jac[foot] = cs.Function(function_name("Jc", foot), [q], [J], opts).expand()
-            self.contact_jdotv[foot] = cs.Function(function_name("Jcdv", foot), [q, v], [jdv], opts).expand()
+            self._contact(foot, q, v, cs.vertcat(heel[0], heel[2], toe[2]))
             self.sole_points[foot] = cs.Function(function_name("sole", foot), [q], [
                 cs.vertcat(heel[0], heel[2], toe[0], toe[2])], opts).expand()
             # the foot on its heel: the same rows, the toe's z free; on its toe: the toe's x
             # replaces the heel's (the tangential force acts at the point on the ground)
             for pivot, first in (("heel", heel[0]), ("toe", toe[0])):
-                key = contact_key(foot, pivot)
-                pos = cs.vertcat(first, heel[2], toe[2])
-                J = cs.jacobian(pos, q)
-                jdv = cs.mtimes(cs.jacobian(cs.mtimes(J, v), q), v)
-                self.contact_pos[key] = cs.Function(function_name("contact", key), [q], [pos], opts).expand()
-                self.contact_jac[key] = cs.Function(function_name("Jc", key), [q], [J], opts).expand()
-                self.contact_jdotv[key] = cs.Function(function_name("Jcdv", key), [q, v], [jdv], opts).expand()
+                self._contact(contact_key(foot, pivot), q, v, cs.vertcat(first, heel[2], toe[2]))
+
+    def _contact(self, key: str, q, v, pos, J=None) -> None:
+        """Contact ``key``'s Functions of q (and v): its pinned coordinates ``pos``, their Jacobian
+        ``J`` (default ∂pos/∂q) and J̇v = ∂(J v)/∂q v (the planar v is q̇)."""
+        opts = dict(cse=True)
+        J = cs.jacobian(pos, q) if J is None else J
+        jdv = cs.mtimes(cs.jacobian(cs.mtimes(J, v), q), v)
+        self.contact_pos[key] = cs.Function(function_name("contact", key), [q], [pos], opts).expand()
+        self.contact_jac[key] = cs.Function(function_name("Jc", key), [q], [J], opts).expand()
+        self.contact_jdotv[key] = cs.Function(function_name("Jcdv", key), [q, v], [jdv], opts).expand()
 
     def active_rows(self, key: str) -> tuple[int, ...]:
         """The rows of contact ``key`` that hold the foot: all of the layout's, but for a flat foot

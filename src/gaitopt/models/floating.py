@@ -146,13 +146,9 @@ class FloatingDynamics(PlanarDynamics):
             R, o = T[0:3, 0:3], T[0:3, 3]
             c = o + cs.mtimes(R, cs.DM([0.0, 0.0, hz]))
             heel, toe = (o + cs.mtimes(R, cs.DM([x, 0.0, z])) for x, z in ((hx, hz), (tx, tz)))
-            pos = cs.vertcat(c, R[2, 1], -R[2, 0], R[1, 0])
             J_w = cs.mtimes(self._kd.jacobian(foot, H, s)[3:6, :], P)
-            J = cs.vertcat(cs.jacobian(c, q), J_w)
-            jdv = cs.mtimes(cs.jacobian(cs.mtimes(J, v), q), v)
-            self.contact_pos[foot] = cs.Function(function_name("contact", foot), [q], [pos], opts).expand()
-            self.contact_jac[foot] = cs.Function(function_name("Jc", foot), [q], [J], opts).expand()
-            self.contact_jdotv[foot] = cs.Function(function_name("Jcdv", foot), [q, v], [jdv], opts).expand()
+            self._contact(foot, q, v, cs.vertcat(c, R[2, 1], -R[2, 0], R[1, 0]),
+                          cs.vertcat(cs.jacobian(c, q), J_w))
             self.sole_points[foot] = cs.Function(function_name("sole", foot), [q], [
                 cs.vertcat(heel[0], heel[2], toe[0], toe[2])], opts).expand()
 
