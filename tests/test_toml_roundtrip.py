@@ -391,6 +391,14 @@ def test_the_layout_a_user_reads():
     assert "\n\n\n" not in text and text.endswith("\n") and not text.endswith("\n\n")
 
 
+def test_a_phase_without_pivots_has_no_empty_pivot_table():
+    cfg = C.load(Path("examples/kelly_walker_toe_off.toml"))
+    text = tomlio.dumps(cfg)
+    assert "[gait.phases.toe.pivot]" in text and "[gait.phases.flat.pivot]" not in text
+    assert "[robot.lock]" in text                  # a top-level empty table still shows where it goes
+    assert C.from_dict(tomllib.loads(text)) == cfg
+
+
 HOSTILE_NAMES = st.text(st.one_of(st.sampled_from(TRICKY + ["<", ">", "&", " ", "/"]), st.characters(codec="utf-8")),
                         max_size=12).filter(lambda n: not C.NAME_PATTERN.fullmatch(n))
 NAMED = {"robot.drives": lambda n: {"robot": {"drives": {n: {}}}},

@@ -25,10 +25,13 @@ def _is_table_map(v: Any) -> bool:
     return isinstance(v, Mapping) and bool(v) and all(dataclasses.is_dataclass(x) for x in v.values())
 
 
-def _tables(obj: Any, path: KeyPath = ()) -> Iterator[tuple[KeyPath, list[tuple[str, Any]], Mapping | None]]:
+def _tables(obj: Any, path: KeyPath = (), entry: bool = False) -> Iterator[tuple[KeyPath, list[tuple[str, Any]],
+                                                                             Mapping | None]]:
     """The tables of the dataclass tree ``obj``, parents before children: (path, the table's own
     keys in field order with their values, None where unset) for a dataclass, or (path, [], the
-    mapping) for a plain dict such as robot.lock (written by tomli_w whole)."""
+    mapping) for a plain dict such as robot.lock (written by tomli_w whole).  An empty plain dict
+    of an ``entry`` of a table map (a phase's pivot) has no table: one header per phase would
+    say nothing; the top-level ones (robot.lock, gait.phases) stay, to show where they go."""
     own, subs = [], []
     for f in dataclasses.fields(obj):
         v = getattr(obj, f.name)
@@ -42,8 +45,8 @@ def _tables(obj: Any, path: KeyPath = ()) -> Iterator[tuple[KeyPath, list[tuple[
             yield from _tables(v, path + (name,))
         elif _is_table_map(v):
             for key, sub in v.items():
-                yield from _tables(sub, path + (name, str(key)))
-        else:
+                yield from _tables(sub, path + (name, str(key)), entry=True)
+        elif v or not entry:
             yield path + (name,), [], v
 
 
