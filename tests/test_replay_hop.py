@@ -26,10 +26,13 @@ DAMPED = Gains(1500.0, 600.0, 150.0, 60.0)    # the middle set's stiffness with 
 
 @pytest.fixture(scope="module")
 def hop_dir(tmp_path_factory):
-    """examples/hop.toml at T = 0.4 s: its base moves forward throughout the step (at T = 0.5 s it
-    moves back, and the phase cannot index it: test_hop_skip.py)."""
+    """examples/hop.toml at T = 0.4 s with the clearance at the points only: its base moves forward
+    throughout the step (at T = 0.5 s it moves back, and the phase cannot index it:
+    test_hop_skip.py); held between the points, its optimum loses the push-off in MuJoCo (the
+    stance foot drags along the floor, docs/replay.md) and tests no landing."""
     d = tmp_path_factory.mktemp("hop")
-    assert main(["solve", str(EXAMPLES / "hop.toml"), "--step-period", "0.4", "--quiet", "--out", str(d)]) == 0
+    assert main(["solve", str(EXAMPLES / "hop.toml"), "--step-period", "0.4", "--quiet", "--out", str(d),
+                 "--set", "constraints.clearance_between_points=false"]) == 0
     return d
 
 
