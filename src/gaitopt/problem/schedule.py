@@ -92,6 +92,11 @@ class Schedule:
         """Whether the period closes with the leg swap K (every gait but a hop: the same foot lands)."""
         return any(a != b for a, b in self.swap)
 
+    def has_swing_profile(self, foot: str) -> bool:
+        """Whether ``foot`` is held above the swing-height profile while free: the step's landing foot,
+        but in a hop (whose foot swings in its flight alone, above the ground only: docs/gaits.md)."""
+        return foot == self.landing and self.mirrors
+
     def touchdowns_after(self, i: int) -> tuple[str, ...]:
         """Contacts that touch down between phase i and phase i + 1 (pinned in the next phase, free in
         this one): a touchdown within the step, with its impact (none after the last phase, whose end

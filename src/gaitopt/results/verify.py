@@ -307,7 +307,7 @@ def verify(problem: GaitProblem, raw: dict) -> dict:
             excess = max(excess, float(np.max(ft - mu * fz)))
         released = sched.released_before(ip)
         for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
-            if foot == sched.landing and sched.mirrors:     # (a hop's foot has no swing-height profile)
+            if sched.has_swing_profile(foot):
                 # not the landing interval, nor (after a double support) the lift-off interval
                 cols = slice(DENSE if foot in released else 0, m - DENSE if ip == last else m)
                 z = list(at[foot][normal][:, cols].min(axis=0))

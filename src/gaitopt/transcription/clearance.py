@@ -237,7 +237,7 @@ def between_margin(problem, raw: dict) -> float:
         d = raw[ph.name]
         t0, dur = problem.phase_start(ph, alpha), problem.phase_duration(ph, alpha)
         for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
-            landing = foot == sched.landing and sched.mirrors    # (a hop's foot has no profile)
+            landing = sched.has_swing_profile(foot)
             rows = plan(problem, meshes, ip, foot)
             knots, consts = rows.knots, rows.consts
             if not len(knots):

@@ -486,7 +486,7 @@ def build(problem: GaitProblem, guess: dict | None = None, mesh: dict | None = N
             fr = point_fractions(m)
             for foot in sched.free_contacts(ph, (sched.landing,) + tuple(problem.contacts)):
                 zf = points.point_z(dyn, foot)
-                if foot == sched.landing and sched.mirrors:
+                if sched.has_swing_profile(foot):
                     # the landing foot above the swing-height profile h·4s(1−s), s = t/T (zero at
                     # both ends of the step); the landing point itself is on the ground, and so is
                     # the first point where the foot was the support until touchdown (walking):

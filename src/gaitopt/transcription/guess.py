@@ -225,22 +225,22 @@ def initial_guess(problem: GaitProblem, alpha: float | None = None, mesh: dict |
         hx = hip(t)
         if footholds is not None:
             first, second = (footholds.target(foot, t, hip, height, back) for foot in (stance, swing))
-        # first stance foot (offsets from the hip): pinned at 0 while in contact, then drifts back and up
-        elif stance in ph.contacts:
-            first = np.vstack([-hx, -height * np.ones(n)])
         else:
-            s = (t - tc) / (T - tc)
-            first = np.vstack([-half - (back - half) * _smoothstep(s), -height + 0.04 * np.sin(0.5 * np.pi * s)])
-        # landing foot: from `back` behind the hip (at its lift-off) to `half` ahead, over a raised
-        # arc; pinned at (−S, 0) in a double support
-        if footholds is not None:
-            pass
-        elif swing in ph.contacts:
-            second = np.vstack([-S - hx, -height * np.ones(n)])
-        else:
-            s = (t - t_lo) / (T - t_lo)
-            second = np.vstack([x_lo + (half - x_lo) * _smoothstep(s),
-                                -height + 0.04 + 0.12 * np.sin(np.pi * s) - 0.04 * s])
+            # first stance foot (offsets from the hip): pinned at 0 while in contact, then drifts back and up
+            if stance in ph.contacts:
+                first = np.vstack([-hx, -height * np.ones(n)])
+            else:
+                s = (t - tc) / (T - tc)
+                first = np.vstack([-half - (back - half) * _smoothstep(s),
+                                   -height + 0.04 * np.sin(0.5 * np.pi * s)])
+            # landing foot: from `back` behind the hip (at its lift-off) to `half` ahead, over a raised
+            # arc; pinned at (−S, 0) in a double support
+            if swing in ph.contacts:
+                second = np.vstack([-S - hx, -height * np.ones(n)])
+            else:
+                s = (t - t_lo) / (T - t_lo)
+                second = np.vstack([x_lo + (half - x_lo) * _smoothstep(s),
+                                    -height + 0.04 + 0.12 * np.sin(np.pi * s) - 0.04 * s])
         base = np.zeros((problem.nb, n))
         base[problem.base.forward] = hx
         base[1] = height * np.ones(n)
